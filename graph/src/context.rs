@@ -1,0 +1,156 @@
+//! What a running node can see: its seed, its artifact folder, cancellation, progress
+//! bars, and the item-parallel helper that operators use to map over frames or pairs.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::operator::OpError;
+use crate::seed;
+
+/// Progress bars of a run; hidden when progress display is off or stderr is not a terminal.
+#[derive(Clone)]
+pub struct ProgressHub {
+    multi: MultiProgress,
+}
+
+impl ProgressHub {
+    /// Bars drawn on stderr when `visible`, otherwise hidden.
+    pub fn new(visible: bool) -> Self {
+        let target = if visible { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() };
+        ProgressHub { multi: MultiProgress::with_draw_target(target) }
+    }
+
+    /// A hub that draws nothing (tests, benchmarks).
+    pub fn hidden() -> Self {
+        Self::new(false)
+    }
+
+    /// The underlying indicatif handle (log output suspends bars through it).
+    pub fn multi(&self) -> &MultiProgress {
+        &self.multi
+    }
+
+    /// A new bar of `len` steps labelled `label`.
+    pub fn bar(&self, len: u64, label: &str) -> ProgressBar {
+        let bar = self.multi.add(ProgressBar::new(len));
+        let style = ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} {msg} ({elapsed}, eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
+        bar.set_style(style);
+        bar.set_prefix(label.to_string());
+        bar
+    }
+}
+
+/// The environment of one node while it runs.
+pub struct NodeContext<'a> {
+    /// The node id.
+    pub node_id: &'a str,
+    /// The node's seed (derived from the graph seed and the id).
+    pub seed: u64,
+    graph_dir: &'a Path,
+    artifact_dir: PathBuf,
+    cancel: &'a AtomicBool,
+    progress: &'a ProgressHub,
+}
+
+impl<'a> NodeContext<'a> {
+    /// A context; `artifact_dir` is created on first use.
+    pub fn new(
+        node_id: &'a str,
+        seed: u64,
+        graph_dir: &'a Path,
+        artifact_dir: PathBuf,
+        cancel: &'a AtomicBool,
+        progress: &'a ProgressHub,
+    ) -> Self {
+        NodeContext { node_id, seed, graph_dir, artifact_dir, cancel, progress }
+    }
+
+    /// The node's own folder in the run directory, created if needed.
+    pub fn artifact_dir(&self) -> Result<&Path, OpError> {
+        std::fs::create_dir_all(&self.artifact_dir).map_err(|e| OpError::io("create", &self.artifact_dir, e))?;
+        Ok(&self.artifact_dir)
+    }
+
+    /// Resolves a path from the graph file: relative paths are relative to the graph's folder.
+    pub fn resolve_path(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.graph_dir.join(p)
+        }
+    }
+
+    /// The seed for item `index` of this node.
+    pub fn item_seed(&self, index: usize) -> u64 {
+        seed::item_seed(self.seed, index as u64)
+    }
+
+    /// `Err(Cancelled)` once another node has failed; long loops should call this.
+    pub fn check_cancelled(&self) -> Result<(), OpError> {
+        if self.cancel.load(Ordering::Relaxed) {
+            Err(OpError::Cancelled)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// A progress bar for this node (hidden when progress is off).
+    pub fn progress(&self, len: usize, what: &str) -> ProgressBar {
+        let bar = self.progress.bar(len as u64, self.node_id);
+        bar.set_message(what.to_string());
+        bar
+    }
+
+    /// Maps `f` over `items` in parallel on the run's thread pool, with a progress bar.
+    ///
+    /// Results keep the order of `items`; when several items fail, the error of the
+    /// first failing item (lowest index) is returned, so failures are deterministic too.
+    pub fn map_items<T, R, F>(&self, items: &[T], what: &str, f: F) -> Result<Vec<R>, OpError>
+    where
+        T: Sync,
+        R: Send,
+        F: Fn(usize, &T) -> Result<R, OpError> + Sync + Send,
+    {
+        let bar = self.progress(items.len(), what);
+        let results: Vec<Result<R, OpError>> = items
+            .par_iter()
+            .enumerate()
+            .map(|(i, item)| {
+                self.check_cancelled()?;
+                let r = f(i, item);
+                bar.inc(1);
+                r
+            })
+            .collect();
+        bar.finish_and_clear();
+        self.progress.multi().remove(&bar);
+        results.into_iter().collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn map_items_keeps_order_and_reports_first_error() {
+        let cancel = AtomicBool::new(false);
+        let hub = ProgressHub::hidden();
+        let dir = PathBuf::from(".");
+        let ctx = NodeContext::new("n", 1, &dir, dir.join("x"), &cancel, &hub);
+        let items: Vec<usize> = (0..100).collect();
+        let out = ctx.map_items(&items, "sq", |_, x| Ok(x * x)).unwrap();
+        assert_eq!(out[9], 81);
+        let err = ctx
+            .map_items(&items, "fail", |i, _| if i % 10 == 7 { Err(OpError::failed(format!("item {i}"))) } else { Ok(i) })
+            .unwrap_err();
+        assert_eq!(err.to_string(), "item 7");
+        cancel.store(true, Ordering::Relaxed);
+        assert!(matches!(ctx.map_items(&items, "c", |_, x| Ok(*x)), Err(OpError::Cancelled)));
+    }
+}

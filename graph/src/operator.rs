@@ -1,0 +1,299 @@
+//! The operator contract: a name, a version, typed ports, typed params, docs, and `run`.
+//!
+//! Built-ins implement [`TypedOperator`] (params as a serde struct); the blanket adapter
+//! [`Typed`] turns one into the object-safe [`Operator`] the registry stores. Plugins
+//! implement [`Operator`] directly.
+
+use std::marker::PhantomData;
+use std::path::PathBuf;
+
+use crate::context::NodeContext;
+use crate::params::{self, OpParams, ParamDoc, ParamIssue};
+use crate::value::{TypedValue, Value, ValueType};
+
+/// One input or output port.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PortSpec {
+    /// Port name, unique among the operator's inputs (or outputs).
+    pub name: String,
+    /// The type of value on the port.
+    pub ty: ValueType,
+    /// What the port carries.
+    pub doc: String,
+    /// Inputs only: must the graph wire it?
+    pub required: bool,
+}
+
+impl PortSpec {
+    /// A required input or an output.
+    pub fn new(name: &str, ty: ValueType, doc: &str) -> Self {
+        PortSpec { name: name.into(), ty, doc: doc.into(), required: true }
+    }
+
+    /// An input the graph may leave unwired.
+    pub fn optional(name: &str, ty: ValueType, doc: &str) -> Self {
+        PortSpec { required: false, ..PortSpec::new(name, ty, doc) }
+    }
+}
+
+/// Everything descry knows about an operator without running it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OpSpec {
+    /// `family.name`, e.g. `flow.farneback`.
+    pub name: String,
+    /// Bumped whenever the operator's results change for the same inputs and params.
+    pub version: u32,
+    /// What the operator does (first line: a summary).
+    pub doc: String,
+    /// Input ports.
+    pub inputs: Vec<PortSpec>,
+    /// Output ports.
+    pub outputs: Vec<PortSpec>,
+    /// Params with types, defaults and docs.
+    pub params: Vec<ParamDoc>,
+    /// Where the operator comes from (`built-in`, or a plugin's path).
+    pub provider: String,
+}
+
+impl OpSpec {
+    /// The input port called `name`.
+    pub fn input(&self, name: &str) -> Option<&PortSpec> {
+        self.inputs.iter().find(|p| p.name == name)
+    }
+
+    /// The output port called `name`.
+    pub fn output(&self, name: &str) -> Option<&PortSpec> {
+        self.outputs.iter().find(|p| p.name == name)
+    }
+
+    /// The family part of the name (`flow` in `flow.farneback`).
+    pub fn family(&self) -> &str {
+        self.name.split('.').next().unwrap_or(&self.name)
+    }
+}
+
+/// Why a node failed.
+#[derive(Debug, thiserror::Error)]
+pub enum OpError {
+    /// The operator could not do its work.
+    #[error("{message}")]
+    Failed {
+        /// What went wrong.
+        message: String,
+        /// What the user can do about it.
+        help: Option<String>,
+    },
+    /// A file could not be read or written.
+    #[error("cannot {action} `{}`: {source}", path.display())]
+    Io {
+        /// `read`, `write`, `create` …
+        action: &'static str,
+        /// The file concerned.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The run was cancelled because another node failed.
+    #[error("cancelled because another node failed")]
+    Cancelled,
+}
+
+impl OpError {
+    /// A failure with a message.
+    pub fn failed(message: impl Into<String>) -> Self {
+        OpError::Failed { message: message.into(), help: None }
+    }
+
+    /// A failure with a message and a hint.
+    pub fn with_help(message: impl Into<String>, help: impl Into<String>) -> Self {
+        OpError::Failed { message: message.into(), help: Some(help.into()) }
+    }
+
+    /// An I/O failure on `path`.
+    pub fn io(action: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        OpError::Io { action, path: path.into(), source }
+    }
+
+    /// The hint, if any.
+    pub fn help(&self) -> Option<&str> {
+        match self {
+            OpError::Failed { help, .. } => help.as_deref(),
+            _ => None,
+        }
+    }
+}
+
+/// The values wired into a node's input ports.
+pub struct Inputs<'a> {
+    ports: &'a [PortSpec],
+    values: Vec<Option<Value>>,
+}
+
+impl<'a> Inputs<'a> {
+    /// Inputs for `ports`; `values[i]` belongs to `ports[i]` (`None` when unwired).
+    pub fn new(ports: &'a [PortSpec], values: Vec<Option<Value>>) -> Self {
+        Inputs { ports, values }
+    }
+
+    fn slot(&self, name: &str) -> Result<Option<&Value>, OpError> {
+        let idx = self
+            .ports
+            .iter()
+            .position(|p| p.name == name)
+            .ok_or_else(|| OpError::failed(format!("operator bug: it reads input `{name}`, which it does not declare")))?;
+        Ok(self.values[idx].as_ref())
+    }
+
+    /// The value on a required input, as `T`.
+    pub fn get<T: TypedValue>(&self, name: &str) -> Result<&T, OpError> {
+        self.optional(name)?.ok_or_else(|| OpError::failed(format!("input `{name}` is not wired")))
+    }
+
+    /// The value on an optional input, as `T`, or `None` when unwired.
+    pub fn optional<T: TypedValue>(&self, name: &str) -> Result<Option<&T>, OpError> {
+        match self.slot(name)? {
+            None => Ok(None),
+            Some(v) => v.get::<T>().map(Some).ok_or_else(|| {
+                OpError::failed(format!("input `{name}` holds {}, expected {}", v.value_type(), T::TYPE))
+            }),
+        }
+    }
+
+    /// The raw value on an input (type-erased), if wired.
+    pub fn value(&self, name: &str) -> Result<Option<&Value>, OpError> {
+        self.slot(name)
+    }
+}
+
+/// The values a node produced, by output port name.
+#[derive(Default, Debug)]
+pub struct Outputs {
+    values: Vec<(String, Value)>,
+}
+
+impl Outputs {
+    /// No outputs yet.
+    pub fn new() -> Self {
+        Outputs::default()
+    }
+
+    /// Sets output `name` (builder style).
+    pub fn with(mut self, name: &str, value: Value) -> Self {
+        self.set(name, value);
+        self
+    }
+
+    /// Sets output `name`.
+    pub fn set(&mut self, name: &str, value: Value) {
+        self.values.retain(|(n, _)| n != name);
+        self.values.push((name.to_string(), value));
+    }
+
+    /// Takes output `name` out.
+    pub fn take(&mut self, name: &str) -> Option<Value> {
+        let idx = self.values.iter().position(|(n, _)| n == name)?;
+        Some(self.values.swap_remove(idx).1)
+    }
+
+    /// Names of the outputs set.
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.values.iter().map(|(n, _)| n.as_str())
+    }
+}
+
+/// An operator with its params checked and decoded, ready to run on inputs.
+pub trait BoundOperator: Send + Sync {
+    /// The complete params, defaults filled in (recorded in the run directory).
+    fn params(&self) -> serde_json::Value;
+    /// Runs the node.
+    fn run(&self, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError>;
+}
+
+/// The object-safe operator interface stored in the registry.
+pub trait Operator: Send + Sync {
+    /// Name, version, ports, params and docs.
+    fn spec(&self) -> &OpSpec;
+    /// Decodes and checks params; the issues carry paths into the params document.
+    fn bind(&self, params: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>>;
+}
+
+/// A built-in operator with a typed params struct.
+pub trait TypedOperator: Send + Sync + 'static {
+    /// The params struct (see [`crate::op_params!`]).
+    type Params: OpParams;
+    /// `family.name`.
+    const NAME: &'static str;
+    /// Result-affecting version.
+    const VERSION: u32;
+    /// What the operator does.
+    const DOC: &'static str;
+    /// Input ports.
+    fn inputs() -> Vec<PortSpec>;
+    /// Output ports.
+    fn outputs() -> Vec<PortSpec>;
+    /// Checks of param values beyond their types (ranges, combinations).
+    fn check(_params: &Self::Params) -> Vec<ParamIssue> {
+        Vec::new()
+    }
+    /// Runs the operator.
+    fn run(params: &Self::Params, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError>;
+}
+
+/// Adapter from [`TypedOperator`] to [`Operator`].
+pub struct Typed<T: TypedOperator> {
+    spec: OpSpec,
+    _op: PhantomData<fn() -> T>,
+}
+
+impl<T: TypedOperator> Typed<T> {
+    /// Wraps the operator type `T`.
+    pub fn new() -> Self {
+        Typed {
+            spec: OpSpec {
+                name: T::NAME.into(),
+                version: T::VERSION,
+                doc: T::DOC.into(),
+                inputs: T::inputs(),
+                outputs: T::outputs(),
+                params: T::Params::docs(),
+                provider: "built-in".into(),
+            },
+            _op: PhantomData,
+        }
+    }
+}
+
+impl<T: TypedOperator> Default for Typed<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: TypedOperator> Operator for Typed<T> {
+    fn spec(&self) -> &OpSpec {
+        &self.spec
+    }
+
+    fn bind(&self, params: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>> {
+        let decoded: T::Params = params::decode(params)?;
+        let issues = T::check(&decoded);
+        if !issues.is_empty() {
+            return Err(issues);
+        }
+        Ok(Box::new(BoundTyped::<T> { params: decoded }))
+    }
+}
+
+struct BoundTyped<T: TypedOperator> {
+    params: T::Params,
+}
+
+impl<T: TypedOperator> BoundOperator for BoundTyped<T> {
+    fn params(&self) -> serde_json::Value {
+        serde_json::to_value(&self.params).unwrap_or(serde_json::Value::Null)
+    }
+
+    fn run(&self, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        T::run(&self.params, inputs, ctx)
+    }
+}

@@ -1,0 +1,275 @@
+//! The scheduler: runs every node as soon as its inputs are ready, independent nodes in
+//! parallel on a rayon pool of `threads` workers.
+//!
+//! Invariants: a node starts only after all its producers succeeded; a failing node sets
+//! the cancel flag, so nodes not yet started are cancelled and running ones stop at their
+//! next `check_cancelled`; results never depend on the thread count, because operators
+//! get seeds from ids, not from scheduling order.
+
+use std::collections::BTreeMap;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::context::{NodeContext, ProgressHub};
+use crate::operator::{Inputs, OpError};
+use crate::seed;
+use crate::store::ValueStore;
+use crate::validate::Plan;
+
+/// How to run a plan.
+#[derive(Clone)]
+pub struct RunOptions {
+    /// Worker threads (at least 1).
+    pub threads: usize,
+    /// Where node artifact folders go (`<dir>/nodes/<id>`).
+    pub run_dir: PathBuf,
+    /// Progress bars.
+    pub progress: ProgressHub,
+}
+
+/// Final state of a node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NodeStatus {
+    /// Ran and produced all its outputs.
+    Succeeded,
+    /// Returned an error or panicked.
+    Failed,
+    /// Did not run (or stopped) because another node failed.
+    Cancelled,
+}
+
+/// What happened to one node.
+#[derive(Clone, Debug, Serialize)]
+pub struct NodeReport {
+    /// Node id.
+    pub id: String,
+    /// Operator name.
+    pub op: String,
+    /// Operator version.
+    pub op_version: u32,
+    /// Where the operator came from.
+    pub provider: String,
+    /// Final state.
+    pub status: NodeStatus,
+    /// The node's seed.
+    pub seed: u64,
+    /// Start, in ms since the run started.
+    pub started_ms: Option<f64>,
+    /// End, in ms since the run started.
+    pub finished_ms: Option<f64>,
+    /// Wall time in ms.
+    pub wall_ms: Option<f64>,
+    /// Params with defaults filled in.
+    pub params: serde_json::Value,
+    /// Summary per produced output.
+    pub outputs: BTreeMap<String, String>,
+    /// The error, for failed nodes.
+    pub error: Option<String>,
+    /// The hint that came with the error.
+    pub help: Option<String>,
+}
+
+/// What happened to a whole run.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunReport {
+    /// Per node, in graph order.
+    pub nodes: Vec<NodeReport>,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Total wall time in ms.
+    pub wall_ms: f64,
+}
+
+impl RunReport {
+    /// True when every node succeeded.
+    pub fn succeeded(&self) -> bool {
+        self.nodes.iter().all(|n| n.status == NodeStatus::Succeeded)
+    }
+
+    /// The nodes that failed (not those cancelled because of them).
+    pub fn failures(&self) -> impl Iterator<Item = &NodeReport> {
+        self.nodes.iter().filter(|n| n.status == NodeStatus::Failed)
+    }
+}
+
+/// Why a run could not start at all.
+#[derive(Debug, thiserror::Error)]
+pub enum SchedulerError {
+    /// The thread pool could not be built.
+    #[error("cannot start {threads} worker threads: {source}")]
+    Pool {
+        /// Requested thread count.
+        threads: usize,
+        /// The underlying error.
+        source: rayon::ThreadPoolBuildError,
+    },
+}
+
+struct State<'p> {
+    plan: &'p Plan,
+    opts: &'p RunOptions,
+    store: ValueStore,
+    pending: Vec<AtomicUsize>,
+    cancel: AtomicBool,
+    reports: Vec<Mutex<NodeReport>>,
+    consumers: Vec<Vec<usize>>,
+    start: Instant,
+}
+
+/// Runs `plan` to completion (or to its first failure) and reports on every node.
+pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerError> {
+    let threads = opts.threads.max(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("descry-worker-{i}"))
+        .build()
+        .map_err(|source| SchedulerError::Pool { threads, source })?;
+    let n = plan.nodes.len();
+    let mut consumers = vec![Vec::new(); n];
+    for (i, node) in plan.nodes.iter().enumerate() {
+        for w in &node.wires {
+            consumers[w.from].push(i);
+        }
+    }
+    let state = State {
+        plan,
+        opts,
+        store: ValueStore::new(),
+        pending: plan.nodes.iter().map(|p| AtomicUsize::new(p.wires.len())).collect(),
+        cancel: AtomicBool::new(false),
+        reports: plan
+            .nodes
+            .iter()
+            .map(|p| {
+                let spec = p.op.spec();
+                Mutex::new(NodeReport {
+                    id: p.id.clone(),
+                    op: spec.name.clone(),
+                    op_version: spec.version,
+                    provider: spec.provider.clone(),
+                    status: NodeStatus::Cancelled,
+                    seed: seed::node_seed(plan.spec.seed, &p.id),
+                    started_ms: None,
+                    finished_ms: None,
+                    wall_ms: None,
+                    params: p.bound.params(),
+                    outputs: BTreeMap::new(),
+                    error: None,
+                    help: None,
+                })
+            })
+            .collect(),
+        consumers,
+        start: Instant::now(),
+    };
+    let state = &state;
+    pool.scope(|s| {
+        for i in 0..n {
+            if plan.nodes[i].wires.is_empty() {
+                s.spawn(move |s| run_node(s, state, i));
+            }
+        }
+    });
+    let nodes = state.reports.iter().map(|m| m.lock().map(|r| r.clone()).unwrap_or_else(|e| e.into_inner().clone())).collect();
+    Ok(RunReport { nodes, threads, wall_ms: state.start.elapsed().as_secs_f64() * 1e3 })
+}
+
+fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
+    let node = &state.plan.nodes[i];
+    let spec = node.op.spec();
+    if state.cancel.load(Ordering::SeqCst) {
+        return;
+    }
+    let span = tracing::info_span!("node", id = %node.id, op = %spec.name);
+    let _guard = span.enter();
+    let started = state.start.elapsed().as_secs_f64() * 1e3;
+    let seed = seed::node_seed(state.plan.spec.seed, &node.id);
+    let mut slots = vec![None; spec.inputs.len()];
+    for w in &node.wires {
+        slots[w.port] = state.store.get((w.from, w.from_port));
+    }
+    let inputs = Inputs::new(&spec.inputs, slots);
+    let ctx = NodeContext::new(
+        &node.id,
+        seed,
+        &state.plan.spec.dir,
+        state.opts.run_dir.join("nodes").join(&node.id),
+        &state.cancel,
+        &state.opts.progress,
+    );
+    tracing::debug!("started");
+    let result = catch_unwind(AssertUnwindSafe(|| node.bound.run(&inputs, &ctx)))
+        .unwrap_or_else(|panic| Err(OpError::failed(format!("operator panicked: {}", panic_message(&panic)))));
+    drop(inputs);
+    let finished = state.start.elapsed().as_secs_f64() * 1e3;
+    let result = result.and_then(|mut outputs| {
+        let mut produced = Vec::new();
+        for (p, port) in spec.outputs.iter().enumerate() {
+            let value = outputs
+                .take(&port.name)
+                .ok_or_else(|| OpError::failed(format!("operator bug: `{}` did not produce output `{}`", spec.name, port.name)))?;
+            if value.value_type() != port.ty {
+                return Err(OpError::failed(format!(
+                    "operator bug: `{}` produced {} on output `{}`, declared {}",
+                    spec.name,
+                    value.value_type(),
+                    port.name,
+                    port.ty
+                )));
+            }
+            produced.push((p, value));
+        }
+        Ok(produced)
+    });
+    for w in &node.wires {
+        state.store.release((w.from, w.from_port));
+    }
+    let mut report = state.reports[i].lock().unwrap_or_else(|e| e.into_inner());
+    report.started_ms = Some(started);
+    report.finished_ms = Some(finished);
+    report.wall_ms = Some(finished - started);
+    match result {
+        Ok(produced) => {
+            for (p, value) in produced {
+                let name = &spec.outputs[p].name;
+                report.outputs.insert(name.clone(), value.summary());
+                tracing::debug!(output = %name, summary = %value.summary());
+                state.store.put((i, p), value, state.plan.consumers_of(i, p));
+            }
+            report.status = NodeStatus::Succeeded;
+            tracing::info!(wall_ms = format_args!("{:.1}", finished - started), "done");
+            drop(report);
+            for &c in &state.consumers[i] {
+                if state.pending[c].fetch_sub(1, Ordering::SeqCst) == 1 {
+                    s.spawn(move |s| run_node(s, state, c));
+                }
+            }
+        }
+        Err(OpError::Cancelled) => {
+            report.status = NodeStatus::Cancelled;
+        }
+        Err(e) => {
+            state.cancel.store(true, Ordering::SeqCst);
+            tracing::error!(error = %e, "failed");
+            report.status = NodeStatus::Failed;
+            report.help = e.help().map(str::to_string);
+            report.error = Some(e.to_string());
+        }
+    }
+}
+
+fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = panic.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = panic.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic payload".into()
+    }
+}

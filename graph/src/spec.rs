@@ -1,0 +1,364 @@
+//! The graph-file schema (format version 1), read from the located YAML tree.
+//!
+//! Reading is strict: unknown keys are errors with a did-you-mean, and every problem is
+//! collected rather than stopping at the first. Operator-level checks (known ops, ports,
+//! params) happen later in [`crate::validate`].
+
+use std::path::{Path, PathBuf};
+
+use crate::diag::{Diagnostic, Diagnostics, Loc, Origin, Sources};
+use crate::resolve;
+use crate::suggest;
+use crate::yaml::{self, Yaml, YamlKey, YamlNode};
+
+/// The graph-file format version this build reads.
+pub const FORMAT_VERSION: i64 = 1;
+
+const GRAPH_KEYS: &[&str] = &["version", "name", "description", "seed", "vars", "nodes"];
+const NODE_KEYS: &[&str] = &["op", "in", "params", "doc"];
+
+/// A graph file after overrides and variables were resolved and its shape was checked.
+#[derive(Clone, Debug)]
+pub struct GraphSpec {
+    /// Graph name (defaults to the file stem).
+    pub name: String,
+    /// Optional free-text description.
+    pub description: Option<String>,
+    /// Graph seed; every node derives its own seed from it and its id.
+    pub seed: u64,
+    /// Nodes in file order.
+    pub nodes: Vec<NodeSpec>,
+    /// Folder of the graph file: relative paths in params are resolved against it.
+    pub dir: PathBuf,
+    /// The resolved document (written to run directories).
+    pub resolved: YamlNode,
+}
+
+/// One node: an operator instance with its wiring and params.
+#[derive(Clone, Debug)]
+pub struct NodeSpec {
+    /// Unique id within the graph.
+    pub id: String,
+    /// Location of the id key.
+    pub id_loc: Loc,
+    /// Operator name, `family.name`.
+    pub op: String,
+    /// Location of the `op` value.
+    pub op_loc: Loc,
+    /// Wired inputs, in file order.
+    pub inputs: Vec<InputSpec>,
+    /// The `params` mapping, if given.
+    pub params: Option<YamlNode>,
+    /// Free-text note about the node.
+    pub doc: Option<String>,
+}
+
+/// One wired input `port: node.output`.
+#[derive(Clone, Debug)]
+pub struct InputSpec {
+    /// Input port of this node.
+    pub port: String,
+    /// Location of the port key.
+    pub port_loc: Loc,
+    /// Upstream node id.
+    pub from_node: String,
+    /// Output port of the upstream node.
+    pub from_port: String,
+    /// Location of the `node.output` value.
+    pub loc: Loc,
+}
+
+/// A graph file read from disk, with everything needed to report on it.
+#[derive(Clone, Debug)]
+pub struct LoadedGraph {
+    /// The texts diagnostics refer to.
+    pub sources: Sources,
+    /// The graph, when its shape was valid.
+    pub spec: Option<GraphSpec>,
+    /// Problems found so far.
+    pub diagnostics: Diagnostics,
+}
+
+/// Reads, resolves and shape-checks a graph file. I/O errors become diagnostics too.
+pub fn load(path: &Path, overrides: &[String]) -> LoadedGraph {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) => {
+            let mut diagnostics = Diagnostics::default();
+            diagnostics.push(
+                Diagnostic::error(None, format!("cannot read graph file: {e}"))
+                    .with_help("check the path; graph files are YAML, e.g. `graphs/quickstart.yaml`"),
+            );
+            return LoadedGraph { sources: Sources::new(path, "", overrides.to_vec()), spec: None, diagnostics };
+        }
+    };
+    load_str(path, &text, overrides)
+}
+
+/// Like [`load`], for graph text already in memory (`path` is used for messages and `dir`).
+pub fn load_str(path: &Path, text: &str, overrides: &[String]) -> LoadedGraph {
+    let sources = Sources::new(path, text, overrides.to_vec());
+    let mut diagnostics = Diagnostics::default();
+    let spec = parse_spec(path, text, overrides, &mut diagnostics);
+    LoadedGraph { sources, spec, diagnostics }
+}
+
+fn parse_spec(path: &Path, text: &str, overrides: &[String], diags: &mut Diagnostics) -> Option<GraphSpec> {
+    let mut doc = match yaml::parse(text, Origin::File) {
+        Ok(d) => d,
+        Err(d) => {
+            diags.push(d);
+            return None;
+        }
+    };
+    if matches!(doc.value, Yaml::Null) {
+        diags.push(Diagnostic::error(Loc::file(1, 1), "the graph file is empty").with_help(
+            "a graph needs at least `version: 1` and `nodes:`; see docs/graph-format.md",
+        ));
+        return None;
+    }
+    if !matches!(doc.value, Yaml::Map(_)) {
+        diags.push(Diagnostic::error(doc.loc, format!("a graph file must be a mapping, found {}", doc.value.kind())));
+        return None;
+    }
+    apply_and_resolve(&mut doc, overrides, diags);
+    let map = doc.as_map().expect("checked above");
+    check_keys(map.iter().map(|(k, _)| k), GRAPH_KEYS, "graph keys", "top-level key", diags);
+
+    match doc.get("version") {
+        None => diags.push(
+            Diagnostic::error(Loc::file(1, 1), "missing `version`")
+                .with_help(format!("add `version: {FORMAT_VERSION}` at the top of the file")),
+        ),
+        Some(v) => match v.value {
+            Yaml::Int(FORMAT_VERSION) => {}
+            _ => diags.push(
+                Diagnostic::error(v.loc, format!("unsupported graph format version {}", scalar_text(v)))
+                    .with_help(format!("this descry reads format version {FORMAT_VERSION}")),
+            ),
+        },
+    }
+    let name = match doc.get("name") {
+        Some(n) => string_value(n, "name", diags).unwrap_or_default(),
+        None => path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "graph".into()),
+    };
+    let description = doc.get("description").and_then(|d| string_value(d, "description", diags));
+    let seed = match doc.get("seed") {
+        None => 0,
+        Some(s) => match s.value {
+            Yaml::Int(i) if i >= 0 => i as u64,
+            _ => {
+                diags.push(Diagnostic::error(s.loc, format!("`seed` must be a non-negative integer, found {}", s.value.kind())));
+                0
+            }
+        },
+    };
+    let nodes = match doc.get("nodes") {
+        None => {
+            diags.push(Diagnostic::error(Loc::file(1, 1), "missing `nodes`").with_help("add a `nodes:` mapping of node ids to `{op: …}`"));
+            Vec::new()
+        }
+        Some(n) => parse_nodes(n, diags),
+    };
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let dir = if dir.as_os_str().is_empty() { PathBuf::from(".") } else { dir };
+    Some(GraphSpec { name, description, seed, nodes, dir, resolved: doc })
+}
+
+fn apply_and_resolve(doc: &mut YamlNode, overrides: &[String], diags: &mut Diagnostics) {
+    resolve::apply_overrides(doc, overrides, diags);
+    resolve::resolve_vars(doc, diags);
+}
+
+fn parse_nodes(nodes: &YamlNode, diags: &mut Diagnostics) -> Vec<NodeSpec> {
+    let Some(entries) = nodes.as_map() else {
+        diags.push(
+            Diagnostic::error(nodes.loc, format!("`nodes` must be a mapping of node ids to nodes, found {}", nodes.value.kind()))
+                .with_help("write `nodes:` followed by indented `id: {op: family.name, …}` entries"),
+        );
+        return Vec::new();
+    };
+    let keys: Vec<&YamlKey> = entries.iter().map(|(k, _)| k).collect();
+    for (name, loc, first) in resolve::duplicates(&keys) {
+        diags.push(
+            Diagnostic::error(loc, format!("duplicate node id `{name}` (first defined at line {})", first.line))
+                .with_help("node ids must be unique; rename one of them"),
+        );
+    }
+    let mut out = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    for (key, body) in entries {
+        if !seen.insert(key.name.as_str()) {
+            continue;
+        }
+        if !valid_id(&key.name) {
+            diags.push(
+                Diagnostic::error(key.loc, format!("`{}` is not a valid node id", key.name))
+                    .with_help("use letters, digits, `_` and `-`, starting with a letter or `_` (no dots)"),
+            );
+        }
+        if let Some(node) = parse_node(key, body, diags) {
+            out.push(node);
+        }
+    }
+    out
+}
+
+fn valid_id(id: &str) -> bool {
+    let mut chars = id.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option<NodeSpec> {
+    let Some(map) = body.as_map() else {
+        diags.push(
+            Diagnostic::error(body.loc, format!("node `{}` must be a mapping, found {}", key.name, body.value.kind()))
+                .with_help("write the node as `{op: family.name, in: {…}, params: {…}}`"),
+        );
+        return None;
+    };
+    check_keys(map.iter().map(|(k, _)| k), NODE_KEYS, "node keys", "node key", diags);
+    let (op, op_loc) = match body.get("op") {
+        Some(op) => match op.as_str() {
+            Some(s) if !s.is_empty() => (s.to_string(), op.loc),
+            _ => {
+                diags.push(Diagnostic::error(op.loc, format!("`op` must be an operator name, found {}", op.value.kind())));
+                return None;
+            }
+        },
+        None => {
+            diags.push(
+                Diagnostic::error(key.loc, format!("node `{}` has no `op`", key.name))
+                    .with_help("name its operator, e.g. `op: source.images`; `descry ops list` shows them all"),
+            );
+            return None;
+        }
+    };
+    let mut inputs = Vec::new();
+    if let Some(wiring) = body.get("in") {
+        match wiring.as_map() {
+            Some(entries) => {
+                let keys: Vec<&YamlKey> = entries.iter().map(|(k, _)| k).collect();
+                for (name, loc, first) in resolve::duplicates(&keys) {
+                    diags.push(Diagnostic::error(loc, format!("input `{name}` is wired twice (first at line {})", first.line)));
+                }
+                for (port, source) in entries {
+                    if let Some(input) = parse_input(port, source, diags) {
+                        inputs.push(input);
+                    }
+                }
+            }
+            None if matches!(wiring.value, Yaml::Null) => {}
+            None => diags.push(
+                Diagnostic::error(wiring.loc, format!("`in` must be a mapping of `port: node.output`, found {}", wiring.value.kind())),
+            ),
+        }
+    }
+    let params = match body.get("params") {
+        None => None,
+        Some(p) if matches!(p.value, Yaml::Null) => None,
+        Some(p) if matches!(p.value, Yaml::Map(_)) => Some(p.clone()),
+        Some(p) => {
+            diags.push(Diagnostic::error(p.loc, format!("`params` must be a mapping, found {}", p.value.kind())));
+            None
+        }
+    };
+    let doc = body.get("doc").and_then(|d| string_value(d, "doc", diags));
+    Some(NodeSpec { id: key.name.clone(), id_loc: key.loc, op, op_loc, inputs, params, doc })
+}
+
+fn parse_input(port: &YamlKey, source: &YamlNode, diags: &mut Diagnostics) -> Option<InputSpec> {
+    let wiring_help = "wire an input as `port: node.output`, e.g. `frames: video.frames`";
+    let Some(text) = source.as_str() else {
+        diags.push(
+            Diagnostic::error(source.loc, format!("input `{}` must be `node.output`, found {}", port.name, source.value.kind()))
+                .with_help(wiring_help),
+        );
+        return None;
+    };
+    match text.split_once('.') {
+        Some((node, output)) if !node.is_empty() && !output.is_empty() && !output.contains('.') => Some(InputSpec {
+            port: port.name.clone(),
+            port_loc: port.loc,
+            from_node: node.to_string(),
+            from_port: output.to_string(),
+            loc: source.loc,
+        }),
+        _ => {
+            diags.push(
+                Diagnostic::error(source.loc, format!("`{text}` is not of the form `node.output`")).with_help(wiring_help),
+            );
+            None
+        }
+    }
+}
+
+fn check_keys<'a>(keys: impl Iterator<Item = &'a YamlKey>, allowed: &[&str], what: &str, one: &str, diags: &mut Diagnostics) {
+    let keys: Vec<&YamlKey> = keys.collect();
+    for k in &keys {
+        if !allowed.contains(&k.name.as_str()) {
+            diags.push(
+                Diagnostic::error(k.loc, format!("unknown {one} `{}`", k.name))
+                    .with_optional_help(suggest::help(&k.name, allowed.iter().copied(), what)),
+            );
+        }
+    }
+    for (name, loc, first) in resolve::duplicates(&keys) {
+        if allowed.contains(&name.as_str()) {
+            diags.push(Diagnostic::error(loc, format!("duplicate key `{name}` (first at line {})", first.line)));
+        }
+    }
+}
+
+fn string_value(node: &YamlNode, key: &str, diags: &mut Diagnostics) -> Option<String> {
+    match &node.value {
+        Yaml::Str(s) => Some(s.clone()),
+        Yaml::Int(_) | Yaml::Float(_) | Yaml::Bool(_) => Some(scalar_text(node)),
+        other => {
+            diags.push(Diagnostic::error(node.loc, format!("`{key}` must be a string, found {}", other.kind())));
+            None
+        }
+    }
+}
+
+fn scalar_text(node: &YamlNode) -> String {
+    match &node.value {
+        Yaml::Str(s) => format!("`{s}`"),
+        Yaml::Int(i) => i.to_string(),
+        Yaml::Float(f) => f.to_string(),
+        Yaml::Bool(b) => b.to_string(),
+        other => other.kind().to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load_text(text: &str) -> LoadedGraph {
+        load_str(Path::new("g.yaml"), text, &[])
+    }
+
+    #[test]
+    fn reads_nodes_and_wiring() {
+        let g = load_text("version: 1\nseed: 3\nnodes:\n  a: {op: source.images, params: {dir: x}}\n  b: {op: frames.resize, in: {frames: a.frames}}\n");
+        assert!(!g.diagnostics.has_errors(), "{}", g.diagnostics);
+        let spec = g.spec.unwrap();
+        assert_eq!(spec.name, "g");
+        assert_eq!(spec.seed, 3);
+        assert_eq!(spec.nodes[1].inputs[0].from_node, "a");
+        assert_eq!(spec.nodes[1].inputs[0].loc, Loc::file(5, 39));
+    }
+
+    #[test]
+    fn collects_all_shape_errors() {
+        let g = load_text("version: 2\nnodez: {}\nnodes:\n  a: {op: x, parms: {}}\n  b: {op: w, in: {f: nodot}}\n  a: {op: z}\n");
+        let text = g.diagnostics.to_string();
+        assert!(text.contains("1:10: unsupported graph format version 2"), "{text}");
+        assert!(text.contains("2:1: unknown top-level key `nodez`"), "{text}");
+        assert!(text.contains("4:14: unknown node key `parms`"), "{text}");
+        assert!(text.contains("5:22: `nodot` is not of the form `node.output`"), "{text}");
+        assert!(text.contains("6:3: duplicate node id `a`"), "{text}");
+    }
+}

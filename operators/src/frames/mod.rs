@@ -1,0 +1,4 @@
+//! Frame-sequence transforms: operators from frames to frames.
+
+pub mod resize;
+pub mod select;

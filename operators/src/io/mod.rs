@@ -1,0 +1,3 @@
+//! Writers: operators that put results on disk.
+
+pub mod write_images;

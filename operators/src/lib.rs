@@ -1,0 +1,102 @@
+//! descry-operators: the built-in operators and the data types they exchange.
+//!
+//! Operators are grouped by family, one module each (`source`, `frames`, `io`); helpers
+//! shared inside a family live in that family's module, never copied between operators.
+//! Value types of the vision domain (frame sequences …) are defined in [`types`].
+//! Nothing here knows about the command line.
+
+pub mod frames;
+pub mod io;
+pub mod source;
+pub mod types;
+
+use descry_graph::registry::{Registry, RegistryError};
+
+/// Registers every built-in operator into `registry`.
+pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
+    registry.register_typed::<source::images::SourceImages>()?;
+    registry.register_typed::<frames::resize::FramesResize>()?;
+    registry.register_typed::<frames::select::FramesSelect>()?;
+    registry.register_typed::<io::write_images::WriteImages>()?;
+    Ok(())
+}
+
+/// A registry holding exactly the built-in operators.
+pub fn builtin_registry() -> Registry {
+    let mut registry = Registry::new();
+    register_builtins(&mut registry).expect("built-in operator names are unique and well-formed");
+    registry
+}
+
+#[cfg(test)]
+mod tests {
+    use descry_graph::params::OpParams;
+
+    #[test]
+    fn every_builtin_is_documented() {
+        let registry = super::builtin_registry();
+        assert!(registry.len() >= 4);
+        for op in registry.iter() {
+            let spec = op.spec();
+            assert!(!spec.doc.trim().is_empty(), "{} has no doc", spec.name);
+            for port in spec.inputs.iter().chain(&spec.outputs) {
+                assert!(!port.doc.trim().is_empty(), "{}.{} has no doc", spec.name, port.name);
+            }
+            for p in &spec.params {
+                assert!(!p.doc.trim().is_empty(), "{} param {} has no doc", spec.name, p.name);
+            }
+        }
+        assert!(<() as OpParams>::docs().is_empty());
+    }
+}
+
+/// Helpers for the operators' unit tests.
+#[cfg(test)]
+pub(crate) mod testing {
+    use std::path::PathBuf;
+    use std::sync::atomic::AtomicBool;
+    use std::sync::Arc;
+
+    use descry_graph::operator::{Inputs, Typed, TypedOperator};
+    use descry_graph::{NodeContext, OpError, Operator, ProgressHub, Value};
+
+    use crate::types::{Frame, FrameSeq};
+
+    /// `n` frames of a moving colour pattern.
+    pub fn synthetic_frames(n: usize, w: u32, h: u32, fps: Option<f64>) -> FrameSeq {
+        let frames = (0..n)
+            .map(|t| {
+                let image = image::RgbImage::from_fn(w, h, |x, y| {
+                    image::Rgb([(x * 7 + t as u32 * 11) as u8, (y * 13) as u8, ((x + y) * 5) as u8])
+                });
+                Frame { index: t, image: Arc::new(image) }
+            })
+            .collect();
+        FrameSeq { frames, fps }
+    }
+
+    /// A temporary folder with `n` PNG frames named `000000.png` …
+    pub fn frames_folder(n: usize, w: u32, h: u32) -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        for f in synthetic_frames(n, w, h, None).frames {
+            f.image.save(dir.path().join(format!("{:06}.png", f.index))).unwrap();
+        }
+        dir
+    }
+
+    /// Binds `params` and runs operator `T` on `inputs`; returns its first output.
+    pub fn run_op<T: TypedOperator>(params: &T::Params, inputs: Vec<Option<Value>>) -> Result<Value, OpError> {
+        let op = Typed::<T>::new();
+        let bound = op.bind(&serde_json::to_value(params).unwrap()).map_err(|issues| OpError::failed(format!("{issues:?}")))?;
+        let spec = op.spec();
+        let inputs = Inputs::new(&spec.inputs, inputs);
+        let cancel = AtomicBool::new(false);
+        let hub = ProgressHub::hidden();
+        let artifacts = tempfile::tempdir().unwrap();
+        let dir = PathBuf::from(".");
+        let ctx = NodeContext::new("test", 1, &dir, artifacts.path().join("node"), &cancel, &hub);
+        let mut outputs = bound.run(&inputs, &ctx)?;
+        let first = spec.outputs[0].name.clone();
+        Ok(outputs.take(&first).expect("operator produced its first output"))
+    }
+}

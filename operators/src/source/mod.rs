@@ -1,0 +1,3 @@
+//! Sources: operators that bring frames into a graph.
+
+pub mod images;

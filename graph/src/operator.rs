@@ -20,7 +20,8 @@ pub struct PortSpec {
     pub ty: ValueType,
     /// What the port carries.
     pub doc: String,
-    /// Inputs only: must the graph wire it?
+    /// Inputs: must the graph wire it? Outputs: is leaving it unused worth a warning?
+    /// (`false` for outputs that only record a side effect, such as written files.)
     pub required: bool,
 }
 
@@ -30,7 +31,7 @@ impl PortSpec {
         PortSpec { name: name.into(), ty, doc: doc.into(), required: true }
     }
 
-    /// An input the graph may leave unwired.
+    /// An input the graph may leave unwired, or an output it may leave unused.
     pub fn optional(name: &str, ty: ValueType, doc: &str) -> Self {
         PortSpec { required: false, ..PortSpec::new(name, ty, doc) }
     }

@@ -47,6 +47,9 @@ pub struct NodeSpec {
     pub op_loc: Loc,
     /// Wired inputs, in file order.
     pub inputs: Vec<InputSpec>,
+    /// Every port named under `in`, well-formed or not (so a malformed wire is not also
+    /// reported as a missing input).
+    pub wired_ports: Vec<String>,
     /// The `params` mapping, if given.
     pub params: Option<YamlNode>,
     /// Free-text note about the node.
@@ -236,6 +239,7 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
         }
     };
     let mut inputs = Vec::new();
+    let mut wired_ports = Vec::new();
     if let Some(wiring) = body.get("in") {
         match wiring.as_map() {
             Some(entries) => {
@@ -244,6 +248,7 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
                     diags.push(Diagnostic::error(loc, format!("input `{name}` is wired twice (first at line {})", first.line)));
                 }
                 for (port, source) in entries {
+                    wired_ports.push(port.name.clone());
                     if let Some(input) = parse_input(port, source, diags) {
                         inputs.push(input);
                     }
@@ -265,7 +270,7 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
         }
     };
     let doc = body.get("doc").and_then(|d| string_value(d, "doc", diags));
-    Some(NodeSpec { id: key.name.clone(), id_loc: key.loc, op, op_loc, inputs, params, doc })
+    Some(NodeSpec { id: key.name.clone(), id_loc: key.loc, op, op_loc, inputs, wired_ports, params, doc })
 }
 
 fn parse_input(port: &YamlKey, source: &YamlNode, diags: &mut Diagnostics) -> Option<InputSpec> {

@@ -63,7 +63,7 @@ impl Plan {
 pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -> Option<Plan> {
     let before = diags.error_count();
     let index: HashMap<&str, usize> = spec.nodes.iter().enumerate().map(|(i, n)| (n.id.as_str(), i)).collect();
-    if spec.nodes.is_empty() {
+    if spec.nodes.is_empty() && spec.resolved.get("nodes").is_some() {
         diags.push(Diagnostic::error(Loc::file(1, 1), "the graph has no nodes").with_help("add nodes under `nodes:`"));
     }
 
@@ -138,8 +138,10 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
             }
             wires[i].push(Wire { port, from, from_port });
         }
+        // A misspelt port is most likely the missing one: report only the misspelling.
+        let misspelt = node.wired_ports.iter().any(|w| ospec.input(w).is_none());
         for port in &ospec.inputs {
-            if port.required && !node.inputs.iter().any(|inp| inp.port == port.name) {
+            if port.required && !misspelt && !node.wired_ports.contains(&port.name) {
                 diags.push(
                     Diagnostic::error(node.id_loc, format!("node `{}` ({}) needs input `{}` ({})", node.id, ospec.name, port.name, port.ty))
                         .with_help(format!("wire it under `in:`, e.g. `in: {{{}: other_node.output}}`", port.name)),
@@ -177,7 +179,7 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
             .outputs
             .iter()
             .enumerate()
-            .filter(|(p, _)| !wires.iter().flatten().any(|w| w.from == i && w.from_port == *p))
+            .filter(|(p, port)| port.required && !wires.iter().flatten().any(|w| w.from == i && w.from_port == *p))
             .map(|(_, port)| format!("`{}`", port.name))
             .collect();
         if !unused.is_empty() {
@@ -192,23 +194,24 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
     if diags.error_count() > before {
         return None;
     }
+    // Nodes whose params were skipped (an unresolved `${…}` reported earlier) have no
+    // binding: then there is no plan, whatever the error count says.
     let nodes = spec
         .nodes
         .iter()
         .zip(ops)
         .zip(bound)
         .zip(wires)
-        .map(|(((node, op), bound), wires)| PlannedNode {
-            id: node.id.clone(),
-            op: op.expect("no errors: every op resolved"),
-            bound: bound.expect("no errors: every node bound"),
-            wires,
-        })
-        .collect();
+        .map(|(((node, op), bound), wires)| Some(PlannedNode { id: node.id.clone(), op: op?, bound: bound?, wires }))
+        .collect::<Option<Vec<_>>>()?;
     Some(Plan { spec, nodes, dag })
 }
 
 fn bind_params(node: &NodeSpec, op: &dyn Operator, diags: &mut Diagnostics) -> Option<Box<dyn BoundOperator>> {
+    if node.params.as_ref().is_some_and(has_unresolved_reference) {
+        // The failed `${…}` was already reported; its raw text would only add a type error.
+        return None;
+    }
     let json = node.params.as_ref().map(YamlNode::to_json).unwrap_or_else(|| serde_json::json!({}));
     match op.bind(&json) {
         Ok(b) => Some(b),
@@ -218,6 +221,15 @@ fn bind_params(node: &NodeSpec, op: &dyn Operator, diags: &mut Diagnostics) -> O
             }
             None
         }
+    }
+}
+
+fn has_unresolved_reference(node: &YamlNode) -> bool {
+    match &node.value {
+        Yaml::Str(s) => s.contains("${"),
+        Yaml::Seq(items) => items.iter().any(has_unresolved_reference),
+        Yaml::Map(entries) => entries.iter().any(|(_, v)| has_unresolved_reference(v)),
+        _ => false,
     }
 }
 

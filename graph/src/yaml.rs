@@ -155,11 +155,16 @@ fn strip_location_prefix(msg: &str) -> String {
         if let Some(idx) = rest.find(": ") {
             let head = &rest[..idx];
             if head.contains("column") {
-                return rest[idx + 2..].trim().to_string();
+                return strip_location_prefix(rest[idx + 2..].trim());
             }
         }
     }
-    msg.lines().next().unwrap_or(msg).to_string()
+    let first = msg.lines().next().unwrap_or(msg);
+    // Some parser messages repeat the position at the end ("… at line 5, column 3").
+    match first.rfind(" at line ") {
+        Some(idx) if first[idx..].contains("column") => first[..idx].to_string(),
+        _ => first.to_string(),
+    }
 }
 
 fn loc_of(l: &serde_saphyr::Location, origin: Origin) -> Loc {

@@ -48,7 +48,7 @@ impl TypedOperator for WriteImages {
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("files", FileList::TYPE, "paths of the written files, in frame order")]
+        vec![PortSpec::optional("files", FileList::TYPE, "paths of the written files, in frame order")]
     }
 
     fn run(p: &WriteImagesParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {

@@ -1,0 +1,98 @@
+//! `descry run`: validate, create the run directory, execute, record `run.json`.
+
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use anyhow::Context;
+use descry_graph::rundir::RunDir;
+use descry_graph::scheduler::NodeStatus;
+use descry_graph::{ProgressHub, Registry, RunOptions, RunReport};
+use serde_json::json;
+
+use crate::cli::RunArgs;
+use crate::{logging, EXIT_FAILED};
+
+/// Runs a graph end to end.
+pub fn run(registry: &Registry, args: RunArgs) -> anyhow::Result<ExitCode> {
+    let plan = match super::load_plan(registry, &args.graph) {
+        Ok(p) => p,
+        Err(code) => return Ok(code),
+    };
+    let threads = match args.threads {
+        Some(0) => anyhow::bail!("--threads must be at least 1"),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+    };
+    let out = args.out.clone().unwrap_or_else(|| RunDir::default_path(Path::new("runs"), &plan.spec.name));
+    let run_dir = RunDir::create(&out, args.overwrite)
+        .with_context(|| "cannot prepare the run directory (pass --overwrite to replace it, or another --out)")?;
+    let progress = ProgressHub::new(!args.no_progress);
+    logging::init(&args.log, progress.multi(), Some(&run_dir.root().join("log.txt")))?;
+
+    run_dir.write("graph.yaml", plan.spec.resolved.to_yaml_string().as_bytes())?;
+    let started_unix = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let header = json!({
+        "format": 1,
+        "descry_version": env!("CARGO_PKG_VERSION"),
+        "graph": plan.spec.name,
+        "graph_file": args.graph.file.canonicalize().unwrap_or(args.graph.file.clone()),
+        "overrides": args.graph.set,
+        "seed": plan.spec.seed,
+        "threads": threads,
+        "started_unix": started_unix,
+    });
+    write_record(&run_dir, &header, "running", None)?;
+    tracing::info!(graph = %plan.spec.name, nodes = plan.nodes.len(), threads, dir = %run_dir.root().display(), "run started");
+
+    let opts = RunOptions { threads, run_dir: run_dir.root().to_path_buf(), progress };
+    let report = descry_graph::execute(&plan, &opts)?;
+    let status = if report.succeeded() { "succeeded" } else { "failed" };
+    write_record(&run_dir, &header, status, Some(&report))?;
+    print_summary(&report);
+    println!("run directory: {}", run_dir.root().display());
+    for f in report.failures() {
+        eprintln!("error: node `{}` ({}) failed: {}", f.id, f.op, f.error.as_deref().unwrap_or("unknown error"));
+        if let Some(help) = &f.help {
+            eprintln!("  = help: {help}");
+        }
+    }
+    if report.succeeded() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        let cancelled = report.nodes.iter().filter(|n| n.status == NodeStatus::Cancelled).count();
+        if cancelled > 0 {
+            eprintln!("{cancelled} node(s) cancelled; outputs of finished nodes are kept in the run directory");
+        }
+        Ok(ExitCode::from(EXIT_FAILED))
+    }
+}
+
+fn write_record(dir: &RunDir, header: &serde_json::Value, status: &str, report: Option<&RunReport>) -> anyhow::Result<()> {
+    let mut record = header.clone();
+    record["status"] = json!(status);
+    if let Some(r) = report {
+        record["wall_ms"] = json!(r.wall_ms);
+        record["nodes"] = serde_json::to_value(&r.nodes)?;
+    }
+    dir.write("run.json", serde_json::to_string_pretty(&record)?.as_bytes())?;
+    Ok(())
+}
+
+fn print_summary(report: &RunReport) {
+    let w = report.nodes.iter().map(|n| n.id.len()).max().unwrap_or(4).max(4);
+    let o = report.nodes.iter().map(|n| n.op.len()).max().unwrap_or(2).max(2);
+    println!("{:w$}  {:o$}  {:9}  {:>9}  outputs", "node", "op", "status", "wall");
+    for n in &report.nodes {
+        let status = match n.status {
+            NodeStatus::Succeeded => "ok",
+            NodeStatus::Failed => "FAILED",
+            NodeStatus::Cancelled => "cancelled",
+        };
+        let wall = n.wall_ms.map(|ms| format!("{ms:.1} ms")).unwrap_or_else(|| "-".into());
+        let outputs: Vec<String> = n.outputs.iter().map(|(k, v)| format!("{k}: {v}")).collect();
+        println!("{:w$}  {:o$}  {status:9}  {wall:>9}  {}", n.id, n.op, outputs.join("; "));
+    }
+    println!("total {:.1} ms on {} thread(s)", report.wall_ms, report.threads);
+}
+

@@ -1,0 +1,62 @@
+//! Shared helpers of the end-to-end tests: the built CLI and procedural frames.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The `descry` binary built by cargo for these tests.
+pub fn descry() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_descry"))
+}
+
+/// Runs `descry` with `args` from the repository root.
+pub fn run(args: &[&str]) -> Output {
+    descry().args(args).current_dir(repo()).output().expect("descry starts")
+}
+
+/// The repository root.
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// stdout + stderr as text.
+pub fn text(out: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
+}
+
+/// `n` frames of a procedural scene: a gradient background, a red square moving
+/// diagonally and a blue disc moving sideways. Deterministic, no assets.
+pub fn moving_shapes(n: usize, w: u32, h: u32) -> Vec<image::RgbImage> {
+    (0..n)
+        .map(|t| {
+            let t = t as f32;
+            let (sx, sy) = (4.0 + 3.0 * t, 4.0 + 2.0 * t);
+            let side = w.min(h) as f32 / 4.0;
+            let (cx, cy, r) = (w as f32 * 0.75 - 2.5 * t, h as f32 * 0.6, h as f32 / 6.0);
+            image::RgbImage::from_fn(w, h, |x, y| {
+                let (xf, yf) = (x as f32, y as f32);
+                if xf >= sx && xf < sx + side && yf >= sy && yf < sy + side {
+                    image::Rgb([220, 40, 30])
+                } else if (xf - cx).powi(2) + (yf - cy).powi(2) <= r * r {
+                    image::Rgb([30, 60, 210])
+                } else {
+                    image::Rgb([(x * 255 / w) as u8, (y * 255 / h) as u8, 120])
+                }
+            })
+        })
+        .collect()
+}
+
+/// Writes frames as `000000.png` … into `dir`.
+pub fn write_frames(dir: &Path, frames: &[image::RgbImage]) {
+    std::fs::create_dir_all(dir).unwrap();
+    for (i, f) in frames.iter().enumerate() {
+        f.save(dir.join(format!("{i:06}.png"))).unwrap();
+    }
+}
+
+/// Reads a JSON file.
+pub fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}

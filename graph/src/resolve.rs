@@ -37,9 +37,10 @@ pub fn apply_overrides(doc: &mut YamlNode, overrides: &[String], diags: &mut Dia
         };
         let mut path: Vec<&str> = key.trim().split('.').collect();
         if path.iter().any(|p| p.is_empty()) {
-            diags.push(Diagnostic::error(loc, format!("`{key}` is not a valid key path")).with_help(
-                "use dot-separated names such as `flow.params.winsize`",
-            ));
+            diags.push(
+                Diagnostic::error(loc, format!("`{key}` is not a valid key path"))
+                    .with_help("use dot-separated names such as `flow.params.winsize`"),
+            );
             continue;
         }
         if !TOP_LEVEL.contains(&path[0]) {
@@ -49,10 +50,20 @@ pub fn apply_overrides(doc: &mut YamlNode, overrides: &[String], diags: &mut Dia
                 .map(|m| m.iter().map(|(k, _)| k.name.clone()).collect())
                 .unwrap_or_default();
             if !node_ids.iter().any(|n| n == path[0]) {
-                let help = suggest::help(path[0], node_ids.iter().map(String::as_str).chain(TOP_LEVEL.iter().copied()), "node ids and top-level keys");
+                let help = suggest::help(
+                    path[0],
+                    node_ids
+                        .iter()
+                        .map(String::as_str)
+                        .chain(TOP_LEVEL.iter().copied()),
+                    "node ids and top-level keys",
+                );
                 diags.push(
-                    Diagnostic::error(loc, format!("`{}` is neither a node id nor a top-level key", path[0]))
-                        .with_optional_help(help),
+                    Diagnostic::error(
+                        loc,
+                        format!("`{}` is neither a node id nor a top-level key", path[0]),
+                    )
+                    .with_optional_help(help),
                 );
                 continue;
             }
@@ -70,12 +81,21 @@ fn set_path(node: &mut YamlNode, path: &[&str], value: YamlNode, loc: Loc) -> Re
         node.value = Yaml::Map(Vec::new());
     }
     let Yaml::Map(entries) = &mut node.value else {
-        return Err(format!("cannot set `{head}`: the value that should contain it is {}, not a mapping", node.value.kind()));
+        return Err(format!(
+            "cannot set `{head}`: the value that should contain it is {}, not a mapping",
+            node.value.kind()
+        ));
     };
     let idx = match entries.iter().rposition(|(k, _)| k.name == *head) {
         Some(i) => i,
         None => {
-            entries.push((YamlKey { name: head.to_string(), loc }, YamlNode::new(Yaml::Null, loc)));
+            entries.push((
+                YamlKey {
+                    name: head.to_string(),
+                    loc,
+                },
+                YamlNode::new(Yaml::Null, loc),
+            ));
             entries.len() - 1
         }
     };
@@ -91,12 +111,20 @@ fn set_path(node: &mut YamlNode, path: &[&str], value: YamlNode, loc: Loc) -> Re
 /// Replaces every `${vars.x}` (also `${vars.x.y}` into mappings) outside the `vars`
 /// section itself; variables may refer to other variables.
 pub fn resolve_vars(doc: &mut YamlNode, diags: &mut Diagnostics) {
-    let vars = doc.get("vars").cloned().unwrap_or(YamlNode::new(Yaml::Map(Vec::new()), doc.loc));
+    let vars = doc
+        .get("vars")
+        .cloned()
+        .unwrap_or(YamlNode::new(Yaml::Map(Vec::new()), doc.loc));
     if !matches!(vars.value, Yaml::Map(_)) {
-        diags.push(Diagnostic::error(vars.loc, format!("`vars` must be a mapping, found {}", vars.value.kind())));
+        diags.push(Diagnostic::error(
+            vars.loc,
+            format!("`vars` must be a mapping, found {}", vars.value.kind()),
+        ));
         return;
     }
-    let Yaml::Map(entries) = &mut doc.value else { return };
+    let Yaml::Map(entries) = &mut doc.value else {
+        return;
+    };
     for (key, value) in entries.iter_mut() {
         if key.name != "vars" {
             substitute(value, &vars, &mut Vec::new(), diags);
@@ -104,10 +132,19 @@ pub fn resolve_vars(doc: &mut YamlNode, diags: &mut Diagnostics) {
     }
 }
 
-fn substitute(node: &mut YamlNode, vars: &YamlNode, stack: &mut Vec<String>, diags: &mut Diagnostics) {
+fn substitute(
+    node: &mut YamlNode,
+    vars: &YamlNode,
+    stack: &mut Vec<String>,
+    diags: &mut Diagnostics,
+) {
     match &mut node.value {
-        Yaml::Seq(items) => items.iter_mut().for_each(|x| substitute(x, vars, stack, diags)),
-        Yaml::Map(entries) => entries.iter_mut().for_each(|(_, v)| substitute(v, vars, stack, diags)),
+        Yaml::Seq(items) => items
+            .iter_mut()
+            .for_each(|x| substitute(x, vars, stack, diags)),
+        Yaml::Map(entries) => entries
+            .iter_mut()
+            .for_each(|(_, v)| substitute(v, vars, stack, diags)),
         Yaml::Str(s) if s.contains("${") => {
             let text = s.clone();
             if let Some(new) = expand(&text, node.loc, vars, stack, diags) {
@@ -119,11 +156,20 @@ fn substitute(node: &mut YamlNode, vars: &YamlNode, stack: &mut Vec<String>, dia
 }
 
 /// Expands the references in one string; `None` when an error was reported.
-fn expand(text: &str, loc: Loc, vars: &YamlNode, stack: &mut Vec<String>, diags: &mut Diagnostics) -> Option<YamlNode> {
+fn expand(
+    text: &str,
+    loc: Loc,
+    vars: &YamlNode,
+    stack: &mut Vec<String>,
+    diags: &mut Diagnostics,
+) -> Option<YamlNode> {
     let refs = match find_refs(text) {
         Ok(r) => r,
         Err(msg) => {
-            diags.push(Diagnostic::error(loc, msg).with_help("write a variable reference as `${vars.name}`"));
+            diags.push(
+                Diagnostic::error(loc, msg)
+                    .with_help("write a variable reference as `${vars.name}`"),
+            );
             return None;
         }
     };
@@ -143,8 +189,14 @@ fn expand(text: &str, loc: Loc, vars: &YamlNode, stack: &mut Vec<String>, diags:
             Yaml::Bool(b) => out.push_str(&b.to_string()),
             other => {
                 diags.push(
-                    Diagnostic::error(loc, format!("`${{{name}}}` is {} and cannot be part of a longer string", other.kind()))
-                        .with_help("use the reference as the whole value: `key: \"${vars.name}\"`"),
+                    Diagnostic::error(
+                        loc,
+                        format!(
+                            "`${{{name}}}` is {} and cannot be part of a longer string",
+                            other.kind()
+                        ),
+                    )
+                    .with_help("use the reference as the whole value: `key: \"${vars.name}\"`"),
                 );
                 return None;
             }
@@ -171,7 +223,13 @@ fn find_refs(text: &str) -> Result<Vec<(usize, usize, String)>, String> {
     Ok(refs)
 }
 
-fn lookup(name: &str, loc: Loc, vars: &YamlNode, stack: &mut Vec<String>, diags: &mut Diagnostics) -> Option<YamlNode> {
+fn lookup(
+    name: &str,
+    loc: Loc,
+    vars: &YamlNode,
+    stack: &mut Vec<String>,
+    diags: &mut Diagnostics,
+) -> Option<YamlNode> {
     let Some(path) = name.strip_prefix("vars.") else {
         diags.push(
             Diagnostic::error(loc, format!("unknown reference `${{{name}}}`"))
@@ -181,7 +239,13 @@ fn lookup(name: &str, loc: Loc, vars: &YamlNode, stack: &mut Vec<String>, diags:
     };
     if stack.iter().any(|s| s == path) {
         stack.push(path.to_string());
-        diags.push(Diagnostic::error(loc, format!("variables refer to each other in a cycle: {}", stack.join(" -> "))));
+        diags.push(Diagnostic::error(
+            loc,
+            format!(
+                "variables refer to each other in a cycle: {}",
+                stack.join(" -> ")
+            ),
+        ));
         stack.pop();
         return None;
     }
@@ -191,8 +255,15 @@ fn lookup(name: &str, loc: Loc, vars: &YamlNode, stack: &mut Vec<String>, diags:
         match node.get(part) {
             Some(n) => node = n,
             None => {
-                let names: Vec<&str> = node.as_map().map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect()).unwrap_or_default();
-                let scope = if seen.is_empty() { "vars".to_string() } else { format!("vars.{}", seen.join(".")) };
+                let names: Vec<&str> = node
+                    .as_map()
+                    .map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect())
+                    .unwrap_or_default();
+                let scope = if seen.is_empty() {
+                    "vars".to_string()
+                } else {
+                    format!("vars.{}", seen.join("."))
+                };
                 diags.push(
                     Diagnostic::error(loc, format!("`{scope}` has no entry `{part}`"))
                         .with_optional_help(suggest::help(part, names, "names")),
@@ -239,8 +310,17 @@ mod tests {
         let mut diags = Diagnostics::default();
         resolve_vars(&mut d, &mut diags);
         assert!(!diags.has_errors(), "{diags}");
-        let p = d.get("nodes").unwrap().get("a").unwrap().get("params").unwrap();
-        assert_eq!(p.to_json(), serde_json::json!({"size": [4, 3], "tag": "n7x"}));
+        let p = d
+            .get("nodes")
+            .unwrap()
+            .get("a")
+            .unwrap()
+            .get("params")
+            .unwrap();
+        assert_eq!(
+            p.to_json(),
+            serde_json::json!({"size": [4, 3], "tag": "n7x"})
+        );
     }
 
     #[test]
@@ -251,20 +331,38 @@ mod tests {
         let text = diags.to_string();
         assert!(text.contains("cycle: a -> b -> a"), "{text}");
         assert!(text.contains("has no entry `sise`"), "{text}");
-        assert!(diags.0.iter().any(|d| d.help.as_deref() == Some("did you mean `size`?")));
+        assert!(diags
+            .0
+            .iter()
+            .any(|d| d.help.as_deref() == Some("did you mean `size`?")));
     }
 
     #[test]
     fn overrides_set_params_ops_and_vars() {
         let mut d = doc("vars: {n: 1}\nnodes:\n  flow: {op: flow.farneback}\n");
         let mut diags = Diagnostics::default();
-        let sets = vec!["flow.op=flow.dis".into(), "flow.params.winsize=21".into(), "vars.n=[1, 2]".into()];
+        let sets = vec![
+            "flow.op=flow.dis".into(),
+            "flow.params.winsize=21".into(),
+            "vars.n=[1, 2]".into(),
+        ];
         apply_overrides(&mut d, &sets, &mut diags);
         assert!(!diags.has_errors(), "{diags}");
         let flow = d.get("nodes").unwrap().get("flow").unwrap();
         assert_eq!(flow.get("op").unwrap().as_str(), Some("flow.dis"));
-        assert_eq!(flow.get("params").unwrap().get("winsize").unwrap().loc.origin, Origin::Override(1));
-        assert_eq!(d.get("vars").unwrap().to_json(), serde_json::json!({"n": [1, 2]}));
+        assert_eq!(
+            flow.get("params")
+                .unwrap()
+                .get("winsize")
+                .unwrap()
+                .loc
+                .origin,
+            Origin::Override(1)
+        );
+        assert_eq!(
+            d.get("vars").unwrap().to_json(),
+            serde_json::json!({"n": [1, 2]})
+        );
     }
 
     #[test]

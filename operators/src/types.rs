@@ -26,7 +26,10 @@ pub struct FrameSeq {
 impl FrameSeq {
     /// Width and height of the frames (`(0, 0)` for an empty sequence).
     pub fn size(&self) -> (u32, u32) {
-        self.frames.first().map(|f| f.image.dimensions()).unwrap_or((0, 0))
+        self.frames
+            .first()
+            .map(|f| f.image.dimensions())
+            .unwrap_or((0, 0))
     }
 
     /// Number of frames.
@@ -54,5 +57,8 @@ impl PortValue for FrameSeq {
 }
 
 impl TypedValue for FrameSeq {
-    const TYPE: ValueType = ValueType { name: "frames", doc: "a sequence of RGB frames of one size" };
+    const TYPE: ValueType = ValueType {
+        name: "frames",
+        doc: "a sequence of RGB frames of one size",
+    };
 }

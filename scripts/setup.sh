@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Sets up a fresh Debian machine for descry: installs the system packages it builds
+# against (OpenCV 4.6 and clang for the OpenCV bindings), then builds descry in release
+# mode. Safe to re-run: packages already present are skipped.
+#
+#   scripts/setup.sh              install packages, then `cargo build --release`
+#   scripts/setup.sh --deps-only  install packages only (CI)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(pkg-config clang libclang-dev libopencv-dev)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+  sudo=""
+  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+  echo "setup: installing ${missing[*]}"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "setup: error: cargo is not installed; install Rust (https://rustup.rs) and re-run" >&2
+  exit 1
+fi
+
+if [ "${1:-}" != "--deps-only" ]; then
+  cargo build --release --locked
+  echo "setup: built ${CARGO_TARGET_DIR:-target}/release/descry"
+fi

@@ -15,9 +15,7 @@ use tracing_subscriber::{fmt, EnvFilter, Layer};
 pub fn init(filter: &str, progress: &MultiProgress, log_file: Option<&Path>) -> anyhow::Result<()> {
     let env = EnvFilter::try_new(filter)
         .map_err(|e| anyhow::anyhow!("bad --log filter `{filter}`: {e} (try `info` or `debug`)"))?;
-    let stderr = fmt::layer()
-        .with_target(false)
-        .with_writer(SuspendingStderr(progress.clone()));
+    let stderr = fmt::layer().with_target(false).with_writer(SuspendingStderr(progress.clone()));
     let file = match log_file {
         Some(path) => {
             let f = std::fs::File::create(path)
@@ -28,12 +26,7 @@ pub fn init(filter: &str, progress: &MultiProgress, log_file: Option<&Path>) -> 
         }
         None => None,
     };
-    tracing_subscriber::registry()
-        .with(env)
-        .with(stderr)
-        .with(file)
-        .try_init()
-        .ok();
+    tracing_subscriber::registry().with(env).with(stderr).with(file).try_init().ok();
     Ok(())
 }
 
@@ -69,9 +62,6 @@ impl Drop for LineWriter {
 impl<'a> MakeWriter<'a> for SuspendingStderr {
     type Writer = LineWriter;
     fn make_writer(&'a self) -> Self::Writer {
-        LineWriter {
-            multi: self.0.clone(),
-            buf: Vec::new(),
-        }
+        LineWriter { multi: self.0.clone(), buf: Vec::new() }
     }
 }

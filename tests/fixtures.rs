@@ -13,14 +13,7 @@ fn quickstart_frames_match_the_generator() {
     }
     for (i, expected) in frames.iter().enumerate() {
         let path = dir.join(format!("{i:06}.png"));
-        let got = image::open(&path)
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-            .to_rgb8();
-        assert_eq!(
-            &got,
-            expected,
-            "{} differs from the generator",
-            path.display()
-        );
+        let got = image::open(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8();
+        assert_eq!(&got, expected, "{} differs from the generator", path.display());
     }
 }

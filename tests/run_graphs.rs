@@ -5,13 +5,7 @@ mod common;
 use std::path::Path;
 
 fn run_quickstart(out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args = vec![
-        "run",
-        "graphs/quickstart.yaml",
-        "--no-progress",
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let mut args = vec!["run", "graphs/quickstart.yaml", "--no-progress", "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
     common::run(&args)
 }
@@ -48,26 +42,15 @@ fn quickstart_runs_and_records_the_run() {
         assert!(n["finished_ms"].as_f64().unwrap() >= n["started_ms"].as_f64().unwrap());
         assert_eq!(n["op_version"], 1);
     }
-    assert_eq!(
-        nodes[1]["params"]["filter"], "lanczos3",
-        "params are recorded with defaults filled in"
-    );
+    assert_eq!(nodes[1]["params"]["filter"], "lanczos3", "params are recorded with defaults filled in");
     assert_eq!(nodes[1]["outputs"]["frames"], "8 frames 48×36 at 30 fps");
     assert_eq!(nodes[2]["outputs"]["frames"], "4 frames 96×72 at 15 fps");
     let resolved = std::fs::read_to_string(run.join("graph.yaml")).unwrap();
-    assert!(
-        resolved.contains("- 48") && !resolved.contains("${vars"),
-        "{resolved}"
-    );
+    assert!(resolved.contains("- 48") && !resolved.contains("${vars"), "{resolved}");
     assert!(run.join("log.txt").exists());
     let small = image::open(run.join("nodes/write_small/small_000003.png")).unwrap();
     assert_eq!((small.width(), small.height()), (48, 36));
-    assert_eq!(
-        std::fs::read_dir(run.join("nodes/write_every_other"))
-            .unwrap()
-            .count(),
-        4
-    );
+    assert_eq!(std::fs::read_dir(run.join("nodes/write_every_other")).unwrap().count(), 4);
 }
 
 #[test]
@@ -75,14 +58,8 @@ fn one_and_two_threads_give_identical_outputs() {
     let tmp = tempfile::tempdir().unwrap();
     let a = tmp.path().join("t1");
     let b = tmp.path().join("t2");
-    assert_eq!(
-        run_quickstart(&a, &["--threads", "1"]).status.code(),
-        Some(0)
-    );
-    assert_eq!(
-        run_quickstart(&b, &["--threads", "2"]).status.code(),
-        Some(0)
-    );
+    assert_eq!(run_quickstart(&a, &["--threads", "1"]).status.code(), Some(0));
+    assert_eq!(run_quickstart(&b, &["--threads", "2"]).status.code(), Some(0));
     let fa = files_under(&a.join("nodes"));
     assert_eq!(fa.len(), 12);
     assert_eq!(fa, files_under(&b.join("nodes")));
@@ -90,12 +67,7 @@ fn one_and_two_threads_give_identical_outputs() {
     let rb = common::read_json(&b.join("run.json"));
     assert_eq!(ra["threads"], 1);
     assert_eq!(rb["threads"], 2);
-    for (x, y) in ra["nodes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(rb["nodes"].as_array().unwrap())
-    {
+    for (x, y) in ra["nodes"].as_array().unwrap().iter().zip(rb["nodes"].as_array().unwrap()) {
         assert_eq!(x["seed"], y["seed"]);
         assert_eq!(x["params"], y["params"]);
     }
@@ -105,43 +77,21 @@ fn one_and_two_threads_give_identical_outputs() {
 fn overrides_change_params_and_swap_operators() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    let out = run_quickstart(
-        &run,
-        &[
-            "--set",
-            "vars.size=[24, 18]",
-            "--set",
-            "every_other.params.step=4",
-        ],
-    );
+    let out = run_quickstart(&run, &["--set", "vars.size=[24, 18]", "--set", "every_other.params.step=4"]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     let record = common::read_json(&run.join("run.json"));
-    assert_eq!(
-        record["nodes"][1]["outputs"]["frames"],
-        "8 frames 24×18 at 30 fps"
-    );
-    assert_eq!(
-        record["nodes"][2]["outputs"]["frames"],
-        "2 frames 96×72 at 7.5 fps"
-    );
+    assert_eq!(record["nodes"][1]["outputs"]["frames"], "8 frames 24×18 at 30 fps");
+    assert_eq!(record["nodes"][2]["outputs"]["frames"], "2 frames 96×72 at 7.5 fps");
     // Swapping an operator is a one-line change too: a resize in place of the select.
     let swapped = tmp.path().join("swapped");
     let out = run_quickstart(
         &swapped,
-        &[
-            "--set",
-            "every_other.op=frames.resize",
-            "--set",
-            "every_other.params={size: [10, 10]}",
-        ],
+        &["--set", "every_other.op=frames.resize", "--set", "every_other.params={size: [10, 10]}"],
     );
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     let record = common::read_json(&swapped.join("run.json"));
     assert_eq!(record["nodes"][2]["op"], "frames.resize");
-    assert_eq!(
-        record["nodes"][2]["outputs"]["frames"],
-        "8 frames 10×10 at 30 fps"
-    );
+    assert_eq!(record["nodes"][2]["outputs"]["frames"], "8 frames 10×10 at 30 fps");
 }
 
 #[test]
@@ -151,15 +101,9 @@ fn a_failing_node_is_named_and_the_run_is_recorded() {
     let out = run_quickstart(&run, &["--set", "frames.params.dir=no/such/folder"]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(1), "{text}");
-    assert!(
-        text.contains("error: node `frames` (source.images) failed: frame folder"),
-        "{text}"
-    );
+    assert!(text.contains("error: node `frames` (source.images) failed: frame folder"), "{text}");
     assert!(text.contains("no/such/folder` does not exist"), "{text}");
-    assert!(
-        text.contains("= help: set `dir` to a folder of frames"),
-        "{text}"
-    );
+    assert!(text.contains("= help: set `dir` to a folder of frames"), "{text}");
     assert!(!text.contains("panicked"), "{text}");
     let record = common::read_json(&run.join("run.json"));
     assert_eq!(record["status"], "failed");
@@ -175,14 +119,8 @@ fn an_existing_run_is_never_overwritten_silently() {
     let again = run_quickstart(&run, &[]);
     let text = common::text(&again);
     assert_eq!(again.status.code(), Some(1));
-    assert!(
-        text.contains("already holds a run") && text.contains("--overwrite"),
-        "{text}"
-    );
-    assert_eq!(
-        run_quickstart(&run, &["--overwrite"]).status.code(),
-        Some(0)
-    );
+    assert!(text.contains("already holds a run") && text.contains("--overwrite"), "{text}");
+    assert_eq!(run_quickstart(&run, &["--overwrite"]).status.code(), Some(0));
 }
 
 #[test]
@@ -190,10 +128,7 @@ fn graph_export_prints_mermaid_and_dot() {
     let out = common::run(&["graph", "graphs/quickstart.yaml"]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.starts_with("flowchart LR\n"), "{text}");
-    assert!(
-        text.contains("frames -->|\"frames → frames : frames\"| small"),
-        "{text}"
-    );
+    assert!(text.contains("frames -->|\"frames → frames : frames\"| small"), "{text}");
     let out = common::run(&["graph", "graphs/quickstart.yaml", "--format", "dot"]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.starts_with("digraph \"quickstart\" {"), "{text}");
@@ -204,12 +139,7 @@ fn graph_export_prints_mermaid_and_dot() {
 fn ops_list_and_describe() {
     let out = common::run(&["ops", "list"]);
     let text = String::from_utf8_lossy(&out.stdout);
-    for name in [
-        "source.images",
-        "frames.resize",
-        "frames.select",
-        "io.write_images",
-    ] {
+    for name in ["source.images", "frames.resize", "frames.select", "io.write_images"] {
         assert!(text.contains(name), "{text}");
     }
     let out = common::run(&["ops", "describe", "source.images"]);

@@ -11,9 +11,7 @@ fn expectations(text: &str) -> (Vec<(String, String)>, Vec<String>) {
     let mut helps = Vec::new();
     for line in text.lines() {
         if let Some(rest) = line.strip_prefix("# expect-error: ") {
-            let (loc, msg) = rest
-                .split_once(' ')
-                .expect("expect-error: LINE:COL message");
+            let (loc, msg) = rest.split_once(' ').expect("expect-error: LINE:COL message");
             errors.push((loc.to_string(), msg.to_string()));
         } else if let Some(rest) = line.strip_prefix("# expect-help: ") {
             helps.push(rest.to_string());
@@ -25,34 +23,19 @@ fn expectations(text: &str) -> (Vec<(String, String)>, Vec<String>) {
 #[test]
 fn every_bad_graph_reports_its_locations_and_exits_2() {
     let dir = common::repo().join("tests/graphs/bad");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
+    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
     files.sort();
-    assert!(
-        files.len() >= 15,
-        "at least 15 bad graphs, found {}",
-        files.len()
-    );
+    assert!(files.len() >= 15, "at least 15 bad graphs, found {}", files.len());
     let mut failures = Vec::new();
     for path in &files {
         let rel = path.strip_prefix(common::repo()).unwrap();
         let text = std::fs::read_to_string(path).unwrap();
         let (errors, helps) = expectations(&text);
-        assert!(
-            !errors.is_empty(),
-            "{} states no expected error",
-            rel.display()
-        );
+        assert!(!errors.is_empty(), "{} states no expected error", rel.display());
         let out = common::run(&["validate", rel.to_str().unwrap()]);
         let printed = common::text(&out);
         if out.status.code() != Some(2) {
-            failures.push(format!(
-                "{}: exit code {:?}\n{printed}",
-                rel.display(),
-                out.status.code()
-            ));
+            failures.push(format!("{}: exit code {:?}\n{printed}", rel.display(), out.status.code()));
         }
         if printed.contains("panicked") {
             failures.push(format!("{}: panicked\n{printed}", rel.display()));
@@ -60,18 +43,12 @@ fn every_bad_graph_reports_its_locations_and_exits_2() {
         for (loc, msg) in &errors {
             let want = format!("{}:{loc}: error: {msg}", rel.display());
             if !printed.contains(&want) {
-                failures.push(format!(
-                    "{}: expected `{want}` in\n{printed}",
-                    rel.display()
-                ));
+                failures.push(format!("{}: expected `{want}` in\n{printed}", rel.display()));
             }
         }
         for help in &helps {
             if !printed.contains(&format!("= help: {help}")) {
-                failures.push(format!(
-                    "{}: expected help `{help}` in\n{printed}",
-                    rel.display()
-                ));
+                failures.push(format!("{}: expected help `{help}` in\n{printed}", rel.display()));
             }
         }
     }
@@ -83,10 +60,7 @@ fn missing_graph_file_is_a_clear_error() {
     let out = common::run(&["validate", "tests/graphs/does-not-exist.yaml"]);
     assert_eq!(out.status.code(), Some(2));
     let text = common::text(&out);
-    assert!(
-        text.contains("tests/graphs/does-not-exist.yaml: error: cannot read graph file"),
-        "{text}"
-    );
+    assert!(text.contains("tests/graphs/does-not-exist.yaml: error: cannot read graph file"), "{text}");
 }
 
 #[test]
@@ -104,22 +78,12 @@ fn bad_overrides_point_at_the_argument() {
     assert_eq!(out.status.code(), Some(2));
     let text = common::text(&out);
     assert!(
-        text.contains(
-            "--set smal.params.size=[8,6]: error: `smal` is neither a node id nor a top-level key"
-        ),
+        text.contains("--set smal.params.size=[8,6]: error: `smal` is neither a node id nor a top-level key"),
         "{text}"
     );
     assert!(text.contains("= help: did you mean `small`?"), "{text}");
-    assert!(
-        text.contains(
-            "--set small.params.filter=bicubic: error: bad param: unknown variant `bicubic`"
-        ),
-        "{text}"
-    );
-    assert!(
-        text.contains("--set novalue: error: an override must look like KEY=VALUE"),
-        "{text}"
-    );
+    assert!(text.contains("--set small.params.filter=bicubic: error: bad param: unknown variant `bicubic`"), "{text}");
+    assert!(text.contains("--set novalue: error: an override must look like KEY=VALUE"), "{text}");
 }
 
 #[test]
@@ -127,9 +91,6 @@ fn good_graph_validates_with_warnings_only() {
     let out = common::run(&["validate", "graphs/quickstart.yaml"]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(0), "{text}");
-    assert!(
-        text.contains("ok — graph `quickstart`, 5 nodes, 4 wires"),
-        "{text}"
-    );
+    assert!(text.contains("ok — graph `quickstart`, 5 nodes, 4 wires"), "{text}");
     assert!(Path::new(&common::repo().join("graphs/quickstart.yaml")).exists());
 }

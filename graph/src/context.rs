@@ -19,14 +19,8 @@ pub struct ProgressHub {
 impl ProgressHub {
     /// Bars drawn on stderr when `visible`, otherwise hidden.
     pub fn new(visible: bool) -> Self {
-        let target = if visible {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
-        };
-        ProgressHub {
-            multi: MultiProgress::with_draw_target(target),
-        }
+        let target = if visible { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() };
+        ProgressHub { multi: MultiProgress::with_draw_target(target) }
     }
 
     /// A hub that draws nothing (tests, benchmarks).
@@ -42,11 +36,9 @@ impl ProgressHub {
     /// A new bar of `len` steps labelled `label`.
     pub fn bar(&self, len: u64, label: &str) -> ProgressBar {
         let bar = self.multi.add(ProgressBar::new(len));
-        let style = ProgressStyle::with_template(
-            "{prefix:>16} [{bar:30}] {pos}/{len} {msg} ({elapsed}, eta {eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> ");
+        let style = ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} {msg} ({elapsed}, eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
         bar.set_style(style);
         bar.set_prefix(label.to_string());
         bar
@@ -75,20 +67,12 @@ impl<'a> NodeContext<'a> {
         cancel: &'a AtomicBool,
         progress: &'a ProgressHub,
     ) -> Self {
-        NodeContext {
-            node_id,
-            seed,
-            graph_dir,
-            artifact_dir,
-            cancel,
-            progress,
-        }
+        NodeContext { node_id, seed, graph_dir, artifact_dir, cancel, progress }
     }
 
     /// The node's own folder in the run directory, created if needed.
     pub fn artifact_dir(&self) -> Result<&Path, OpError> {
-        std::fs::create_dir_all(&self.artifact_dir)
-            .map_err(|e| OpError::io("create", &self.artifact_dir, e))?;
+        std::fs::create_dir_all(&self.artifact_dir).map_err(|e| OpError::io("create", &self.artifact_dir, e))?;
         Ok(&self.artifact_dir)
     }
 
@@ -163,19 +147,20 @@ mod tests {
         let out = ctx.map_items(&items, "sq", |_, x| Ok(x * x)).unwrap();
         assert_eq!(out[9], 81);
         let err = ctx
-            .map_items(&items, "fail", |i, _| {
-                if i % 10 == 7 {
-                    Err(OpError::failed(format!("item {i}")))
-                } else {
-                    Ok(i)
-                }
-            })
+            .map_items(
+                &items,
+                "fail",
+                |i, _| {
+                    if i % 10 == 7 {
+                        Err(OpError::failed(format!("item {i}")))
+                    } else {
+                        Ok(i)
+                    }
+                },
+            )
             .unwrap_err();
         assert_eq!(err.to_string(), "item 7");
         cancel.store(true, Ordering::Relaxed);
-        assert!(matches!(
-            ctx.map_items(&items, "c", |_, x| Ok(*x)),
-            Err(OpError::Cancelled)
-        ));
+        assert!(matches!(ctx.map_items(&items, "c", |_, x| Ok(*x)), Err(OpError::Cancelled)));
     }
 }

@@ -27,20 +27,12 @@ pub struct Loc {
 impl Loc {
     /// A position in the graph file.
     pub fn file(line: u32, col: u32) -> Self {
-        Loc {
-            origin: Origin::File,
-            line,
-            col,
-        }
+        Loc { origin: Origin::File, line, col }
     }
 
     /// The start of the `index`-th override.
     pub fn override_arg(index: usize) -> Self {
-        Loc {
-            origin: Origin::Override(index),
-            line: 1,
-            col: 1,
-        }
+        Loc { origin: Origin::Override(index), line: 1, col: 1 }
     }
 }
 
@@ -69,22 +61,12 @@ pub struct Diagnostic {
 impl Diagnostic {
     /// An error at `loc`.
     pub fn error(loc: impl Into<Option<Loc>>, message: impl Into<String>) -> Self {
-        Diagnostic {
-            severity: Severity::Error,
-            loc: loc.into(),
-            message: message.into(),
-            help: None,
-        }
+        Diagnostic { severity: Severity::Error, loc: loc.into(), message: message.into(), help: None }
     }
 
     /// A warning at `loc`.
     pub fn warning(loc: impl Into<Option<Loc>>, message: impl Into<String>) -> Self {
-        Diagnostic {
-            severity: Severity::Warning,
-            loc: loc.into(),
-            message: message.into(),
-            help: None,
-        }
+        Diagnostic { severity: Severity::Warning, loc: loc.into(), message: message.into(), help: None }
     }
 
     /// Adds a hint telling the user what to do.
@@ -121,11 +103,7 @@ pub struct Sources {
 impl Sources {
     /// Sources for a graph file's text and its overrides.
     pub fn new(path: impl AsRef<Path>, text: impl Into<String>, overrides: Vec<String>) -> Self {
-        Sources {
-            path: path.as_ref().to_path_buf(),
-            text: text.into(),
-            overrides,
-        }
+        Sources { path: path.as_ref().to_path_buf(), text: text.into(), overrides }
     }
 
     /// Renders one diagnostic as `file:line:col: error: message`, a snippet and a hint.
@@ -136,18 +114,8 @@ impl Sources {
             Severity::Warning => "warning",
         };
         match d.loc {
-            Some(Loc {
-                origin: Origin::File,
-                line,
-                col,
-            }) if line > 0 => {
-                out.push_str(&format!(
-                    "{}:{}:{}: {kind}: {}\n",
-                    self.path.display(),
-                    line,
-                    col,
-                    d.message
-                ));
+            Some(Loc { origin: Origin::File, line, col }) if line > 0 => {
+                out.push_str(&format!("{}:{}:{}: {kind}: {}\n", self.path.display(), line, col, d.message));
                 if let Some(text) = self.text.lines().nth(line as usize - 1) {
                     let gutter = line.to_string();
                     let pad = " ".repeat(gutter.len());
@@ -156,15 +124,10 @@ impl Sources {
                         .take(col.saturating_sub(1) as usize)
                         .map(|c| if c == '\t' { '\t' } else { ' ' })
                         .collect();
-                    out.push_str(&format!(
-                        "{pad} |\n{gutter} | {text}\n{pad} | {caret_pad}^\n"
-                    ));
+                    out.push_str(&format!("{pad} |\n{gutter} | {text}\n{pad} | {caret_pad}^\n"));
                 }
             }
-            Some(Loc {
-                origin: Origin::Override(i),
-                ..
-            }) => {
+            Some(Loc { origin: Origin::Override(i), .. }) => {
                 let arg = self.overrides.get(i).map(String::as_str).unwrap_or("?");
                 out.push_str(&format!("--set {arg}: {kind}: {}\n", d.message));
             }
@@ -247,24 +210,14 @@ mod tests {
 
     #[test]
     fn renders_location_snippet_and_help() {
-        let src = Sources::new(
-            "g.yaml",
-            "version: 1\nnodes:\n  a: {op: sorce.images}\n",
-            vec![],
-        );
+        let src = Sources::new("g.yaml", "version: 1\nnodes:\n  a: {op: sorce.images}\n", vec![]);
         let d = Diagnostic::error(Loc::file(3, 10), "unknown operator `sorce.images`")
             .with_help("did you mean `source.images`?");
         let text = src.render(&d);
-        assert!(
-            text.starts_with("g.yaml:3:10: error: unknown operator `sorce.images`\n"),
-            "{text}"
-        );
+        assert!(text.starts_with("g.yaml:3:10: error: unknown operator `sorce.images`\n"), "{text}");
         assert!(text.contains("3 |   a: {op: sorce.images}"), "{text}");
         assert!(text.contains("  |          ^"), "{text}");
-        assert!(
-            text.contains("= help: did you mean `source.images`?"),
-            "{text}"
-        );
+        assert!(text.contains("= help: did you mean `source.images`?"), "{text}");
     }
 
     #[test]

@@ -18,12 +18,7 @@ pub fn export(plan: &Plan, format: Format) -> String {
         Format::Mermaid => {
             out.push_str("flowchart LR\n");
             for n in &plan.nodes {
-                out.push_str(&format!(
-                    "  {}[\"{}<br/><small>{}</small>\"]\n",
-                    n.id,
-                    n.id,
-                    n.op.spec().name
-                ));
+                out.push_str(&format!("  {}[\"{}<br/><small>{}</small>\"]\n", n.id, n.id, n.op.spec().name));
             }
             for (i, n) in plan.nodes.iter().enumerate() {
                 for w in &n.wires {
@@ -38,17 +33,9 @@ pub fn export(plan: &Plan, format: Format) -> String {
             }
         }
         Format::Dot => {
-            out.push_str(&format!(
-                "digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box];\n",
-                plan.spec.name
-            ));
+            out.push_str(&format!("digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box];\n", plan.spec.name));
             for n in &plan.nodes {
-                out.push_str(&format!(
-                    "  \"{}\" [label=\"{}\\n{}\"];\n",
-                    n.id,
-                    n.id,
-                    n.op.spec().name
-                ));
+                out.push_str(&format!("  \"{}\" [label=\"{}\\n{}\"];\n", n.id, n.id, n.op.spec().name));
             }
             for n in &plan.nodes {
                 for w in &n.wires {

@@ -28,20 +28,12 @@ pub struct PortSpec {
 impl PortSpec {
     /// A required input or an output.
     pub fn new(name: &str, ty: ValueType, doc: &str) -> Self {
-        PortSpec {
-            name: name.into(),
-            ty,
-            doc: doc.into(),
-            required: true,
-        }
+        PortSpec { name: name.into(), ty, doc: doc.into(), required: true }
     }
 
     /// An input the graph may leave unwired, or an output it may leave unused.
     pub fn optional(name: &str, ty: ValueType, doc: &str) -> Self {
-        PortSpec {
-            required: false,
-            ..PortSpec::new(name, ty, doc)
-        }
+        PortSpec { required: false, ..PortSpec::new(name, ty, doc) }
     }
 }
 
@@ -110,27 +102,17 @@ pub enum OpError {
 impl OpError {
     /// A failure with a message.
     pub fn failed(message: impl Into<String>) -> Self {
-        OpError::Failed {
-            message: message.into(),
-            help: None,
-        }
+        OpError::Failed { message: message.into(), help: None }
     }
 
     /// A failure with a message and a hint.
     pub fn with_help(message: impl Into<String>, help: impl Into<String>) -> Self {
-        OpError::Failed {
-            message: message.into(),
-            help: Some(help.into()),
-        }
+        OpError::Failed { message: message.into(), help: Some(help.into()) }
     }
 
     /// An I/O failure on `path`.
     pub fn io(action: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        OpError::Io {
-            action,
-            path: path.into(),
-            source,
-        }
+        OpError::Io { action, path: path.into(), source }
     }
 
     /// The hint, if any.
@@ -155,22 +137,15 @@ impl<'a> Inputs<'a> {
     }
 
     fn slot(&self, name: &str) -> Result<Option<&Value>, OpError> {
-        let idx = self
-            .ports
-            .iter()
-            .position(|p| p.name == name)
-            .ok_or_else(|| {
-                OpError::failed(format!(
-                    "operator bug: it reads input `{name}`, which it does not declare"
-                ))
-            })?;
+        let idx = self.ports.iter().position(|p| p.name == name).ok_or_else(|| {
+            OpError::failed(format!("operator bug: it reads input `{name}`, which it does not declare"))
+        })?;
         Ok(self.values[idx].as_ref())
     }
 
     /// The value on a required input, as `T`.
     pub fn get<T: TypedValue>(&self, name: &str) -> Result<&T, OpError> {
-        self.optional(name)?
-            .ok_or_else(|| OpError::failed(format!("input `{name}` is not wired")))
+        self.optional(name)?.ok_or_else(|| OpError::failed(format!("input `{name}` is not wired")))
     }
 
     /// The value on an optional input, as `T`, or `None` when unwired.
@@ -178,11 +153,7 @@ impl<'a> Inputs<'a> {
         match self.slot(name)? {
             None => Ok(None),
             Some(v) => v.get::<T>().map(Some).ok_or_else(|| {
-                OpError::failed(format!(
-                    "input `{name}` holds {}, expected {}",
-                    v.value_type(),
-                    T::TYPE
-                ))
+                OpError::failed(format!("input `{name}` holds {}, expected {}", v.value_type(), T::TYPE))
             }),
         }
     }

@@ -65,12 +65,7 @@ pub struct ParamIssue {
 impl ParamIssue {
     /// An issue with the param `name`.
     pub fn at(name: &str, message: impl Into<String>) -> Self {
-        ParamIssue {
-            path: vec![PathSeg::Key(name.to_string())],
-            message: message.into(),
-            help: None,
-            on_key: false,
-        }
+        ParamIssue { path: vec![PathSeg::Key(name.to_string())], message: message.into(), help: None, on_key: false }
     }
 
     /// Adds a hint.
@@ -98,8 +93,7 @@ pub fn decode<P: OpParams>(value: &serde_json::Value) -> Result<P, Vec<ParamIssu
             }
             for key in map.keys() {
                 if !docs.iter().any(|d| &d.name == key) {
-                    let help =
-                        crate::suggest::help(key, docs.iter().map(|d| d.name.as_str()), "params");
+                    let help = crate::suggest::help(key, docs.iter().map(|d| d.name.as_str()), "params");
                     issues.push(ParamIssue {
                         path: vec![PathSeg::Key(key.clone())],
                         message: format!("unknown param `{key}`"),
@@ -134,12 +128,7 @@ pub fn decode<P: OpParams>(value: &serde_json::Value) -> Result<P, Vec<ParamIssu
             _ => None,
         };
         let help = field.map(|d| format!("`{}` is {}: {}", d.name, d.ty, d.doc));
-        vec![ParamIssue {
-            path,
-            message: format!("bad param: {}", e.inner()),
-            help,
-            on_key: false,
-        }]
+        vec![ParamIssue { path, message: format!("bad param: {}", e.inner()), help, on_key: false }]
     })
 }
 
@@ -241,21 +230,12 @@ mod tests {
     #[test]
     fn decode_reports_unknown_missing_and_type_errors_with_paths() {
         let e = decode::<TestParams>(&serde_json::json!({"winsiz": 3})).unwrap_err();
-        assert!(e
-            .iter()
-            .any(|i| i.message == "missing required param `dir`"));
-        let unknown = e
-            .iter()
-            .find(|i| i.message == "unknown param `winsiz`")
-            .unwrap();
+        assert!(e.iter().any(|i| i.message == "missing required param `dir`"));
+        let unknown = e.iter().find(|i| i.message == "unknown param `winsiz`").unwrap();
         assert_eq!(unknown.help.as_deref(), Some("did you mean `winsize`?"));
 
-        let e =
-            decode::<TestParams>(&serde_json::json!({"dir": "x", "size": [1, "a"]})).unwrap_err();
-        assert_eq!(
-            e[0].path,
-            vec![PathSeg::Key("size".into()), PathSeg::Index(1)]
-        );
+        let e = decode::<TestParams>(&serde_json::json!({"dir": "x", "size": [1, "a"]})).unwrap_err();
+        assert_eq!(e[0].path, vec![PathSeg::Key("size".into()), PathSeg::Index(1)]);
         assert!(e[0].message.contains("invalid type"), "{}", e[0].message);
 
         let ok = decode::<TestParams>(&serde_json::json!({"dir": "x"})).unwrap();

@@ -87,8 +87,7 @@ fn valid_name(name: &str) -> bool {
     let part = |p: &str| {
         !p.is_empty()
             && p.starts_with(|c: char| c.is_ascii_lowercase())
-            && p.chars()
-                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+            && p.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
     };
     match name.split_once('.') {
         Some((family, rest)) => part(family) && part(rest),

@@ -52,18 +52,12 @@ pub fn apply_overrides(doc: &mut YamlNode, overrides: &[String], diags: &mut Dia
             if !node_ids.iter().any(|n| n == path[0]) {
                 let help = suggest::help(
                     path[0],
-                    node_ids
-                        .iter()
-                        .map(String::as_str)
-                        .chain(TOP_LEVEL.iter().copied()),
+                    node_ids.iter().map(String::as_str).chain(TOP_LEVEL.iter().copied()),
                     "node ids and top-level keys",
                 );
                 diags.push(
-                    Diagnostic::error(
-                        loc,
-                        format!("`{}` is neither a node id nor a top-level key", path[0]),
-                    )
-                    .with_optional_help(help),
+                    Diagnostic::error(loc, format!("`{}` is neither a node id nor a top-level key", path[0]))
+                        .with_optional_help(help),
                 );
                 continue;
             }
@@ -89,13 +83,7 @@ fn set_path(node: &mut YamlNode, path: &[&str], value: YamlNode, loc: Loc) -> Re
     let idx = match entries.iter().rposition(|(k, _)| k.name == *head) {
         Some(i) => i,
         None => {
-            entries.push((
-                YamlKey {
-                    name: head.to_string(),
-                    loc,
-                },
-                YamlNode::new(Yaml::Null, loc),
-            ));
+            entries.push((YamlKey { name: head.to_string(), loc }, YamlNode::new(Yaml::Null, loc)));
             entries.len() - 1
         }
     };
@@ -111,15 +99,9 @@ fn set_path(node: &mut YamlNode, path: &[&str], value: YamlNode, loc: Loc) -> Re
 /// Replaces every `${vars.x}` (also `${vars.x.y}` into mappings) outside the `vars`
 /// section itself; variables may refer to other variables.
 pub fn resolve_vars(doc: &mut YamlNode, diags: &mut Diagnostics) {
-    let vars = doc
-        .get("vars")
-        .cloned()
-        .unwrap_or(YamlNode::new(Yaml::Map(Vec::new()), doc.loc));
+    let vars = doc.get("vars").cloned().unwrap_or(YamlNode::new(Yaml::Map(Vec::new()), doc.loc));
     if !matches!(vars.value, Yaml::Map(_)) {
-        diags.push(Diagnostic::error(
-            vars.loc,
-            format!("`vars` must be a mapping, found {}", vars.value.kind()),
-        ));
+        diags.push(Diagnostic::error(vars.loc, format!("`vars` must be a mapping, found {}", vars.value.kind())));
         return;
     }
     let Yaml::Map(entries) = &mut doc.value else {
@@ -132,19 +114,10 @@ pub fn resolve_vars(doc: &mut YamlNode, diags: &mut Diagnostics) {
     }
 }
 
-fn substitute(
-    node: &mut YamlNode,
-    vars: &YamlNode,
-    stack: &mut Vec<String>,
-    diags: &mut Diagnostics,
-) {
+fn substitute(node: &mut YamlNode, vars: &YamlNode, stack: &mut Vec<String>, diags: &mut Diagnostics) {
     match &mut node.value {
-        Yaml::Seq(items) => items
-            .iter_mut()
-            .for_each(|x| substitute(x, vars, stack, diags)),
-        Yaml::Map(entries) => entries
-            .iter_mut()
-            .for_each(|(_, v)| substitute(v, vars, stack, diags)),
+        Yaml::Seq(items) => items.iter_mut().for_each(|x| substitute(x, vars, stack, diags)),
+        Yaml::Map(entries) => entries.iter_mut().for_each(|(_, v)| substitute(v, vars, stack, diags)),
         Yaml::Str(s) if s.contains("${") => {
             let text = s.clone();
             if let Some(new) = expand(&text, node.loc, vars, stack, diags) {
@@ -156,20 +129,11 @@ fn substitute(
 }
 
 /// Expands the references in one string; `None` when an error was reported.
-fn expand(
-    text: &str,
-    loc: Loc,
-    vars: &YamlNode,
-    stack: &mut Vec<String>,
-    diags: &mut Diagnostics,
-) -> Option<YamlNode> {
+fn expand(text: &str, loc: Loc, vars: &YamlNode, stack: &mut Vec<String>, diags: &mut Diagnostics) -> Option<YamlNode> {
     let refs = match find_refs(text) {
         Ok(r) => r,
         Err(msg) => {
-            diags.push(
-                Diagnostic::error(loc, msg)
-                    .with_help("write a variable reference as `${vars.name}`"),
-            );
+            diags.push(Diagnostic::error(loc, msg).with_help("write a variable reference as `${vars.name}`"));
             return None;
         }
     };
@@ -191,10 +155,7 @@ fn expand(
                 diags.push(
                     Diagnostic::error(
                         loc,
-                        format!(
-                            "`${{{name}}}` is {} and cannot be part of a longer string",
-                            other.kind()
-                        ),
+                        format!("`${{{name}}}` is {} and cannot be part of a longer string", other.kind()),
                     )
                     .with_help("use the reference as the whole value: `key: \"${vars.name}\"`"),
                 );
@@ -223,13 +184,7 @@ fn find_refs(text: &str) -> Result<Vec<(usize, usize, String)>, String> {
     Ok(refs)
 }
 
-fn lookup(
-    name: &str,
-    loc: Loc,
-    vars: &YamlNode,
-    stack: &mut Vec<String>,
-    diags: &mut Diagnostics,
-) -> Option<YamlNode> {
+fn lookup(name: &str, loc: Loc, vars: &YamlNode, stack: &mut Vec<String>, diags: &mut Diagnostics) -> Option<YamlNode> {
     let Some(path) = name.strip_prefix("vars.") else {
         diags.push(
             Diagnostic::error(loc, format!("unknown reference `${{{name}}}`"))
@@ -239,13 +194,7 @@ fn lookup(
     };
     if stack.iter().any(|s| s == path) {
         stack.push(path.to_string());
-        diags.push(Diagnostic::error(
-            loc,
-            format!(
-                "variables refer to each other in a cycle: {}",
-                stack.join(" -> ")
-            ),
-        ));
+        diags.push(Diagnostic::error(loc, format!("variables refer to each other in a cycle: {}", stack.join(" -> "))));
         stack.pop();
         return None;
     }
@@ -255,15 +204,9 @@ fn lookup(
         match node.get(part) {
             Some(n) => node = n,
             None => {
-                let names: Vec<&str> = node
-                    .as_map()
-                    .map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect())
-                    .unwrap_or_default();
-                let scope = if seen.is_empty() {
-                    "vars".to_string()
-                } else {
-                    format!("vars.{}", seen.join("."))
-                };
+                let names: Vec<&str> =
+                    node.as_map().map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect()).unwrap_or_default();
+                let scope = if seen.is_empty() { "vars".to_string() } else { format!("vars.{}", seen.join(".")) };
                 diags.push(
                     Diagnostic::error(loc, format!("`{scope}` has no entry `{part}`"))
                         .with_optional_help(suggest::help(part, names, "names")),
@@ -306,21 +249,13 @@ mod tests {
 
     #[test]
     fn whole_reference_keeps_type_and_partial_interpolates() {
-        let mut d = doc("vars: {size: [4, 3], n: 7}\nnodes:\n  a: {params: {size: \"${vars.size}\", tag: \"n${vars.n}x\"}}\n");
+        let mut d =
+            doc("vars: {size: [4, 3], n: 7}\nnodes:\n  a: {params: {size: \"${vars.size}\", tag: \"n${vars.n}x\"}}\n");
         let mut diags = Diagnostics::default();
         resolve_vars(&mut d, &mut diags);
         assert!(!diags.has_errors(), "{diags}");
-        let p = d
-            .get("nodes")
-            .unwrap()
-            .get("a")
-            .unwrap()
-            .get("params")
-            .unwrap();
-        assert_eq!(
-            p.to_json(),
-            serde_json::json!({"size": [4, 3], "tag": "n7x"})
-        );
+        let p = d.get("nodes").unwrap().get("a").unwrap().get("params").unwrap();
+        assert_eq!(p.to_json(), serde_json::json!({"size": [4, 3], "tag": "n7x"}));
     }
 
     #[test]
@@ -331,38 +266,20 @@ mod tests {
         let text = diags.to_string();
         assert!(text.contains("cycle: a -> b -> a"), "{text}");
         assert!(text.contains("has no entry `sise`"), "{text}");
-        assert!(diags
-            .0
-            .iter()
-            .any(|d| d.help.as_deref() == Some("did you mean `size`?")));
+        assert!(diags.0.iter().any(|d| d.help.as_deref() == Some("did you mean `size`?")));
     }
 
     #[test]
     fn overrides_set_params_ops_and_vars() {
         let mut d = doc("vars: {n: 1}\nnodes:\n  flow: {op: flow.farneback}\n");
         let mut diags = Diagnostics::default();
-        let sets = vec![
-            "flow.op=flow.dis".into(),
-            "flow.params.winsize=21".into(),
-            "vars.n=[1, 2]".into(),
-        ];
+        let sets = vec!["flow.op=flow.dis".into(), "flow.params.winsize=21".into(), "vars.n=[1, 2]".into()];
         apply_overrides(&mut d, &sets, &mut diags);
         assert!(!diags.has_errors(), "{diags}");
         let flow = d.get("nodes").unwrap().get("flow").unwrap();
         assert_eq!(flow.get("op").unwrap().as_str(), Some("flow.dis"));
-        assert_eq!(
-            flow.get("params")
-                .unwrap()
-                .get("winsize")
-                .unwrap()
-                .loc
-                .origin,
-            Origin::Override(1)
-        );
-        assert_eq!(
-            d.get("vars").unwrap().to_json(),
-            serde_json::json!({"n": [1, 2]})
-        );
+        assert_eq!(flow.get("params").unwrap().get("winsize").unwrap().loc.origin, Origin::Override(1));
+        assert_eq!(d.get("vars").unwrap().to_json(), serde_json::json!({"n": [1, 2]}));
     }
 
     #[test]

@@ -42,9 +42,7 @@ impl RunDir {
             path: root.into(),
             source,
         })?;
-        Ok(RunDir {
-            root: root.to_path_buf(),
-        })
+        Ok(RunDir { root: root.to_path_buf() })
     }
 
     /// The default location for a new run of graph `name`: `runs/<name>-<UTC time>`.
@@ -72,11 +70,7 @@ impl RunDir {
     /// Writes `name` inside the run directory atomically.
     pub fn write(&self, name: &str, bytes: &[u8]) -> Result<PathBuf, RunDirError> {
         let path = self.root.join(name);
-        write_atomic(&path, bytes).map_err(|source| RunDirError::Io {
-            action: "write",
-            path: path.clone(),
-            source,
-        })?;
+        write_atomic(&path, bytes).map_err(|source| RunDirError::Io { action: "write", path: path.clone(), source })?;
         Ok(path)
     }
 }
@@ -84,15 +78,9 @@ impl RunDir {
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so
 /// readers never see a half-written file and a crash leaves the old file intact.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "file".into());
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "file".into());
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -108,18 +96,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// `YYYYMMDD-HHMMSS` in UTC.
 pub fn utc_stamp(t: SystemTime) -> String {
-    let secs = t
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
+    let secs = t.duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
     let (days, rem) = (secs / 86_400, secs % 86_400);
     let (y, m, d) = civil_from_days(days as i64);
-    format!(
-        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
-        rem / 3600,
-        (rem % 3600) / 60,
-        rem % 60
-    )
+    format!("{y:04}{m:02}{d:02}-{:02}{:02}{:02}", rem / 3600, (rem % 3600) / 60, rem % 60)
 }
 
 /// Proleptic Gregorian date of a day count since 1970-01-01 (H. Hinnant's algorithm).
@@ -144,10 +124,7 @@ mod tests {
     #[test]
     fn stamps_utc_dates() {
         assert_eq!(utc_stamp(UNIX_EPOCH), "19700101-000000");
-        assert_eq!(
-            utc_stamp(UNIX_EPOCH + Duration::from_secs(1_796_000_000)),
-            "20261130-005320"
-        );
+        assert_eq!(utc_stamp(UNIX_EPOCH + Duration::from_secs(1_796_000_000)), "20261130-005320");
     }
 
     #[test]
@@ -165,10 +142,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let run = RunDir::create(dir.path(), false).unwrap();
         run.write("run.json", b"{}").unwrap();
-        assert!(matches!(
-            RunDir::create(dir.path(), false),
-            Err(RunDirError::Occupied(_))
-        ));
+        assert!(matches!(RunDir::create(dir.path(), false), Err(RunDirError::Occupied(_))));
         assert!(RunDir::create(dir.path(), true).is_ok());
     }
 }

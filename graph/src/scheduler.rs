@@ -141,11 +141,7 @@ pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerErr
         plan,
         opts,
         store: ValueStore::new(),
-        pending: plan
-            .nodes
-            .iter()
-            .map(|p| AtomicUsize::new(p.wires.len()))
-            .collect(),
+        pending: plan.nodes.iter().map(|p| AtomicUsize::new(p.wires.len())).collect(),
         cancel: AtomicBool::new(false),
         reports: plan
             .nodes
@@ -180,20 +176,9 @@ pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerErr
             }
         }
     });
-    let nodes = state
-        .reports
-        .iter()
-        .map(|m| {
-            m.lock()
-                .map(|r| r.clone())
-                .unwrap_or_else(|e| e.into_inner().clone())
-        })
-        .collect();
-    Ok(RunReport {
-        nodes,
-        threads,
-        wall_ms: state.start.elapsed().as_secs_f64() * 1e3,
-    })
+    let nodes =
+        state.reports.iter().map(|m| m.lock().map(|r| r.clone()).unwrap_or_else(|e| e.into_inner().clone())).collect();
+    Ok(RunReport { nodes, threads, wall_ms: state.start.elapsed().as_secs_f64() * 1e3 })
 }
 
 fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
@@ -220,23 +205,15 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
         &state.opts.progress,
     );
     tracing::debug!("started");
-    let result =
-        catch_unwind(AssertUnwindSafe(|| node.bound.run(&inputs, &ctx))).unwrap_or_else(|panic| {
-            Err(OpError::failed(format!(
-                "operator panicked: {}",
-                panic_message(&panic)
-            )))
-        });
+    let result = catch_unwind(AssertUnwindSafe(|| node.bound.run(&inputs, &ctx)))
+        .unwrap_or_else(|panic| Err(OpError::failed(format!("operator panicked: {}", panic_message(&panic)))));
     drop(inputs);
     let finished = state.start.elapsed().as_secs_f64() * 1e3;
     let result = result.and_then(|mut outputs| {
         let mut produced = Vec::new();
         for (p, port) in spec.outputs.iter().enumerate() {
             let value = outputs.take(&port.name).ok_or_else(|| {
-                OpError::failed(format!(
-                    "operator bug: `{}` did not produce output `{}`",
-                    spec.name, port.name
-                ))
+                OpError::failed(format!("operator bug: `{}` did not produce output `{}`", spec.name, port.name))
             })?;
             if value.value_type() != port.ty {
                 return Err(OpError::failed(format!(
@@ -264,9 +241,7 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
                 let name = &spec.outputs[p].name;
                 report.outputs.insert(name.clone(), value.summary());
                 tracing::debug!(output = %name, summary = %value.summary());
-                state
-                    .store
-                    .put((i, p), value, state.plan.consumers_of(i, p));
+                state.store.put((i, p), value, state.plan.consumers_of(i, p));
             }
             report.status = NodeStatus::Succeeded;
             tracing::info!(wall_ms = format_args!("{:.1}", finished - started), "done");

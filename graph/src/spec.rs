@@ -89,15 +89,10 @@ pub fn load(path: &Path, overrides: &[String]) -> LoadedGraph {
         Err(e) => {
             let mut diagnostics = Diagnostics::default();
             diagnostics.push(
-                Diagnostic::error(None, format!("cannot read graph file: {e}")).with_help(
-                    "check the path; graph files are YAML, e.g. `graphs/quickstart.yaml`",
-                ),
+                Diagnostic::error(None, format!("cannot read graph file: {e}"))
+                    .with_help("check the path; graph files are YAML, e.g. `graphs/quickstart.yaml`"),
             );
-            return LoadedGraph {
-                sources: Sources::new(path, "", overrides.to_vec()),
-                spec: None,
-                diagnostics,
-            };
+            return LoadedGraph { sources: Sources::new(path, "", overrides.to_vec()), spec: None, diagnostics };
         }
     };
     load_str(path, &text, overrides)
@@ -108,19 +103,10 @@ pub fn load_str(path: &Path, text: &str, overrides: &[String]) -> LoadedGraph {
     let sources = Sources::new(path, text, overrides.to_vec());
     let mut diagnostics = Diagnostics::default();
     let spec = parse_spec(path, text, overrides, &mut diagnostics);
-    LoadedGraph {
-        sources,
-        spec,
-        diagnostics,
-    }
+    LoadedGraph { sources, spec, diagnostics }
 }
 
-fn parse_spec(
-    path: &Path,
-    text: &str,
-    overrides: &[String],
-    diags: &mut Diagnostics,
-) -> Option<GraphSpec> {
+fn parse_spec(path: &Path, text: &str, overrides: &[String], diags: &mut Diagnostics) -> Option<GraphSpec> {
     let mut doc = match yaml::parse(text, Origin::File) {
         Ok(d) => d,
         Err(d) => {
@@ -130,56 +116,37 @@ fn parse_spec(
     };
     if matches!(doc.value, Yaml::Null) {
         diags.push(
-            Diagnostic::error(Loc::file(1, 1), "the graph file is empty").with_help(
-                "a graph needs at least `version: 1` and `nodes:`; see docs/graph-format.md",
-            ),
+            Diagnostic::error(Loc::file(1, 1), "the graph file is empty")
+                .with_help("a graph needs at least `version: 1` and `nodes:`; see docs/graph-format.md"),
         );
         return None;
     }
     if !matches!(doc.value, Yaml::Map(_)) {
-        diags.push(Diagnostic::error(
-            doc.loc,
-            format!("a graph file must be a mapping, found {}", doc.value.kind()),
-        ));
+        diags.push(Diagnostic::error(doc.loc, format!("a graph file must be a mapping, found {}", doc.value.kind())));
         return None;
     }
     apply_and_resolve(&mut doc, overrides, diags);
     let map = doc.as_map().expect("checked above");
-    check_keys(
-        map.iter().map(|(k, _)| k),
-        GRAPH_KEYS,
-        "graph keys",
-        "top-level key",
-        diags,
-    );
+    check_keys(map.iter().map(|(k, _)| k), GRAPH_KEYS, "graph keys", "top-level key", diags);
 
     match doc.get("version") {
         None => diags.push(
-            Diagnostic::error(Loc::file(1, 1), "missing `version`").with_help(format!(
-                "add `version: {FORMAT_VERSION}` at the top of the file"
-            )),
+            Diagnostic::error(Loc::file(1, 1), "missing `version`")
+                .with_help(format!("add `version: {FORMAT_VERSION}` at the top of the file")),
         ),
         Some(v) => match v.value {
             Yaml::Int(FORMAT_VERSION) => {}
             _ => diags.push(
-                Diagnostic::error(
-                    v.loc,
-                    format!("unsupported graph format version {}", scalar_text(v)),
-                )
-                .with_help(format!("this descry reads format version {FORMAT_VERSION}")),
+                Diagnostic::error(v.loc, format!("unsupported graph format version {}", scalar_text(v)))
+                    .with_help(format!("this descry reads format version {FORMAT_VERSION}")),
             ),
         },
     }
     let name = match doc.get("name") {
         Some(n) => string_value(n, "name", diags).unwrap_or_default(),
-        None => path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "graph".into()),
+        None => path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "graph".into()),
     };
-    let description = doc
-        .get("description")
-        .and_then(|d| string_value(d, "description", diags));
+    let description = doc.get("description").and_then(|d| string_value(d, "description", diags));
     let seed = match doc.get("seed") {
         None => 0,
         Some(s) => match s.value {
@@ -187,10 +154,7 @@ fn parse_spec(
             _ => {
                 diags.push(Diagnostic::error(
                     s.loc,
-                    format!(
-                        "`seed` must be a non-negative integer, found {}",
-                        s.value.kind()
-                    ),
+                    format!("`seed` must be a non-negative integer, found {}", s.value.kind()),
                 ));
                 0
             }
@@ -207,19 +171,8 @@ fn parse_spec(
         Some(n) => parse_nodes(n, diags),
     };
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let dir = if dir.as_os_str().is_empty() {
-        PathBuf::from(".")
-    } else {
-        dir
-    };
-    Some(GraphSpec {
-        name,
-        description,
-        seed,
-        nodes,
-        dir,
-        resolved: doc,
-    })
+    let dir = if dir.as_os_str().is_empty() { PathBuf::from(".") } else { dir };
+    Some(GraphSpec { name, description, seed, nodes, dir, resolved: doc })
 }
 
 fn apply_and_resolve(doc: &mut YamlNode, overrides: &[String], diags: &mut Diagnostics) {
@@ -232,10 +185,7 @@ fn parse_nodes(nodes: &YamlNode, diags: &mut Diagnostics) -> Vec<NodeSpec> {
         diags.push(
             Diagnostic::error(
                 nodes.loc,
-                format!(
-                    "`nodes` must be a mapping of node ids to nodes, found {}",
-                    nodes.value.kind()
-                ),
+                format!("`nodes` must be a mapping of node ids to nodes, found {}", nodes.value.kind()),
             )
             .with_help("write `nodes:` followed by indented `id: {op: family.name, …}` entries"),
         );
@@ -244,14 +194,8 @@ fn parse_nodes(nodes: &YamlNode, diags: &mut Diagnostics) -> Vec<NodeSpec> {
     let keys: Vec<&YamlKey> = entries.iter().map(|(k, _)| k).collect();
     for (name, loc, first) in resolve::duplicates(&keys) {
         diags.push(
-            Diagnostic::error(
-                loc,
-                format!(
-                    "duplicate node id `{name}` (first defined at line {})",
-                    first.line
-                ),
-            )
-            .with_help("node ids must be unique; rename one of them"),
+            Diagnostic::error(loc, format!("duplicate node id `{name}` (first defined at line {})", first.line))
+                .with_help("node ids must be unique; rename one of them"),
         );
     }
     let mut out = Vec::new();
@@ -263,9 +207,7 @@ fn parse_nodes(nodes: &YamlNode, diags: &mut Diagnostics) -> Vec<NodeSpec> {
         if !valid_id(&key.name) {
             diags.push(
                 Diagnostic::error(key.loc, format!("`{}` is not a valid node id", key.name))
-                    .with_help(
-                        "use letters, digits, `_` and `-`, starting with a letter or `_` (no dots)",
-                    ),
+                    .with_help("use letters, digits, `_` and `-`, starting with a letter or `_` (no dots)"),
             );
         }
         if let Some(node) = parse_node(key, body, diags) {
@@ -284,25 +226,12 @@ fn valid_id(id: &str) -> bool {
 fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option<NodeSpec> {
     let Some(map) = body.as_map() else {
         diags.push(
-            Diagnostic::error(
-                body.loc,
-                format!(
-                    "node `{}` must be a mapping, found {}",
-                    key.name,
-                    body.value.kind()
-                ),
-            )
-            .with_help("write the node as `{op: family.name, in: {…}, params: {…}}`"),
+            Diagnostic::error(body.loc, format!("node `{}` must be a mapping, found {}", key.name, body.value.kind()))
+                .with_help("write the node as `{op: family.name, in: {…}, params: {…}}`"),
         );
         return None;
     };
-    check_keys(
-        map.iter().map(|(k, _)| k),
-        NODE_KEYS,
-        "node keys",
-        "node key",
-        diags,
-    );
+    check_keys(map.iter().map(|(k, _)| k), NODE_KEYS, "node keys", "node key", diags);
     let (op, op_loc) = match body.get("op") {
         Some(op) => match op.as_str() {
             Some(s) if !s.is_empty() => (s.to_string(), op.loc),
@@ -316,9 +245,8 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
         },
         None => {
             diags.push(
-                Diagnostic::error(key.loc, format!("node `{}` has no `op`", key.name)).with_help(
-                    "name its operator, e.g. `op: source.images`; `descry ops list` shows them all",
-                ),
+                Diagnostic::error(key.loc, format!("node `{}` has no `op`", key.name))
+                    .with_help("name its operator, e.g. `op: source.images`; `descry ops list` shows them all"),
             );
             return None;
         }
@@ -332,10 +260,7 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
                 for (name, loc, first) in resolve::duplicates(&keys) {
                     diags.push(Diagnostic::error(
                         loc,
-                        format!(
-                            "input `{name}` is wired twice (first at line {})",
-                            first.line
-                        ),
+                        format!("input `{name}` is wired twice (first at line {})", first.line),
                     ));
                 }
                 for (port, source) in entries {
@@ -348,10 +273,7 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
             None if matches!(wiring.value, Yaml::Null) => {}
             None => diags.push(Diagnostic::error(
                 wiring.loc,
-                format!(
-                    "`in` must be a mapping of `port: node.output`, found {}",
-                    wiring.value.kind()
-                ),
+                format!("`in` must be a mapping of `port: node.output`, found {}", wiring.value.kind()),
             )),
         }
     }
@@ -360,24 +282,12 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
         Some(p) if matches!(p.value, Yaml::Null) => None,
         Some(p) if matches!(p.value, Yaml::Map(_)) => Some(p.clone()),
         Some(p) => {
-            diags.push(Diagnostic::error(
-                p.loc,
-                format!("`params` must be a mapping, found {}", p.value.kind()),
-            ));
+            diags.push(Diagnostic::error(p.loc, format!("`params` must be a mapping, found {}", p.value.kind())));
             None
         }
     };
     let doc = body.get("doc").and_then(|d| string_value(d, "doc", diags));
-    Some(NodeSpec {
-        id: key.name.clone(),
-        id_loc: key.loc,
-        op,
-        op_loc,
-        inputs,
-        wired_ports,
-        params,
-        doc,
-    })
+    Some(NodeSpec { id: key.name.clone(), id_loc: key.loc, op, op_loc, inputs, wired_ports, params, doc })
 }
 
 fn parse_input(port: &YamlKey, source: &YamlNode, diags: &mut Diagnostics) -> Option<InputSpec> {
@@ -386,33 +296,24 @@ fn parse_input(port: &YamlKey, source: &YamlNode, diags: &mut Diagnostics) -> Op
         diags.push(
             Diagnostic::error(
                 source.loc,
-                format!(
-                    "input `{}` must be `node.output`, found {}",
-                    port.name,
-                    source.value.kind()
-                ),
+                format!("input `{}` must be `node.output`, found {}", port.name, source.value.kind()),
             )
             .with_help(wiring_help),
         );
         return None;
     };
     match text.split_once('.') {
-        Some((node, output)) if !node.is_empty() && !output.is_empty() && !output.contains('.') => {
-            Some(InputSpec {
-                port: port.name.clone(),
-                port_loc: port.loc,
-                from_node: node.to_string(),
-                from_port: output.to_string(),
-                loc: source.loc,
-            })
-        }
+        Some((node, output)) if !node.is_empty() && !output.is_empty() && !output.contains('.') => Some(InputSpec {
+            port: port.name.clone(),
+            port_loc: port.loc,
+            from_node: node.to_string(),
+            from_port: output.to_string(),
+            loc: source.loc,
+        }),
         _ => {
             diags.push(
-                Diagnostic::error(
-                    source.loc,
-                    format!("`{text}` is not of the form `node.output`"),
-                )
-                .with_help(wiring_help),
+                Diagnostic::error(source.loc, format!("`{text}` is not of the form `node.output`"))
+                    .with_help(wiring_help),
             );
             None
         }
@@ -430,17 +331,17 @@ fn check_keys<'a>(
     for k in &keys {
         if !allowed.contains(&k.name.as_str()) {
             diags.push(
-                Diagnostic::error(k.loc, format!("unknown {one} `{}`", k.name))
-                    .with_optional_help(suggest::help(&k.name, allowed.iter().copied(), what)),
+                Diagnostic::error(k.loc, format!("unknown {one} `{}`", k.name)).with_optional_help(suggest::help(
+                    &k.name,
+                    allowed.iter().copied(),
+                    what,
+                )),
             );
         }
     }
     for (name, loc, first) in resolve::duplicates(&keys) {
         if allowed.contains(&name.as_str()) {
-            diags.push(Diagnostic::error(
-                loc,
-                format!("duplicate key `{name}` (first at line {})", first.line),
-            ));
+            diags.push(Diagnostic::error(loc, format!("duplicate key `{name}` (first at line {})", first.line)));
         }
     }
 }
@@ -450,10 +351,7 @@ fn string_value(node: &YamlNode, key: &str, diags: &mut Diagnostics) -> Option<S
         Yaml::Str(s) => Some(s.clone()),
         Yaml::Int(_) | Yaml::Float(_) | Yaml::Bool(_) => Some(scalar_text(node)),
         other => {
-            diags.push(Diagnostic::error(
-                node.loc,
-                format!("`{key}` must be a string, found {}", other.kind()),
-            ));
+            diags.push(Diagnostic::error(node.loc, format!("`{key}` must be a string, found {}", other.kind())));
             None
         }
     }
@@ -490,21 +388,14 @@ mod tests {
 
     #[test]
     fn collects_all_shape_errors() {
-        let g = load_text("version: 2\nnodez: {}\nnodes:\n  a: {op: x, parms: {}}\n  b: {op: w, in: {f: nodot}}\n  a: {op: z}\n");
+        let g = load_text(
+            "version: 2\nnodez: {}\nnodes:\n  a: {op: x, parms: {}}\n  b: {op: w, in: {f: nodot}}\n  a: {op: z}\n",
+        );
         let text = g.diagnostics.to_string();
-        assert!(
-            text.contains("1:10: unsupported graph format version 2"),
-            "{text}"
-        );
-        assert!(
-            text.contains("2:1: unknown top-level key `nodez`"),
-            "{text}"
-        );
+        assert!(text.contains("1:10: unsupported graph format version 2"), "{text}");
+        assert!(text.contains("2:1: unknown top-level key `nodez`"), "{text}");
         assert!(text.contains("4:14: unknown node key `parms`"), "{text}");
-        assert!(
-            text.contains("5:22: `nodot` is not of the form `node.output`"),
-            "{text}"
-        );
+        assert!(text.contains("5:22: `nodot` is not of the form `node.output`"), "{text}");
         assert!(text.contains("6:3: duplicate node id `a`"), "{text}");
     }
 }

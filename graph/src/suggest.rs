@@ -36,14 +36,8 @@ mod tests {
 
     #[test]
     fn suggests_close_names_only() {
-        assert_eq!(
-            closest("sorce.images", ["source.images", "io.write_images"]).as_deref(),
-            Some("source.images")
-        );
+        assert_eq!(closest("sorce.images", ["source.images", "io.write_images"]).as_deref(), Some("source.images"));
         assert_eq!(closest("zzz", ["source.images"]), None);
-        assert_eq!(
-            help("zzz", ["a", "b"], "ports").as_deref(),
-            Some("valid ports: `a`, `b`")
-        );
+        assert_eq!(help("zzz", ["a", "b"], "ports").as_deref(), Some("valid ports: `a`, `b`"));
     }
 }

@@ -55,28 +55,16 @@ pub struct Plan {
 impl Plan {
     /// How many wires read output `port` of node `node`.
     pub fn consumers_of(&self, node: usize, port: usize) -> usize {
-        self.nodes
-            .iter()
-            .flat_map(|n| &n.wires)
-            .filter(|w| w.from == node && w.from_port == port)
-            .count()
+        self.nodes.iter().flat_map(|n| &n.wires).filter(|w| w.from == node && w.from_port == port).count()
     }
 }
 
 /// Validates `spec`; returns the plan, or every problem found. Warnings go into `diags`.
 pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -> Option<Plan> {
     let before = diags.error_count();
-    let index: HashMap<&str, usize> = spec
-        .nodes
-        .iter()
-        .enumerate()
-        .map(|(i, n)| (n.id.as_str(), i))
-        .collect();
+    let index: HashMap<&str, usize> = spec.nodes.iter().enumerate().map(|(i, n)| (n.id.as_str(), i)).collect();
     if spec.nodes.is_empty() && spec.resolved.get("nodes").is_some() {
-        diags.push(
-            Diagnostic::error(Loc::file(1, 1), "the graph has no nodes")
-                .with_help("add nodes under `nodes:`"),
-        );
+        diags.push(Diagnostic::error(Loc::file(1, 1), "the graph has no nodes").with_help("add nodes under `nodes:`"));
     }
 
     // Operators and params.
@@ -86,22 +74,14 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
         let op = registry.get(&node.op).cloned();
         if op.is_none() {
             diags.push(
-                Diagnostic::error(
-                    node.op_loc,
-                    format!("unknown operator `{}` in node `{}`", node.op, node.id),
-                )
-                .with_help(
-                    suggest::help(&node.op, registry.names(), "operators").map_or_else(
+                Diagnostic::error(node.op_loc, format!("unknown operator `{}` in node `{}`", node.op, node.id))
+                    .with_help(suggest::help(&node.op, registry.names(), "operators").map_or_else(
                         || "`descry ops list` shows the available operators".to_string(),
                         |h| format!("{h} (`descry ops list` shows them all)"),
-                    ),
-                ),
+                    )),
             );
         }
-        bound.push(
-            op.as_ref()
-                .and_then(|op| bind_params(node, op.as_ref(), diags)),
-        );
+        bound.push(op.as_ref().and_then(|op| bind_params(node, op.as_ref(), diags)));
         ops.push(op);
     }
 
@@ -112,18 +92,11 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
         let ospec = op.spec();
         for input in &node.inputs {
             let Some(port) = ospec.inputs.iter().position(|p| p.name == input.port) else {
-                let help = suggest::help(
-                    &input.port,
-                    ospec.inputs.iter().map(|p| p.name.as_str()),
-                    "inputs",
-                )
-                .unwrap_or_else(|| format!("`{}` takes no inputs", ospec.name));
+                let help = suggest::help(&input.port, ospec.inputs.iter().map(|p| p.name.as_str()), "inputs")
+                    .unwrap_or_else(|| format!("`{}` takes no inputs", ospec.name));
                 diags.push(
-                    Diagnostic::error(
-                        input.port_loc,
-                        format!("`{}` has no input port `{}`", ospec.name, input.port),
-                    )
-                    .with_help(help),
+                    Diagnostic::error(input.port_loc, format!("`{}` has no input port `{}`", ospec.name, input.port))
+                        .with_help(help),
                 );
                 continue;
             };
@@ -131,10 +104,7 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
                 diags.push(
                     Diagnostic::error(
                         input.loc,
-                        format!(
-                            "input `{}` refers to unknown node `{}`",
-                            input.port, input.from_node
-                        ),
+                        format!("input `{}` refers to unknown node `{}`", input.port, input.from_node),
                     )
                     .with_optional_help(suggest::help(
                         &input.from_node,
@@ -146,24 +116,14 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
             };
             let Some(from_op) = &ops[from] else { continue };
             let from_spec = from_op.spec();
-            let Some(from_port) = from_spec
-                .outputs
-                .iter()
-                .position(|p| p.name == input.from_port)
-            else {
-                let help = suggest::help(
-                    &input.from_port,
-                    from_spec.outputs.iter().map(|p| p.name.as_str()),
-                    "outputs",
-                )
-                .unwrap_or_else(|| format!("`{}` has no outputs", from_spec.name));
+            let Some(from_port) = from_spec.outputs.iter().position(|p| p.name == input.from_port) else {
+                let help =
+                    suggest::help(&input.from_port, from_spec.outputs.iter().map(|p| p.name.as_str()), "outputs")
+                        .unwrap_or_else(|| format!("`{}` has no outputs", from_spec.name));
                 diags.push(
                     Diagnostic::error(
                         input.loc,
-                        format!(
-                            "node `{}` ({}) has no output `{}`",
-                            input.from_node, from_spec.name, input.from_port
-                        ),
+                        format!("node `{}` ({}) has no output `{}`", input.from_node, from_spec.name, input.from_port),
                     )
                     .with_help(help),
                 );
@@ -180,15 +140,14 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
                             input.port, node.id, input.from_node, input.from_port
                         ),
                     )
-                    .with_help(format!("wire an output of type {want} here; `descry ops describe {}` lists the ports", ospec.name)),
+                    .with_help(format!(
+                        "wire an output of type {want} here; `descry ops describe {}` lists the ports",
+                        ospec.name
+                    )),
                 );
                 continue;
             }
-            wires[i].push(Wire {
-                port,
-                from,
-                from_port,
-            });
+            wires[i].push(Wire { port, from, from_port });
         }
         // A misspelt port is most likely the missing one: report only the misspelling.
         let misspelt = node.wired_ports.iter().any(|w| ospec.input(w).is_none());
@@ -197,15 +156,9 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
                 diags.push(
                     Diagnostic::error(
                         node.id_loc,
-                        format!(
-                            "node `{}` ({}) needs input `{}` ({})",
-                            node.id, ospec.name, port.name, port.ty
-                        ),
+                        format!("node `{}` ({}) needs input `{}` ({})", node.id, ospec.name, port.name, port.ty),
                     )
-                    .with_help(format!(
-                        "wire it under `in:`, e.g. `in: {{{}: other_node.output}}`",
-                        port.name
-                    )),
+                    .with_help(format!("wire it under `in:`, e.g. `in: {{{}: other_node.output}}`", port.name)),
                 );
             }
         }
@@ -224,16 +177,10 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
         if cyclic {
             let mut members: Vec<usize> = scc.iter().map(|n| dag[*n]).collect();
             members.sort_unstable();
-            let names: Vec<String> = members
-                .iter()
-                .map(|&m| format!("`{}`", spec.nodes[m].id))
-                .collect();
+            let names: Vec<String> = members.iter().map(|&m| format!("`{}`", spec.nodes[m].id)).collect();
             diags.push(
-                Diagnostic::error(
-                    spec.nodes[members[0]].id_loc,
-                    format!("cycle between nodes {}", names.join(", ")),
-                )
-                .with_help("a graph must be acyclic: remove one of the inputs that close the loop"),
+                Diagnostic::error(spec.nodes[members[0]].id_loc, format!("cycle between nodes {}", names.join(", ")))
+                    .with_help("a graph must be acyclic: remove one of the inputs that close the loop"),
             );
         }
     }
@@ -246,28 +193,14 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
             .outputs
             .iter()
             .enumerate()
-            .filter(|(p, port)| {
-                port.required
-                    && !wires
-                        .iter()
-                        .flatten()
-                        .any(|w| w.from == i && w.from_port == *p)
-            })
+            .filter(|(p, port)| port.required && !wires.iter().flatten().any(|w| w.from == i && w.from_port == *p))
             .map(|(_, port)| format!("`{}`", port.name))
             .collect();
         if !unused.is_empty() {
-            let (what, verb) = if unused.len() == 1 {
-                ("output", "is")
-            } else {
-                ("outputs", "are")
-            };
+            let (what, verb) = if unused.len() == 1 { ("output", "is") } else { ("outputs", "are") };
             diags.push(Diagnostic::warning(
                 node.id_loc,
-                format!(
-                    "{what} {} of node `{}` {verb} never used",
-                    unused.join(", "),
-                    node.id
-                ),
+                format!("{what} {} of node `{}` {verb} never used", unused.join(", "), node.id),
             ));
         }
     }
@@ -283,32 +216,17 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
         .zip(ops)
         .zip(bound)
         .zip(wires)
-        .map(|(((node, op), bound), wires)| {
-            Some(PlannedNode {
-                id: node.id.clone(),
-                op: op?,
-                bound: bound?,
-                wires,
-            })
-        })
+        .map(|(((node, op), bound), wires)| Some(PlannedNode { id: node.id.clone(), op: op?, bound: bound?, wires }))
         .collect::<Option<Vec<_>>>()?;
     Some(Plan { spec, nodes, dag })
 }
 
-fn bind_params(
-    node: &NodeSpec,
-    op: &dyn Operator,
-    diags: &mut Diagnostics,
-) -> Option<Box<dyn BoundOperator>> {
+fn bind_params(node: &NodeSpec, op: &dyn Operator, diags: &mut Diagnostics) -> Option<Box<dyn BoundOperator>> {
     if node.params.as_ref().is_some_and(has_unresolved_reference) {
         // The failed `${…}` was already reported; its raw text would only add a type error.
         return None;
     }
-    let json = node
-        .params
-        .as_ref()
-        .map(YamlNode::to_json)
-        .unwrap_or_else(|| serde_json::json!({}));
+    let json = node.params.as_ref().map(YamlNode::to_json).unwrap_or_else(|| serde_json::json!({}));
     match op.bind(&json) {
         Ok(b) => Some(b),
         Err(issues) => {
@@ -334,11 +252,8 @@ fn param_diagnostic(node: &NodeSpec, op: &dyn Operator, issue: ParamIssue) -> Di
         Some(params) => locate(params, &issue.path, issue.on_key),
         None => node.id_loc,
     };
-    Diagnostic::error(
-        loc,
-        format!("{} (node `{}`, {})", issue.message, node.id, op.spec().name),
-    )
-    .with_optional_help(issue.help)
+    Diagnostic::error(loc, format!("{} (node `{}`, {})", issue.message, node.id, op.spec().name))
+        .with_optional_help(issue.help)
 }
 
 /// The location of the deepest YAML node along `path`: the value for a scalar, the key for
@@ -349,17 +264,14 @@ pub fn locate(root: &YamlNode, path: &[PathSeg], on_key: bool) -> Loc {
     for (i, seg) in path.iter().enumerate() {
         let last = i + 1 == path.len();
         match (seg, &node.value) {
-            (PathSeg::Key(k), Yaml::Map(entries)) => {
-                match entries.iter().find(|(key, _)| &key.name == k) {
-                    Some((key, value)) => {
-                        let point_at_value =
-                            last && !on_key && !matches!(value.value, Yaml::Map(_) | Yaml::Seq(_));
-                        loc = if point_at_value { value.loc } else { key.loc };
-                        node = value;
-                    }
-                    None => return loc,
+            (PathSeg::Key(k), Yaml::Map(entries)) => match entries.iter().find(|(key, _)| &key.name == k) {
+                Some((key, value)) => {
+                    let point_at_value = last && !on_key && !matches!(value.value, Yaml::Map(_) | Yaml::Seq(_));
+                    loc = if point_at_value { value.loc } else { key.loc };
+                    node = value;
                 }
-            }
+                None => return loc,
+            },
             (PathSeg::Index(idx), Yaml::Seq(items)) => match items.get(*idx) {
                 Some(item) => {
                     loc = item.loc;

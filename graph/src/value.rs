@@ -101,10 +101,7 @@ impl PortValue for FileList {
 }
 
 impl TypedValue for FileList {
-    const TYPE: ValueType = ValueType {
-        name: "files",
-        doc: "a list of files written to disk",
-    };
+    const TYPE: ValueType = ValueType { name: "files", doc: "a list of files written to disk" };
 }
 
 #[cfg(test)]
@@ -113,9 +110,7 @@ mod tests {
 
     #[test]
     fn downcasts_to_the_right_type_only() {
-        let v = Value::new(FileList {
-            paths: vec!["a.png".into()],
-        });
+        let v = Value::new(FileList { paths: vec!["a.png".into()] });
         assert_eq!(v.value_type(), FileList::TYPE);
         assert_eq!(v.get::<FileList>().unwrap().paths.len(), 1);
         assert!(v.summary().starts_with("1 files"));

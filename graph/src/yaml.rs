@@ -87,10 +87,7 @@ impl YamlNode {
 
     /// First value stored under `key` when this is a mapping.
     pub fn get(&self, key: &str) -> Option<&YamlNode> {
-        self.as_map()?
-            .iter()
-            .find(|(k, _)| k.name == key)
-            .map(|(_, v)| v)
+        self.as_map()?.iter().find(|(k, _)| k.name == key).map(|(_, v)| v)
     }
 
     /// Converts to JSON (the form operator params are deserialized from).
@@ -100,17 +97,10 @@ impl YamlNode {
             Yaml::Null => J::Null,
             Yaml::Bool(b) => J::Bool(*b),
             Yaml::Int(i) => J::from(*i),
-            Yaml::Float(f) => serde_json::Number::from_f64(*f)
-                .map(J::Number)
-                .unwrap_or(J::Null),
+            Yaml::Float(f) => serde_json::Number::from_f64(*f).map(J::Number).unwrap_or(J::Null),
             Yaml::Str(s) => J::String(s.clone()),
             Yaml::Seq(items) => J::Array(items.iter().map(YamlNode::to_json).collect()),
-            Yaml::Map(entries) => J::Object(
-                entries
-                    .iter()
-                    .map(|(k, v)| (k.name.clone(), v.to_json()))
-                    .collect(),
-            ),
+            Yaml::Map(entries) => J::Object(entries.iter().map(|(k, v)| (k.name.clone(), v.to_json())).collect()),
         }
     }
 
@@ -127,17 +117,7 @@ impl YamlNode {
             J::String(s) => Yaml::Str(s.clone()),
             J::Array(a) => Yaml::Seq(a.iter().map(|x| YamlNode::from_json(x, loc)).collect()),
             J::Object(o) => Yaml::Map(
-                o.iter()
-                    .map(|(k, v)| {
-                        (
-                            YamlKey {
-                                name: k.clone(),
-                                loc,
-                            },
-                            YamlNode::from_json(v, loc),
-                        )
-                    })
-                    .collect(),
+                o.iter().map(|(k, v)| (YamlKey { name: k.clone(), loc }, YamlNode::from_json(v, loc))).collect(),
             ),
         };
         YamlNode::new(v, loc)
@@ -145,8 +125,7 @@ impl YamlNode {
 
     /// Renders back to YAML text (used for the resolved graph in run directories).
     pub fn to_yaml_string(&self) -> String {
-        serde_saphyr::to_string(&self.to_json())
-            .unwrap_or_else(|e| format!("# cannot render: {e}\n"))
+        serde_saphyr::to_string(&self.to_json()).unwrap_or_else(|e| format!("# cannot render: {e}\n"))
     }
 }
 
@@ -157,15 +136,10 @@ pub fn parse(text: &str, origin: Origin) -> Result<YamlNode, Diagnostic> {
         strict_booleans: true,
     };
     let raw: Spanned<Raw> = serde_saphyr::from_str_with_options(text, options).map_err(|e| {
-        let loc = e.location().map(|l| Loc {
-            origin,
-            line: l.line() as u32,
-            col: l.column() as u32,
-        });
+        let loc = e.location().map(|l| Loc { origin, line: l.line() as u32, col: l.column() as u32 });
         let message = strip_location_prefix(&e.without_snippet().to_string());
-        Diagnostic::error(loc, format!("invalid YAML: {message}")).with_help(
-            "fix the YAML syntax; strings containing `{`, `}`, `:` or `#` may need quotes",
-        )
+        Diagnostic::error(loc, format!("invalid YAML: {message}"))
+            .with_help("fix the YAML syntax; strings containing `{`, `}`, `:` or `#` may need quotes")
     })?;
     Ok(convert(raw, origin))
 }
@@ -190,11 +164,7 @@ fn strip_location_prefix(msg: &str) -> String {
 }
 
 fn loc_of(l: &serde_saphyr::Location, origin: Origin) -> Loc {
-    Loc {
-        origin,
-        line: l.line() as u32,
-        col: l.column() as u32,
-    }
+    Loc { origin, line: l.line() as u32, col: l.column() as u32 }
 }
 
 fn convert(raw: Spanned<Raw>, origin: Origin) -> YamlNode {
@@ -209,15 +179,7 @@ fn convert(raw: Spanned<Raw>, origin: Origin) -> YamlNode {
         Raw::Map(entries) => Yaml::Map(
             entries
                 .into_iter()
-                .map(|(k, v)| {
-                    (
-                        YamlKey {
-                            name: k.value,
-                            loc: loc_of(&k.referenced, origin),
-                        },
-                        convert(v, origin),
-                    )
-                })
+                .map(|(k, v)| (YamlKey { name: k.value, loc: loc_of(&k.referenced, origin) }, convert(v, origin)))
                 .collect(),
         ),
     };
@@ -265,19 +227,13 @@ impl<'de> Visitor<'de> for RawVisitor {
         Ok(Raw::Int(v))
     }
     fn visit_u64<E: de::Error>(self, v: u64) -> Result<Raw, E> {
-        Ok(i64::try_from(v)
-            .map(Raw::Int)
-            .unwrap_or(Raw::Float(v as f64)))
+        Ok(i64::try_from(v).map(Raw::Int).unwrap_or(Raw::Float(v as f64)))
     }
     fn visit_i128<E: de::Error>(self, v: i128) -> Result<Raw, E> {
-        Ok(i64::try_from(v)
-            .map(Raw::Int)
-            .unwrap_or(Raw::Float(v as f64)))
+        Ok(i64::try_from(v).map(Raw::Int).unwrap_or(Raw::Float(v as f64)))
     }
     fn visit_u128<E: de::Error>(self, v: u128) -> Result<Raw, E> {
-        Ok(i64::try_from(v)
-            .map(Raw::Int)
-            .unwrap_or(Raw::Float(v as f64)))
+        Ok(i64::try_from(v).map(Raw::Int).unwrap_or(Raw::Float(v as f64)))
     }
     fn visit_f64<E: de::Error>(self, v: f64) -> Result<Raw, E> {
         Ok(Raw::Float(v))
@@ -343,10 +299,7 @@ mod tests {
     #[test]
     fn only_yaml_1_2_booleans() {
         let t = parse("a: y\nb: no\nc: true\n", Origin::File).unwrap();
-        assert_eq!(
-            t.to_json(),
-            serde_json::json!({"a": "y", "b": "no", "c": true})
-        );
+        assert_eq!(t.to_json(), serde_json::json!({"a": "y", "b": "no", "c": true}));
     }
 
     #[test]

@@ -10,8 +10,8 @@ use std::time::Duration;
 use descry_graph::operator::{BoundOperator, OpSpec};
 use descry_graph::params::ParamIssue;
 use descry_graph::{
-    execute, load_str, validate, Diagnostics, Inputs, NodeContext, NodeStatus, OpError, Operator,
-    Outputs, PortSpec, PortValue, ProgressHub, Registry, RunOptions, TypedValue, Value, ValueType,
+    execute, load_str, validate, Diagnostics, Inputs, NodeContext, NodeStatus, OpError, Operator, Outputs, PortSpec,
+    PortValue, ProgressHub, Registry, RunOptions, TypedValue, Value, ValueType,
 };
 
 /// A number on a port; counts live instances so tests can see when values are dropped.
@@ -23,10 +23,7 @@ struct Num {
 impl Num {
     fn new(value: u64, live: &Arc<AtomicUsize>) -> Self {
         live.fetch_add(1, Ordering::SeqCst);
-        Num {
-            value,
-            live: live.clone(),
-        }
+        Num { value, live: live.clone() }
     }
 }
 
@@ -46,10 +43,7 @@ impl PortValue for Num {
 }
 
 impl TypedValue for Num {
-    const TYPE: ValueType = ValueType {
-        name: "num",
-        doc: "a test number",
-    };
+    const TYPE: ValueType = ValueType { name: "num", doc: "a test number" };
 }
 
 type Behaviour = Arc<dyn Fn(&Inputs, &NodeContext) -> Result<u64, OpError> + Send + Sync>;
@@ -62,21 +56,13 @@ struct Toy {
 }
 
 impl Toy {
-    fn operator(
-        name: &str,
-        inputs: &[&str],
-        behaviour: Behaviour,
-        live: Arc<AtomicUsize>,
-    ) -> Arc<dyn Operator> {
+    fn operator(name: &str, inputs: &[&str], behaviour: Behaviour, live: Arc<AtomicUsize>) -> Arc<dyn Operator> {
         Arc::new(Toy {
             spec: OpSpec {
                 name: name.into(),
                 version: 1,
                 doc: "test operator".into(),
-                inputs: inputs
-                    .iter()
-                    .map(|n| PortSpec::new(n, Num::TYPE, "a number"))
-                    .collect(),
+                inputs: inputs.iter().map(|n| PortSpec::new(n, Num::TYPE, "a number")).collect(),
                 outputs: vec![PortSpec::new("out", Num::TYPE, "a number")],
                 params: Vec::new(),
                 provider: "test".into(),
@@ -97,10 +83,7 @@ impl Operator for Toy {
         &self.spec
     }
     fn bind(&self, _params: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>> {
-        Ok(Box::new(BoundToy {
-            behaviour: self.behaviour.clone(),
-            live: self.live.clone(),
-        }))
+        Ok(Box::new(BoundToy { behaviour: self.behaviour.clone(), live: self.live.clone() }))
     }
 }
 
@@ -115,10 +98,7 @@ impl BoundOperator for BoundToy {
 }
 
 fn sum_inputs(inputs: &Inputs, names: &[&str]) -> Result<u64, OpError> {
-    names
-        .iter()
-        .map(|n| inputs.get::<Num>(n).map(|v| v.value))
-        .sum()
+    names.iter().map(|n| inputs.get::<Num>(n).map(|v| v.value)).sum()
 }
 
 fn plan(registry: &Registry, yaml: &str) -> descry_graph::Plan {
@@ -130,11 +110,7 @@ fn plan(registry: &Registry, yaml: &str) -> descry_graph::Plan {
 }
 
 fn opts(threads: usize, dir: &Path) -> RunOptions {
-    RunOptions {
-        threads,
-        run_dir: dir.to_path_buf(),
-        progress: ProgressHub::hidden(),
-    }
+    RunOptions { threads, run_dir: dir.to_path_buf(), progress: ProgressHub::hidden() }
 }
 
 const DIAMOND: &str = "version: 1\nseed: 11\nnodes:\n  src: {op: t.seed}\n  left: {op: t.left, in: {a: src.out}}\n  right: {op: t.right, in: {a: src.out}}\n  join: {op: t.join, in: {a: left.out, b: right.out}}\n";
@@ -142,15 +118,11 @@ const DIAMOND: &str = "version: 1\nseed: 11\nnodes:\n  src: {op: t.seed}\n  left
 fn diamond_registry(left: Behaviour, right: Behaviour, alive: &Arc<AtomicUsize>) -> Registry {
     let mut r = Registry::new();
     let seeded: Behaviour = Arc::new(|_, ctx| Ok(ctx.seed % 1000));
-    r.register(Toy::operator("t.seed", &[], seeded, alive.clone()))
-        .unwrap();
-    r.register(Toy::operator("t.left", &["a"], left, alive.clone()))
-        .unwrap();
-    r.register(Toy::operator("t.right", &["a"], right, alive.clone()))
-        .unwrap();
+    r.register(Toy::operator("t.seed", &[], seeded, alive.clone())).unwrap();
+    r.register(Toy::operator("t.left", &["a"], left, alive.clone())).unwrap();
+    r.register(Toy::operator("t.right", &["a"], right, alive.clone())).unwrap();
     let join: Behaviour = Arc::new(|i, _| sum_inputs(i, &["a", "b"]));
-    r.register(Toy::operator("t.join", &["a", "b"], join, alive.clone()))
-        .unwrap();
+    r.register(Toy::operator("t.join", &["a", "b"], join, alive.clone())).unwrap();
     r
 }
 
@@ -184,8 +156,7 @@ fn independent_branches_run_concurrently() {
     let left = &report.nodes[1];
     let right = &report.nodes[2];
     assert!(
-        left.started_ms.unwrap() < right.finished_ms.unwrap()
-            && right.started_ms.unwrap() < left.finished_ms.unwrap()
+        left.started_ms.unwrap() < right.finished_ms.unwrap() && right.started_ms.unwrap() < left.finished_ms.unwrap()
     );
 }
 
@@ -204,10 +175,7 @@ fn results_do_not_depend_on_thread_count() {
     let dir = tempfile::tempdir().unwrap();
     let outputs = |threads| {
         let r = execute(&p, &opts(threads, dir.path())).unwrap();
-        r.nodes
-            .iter()
-            .map(|n| (n.id.clone(), n.outputs.clone(), n.seed))
-            .collect::<Vec<_>>()
+        r.nodes.iter().map(|n| (n.id.clone(), n.outputs.clone(), n.seed)).collect::<Vec<_>>()
     };
     let one = outputs(1);
     assert_eq!(one, outputs(2));
@@ -219,12 +187,7 @@ fn a_failing_node_cancels_the_rest_and_keeps_finished_results() {
     let alive = Arc::new(AtomicUsize::new(0));
     let started = Arc::new(AtomicUsize::new(0));
     let s2 = started.clone();
-    let fail: Behaviour = Arc::new(|_, _| {
-        Err(OpError::with_help(
-            "flow diverged",
-            "lower the pyramid levels",
-        ))
-    });
+    let fail: Behaviour = Arc::new(|_, _| Err(OpError::with_help("flow diverged", "lower the pyramid levels")));
     let slow: Behaviour = Arc::new(move |i, ctx| {
         s2.fetch_add(1, Ordering::SeqCst);
         for _ in 0..200 {
@@ -245,10 +208,7 @@ fn a_failing_node_cancels_the_rest_and_keeps_finished_results() {
     assert_eq!(failed.id, "left");
     assert_eq!(failed.error.as_deref(), Some("flow diverged"));
     assert_eq!(failed.help.as_deref(), Some("lower the pyramid levels"));
-    assert!(
-        !report.nodes[0].outputs.is_empty(),
-        "the finished source keeps its output record"
-    );
+    assert!(!report.nodes[0].outputs.is_empty(), "the finished source keeps its output record");
 }
 
 #[test]
@@ -261,11 +221,7 @@ fn a_panicking_operator_fails_its_node_only() {
     let report = execute(&plan(&registry, DIAMOND), &opts(1, dir.path())).unwrap();
     let failed = report.failures().next().unwrap();
     assert_eq!(failed.id, "left");
-    assert!(failed
-        .error
-        .as_deref()
-        .unwrap()
-        .contains("operator panicked: index out of range in test op"));
+    assert!(failed.error.as_deref().unwrap().contains("operator panicked: index out of range in test op"));
 }
 
 #[test]
@@ -280,16 +236,11 @@ fn values_are_dropped_after_their_last_consumer() {
         sum_inputs(i, &["a", "b"])?;
         Ok(seen.load(Ordering::SeqCst) as u64)
     });
-    registry
-        .register(Toy::operator("t.probe", &["a", "b"], probe, live.clone()))
-        .unwrap();
+    registry.register(Toy::operator("t.probe", &["a", "b"], probe, live.clone())).unwrap();
     let graph = DIAMOND.replace("op: t.join", "op: t.probe");
     let dir = tempfile::tempdir().unwrap();
     let report = execute(&plan(&registry, &graph), &opts(2, dir.path())).unwrap();
     assert!(report.succeeded());
-    assert_eq!(
-        report.nodes[3].outputs["out"], "2",
-        "src.out was dropped once left and right ran"
-    );
+    assert_eq!(report.nodes[3].outputs["out"], "2", "src.out was dropped once left and right ran");
     assert_eq!(live.load(Ordering::SeqCst), 0, "no value outlives the run");
 }

@@ -5,6 +5,7 @@
 //! Value types of the vision domain (frame sequences …) are defined in [`types`].
 //! Nothing here knows about the command line.
 
+pub mod dataset;
 pub mod frames;
 pub mod io;
 pub mod source;
@@ -40,20 +41,10 @@ mod tests {
             let spec = op.spec();
             assert!(!spec.doc.trim().is_empty(), "{} has no doc", spec.name);
             for port in spec.inputs.iter().chain(&spec.outputs) {
-                assert!(
-                    !port.doc.trim().is_empty(),
-                    "{}.{} has no doc",
-                    spec.name,
-                    port.name
-                );
+                assert!(!port.doc.trim().is_empty(), "{}.{} has no doc", spec.name, port.name);
             }
             for p in &spec.params {
-                assert!(
-                    !p.doc.trim().is_empty(),
-                    "{} param {} has no doc",
-                    spec.name,
-                    p.name
-                );
+                assert!(!p.doc.trim().is_empty(), "{} param {} has no doc", spec.name, p.name);
             }
         }
         assert!(<() as OpParams>::docs().is_empty());
@@ -77,59 +68,37 @@ pub(crate) mod testing {
         let frames = (0..n)
             .map(|t| {
                 let image = image::RgbImage::from_fn(w, h, |x, y| {
-                    image::Rgb([
-                        (x * 7 + t as u32 * 11) as u8,
-                        (y * 13) as u8,
-                        ((x + y) * 5) as u8,
-                    ])
+                    image::Rgb([(x * 7 + t as u32 * 11) as u8, (y * 13) as u8, ((x + y) * 5) as u8])
                 });
-                Frame {
-                    index: t,
-                    image: Arc::new(image),
-                }
+                Frame { index: t, image: Arc::new(image), split: None }
             })
             .collect();
-        FrameSeq { frames, fps }
+        FrameSeq { frames, fps, info: Default::default() }
     }
 
     /// A temporary folder with `n` PNG frames named `000000.png` …
     pub fn frames_folder(n: usize, w: u32, h: u32) -> tempfile::TempDir {
         let dir = tempfile::tempdir().unwrap();
         for f in synthetic_frames(n, w, h, None).frames {
-            f.image
-                .save(dir.path().join(format!("{:06}.png", f.index)))
-                .unwrap();
+            f.image.save(dir.path().join(format!("{:06}.png", f.index))).unwrap();
         }
         dir
     }
 
     /// Binds `params` and runs operator `T` on `inputs`; returns its first output.
-    pub fn run_op<T: TypedOperator>(
-        params: &T::Params,
-        inputs: Vec<Option<Value>>,
-    ) -> Result<Value, OpError> {
+    pub fn run_op<T: TypedOperator>(params: &T::Params, inputs: Vec<Option<Value>>) -> Result<Value, OpError> {
         let op = Typed::<T>::new();
-        let bound = op
-            .bind(&serde_json::to_value(params).unwrap())
-            .map_err(|issues| OpError::failed(format!("{issues:?}")))?;
+        let bound =
+            op.bind(&serde_json::to_value(params).unwrap()).map_err(|issues| OpError::failed(format!("{issues:?}")))?;
         let spec = op.spec();
         let inputs = Inputs::new(&spec.inputs, inputs);
         let cancel = AtomicBool::new(false);
         let hub = ProgressHub::hidden();
         let artifacts = tempfile::tempdir().unwrap();
         let dir = PathBuf::from(".");
-        let ctx = NodeContext::new(
-            "test",
-            1,
-            &dir,
-            artifacts.path().join("node"),
-            &cancel,
-            &hub,
-        );
+        let ctx = NodeContext::new("test", 1, &dir, artifacts.path().join("node"), &cancel, &hub);
         let mut outputs = bound.run(&inputs, &ctx)?;
         let first = spec.outputs[0].name.clone();
-        Ok(outputs
-            .take(&first)
-            .expect("operator produced its first output"))
+        Ok(outputs.take(&first).expect("operator produced its first output"))
     }
 }

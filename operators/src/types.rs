@@ -3,7 +3,19 @@
 use std::sync::Arc;
 
 use descry_graph::value::{PortValue, TypedValue, ValueType};
-use image::RgbImage;
+use image::{GrayImage, RgbImage};
+use serde::{Deserialize, Serialize};
+
+/// Which part of a video a frame belongs to (the paper trains on the first half of each
+/// video and tests on the second).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    /// Training frames.
+    Train,
+    /// Held-out test frames.
+    Test,
+}
 
 /// One frame of a sequence: its index in the original source and its pixels.
 #[derive(Clone, Debug)]
@@ -12,6 +24,19 @@ pub struct Frame {
     pub index: usize,
     /// The RGB image (shared: selecting frames never copies pixels).
     pub image: Arc<RgbImage>,
+    /// The frame's split, when the source defines one.
+    pub split: Option<Split>,
+}
+
+/// Where a sequence comes from (recorded with results; used to group evaluations).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SeqInfo {
+    /// Name of the video or dataset.
+    pub name: String,
+    /// The object shown, when known (rendered data).
+    pub object: Option<String>,
+    /// The background, when known (rendered data).
+    pub background: Option<String>,
 }
 
 /// An ordered sequence of RGB frames that all have the same size.
@@ -21,15 +46,14 @@ pub struct FrameSeq {
     pub frames: Vec<Frame>,
     /// Frames per second of the sequence, when known.
     pub fps: Option<f64>,
+    /// Provenance.
+    pub info: SeqInfo,
 }
 
 impl FrameSeq {
     /// Width and height of the frames (`(0, 0)` for an empty sequence).
     pub fn size(&self) -> (u32, u32) {
-        self.frames
-            .first()
-            .map(|f| f.image.dimensions())
-            .unwrap_or((0, 0))
+        self.frames.first().map(|f| f.image.dimensions()).unwrap_or((0, 0))
     }
 
     /// Number of frames.
@@ -57,8 +81,125 @@ impl PortValue for FrameSeq {
 }
 
 impl TypedValue for FrameSeq {
-    const TYPE: ValueType = ValueType {
-        name: "frames",
-        doc: "a sequence of RGB frames of one size",
-    };
+    const TYPE: ValueType = ValueType { name: "frames", doc: "a sequence of RGB frames of one size" };
+}
+
+/// Per-frame binary masks (255 = object / valid, 0 = not), aligned with a frame sequence.
+#[derive(Clone, Debug)]
+pub struct MaskSeq {
+    /// Source frame index of each mask.
+    pub indices: Vec<usize>,
+    /// The masks.
+    pub masks: Vec<Arc<GrayImage>>,
+}
+
+impl PortValue for MaskSeq {
+    fn value_type(&self) -> ValueType {
+        Self::TYPE
+    }
+    fn summary(&self) -> String {
+        let (w, h) = self.masks.first().map(|m| m.dimensions()).unwrap_or((0, 0));
+        let on: u64 = self.masks.iter().map(|m| m.pixels().filter(|p| p.0[0] > 127).count() as u64).sum();
+        let total: u64 = self.masks.iter().map(|m| u64::from(m.width()) * u64::from(m.height())).sum();
+        let share = if total > 0 { 100.0 * on as f64 / total as f64 } else { 0.0 };
+        format!("{} masks {w}×{h}, {share:.1}% set", self.masks.len())
+    }
+}
+
+impl TypedValue for MaskSeq {
+    const TYPE: ValueType = ValueType { name: "masks", doc: "per-frame binary masks (object or validity)" };
+}
+
+/// A dense map of 3-vectors per pixel, row-major `[x, y, z]` triples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoordMap {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width * height * 3` values; NaN where no surface is seen.
+    pub data: Vec<f32>,
+}
+
+impl CoordMap {
+    /// The 3-D point at pixel (x, y), `None` on background.
+    pub fn get(&self, x: u32, y: u32) -> Option<[f32; 3]> {
+        let i = 3 * (y as usize * self.width as usize + x as usize);
+        let p = [self.data[i], self.data[i + 1], self.data[i + 2]];
+        (!p[0].is_nan()).then_some(p)
+    }
+}
+
+/// Per-frame object-coordinate maps: the object-space surface point seen at each pixel.
+#[derive(Clone, Debug)]
+pub struct CoordSeq {
+    /// Source frame index of each map.
+    pub indices: Vec<usize>,
+    /// The maps.
+    pub maps: Vec<Arc<CoordMap>>,
+}
+
+impl PortValue for CoordSeq {
+    fn value_type(&self) -> ValueType {
+        Self::TYPE
+    }
+    fn summary(&self) -> String {
+        let (w, h) = self.maps.first().map(|m| (m.width, m.height)).unwrap_or((0, 0));
+        format!("{} coordinate maps {w}×{h}", self.maps.len())
+    }
+}
+
+impl TypedValue for CoordSeq {
+    const TYPE: ValueType =
+        ValueType { name: "coords", doc: "per-frame object-coordinate maps (float32 H×W×3, NaN on background)" };
+}
+
+/// A dense optical-flow field: per pixel the displacement `(dx, dy)` to the next frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlowField {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width * height * 2` values, row-major `(dx, dy)` pairs.
+    pub data: Vec<f32>,
+}
+
+impl FlowField {
+    /// A zero field.
+    pub fn zeros(width: u32, height: u32) -> Self {
+        FlowField { width, height, data: vec![0.0; width as usize * height as usize * 2] }
+    }
+
+    /// The displacement at pixel (x, y).
+    pub fn get(&self, x: u32, y: u32) -> [f32; 2] {
+        let i = 2 * (y as usize * self.width as usize + x as usize);
+        [self.data[i], self.data[i + 1]]
+    }
+}
+
+/// Flow from each frame to the next: `fields[i]` maps frame `from[i]` to frame `to[i]`.
+#[derive(Clone, Debug)]
+pub struct FlowSeq {
+    /// Source index of the first frame of each pair.
+    pub from: Vec<usize>,
+    /// Source index of the second frame of each pair.
+    pub to: Vec<usize>,
+    /// The flow fields.
+    pub fields: Vec<Arc<FlowField>>,
+}
+
+impl PortValue for FlowSeq {
+    fn value_type(&self) -> ValueType {
+        Self::TYPE
+    }
+    fn summary(&self) -> String {
+        let (w, h) = self.fields.first().map(|f| (f.width, f.height)).unwrap_or((0, 0));
+        format!("{} flow fields {w}×{h}", self.fields.len())
+    }
+}
+
+impl TypedValue for FlowSeq {
+    const TYPE: ValueType =
+        ValueType { name: "flow", doc: "optical flow fields between frame pairs (dx, dy per pixel)" };
 }

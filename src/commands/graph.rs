@@ -25,11 +25,7 @@ pub fn validate(registry: &Registry, args: &GraphArgs) -> anyhow::Result<ExitCod
 }
 
 /// Prints the validated graph as Mermaid or dot.
-pub fn export(
-    registry: &Registry,
-    args: &GraphArgs,
-    format: GraphFormat,
-) -> anyhow::Result<ExitCode> {
+pub fn export(registry: &Registry, args: &GraphArgs, format: GraphFormat) -> anyhow::Result<ExitCode> {
     match super::load_plan(registry, args) {
         Ok(plan) => {
             let format = match format {

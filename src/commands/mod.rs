@@ -26,10 +26,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
 /// `Err` carries the exit code to return when the graph is invalid.
 pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs) -> Result<Plan, ExitCode> {
     let mut loaded = descry_graph::load(&args.file, &args.set);
-    let plan = loaded
-        .spec
-        .take()
-        .and_then(|spec| descry_graph::validate(spec, registry, &mut loaded.diagnostics));
+    let plan = loaded.spec.take().and_then(|spec| descry_graph::validate(spec, registry, &mut loaded.diagnostics));
     if !loaded.diagnostics.0.is_empty() {
         eprint!("{}", loaded.sources.render_all(&loaded.diagnostics));
     }

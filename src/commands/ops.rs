@@ -13,12 +13,7 @@ pub fn ops(registry: &Registry, command: OpsCommand) -> anyhow::Result<ExitCode>
             let width = registry.names().map(str::len).max().unwrap_or(0);
             for op in registry.iter() {
                 let spec = op.spec();
-                let summary = spec
-                    .doc
-                    .split(". ")
-                    .next()
-                    .unwrap_or(&spec.doc)
-                    .trim_end_matches('.');
+                let summary = spec.doc.split(". ").next().unwrap_or(&spec.doc).trim_end_matches('.');
                 println!("{:width$}  v{}  {summary}", spec.name, spec.version);
             }
             Ok(ExitCode::SUCCESS)
@@ -30,10 +25,7 @@ pub fn ops(registry: &Registry, command: OpsCommand) -> anyhow::Result<ExitCode>
                 anyhow::bail!("unknown operator `{name}`; {help}");
             };
             if json {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&describe_json(op.spec()))?
-                );
+                println!("{}", serde_json::to_string_pretty(&describe_json(op.spec()))?);
             } else {
                 print!("{}", describe_text(op.spec()));
             }
@@ -43,30 +35,16 @@ pub fn ops(registry: &Registry, command: OpsCommand) -> anyhow::Result<ExitCode>
 }
 
 fn describe_text(spec: &OpSpec) -> String {
-    let mut out = format!(
-        "{} (version {}, {})\n\n{}\n",
-        spec.name,
-        spec.version,
-        spec.provider,
-        wrap(&spec.doc, 88, "")
-    );
+    let mut out =
+        format!("{} (version {}, {})\n\n{}\n", spec.name, spec.version, spec.provider, wrap(&spec.doc, 88, ""));
     let ports = |title: &str, ports: &[descry_graph::PortSpec], inputs: bool| {
         let mut s = format!("\n{title}:\n");
         if ports.is_empty() {
             s.push_str("  (none)\n");
         }
         for p in ports {
-            let req = if inputs && !p.required {
-                ", optional"
-            } else {
-                ""
-            };
-            s.push_str(&format!(
-                "  {} ({}{req})\n{}\n",
-                p.name,
-                p.ty,
-                wrap(&p.doc, 84, "      ")
-            ));
+            let req = if inputs && !p.required { ", optional" } else { "" };
+            s.push_str(&format!("  {} ({}{req})\n{}\n", p.name, p.ty, wrap(&p.doc, 84, "      ")));
         }
         s
     };
@@ -81,12 +59,7 @@ fn describe_text(spec: &OpSpec) -> String {
             None => "required".to_string(),
             Some(v) => format!("default {}", v),
         };
-        out.push_str(&format!(
-            "  {}: {} ({default})\n{}\n",
-            p.name,
-            p.ty,
-            wrap(&p.doc, 84, "      ")
-        ));
+        out.push_str(&format!("  {}: {} ({default})\n{}\n", p.name, p.ty, wrap(&p.doc, 84, "      ")));
     }
     out
 }

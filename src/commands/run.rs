@@ -22,29 +22,16 @@ pub fn run(registry: &Registry, args: RunArgs) -> anyhow::Result<ExitCode> {
     let threads = match args.threads {
         Some(0) => anyhow::bail!("--threads must be at least 1"),
         Some(n) => n,
-        None => std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1),
+        None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| RunDir::default_path(Path::new("runs"), &plan.spec.name));
-    let run_dir = RunDir::create(&out, args.overwrite).with_context(|| {
-        "cannot prepare the run directory (pass --overwrite to replace it, or another --out)"
-    })?;
+    let out = args.out.clone().unwrap_or_else(|| RunDir::default_path(Path::new("runs"), &plan.spec.name));
+    let run_dir = RunDir::create(&out, args.overwrite)
+        .with_context(|| "cannot prepare the run directory (pass --overwrite to replace it, or another --out)")?;
     let progress = ProgressHub::new(!args.no_progress);
-    logging::init(
-        &args.log,
-        progress.multi(),
-        Some(&run_dir.root().join("log.txt")),
-    )?;
+    logging::init(&args.log, progress.multi(), Some(&run_dir.root().join("log.txt")))?;
 
     run_dir.write("graph.yaml", plan.spec.resolved.to_yaml_string().as_bytes())?;
-    let started_unix = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
+    let started_unix = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
     let header = json!({
         "format": 1,
         "descry_version": env!("CARGO_PKG_VERSION"),
@@ -58,27 +45,14 @@ pub fn run(registry: &Registry, args: RunArgs) -> anyhow::Result<ExitCode> {
     write_record(&run_dir, &header, "running", None)?;
     tracing::info!(graph = %plan.spec.name, nodes = plan.nodes.len(), threads, dir = %run_dir.root().display(), "run started");
 
-    let opts = RunOptions {
-        threads,
-        run_dir: run_dir.root().to_path_buf(),
-        progress,
-    };
+    let opts = RunOptions { threads, run_dir: run_dir.root().to_path_buf(), progress };
     let report = descry_graph::execute(&plan, &opts)?;
-    let status = if report.succeeded() {
-        "succeeded"
-    } else {
-        "failed"
-    };
+    let status = if report.succeeded() { "succeeded" } else { "failed" };
     write_record(&run_dir, &header, status, Some(&report))?;
     print_summary(&report);
     println!("run directory: {}", run_dir.root().display());
     for f in report.failures() {
-        eprintln!(
-            "error: node `{}` ({}) failed: {}",
-            f.id,
-            f.op,
-            f.error.as_deref().unwrap_or("unknown error")
-        );
+        eprintln!("error: node `{}` ({}) failed: {}", f.id, f.op, f.error.as_deref().unwrap_or("unknown error"));
         if let Some(help) = &f.help {
             eprintln!("  = help: {help}");
         }
@@ -86,11 +60,7 @@ pub fn run(registry: &Registry, args: RunArgs) -> anyhow::Result<ExitCode> {
     if report.succeeded() {
         Ok(ExitCode::SUCCESS)
     } else {
-        let cancelled = report
-            .nodes
-            .iter()
-            .filter(|n| n.status == NodeStatus::Cancelled)
-            .count();
+        let cancelled = report.nodes.iter().filter(|n| n.status == NodeStatus::Cancelled).count();
         if cancelled > 0 {
             eprintln!("{cancelled} node(s) cancelled; outputs of finished nodes are kept in the run directory");
         }
@@ -110,52 +80,23 @@ fn write_record(
         record["wall_ms"] = json!(r.wall_ms);
         record["nodes"] = serde_json::to_value(&r.nodes)?;
     }
-    dir.write(
-        "run.json",
-        serde_json::to_string_pretty(&record)?.as_bytes(),
-    )?;
+    dir.write("run.json", serde_json::to_string_pretty(&record)?.as_bytes())?;
     Ok(())
 }
 
 fn print_summary(report: &RunReport) {
-    let w = report
-        .nodes
-        .iter()
-        .map(|n| n.id.len())
-        .max()
-        .unwrap_or(4)
-        .max(4);
-    let o = report
-        .nodes
-        .iter()
-        .map(|n| n.op.len())
-        .max()
-        .unwrap_or(2)
-        .max(2);
-    println!(
-        "{:w$}  {:o$}  {:9}  {:>9}  outputs",
-        "node", "op", "status", "wall"
-    );
+    let w = report.nodes.iter().map(|n| n.id.len()).max().unwrap_or(4).max(4);
+    let o = report.nodes.iter().map(|n| n.op.len()).max().unwrap_or(2).max(2);
+    println!("{:w$}  {:o$}  {:9}  {:>9}  outputs", "node", "op", "status", "wall");
     for n in &report.nodes {
         let status = match n.status {
             NodeStatus::Succeeded => "ok",
             NodeStatus::Failed => "FAILED",
             NodeStatus::Cancelled => "cancelled",
         };
-        let wall = n
-            .wall_ms
-            .map(|ms| format!("{ms:.1} ms"))
-            .unwrap_or_else(|| "-".into());
+        let wall = n.wall_ms.map(|ms| format!("{ms:.1} ms")).unwrap_or_else(|| "-".into());
         let outputs: Vec<String> = n.outputs.iter().map(|(k, v)| format!("{k}: {v}")).collect();
-        println!(
-            "{:w$}  {:o$}  {status:9}  {wall:>9}  {}",
-            n.id,
-            n.op,
-            outputs.join("; ")
-        );
+        println!("{:w$}  {:o$}  {status:9}  {wall:>9}  {}", n.id, n.op, outputs.join("; "));
     }
-    println!(
-        "total {:.1} ms on {} thread(s)",
-        report.wall_ms, report.threads
-    );
+    println!("total {:.1} ms on {} thread(s)", report.wall_ms, report.threads);
 }

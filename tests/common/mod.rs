@@ -12,11 +12,7 @@ pub fn descry() -> Command {
 
 /// Runs `descry` with `args` from the repository root.
 pub fn run(args: &[&str]) -> Output {
-    descry()
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("descry starts")
+    descry().args(args).current_dir(repo()).output().expect("descry starts")
 }
 
 /// The repository root.
@@ -26,11 +22,7 @@ pub fn repo() -> PathBuf {
 
 /// stdout + stderr as text.
 pub fn text(out: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
+    format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
 }
 
 /// `n` frames of a procedural scene: a gradient background, a red square moving

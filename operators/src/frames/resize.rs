@@ -3,8 +3,7 @@
 use std::sync::Arc;
 
 use descry_graph::{
-    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator,
-    TypedValue, Value,
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
 };
 use image::imageops::FilterType;
 use serde::{Deserialize, Serialize};
@@ -57,32 +56,20 @@ impl TypedOperator for FramesResize {
     type Params = ResizeParams;
     const NAME: &'static str = "frames.resize";
     const VERSION: u32 = 1;
-    const DOC: &'static str =
-        "Resizes every frame to `size` (aspect ratio not kept), frames in parallel.";
+    const DOC: &'static str = "Resizes every frame to `size` (aspect ratio not kept), frames in parallel.";
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new(
-            "frames",
-            FrameSeq::TYPE,
-            "the sequence to resize",
-        )]
+        vec![PortSpec::new("frames", FrameSeq::TYPE, "the sequence to resize")]
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new(
-            "frames",
-            FrameSeq::TYPE,
-            "the resized frames",
-        )]
+        vec![PortSpec::new("frames", FrameSeq::TYPE, "the resized frames")]
     }
 
     fn check(p: &ResizeParams) -> Vec<ParamIssue> {
         if p.size[0] == 0 || p.size[1] == 0 || p.size[0] > 16384 || p.size[1] > 16384 {
-            vec![ParamIssue::at(
-                "size",
-                format!("size {}×{} is out of range", p.size[0], p.size[1]),
-            )
-            .with_help("width and height must be between 1 and 16384")]
+            vec![ParamIssue::at("size", format!("size {}×{} is out of range", p.size[0], p.size[1]))
+                .with_help("width and height must be between 1 and 16384")]
         } else {
             Vec::new()
         }
@@ -98,18 +85,9 @@ impl TypedOperator for FramesResize {
             } else {
                 Arc::new(image::imageops::resize(f.image.as_ref(), w, h, filter))
             };
-            Ok(Frame {
-                index: f.index,
-                image,
-            })
+            Ok(Frame { index: f.index, image, split: f.split })
         })?;
-        Ok(Outputs::new().with(
-            "frames",
-            Value::new(FrameSeq {
-                frames,
-                fps: seq.fps,
-            }),
-        ))
+        Ok(Outputs::new().with("frames", Value::new(FrameSeq { frames, fps: seq.fps, info: seq.info.clone() })))
     }
 }
 
@@ -121,10 +99,7 @@ mod tests {
     #[test]
     fn resizes_all_frames() {
         let input = Value::new(synthetic_frames(4, 16, 12, None));
-        let p = ResizeParams {
-            size: [8, 6],
-            filter: ResizeFilter::Lanczos3,
-        };
+        let p = ResizeParams { size: [8, 6], filter: ResizeFilter::Lanczos3 };
         let out = run_op::<FramesResize>(&p, vec![Some(input)]).unwrap();
         let seq = out.get::<FrameSeq>().unwrap();
         assert_eq!(seq.len(), 4);
@@ -133,13 +108,6 @@ mod tests {
 
     #[test]
     fn zero_size_is_rejected() {
-        assert_eq!(
-            FramesResize::check(&ResizeParams {
-                size: [0, 5],
-                ..Default::default()
-            })
-            .len(),
-            1
-        );
+        assert_eq!(FramesResize::check(&ResizeParams { size: [0, 5], ..Default::default() }).len(), 1);
     }
 }

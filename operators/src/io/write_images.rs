@@ -5,8 +5,7 @@ use std::path::PathBuf;
 
 use descry_graph::rundir::write_atomic;
 use descry_graph::{
-    op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator,
-    TypedValue, Value,
+    op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value,
 };
 use serde::{Deserialize, Serialize};
 
@@ -47,19 +46,11 @@ impl TypedOperator for WriteImages {
         (each file written atomically: temp file + rename), frames encoded in parallel.";
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new(
-            "frames",
-            FrameSeq::TYPE,
-            "the frames to write",
-        )]
+        vec![PortSpec::new("frames", FrameSeq::TYPE, "the frames to write")]
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::optional(
-            "files",
-            FileList::TYPE,
-            "paths of the written files, in frame order",
-        )]
+        vec![PortSpec::optional("files", FileList::TYPE, "paths of the written files, in frame order")]
     }
 
     fn run(p: &WriteImagesParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
@@ -96,11 +87,7 @@ mod tests {
     fn writes_lossless_pngs_named_by_index() {
         let out_dir = tempfile::tempdir().unwrap();
         let seq = synthetic_frames(3, 8, 6, None);
-        let p = WriteImagesParams {
-            dir: Some(out_dir.path().into()),
-            prefix: "f".into(),
-            ..Default::default()
-        };
+        let p = WriteImagesParams { dir: Some(out_dir.path().into()), prefix: "f".into(), ..Default::default() };
         let out = run_op::<WriteImages>(&p, vec![Some(Value::new(seq.clone()))]).unwrap();
         let files = out.get::<FileList>().unwrap();
         assert_eq!(files.paths[2].file_name().unwrap(), "f000002.png");

@@ -4,11 +4,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use descry_graph::{
-    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator,
-    TypedValue, Value,
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
 };
 
-use crate::types::{Frame, FrameSeq};
+use crate::types::{Frame, FrameSeq, SeqInfo};
 
 op_params! {
     /// Params of `source.images`.
@@ -43,11 +42,7 @@ impl TypedOperator for SourceImages {
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new(
-            "frames",
-            FrameSeq::TYPE,
-            "the frames, in file-name order",
-        )]
+        vec![PortSpec::new("frames", FrameSeq::TYPE, "the frames, in file-name order")]
     }
 
     fn check(p: &ImagesParams) -> Vec<ParamIssue> {
@@ -57,20 +52,14 @@ impl TypedOperator for SourceImages {
         }
         if let Some(end) = p.end {
             if end <= p.start {
-                issues.push(ParamIssue::at(
-                    "end",
-                    format!("`end` ({end}) must be greater than `start` ({})", p.start),
-                ));
+                issues.push(ParamIssue::at("end", format!("`end` ({end}) must be greater than `start` ({})", p.start)));
             }
         }
         if matches!(p.fps, Some(f) if !(f.is_finite() && f > 0.0)) {
             issues.push(ParamIssue::at("fps", "`fps` must be a positive number"));
         }
         if p.extensions.is_empty() {
-            issues.push(ParamIssue::at(
-                "extensions",
-                "give at least one file extension, e.g. [png]",
-            ));
+            issues.push(ParamIssue::at("extensions", "give at least one file extension, e.g. [png]"));
         }
         issues
     }
@@ -80,20 +69,11 @@ impl TypedOperator for SourceImages {
         let files = list_images(&dir, &p.extensions)?;
         let total = files.len();
         let end = p.end.unwrap_or(total).min(total);
-        let chosen: Vec<(usize, PathBuf)> = files
-            .into_iter()
-            .enumerate()
-            .take(end)
-            .skip(p.start)
-            .step_by(p.step)
-            .collect();
+        let chosen: Vec<(usize, PathBuf)> =
+            files.into_iter().enumerate().take(end).skip(p.start).step_by(p.step).collect();
         if chosen.is_empty() {
             return Err(OpError::with_help(
-                format!(
-                    "no frames selected in `{}`: {total} image files, start {}, end {end}",
-                    dir.display(),
-                    p.start
-                ),
+                format!("no frames selected in `{}`: {total} image files, start {}, end {end}", dir.display(), p.start),
                 "lower `start` or raise `end`",
             ));
         }
@@ -116,13 +96,12 @@ impl TypedOperator for SourceImages {
         let frames = images
             .into_iter()
             .zip(chosen)
-            .map(|(image, (index, _))| Frame {
-                index,
-                image: Arc::new(image),
-            })
+            .map(|(image, (index, _))| Frame { index, image: Arc::new(image), split: None })
             .collect();
         let fps = p.fps.map(|f| f / p.step as f64);
-        Ok(Outputs::new().with("frames", Value::new(FrameSeq { frames, fps })))
+        let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let info = SeqInfo { name, ..Default::default() };
+        Ok(Outputs::new().with("frames", Value::new(FrameSeq { frames, fps, info })))
     }
 }
 
@@ -138,27 +117,18 @@ fn list_images(dir: &Path, extensions: &[String]) -> Result<Vec<PathBuf>, OpErro
             OpError::io("list", dir, e)
         }
     })?;
-    let wanted: Vec<String> = extensions
-        .iter()
-        .map(|e| e.trim_start_matches('.').to_ascii_lowercase())
-        .collect();
+    let wanted: Vec<String> = extensions.iter().map(|e| e.trim_start_matches('.').to_ascii_lowercase()).collect();
     let mut files = Vec::new();
     for entry in entries {
         let path = entry.map_err(|e| OpError::io("list", dir, e))?.path();
-        let ext = path
-            .extension()
-            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
         if path.is_file() && ext.is_some_and(|e| wanted.contains(&e)) {
             files.push(path);
         }
     }
     if files.is_empty() {
         return Err(OpError::with_help(
-            format!(
-                "`{}` holds no image files with extension {}",
-                dir.display(),
-                wanted.join(", ")
-            ),
+            format!("`{}` holds no image files with extension {}", dir.display(), wanted.join(", ")),
             "put PNG or JPEG frames there, or change `extensions`",
         ));
     }
@@ -172,10 +142,7 @@ fn decode(path: &Path) -> Result<image::RgbImage, OpError> {
         .with_guessed_format()
         .map_err(|e| OpError::io("read", path, e))?;
     let img = reader.decode().map_err(|e| {
-        OpError::with_help(
-            format!("cannot decode `{}`: {e}", path.display()),
-            "the file is corrupt or not an image",
-        )
+        OpError::with_help(format!("cannot decode `{}`: {e}", path.display()), "the file is corrupt or not an image")
     })?;
     Ok(img.to_rgb8())
 }
@@ -188,86 +155,44 @@ mod tests {
     #[test]
     fn reads_sorted_frames_with_range_and_step() {
         let dir = frames_folder(6, 8, 6);
-        let params = ImagesParams {
-            dir: dir.path().into(),
-            start: 1,
-            step: 2,
-            fps: Some(10.0),
-            ..Default::default()
-        };
+        let params = ImagesParams { dir: dir.path().into(), start: 1, step: 2, fps: Some(10.0), ..Default::default() };
         let out = run_op::<SourceImages>(&params, vec![]).unwrap();
         let seq = out.get::<FrameSeq>().unwrap();
-        assert_eq!(
-            seq.frames.iter().map(|f| f.index).collect::<Vec<_>>(),
-            vec![1, 3, 5]
-        );
+        assert_eq!(seq.frames.iter().map(|f| f.index).collect::<Vec<_>>(), vec![1, 3, 5]);
         assert_eq!(seq.size(), (8, 6));
         assert_eq!(seq.fps, Some(5.0));
     }
 
     #[test]
     fn clear_errors_for_missing_empty_corrupt_and_mismatched() {
-        let missing = ImagesParams {
-            dir: "/nonexistent/frames".into(),
-            ..Default::default()
-        };
-        let e = run_op::<SourceImages>(&missing, vec![])
-            .unwrap_err()
-            .to_string();
+        let missing = ImagesParams { dir: "/nonexistent/frames".into(), ..Default::default() };
+        let e = run_op::<SourceImages>(&missing, vec![]).unwrap_err().to_string();
         assert!(e.contains("does not exist"), "{e}");
 
         let empty = tempfile::tempdir().unwrap();
-        let e = run_op::<SourceImages>(
-            &ImagesParams {
-                dir: empty.path().into(),
-                ..Default::default()
-            },
-            vec![],
-        )
-        .unwrap_err()
-        .to_string();
+        let e = run_op::<SourceImages>(&ImagesParams { dir: empty.path().into(), ..Default::default() }, vec![])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("holds no image files"), "{e}");
 
         let dir = frames_folder(2, 8, 6);
         std::fs::write(dir.path().join("000002.png"), b"not a png").unwrap();
-        let e = run_op::<SourceImages>(
-            &ImagesParams {
-                dir: dir.path().into(),
-                ..Default::default()
-            },
-            vec![],
-        )
-        .unwrap_err()
-        .to_string();
-        assert!(
-            e.contains("000002.png") && e.contains("cannot decode"),
-            "{e}"
-        );
+        let e = run_op::<SourceImages>(&ImagesParams { dir: dir.path().into(), ..Default::default() }, vec![])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("000002.png") && e.contains("cannot decode"), "{e}");
 
         let dir = frames_folder(2, 8, 6);
-        image::RgbImage::new(4, 4)
-            .save(dir.path().join("000009.png"))
-            .unwrap();
-        let e = run_op::<SourceImages>(
-            &ImagesParams {
-                dir: dir.path().into(),
-                ..Default::default()
-            },
-            vec![],
-        )
-        .unwrap_err()
-        .to_string();
+        image::RgbImage::new(4, 4).save(dir.path().join("000009.png")).unwrap();
+        let e = run_op::<SourceImages>(&ImagesParams { dir: dir.path().into(), ..Default::default() }, vec![])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("000009.png` is 4×4"), "{e}");
     }
 
     #[test]
     fn bad_params_are_reported() {
-        let p = ImagesParams {
-            step: 0,
-            start: 3,
-            end: Some(2),
-            ..Default::default()
-        };
+        let p = ImagesParams { step: 0, start: 3, end: Some(2), ..Default::default() };
         let issues = SourceImages::check(&p);
         assert_eq!(issues.len(), 2);
     }

@@ -8,6 +8,7 @@
 pub mod dataset;
 pub mod frames;
 pub mod io;
+pub mod render;
 pub mod source;
 pub mod types;
 
@@ -16,6 +17,7 @@ use descry_graph::registry::{Registry, RegistryError};
 /// Registers every built-in operator into `registry`.
 pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<source::images::SourceImages>()?;
+    registry.register_typed::<source::render::SourceRender>()?;
     registry.register_typed::<frames::resize::FramesResize>()?;
     registry.register_typed::<frames::select::FramesSelect>()?;
     registry.register_typed::<io::write_images::WriteImages>()?;

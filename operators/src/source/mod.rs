@@ -1,3 +1,4 @@
 //! Sources: operators that bring frames into a graph.
 
 pub mod images;
+pub mod render;

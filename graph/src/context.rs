@@ -55,6 +55,7 @@ pub struct NodeContext<'a> {
     artifact_dir: PathBuf,
     cancel: &'a AtomicBool,
     progress: &'a ProgressHub,
+    wanted: Vec<String>,
 }
 
 impl<'a> NodeContext<'a> {
@@ -67,7 +68,19 @@ impl<'a> NodeContext<'a> {
         cancel: &'a AtomicBool,
         progress: &'a ProgressHub,
     ) -> Self {
-        NodeContext { node_id, seed, graph_dir, artifact_dir, cancel, progress }
+        NodeContext { node_id, seed, graph_dir, artifact_dir, cancel, progress, wanted: Vec::new() }
+    }
+
+    /// Declares which outputs some downstream node consumes (the scheduler calls this).
+    pub fn with_wanted_outputs(mut self, wanted: Vec<String>) -> Self {
+        self.wanted = wanted;
+        self
+    }
+
+    /// True when output `name` is wired to a consumer. An operator may skip computing an
+    /// output nobody consumes; it must produce every wanted one.
+    pub fn output_wanted(&self, name: &str) -> bool {
+        self.wanted.iter().any(|w| w == name)
     }
 
     /// The node's own folder in the run directory, created if needed.

@@ -203,6 +203,14 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
         state.opts.run_dir.join("nodes").join(&node.id),
         &state.cancel,
         &state.opts.progress,
+    )
+    .with_wanted_outputs(
+        spec.outputs
+            .iter()
+            .enumerate()
+            .filter(|(p, _)| state.plan.consumers_of(i, *p) > 0)
+            .map(|(_, port)| port.name.clone())
+            .collect(),
     );
     tracing::debug!("started");
     let result = catch_unwind(AssertUnwindSafe(|| node.bound.run(&inputs, &ctx)))

@@ -9,7 +9,9 @@ pub mod dataset;
 pub mod frames;
 pub mod io;
 pub mod render;
+pub mod rng;
 pub mod source;
+pub mod truth;
 pub mod types;
 
 use descry_graph::registry::{Registry, RegistryError};
@@ -18,9 +20,12 @@ use descry_graph::registry::{Registry, RegistryError};
 pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<source::images::SourceImages>()?;
     registry.register_typed::<source::render::SourceRender>()?;
+    registry.register_typed::<source::dataset::SourceDataset>()?;
     registry.register_typed::<frames::resize::FramesResize>()?;
     registry.register_typed::<frames::select::FramesSelect>()?;
     registry.register_typed::<io::write_images::WriteImages>()?;
+    registry.register_typed::<io::write_dataset::WriteDataset>()?;
+    registry.register_typed::<truth::matches::TruthMatches>()?;
     Ok(())
 }
 

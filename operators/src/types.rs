@@ -203,3 +203,45 @@ impl TypedValue for FlowSeq {
     const TYPE: ValueType =
         ValueType { name: "flow", doc: "optical flow fields between frame pairs (dx, dy per pixel)" };
 }
+
+/// One query pixel of frame A and its ground-truth match in frame B (if visible there).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PixelMatch {
+    /// Pixel (x, y) in A.
+    pub a: [u32; 2],
+    /// Pixel (x, y) in B, `None` when the surface point is not visible in B.
+    pub b: Option<[u32; 2]>,
+}
+
+/// Ground-truth matches between two frames.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PairMatches {
+    /// Source index of frame A.
+    pub a: usize,
+    /// Source index of frame B.
+    pub b: usize,
+    /// The query pixels and their matches.
+    pub matches: Vec<PixelMatch>,
+}
+
+/// Ground-truth correspondences for a set of frame pairs.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MatchSet {
+    /// One entry per frame pair.
+    pub pairs: Vec<PairMatches>,
+}
+
+impl PortValue for MatchSet {
+    fn value_type(&self) -> ValueType {
+        Self::TYPE
+    }
+    fn summary(&self) -> String {
+        let queries: usize = self.pairs.iter().map(|p| p.matches.len()).sum();
+        let visible: usize = self.pairs.iter().flat_map(|p| &p.matches).filter(|m| m.b.is_some()).count();
+        format!("{} pairs, {queries} queries, {visible} visible in B", self.pairs.len())
+    }
+}
+
+impl TypedValue for MatchSet {
+    const TYPE: ValueType = ValueType { name: "matches", doc: "ground-truth pixel correspondences for frame pairs" };
+}

@@ -173,8 +173,14 @@ impl Scene {
         self.poses.len()
     }
 
-    /// Renders frame `t` and its ground truth.
+    /// Renders frame `t` and all of its ground truth.
     pub fn render(&self, t: usize) -> RenderedFrame {
+        self.render_frame(t, true)
+    }
+
+    /// Renders frame `t`; the flow to the next frame (an extra visibility pass) only when
+    /// `with_flow`.
+    pub fn render_frame(&self, t: usize, with_flow: bool) -> RenderedFrame {
         let pose = &self.poses[t];
         let gt_vis = raster::visibility(&self.mesh, pose, &self.camera, 1);
         let shading = Shading { light: self.lights[t], ambient: self.ambient, background: &self.background };
@@ -185,7 +191,7 @@ impl Scene {
             raster::shade(&self.mesh, pose, &gt_vis, 1, &shading)
         };
         let (mask, coords) = raster::mask_and_coords(&self.mesh, &gt_vis);
-        let flow = (t + 1 < self.frames()).then(|| {
+        let flow = (with_flow && t + 1 < self.frames()).then(|| {
             let next = &self.poses[t + 1];
             let next_vis = raster::visibility(&self.mesh, next, &self.camera, 1);
             raster::flow_to_next(&coords, next, &next_vis, &self.camera)

@@ -150,13 +150,14 @@ impl TypedOperator for SourceRender {
         let scene = Scene::build(&p.scene(), seed, &ctx.resolve_path(std::path::Path::new(".")))
             .map_err(|e| OpError::with_help(e.to_string(), "use a built-in name or a path relative to the graph file"))?;
         let indices: Vec<usize> = (0..p.frames).collect();
-        let rendered = ctx.map_items(&indices, "rendering", |_, &t| Ok(scene.render(t)))?;
-        Ok(outputs(p, rendered))
+        let with_flow = ctx.output_wanted("flow") || ctx.output_wanted("valid");
+        let rendered = ctx.map_items(&indices, "rendering", |_, &t| Ok(scene.render_frame(t, with_flow)))?;
+        Ok(outputs(p, rendered, with_flow))
     }
 }
 
 /// Packs rendered frames into the operator's output values.
-fn outputs(p: &RenderParams, rendered: Vec<RenderedFrame>) -> Outputs {
+fn outputs(p: &RenderParams, rendered: Vec<RenderedFrame>, with_flow: bool) -> Outputs {
     let n = rendered.len();
     let info = SeqInfo {
         name: p.video_name(),
@@ -178,10 +179,13 @@ fn outputs(p: &RenderParams, rendered: Vec<RenderedFrame>) -> Outputs {
         }
     }
     let pairs = fields.len();
-    Outputs::new()
+    let mut out = Outputs::new()
         .with("frames", Value::new(FrameSeq { frames, fps: Some(p.fps), info }))
         .with("masks", Value::new(MaskSeq { indices: (0..n).collect(), masks }))
-        .with("coords", Value::new(CoordSeq { indices: (0..n).collect(), maps: coords }))
-        .with("flow", Value::new(FlowSeq { from: (0..pairs).collect(), to: (1..=pairs).collect(), fields }))
-        .with("valid", Value::new(MaskSeq { indices: (0..pairs).collect(), masks: valid }))
+        .with("coords", Value::new(CoordSeq { indices: (0..n).collect(), maps: coords }));
+    if with_flow {
+        out.set("flow", Value::new(FlowSeq { from: (0..pairs).collect(), to: (1..=pairs).collect(), fields }));
+        out.set("valid", Value::new(MaskSeq { indices: (0..pairs).collect(), masks: valid }));
+    }
+    out
 }

@@ -29,6 +29,14 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = GraphFormat::Mermaid)]
         format: GraphFormat,
     },
+    /// Render videos with exact ground truth into dataset folders (format v1).
+    Render(RenderArgs),
+    /// Benchmarks that print figures.
+    Bench {
+        /// Which benchmark.
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
     /// List and describe operators.
     Ops {
         /// What to show.
@@ -91,5 +99,74 @@ pub enum OpsCommand {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+    },
+}
+
+/// Dataset presets of `descry render`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RenderPreset {
+    /// The paper's setting: drill and figure, each in front of two backgrounds, strongly
+    /// varying light; first half of each video train, second half test.
+    Paper,
+    /// One video of `--object` in front of `--background`.
+    Single,
+}
+
+/// Arguments of `descry render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Output folder: one dataset folder per video, plus the generated graph `render.yaml`.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// What to render.
+    #[arg(long, value_enum, default_value_t = RenderPreset::Single)]
+    pub preset: RenderPreset,
+    /// Object of the single preset: drill, figure, sphere or an OBJ file.
+    #[arg(long, default_value = "drill")]
+    pub object: String,
+    /// Background of the single preset: office, clutter, plain or an image file.
+    #[arg(long, default_value = "office")]
+    pub background: String,
+    /// Frames per video (default: 60 for paper, 30 for single).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Frame size WIDTHxHEIGHT (default 320x240).
+    #[arg(long, default_value = "320x240", value_parser = parse_size)]
+    pub size: [u32; 2],
+    /// Seed of trajectories, lights and textures.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Anti-aliasing samples per pixel along each axis.
+    #[arg(long, default_value_t = 2)]
+    pub antialias: u32,
+    /// Light variation over each video, 0 (fixed) to 1 (default: 1 for paper, 0.5 for single).
+    #[arg(long)]
+    pub light_variation: Option<f32>,
+    /// Worker threads (default: number of cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Replace datasets that already exist in `--out`.
+    #[arg(long)]
+    pub overwrite: bool,
+    /// Do not draw progress bars.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+/// Parses `WIDTHxHEIGHT`.
+fn parse_size(s: &str) -> Result<[u32; 2], String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("`{s}` is not WIDTHxHEIGHT, e.g. 320x240"))?;
+    let parse = |v: &str| v.trim().parse::<u32>().map_err(|_| format!("`{v}` in `{s}` is not a whole number"));
+    Ok([parse(w)?, parse(h)?])
+}
+
+/// Benchmarks.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Rendering speed (frames/s with full ground truth) per object, size and thread count.
+    Render {
+        /// Frames rendered per measurement.
+        #[arg(long, default_value_t = 24)]
+        frames: usize,
     },
 }

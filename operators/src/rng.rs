@@ -52,8 +52,11 @@ mod tests {
         let mut b = Rng::new(9);
         for _ in 0..100 {
             assert_eq!(a.next_u64(), b.next_u64());
-            assert!(a.below(7) < 7);
+            let k = a.below(7);
+            assert!(k < 7);
+            assert_eq!(k, b.below(7));
             let u = a.unit();
+            assert_eq!(u, b.unit());
             assert!((0.0..1.0).contains(&u));
         }
         let s = Rng::new(1).sample_indices(10, 4);

@@ -1,7 +1,9 @@
 //! One module per subcommand; this one dispatches and holds the shared graph loading.
 
+mod bench;
 mod graph;
 mod ops;
+mod render;
 mod run;
 
 use std::process::ExitCode;
@@ -19,6 +21,8 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Validate(args) => graph::validate(&registry, &args),
         Command::Graph { graph, format } => graph::export(&registry, &graph, format),
         Command::Ops { command } => ops::ops(&registry, command),
+        Command::Render(args) => render::render(&registry, args),
+        Command::Bench { command } => bench::bench(command),
     }
 }
 

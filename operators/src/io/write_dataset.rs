@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-use descry_graph::{op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value};
+use descry_graph::{
+    op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value,
+};
 
 use crate::dataset::{DatasetMeta, DatasetWriter, Layer, FORMAT_VERSION};
 use crate::types::{CoordSeq, FlowSeq, FrameSeq, MaskSeq};
@@ -53,7 +55,9 @@ impl TypedOperator for WriteDataset {
         }
         for (name, len) in [("flow", flow.map(|f| f.fields.len())), ("valid", valid.map(|v| v.masks.len()))] {
             if let Some(len) = len.filter(|&l| l + 1 != n) {
-                return Err(OpError::failed(format!("{len} {name} fields for {n} frames: a dataset needs one per consecutive pair")));
+                return Err(OpError::failed(format!(
+                    "{len} {name} fields for {n} frames: a dataset needs one per consecutive pair"
+                )));
             }
         }
         let dir = match &p.dir {

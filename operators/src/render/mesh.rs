@@ -39,6 +39,9 @@ pub struct Mesh {
     pub tri_material: Vec<u16>,
     /// Materials.
     pub materials: Vec<Material>,
+    /// Closed and consistently wound (outward normals, counter-clockwise faces): the
+    /// rasterizer may then skip back faces.
+    pub closed: bool,
 }
 
 /// Why a mesh file could not be loaded.
@@ -146,7 +149,16 @@ impl Mesh {
     /// An ellipsoid with radii `radii`, rotated by `r`, centred at `c`; its UVs cover the
     /// texture sub-rectangle `uv_rect` = [u0, v0, u1, v1].
     #[allow(clippy::too_many_arguments)]
-    pub fn add_ellipsoid(&mut self, c: Vec3, radii: Vec3, r: &Mat3, rings: u32, segments: u32, m: u16, uv_rect: [f32; 4]) {
+    pub fn add_ellipsoid(
+        &mut self,
+        c: Vec3,
+        radii: Vec3,
+        r: &Mat3,
+        rings: u32,
+        segments: u32,
+        m: u16,
+        uv_rect: [f32; 4],
+    ) {
         let base = self.positions.len() as u32;
         for i in 0..=rings {
             let theta = i as f32 / rings as f32 * std::f32::consts::PI;
@@ -247,7 +259,11 @@ impl Mesh {
                 } else {
                     [0.0, 0.0, 1.0]
                 });
-                mesh.uvs.push(if m.texcoords.len() == 2 * n { [m.texcoords[2 * i], m.texcoords[2 * i + 1]] } else { [0.0, 0.0] });
+                mesh.uvs.push(if m.texcoords.len() == 2 * n {
+                    [m.texcoords[2 * i], m.texcoords[2 * i + 1]]
+                } else {
+                    [0.0, 0.0]
+                });
             }
             let mat = m.material_id.map(|i| i as u16).unwrap_or(default_material);
             for t in m.indices.chunks_exact(3) {

@@ -134,7 +134,11 @@ impl Scene {
             None => {
                 let path = base.join(&p.object);
                 if !path.is_file() {
-                    return Err(SceneError::Unknown { what: "object", name: p.object.clone(), builtins: objects::OBJECTS.join(", ") });
+                    return Err(SceneError::Unknown {
+                        what: "object",
+                        name: p.object.clone(),
+                        builtins: objects::OBJECTS.join(", "),
+                    });
                 }
                 let mut m = Mesh::load_obj(&path)?;
                 m.normalize();
@@ -181,21 +185,67 @@ impl Scene {
     /// Renders frame `t`; the flow to the next frame (an extra visibility pass) only when
     /// `with_flow`.
     pub fn render_frame(&self, t: usize, with_flow: bool) -> RenderedFrame {
+        let own = self.visibility(t);
+        let next = (with_flow && t + 1 < self.frames()).then(|| self.visibility(t + 1));
+        self.finish(t, &own, next.as_ref())
+    }
+
+    /// The one-sample-per-pixel visibility of frame `t` (the ground truth's basis).
+    pub fn visibility(&self, t: usize) -> raster::VisBuffer {
+        raster::visibility(&self.mesh, &self.poses[t], &self.camera, 1)
+    }
+
+    /// Shades frame `t` and derives its truth from its visibility `own` and, for the flow,
+    /// the visibility of frame `t + 1`.
+    pub fn finish(&self, t: usize, own: &raster::VisBuffer, next: Option<&raster::VisBuffer>) -> RenderedFrame {
         let pose = &self.poses[t];
-        let gt_vis = raster::visibility(&self.mesh, pose, &self.camera, 1);
         let shading = Shading { light: self.lights[t], ambient: self.ambient, background: &self.background };
         let rgb = if self.antialias > 1 {
             let vis = raster::visibility(&self.mesh, pose, &self.camera, self.antialias);
             raster::shade(&self.mesh, pose, &vis, self.antialias, &shading)
         } else {
-            raster::shade(&self.mesh, pose, &gt_vis, 1, &shading)
+            raster::shade(&self.mesh, pose, own, 1, &shading)
         };
-        let (mask, coords) = raster::mask_and_coords(&self.mesh, &gt_vis);
-        let flow = (with_flow && t + 1 < self.frames()).then(|| {
-            let next = &self.poses[t + 1];
-            let next_vis = raster::visibility(&self.mesh, next, &self.camera, 1);
-            raster::flow_to_next(&coords, next, &next_vis, &self.camera)
-        });
+        let (mask, coords) = raster::mask_and_coords(&self.mesh, own);
+        let flow = next.map(|n| raster::flow_to_next(&coords, &self.poses[t + 1], n, &self.camera));
         RenderedFrame { rgb, mask, coords, flow }
+    }
+
+    /// Renders every frame in parallel, in chunks of `chunk` frames whose visibility
+    /// buffers are computed once and shared between a frame and the flow of the frame
+    /// before it. `done` is called once per finished frame; when `cancelled` turns true the
+    /// render stops with `None`.
+    pub fn render_all(
+        &self,
+        with_flow: bool,
+        chunk: usize,
+        done: &(dyn Fn() + Sync),
+        cancelled: &(dyn Fn() -> bool + Sync),
+    ) -> Option<Vec<RenderedFrame>> {
+        use rayon::prelude::*;
+        let n = self.frames();
+        let chunk = chunk.max(1);
+        let mut out = Vec::with_capacity(n);
+        let mut start = 0;
+        while start < n {
+            if cancelled() {
+                return None;
+            }
+            let end = (start + chunk).min(n);
+            let vis_end = if with_flow { (end + 1).min(n) } else { end };
+            let vis: Vec<raster::VisBuffer> = (start..vis_end).into_par_iter().map(|t| self.visibility(t)).collect();
+            let frames: Vec<RenderedFrame> = (start..end)
+                .into_par_iter()
+                .map(|t| {
+                    let next = if with_flow { vis.get(t + 1 - start) } else { None };
+                    let f = self.finish(t, &vis[t - start], next);
+                    done();
+                    f
+                })
+                .collect();
+            out.extend(frames);
+            start = end;
+        }
+        Some(out)
     }
 }

@@ -22,6 +22,7 @@ pub fn builtin(name: &str, detail: u32, seed: u64) -> Option<Mesh> {
         _ => return None,
     };
     mesh.normalize();
+    mesh.closed = true;
     Some(mesh)
 }
 
@@ -56,25 +57,26 @@ fn drill(detail: u32) -> Mesh {
 fn figure(detail: u32, seed: u64) -> Mesh {
     let mut m = Mesh::default();
     let skin = m.add_material(Material { albedo: [1.0; 3], texture: Some(Arc::new(rich_texture(512, seed ^ 0xF1))) });
-    let cloth = m.add_material(Material { albedo: [0.6, 0.4, 0.9], texture: Some(Arc::new(rich_texture(256, seed ^ 0xC2))) });
+    let cloth =
+        m.add_material(Material { albedo: [0.6, 0.4, 0.9], texture: Some(Arc::new(rich_texture(256, seed ^ 0xC2))) });
     let (rings, segs) = (16 * detail, 24 * detail);
     let rot = |axis: [f32; 3], a: f32| Mat3::rotation(axis, a);
     let z = [0.0, 0.0, 1.0];
     let parts: [([f32; 3], [f32; 3], Mat3, u16); 14] = [
-        ([0.0, 1.55, 0.0], [0.26, 0.3, 0.26], Mat3::IDENTITY, skin),            // head
-        ([0.0, 0.85, 0.0], [0.55, 0.5, 0.32], Mat3::IDENTITY, skin),            // chest
-        ([0.0, 0.25, 0.0], [0.42, 0.25, 0.28], Mat3::IDENTITY, cloth),          // pelvis
-        ([-0.72, 0.95, 0.0], [0.2, 0.34, 0.2], rot(z, -0.5), skin),              // upper arms
+        ([0.0, 1.55, 0.0], [0.26, 0.3, 0.26], Mat3::IDENTITY, skin), // head
+        ([0.0, 0.85, 0.0], [0.55, 0.5, 0.32], Mat3::IDENTITY, skin), // chest
+        ([0.0, 0.25, 0.0], [0.42, 0.25, 0.28], Mat3::IDENTITY, cloth), // pelvis
+        ([-0.72, 0.95, 0.0], [0.2, 0.34, 0.2], rot(z, -0.5), skin),  // upper arms
         ([0.72, 0.95, 0.0], [0.2, 0.34, 0.2], rot(z, 0.5), skin),
-        ([-0.95, 0.45, 0.05], [0.17, 0.32, 0.17], rot(z, -0.15), skin),         // forearms
+        ([-0.95, 0.45, 0.05], [0.17, 0.32, 0.17], rot(z, -0.15), skin), // forearms
         ([0.95, 0.45, 0.05], [0.17, 0.32, 0.17], rot(z, 0.15), skin),
-        ([-1.0, 0.1, 0.08], [0.16, 0.14, 0.16], Mat3::IDENTITY, skin),          // fists
+        ([-1.0, 0.1, 0.08], [0.16, 0.14, 0.16], Mat3::IDENTITY, skin), // fists
         ([1.0, 0.1, 0.08], [0.16, 0.14, 0.16], Mat3::IDENTITY, skin),
-        ([-0.24, -0.3, 0.0], [0.2, 0.38, 0.2], rot(z, -0.08), cloth),            // thighs
+        ([-0.24, -0.3, 0.0], [0.2, 0.38, 0.2], rot(z, -0.08), cloth), // thighs
         ([0.24, -0.3, 0.0], [0.2, 0.38, 0.2], rot(z, 0.08), cloth),
-        ([-0.3, -0.95, 0.0], [0.16, 0.34, 0.16], Mat3::IDENTITY, skin),         // shins
+        ([-0.3, -0.95, 0.0], [0.16, 0.34, 0.16], Mat3::IDENTITY, skin), // shins
         ([0.3, -0.95, 0.0], [0.16, 0.34, 0.16], Mat3::IDENTITY, skin),
-        ([0.0, 0.85, 0.25], [0.35, 0.2, 0.12], Mat3::IDENTITY, skin),           // pectorals
+        ([0.0, 0.85, 0.25], [0.35, 0.2, 0.12], Mat3::IDENTITY, skin), // pectorals
     ];
     for (i, (c, r, rotation, mat)) in parts.into_iter().enumerate() {
         // Each part uses its own region of the texture, so no two parts look alike.

@@ -65,13 +65,17 @@ pub fn visibility(mesh: &Mesh, pose: &Pose, camera: &Camera, sub: u32) -> VisBuf
             }
             let s = t.map(|k| screen[k as usize]);
             let area = edge(s[0], s[1], s[2]);
-            if area.abs() < 1e-9 {
+            // With y pointing down, front faces (counter-clockwise in object space) have
+            // negative screen area; closed meshes never show their back faces.
+            if area.abs() < 1e-9 || (mesh.closed && area > 0.0) {
                 return None;
             }
             let xs = s.map(|p| p[0]);
             let ys = s.map(|p| p[1]);
             let lo = |v: [f32; 3]| v.iter().copied().fold(f32::INFINITY, f32::min).floor().max(0.0);
-            let hi = |v: [f32; 3], n: usize| (v.iter().copied().fold(f32::NEG_INFINITY, f32::max).ceil().max(0.0) as usize).min(n);
+            let hi = |v: [f32; 3], n: usize| {
+                (v.iter().copied().fold(f32::NEG_INFINITY, f32::max).ceil().max(0.0) as usize).min(n)
+            };
             let bbox = [lo(xs) as usize, lo(ys) as usize, hi(xs, gw), hi(ys, gh)];
             if bbox[0] >= bbox[2] || bbox[1] >= bbox[3] {
                 return None;
@@ -80,6 +84,14 @@ pub fn visibility(mesh: &Mesh, pose: &Pose, camera: &Camera, sub: u32) -> VisBuf
         })
         .collect();
 
+    // Bin triangles into bands once, so each band visits only the triangles it overlaps.
+    let bands = gh.div_ceil(BAND_ROWS);
+    let mut binned: Vec<Vec<u32>> = vec![Vec::new(); bands];
+    for (k, t) in setups.iter().enumerate() {
+        for bin in &mut binned[t.bbox[1] / BAND_ROWS..t.bbox[3].div_ceil(BAND_ROWS)] {
+            bin.push(k as u32);
+        }
+    }
     let mut depth = vec![f32::INFINITY; gw * gh];
     let mut tri = vec![NO_TRIANGLE; gw * gh];
     let mut bary = vec![[0.0f32; 2]; gw * gh];
@@ -88,25 +100,36 @@ pub fn visibility(mesh: &Mesh, pose: &Pose, camera: &Camera, sub: u32) -> VisBuf
         |(band, ((depth, tri), bary))| {
             let y0 = band * BAND_ROWS;
             let y1 = (y0 + BAND_ROWS).min(gh);
-            for t in setups.iter().filter(|t| t.bbox[1] < y1 && t.bbox[3] > y0) {
+            for &k in &binned[band] {
+                let t = &setups[k as usize];
+                // Edge functions are affine in x: step them instead of re-evaluating.
+                let dw = [
+                    -(t.s[2][1] - t.s[1][1]) * t.inv_area,
+                    -(t.s[0][1] - t.s[2][1]) * t.inv_area,
+                    -(t.s[1][1] - t.s[0][1]) * t.inv_area,
+                ];
                 for y in t.bbox[1].max(y0)..t.bbox[3].min(y1) {
-                    let py = y as f32 + 0.5;
+                    let p = [t.bbox[0] as f32 + 0.5, y as f32 + 0.5];
+                    let mut w = [
+                        edge(t.s[1], t.s[2], p) * t.inv_area,
+                        edge(t.s[2], t.s[0], p) * t.inv_area,
+                        edge(t.s[0], t.s[1], p) * t.inv_area,
+                    ];
+                    let row = (y - y0) * gw;
                     for x in t.bbox[0]..t.bbox[2] {
-                        let p = [x as f32 + 0.5, py];
-                        let w0 = edge(t.s[1], t.s[2], p) * t.inv_area;
-                        let w1 = edge(t.s[2], t.s[0], p) * t.inv_area;
-                        let w2 = edge(t.s[0], t.s[1], p) * t.inv_area;
-                        if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
-                            continue;
+                        if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
+                            let iz = w[0] * t.inv_z[0] + w[1] * t.inv_z[1] + w[2] * t.inv_z[2];
+                            let z = 1.0 / iz;
+                            let i = row + x;
+                            if z < depth[i] {
+                                depth[i] = z;
+                                tri[i] = t.index;
+                                bary[i] = [w[1] * t.inv_z[1] / iz, w[2] * t.inv_z[2] / iz];
+                            }
                         }
-                        let iz = w0 * t.inv_z[0] + w1 * t.inv_z[1] + w2 * t.inv_z[2];
-                        let z = 1.0 / iz;
-                        let i = (y - y0) * gw + x;
-                        if z < depth[i] {
-                            depth[i] = z;
-                            tri[i] = t.index;
-                            bary[i] = [w1 * t.inv_z[1] / iz, w2 * t.inv_z[2] / iz];
-                        }
+                        w[0] += dw[0];
+                        w[1] += dw[1];
+                        w[2] += dw[2];
                     }
                 }
             }
@@ -116,7 +139,12 @@ pub fn visibility(mesh: &Mesh, pose: &Pose, camera: &Camera, sub: u32) -> VisBuf
 }
 
 /// Interpolates a per-vertex attribute at sample `i` of `vis`.
-fn interp<const N: usize>(mesh: &Mesh, vis: &VisBuffer, i: usize, attr: impl Fn(usize) -> [f32; N]) -> Option<[f32; N]> {
+fn interp<const N: usize>(
+    mesh: &Mesh,
+    vis: &VisBuffer,
+    i: usize,
+    attr: impl Fn(usize) -> [f32; N],
+) -> Option<[f32; N]> {
     let t = vis.tri[i];
     if t == NO_TRIANGLE {
         return None;
@@ -151,6 +179,10 @@ pub fn shade(mesh: &Mesh, pose: &Pose, vis: &VisBuffer, sub: u32, s: &Shading) -
     let samples = (sub * sub) as f32;
     out.par_chunks_mut(3 * w as usize).enumerate().for_each(|(y, row)| {
         for x in 0..w as usize {
+            if sub == 1 && vis.tri[y * gw + x] == NO_TRIANGLE {
+                row[3 * x..3 * x + 3].copy_from_slice(&s.background.get_pixel(x as u32, y as u32).0);
+                continue;
+            }
             let mut acc = [0.0f32; 3];
             for sy in 0..sub as usize {
                 for sx in 0..sub as usize {
@@ -189,14 +221,15 @@ pub fn shade(mesh: &Mesh, pose: &Pose, vis: &VisBuffer, sub: u32, s: &Shading) -
 pub fn mask_and_coords(mesh: &Mesh, vis: &VisBuffer) -> (GrayImage, CoordMap) {
     let (w, h) = (vis.width, vis.height);
     let mut data = vec![f32::NAN; w as usize * h as usize * 3];
-    data.par_chunks_mut(3).enumerate().for_each(|(i, px)| {
-        if let Some(p) = interp(mesh, vis, i, |k| mesh.positions[k]) {
-            px.copy_from_slice(&p);
+    data.par_chunks_mut(3 * w as usize).enumerate().for_each(|(y, row)| {
+        for x in 0..w as usize {
+            if let Some(p) = interp(mesh, vis, y * w as usize + x, |k| mesh.positions[k]) {
+                row[3 * x..3 * x + 3].copy_from_slice(&p);
+            }
         }
     });
-    let mask = GrayImage::from_fn(w, h, |x, y| {
-        Luma([if vis.tri[(y * w + x) as usize] != NO_TRIANGLE { 255 } else { 0 }])
-    });
+    let mask =
+        GrayImage::from_fn(w, h, |x, y| Luma([if vis.tri[(y * w + x) as usize] != NO_TRIANGLE { 255 } else { 0 }]));
     (mask, CoordMap { width: w, height: h, data })
 }
 
@@ -204,7 +237,12 @@ pub fn mask_and_coords(mesh: &Mesh, vis: &VisBuffer) -> (GrayImage, CoordMap) {
 /// where its surface point projects under the next pose, and is valid when that point is
 /// in view and not hidden (its depth matches the next frame's z-buffer). Background is
 /// static: flow 0, valid unless the object covers it in the next frame.
-pub fn flow_to_next(coords: &CoordMap, next_pose: &Pose, next_vis: &VisBuffer, camera: &Camera) -> (FlowField, GrayImage) {
+pub fn flow_to_next(
+    coords: &CoordMap,
+    next_pose: &Pose,
+    next_vis: &VisBuffer,
+    camera: &Camera,
+) -> (FlowField, GrayImage) {
     let (w, h) = (coords.width, coords.height);
     let mut flow = FlowField::zeros(w, h);
     let mut valid = GrayImage::new(w, h);

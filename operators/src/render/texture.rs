@@ -9,7 +9,8 @@ pub fn value_noise(x: f32, y: f32, seed: u64) -> f32 {
     let (xi, yi) = (x.floor(), y.floor());
     let (fx, fy) = (x - xi, y - yi);
     let h = |i: f32, j: f32| {
-        let k = mix(seed ^ mix((i as i64 as u64).wrapping_mul(0x9E37_79B9) ^ (j as i64 as u64).wrapping_mul(0x85EB_CA6B)));
+        let k =
+            mix(seed ^ mix((i as i64 as u64).wrapping_mul(0x9E37_79B9) ^ (j as i64 as u64).wrapping_mul(0x85EB_CA6B)));
         (k >> 40) as f32 / (1u64 << 24) as f32
     };
     let s = |t: f32| t * t * (3.0 - 2.0 * t);
@@ -36,7 +37,11 @@ fn lerp(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
 }
 
 fn to_rgb(c: [f32; 3]) -> Rgb<u8> {
-    Rgb([(c[0].clamp(0.0, 1.0) * 255.0) as u8, (c[1].clamp(0.0, 1.0) * 255.0) as u8, (c[2].clamp(0.0, 1.0) * 255.0) as u8])
+    Rgb([
+        (c[0].clamp(0.0, 1.0) * 255.0) as u8,
+        (c[1].clamp(0.0, 1.0) * 255.0) as u8,
+        (c[2].clamp(0.0, 1.0) * 255.0) as u8,
+    ])
 }
 
 /// A richly textured skin for figure-like objects: camouflage-like patches in greens and
@@ -132,7 +137,8 @@ fn clutter(w: u32, h: u32, seed: u64) -> RgbImage {
         .collect();
     RgbImage::from_fn(w, h, |x, y| {
         let (u, v) = (x as f32 / w as f32, y as f32 / h as f32 * h as f32 / w as f32);
-        let mut c = [fbm(u * 5.0, v * 5.0, 5, seed), fbm(u * 5.0, v * 5.0, 5, seed + 1), fbm(u * 5.0, v * 5.0, 5, seed + 2)];
+        let mut c =
+            [fbm(u * 5.0, v * 5.0, 5, seed), fbm(u * 5.0, v * 5.0, 5, seed + 1), fbm(u * 5.0, v * 5.0, 5, seed + 2)];
         for (s, col) in &shapes {
             let (sx, sy, r, kind) = (s[0], s[1] * h as f32 / w as f32, s[2], s[3]);
             let inside = if kind < 0.5 {
@@ -151,19 +157,21 @@ fn clutter(w: u32, h: u32, seed: u64) -> RgbImage {
 /// Bilinear sample of `tex` at texture coordinates (u, v) with wrap-around; v = 0 is the
 /// bottom row (OBJ convention). Returns linear RGB in [0, 1].
 pub fn sample_bilinear(tex: &RgbImage, u: f32, v: f32) -> [f32; 3] {
-    let (w, h) = (tex.width() as f32, tex.height() as f32);
-    let x = u.rem_euclid(1.0) * w - 0.5;
-    let y = (1.0 - v.rem_euclid(1.0)) * h - 0.5;
+    let (w, h) = (tex.width() as usize, tex.height() as usize);
+    let x = (u - u.floor()) * w as f32 - 0.5;
+    let y = (1.0 - (v - v.floor())) * h as f32 - 0.5;
     let (x0, y0) = (x.floor(), y.floor());
     let (fx, fy) = (x - x0, y - y0);
-    let wrap = |a: f32, n: f32| a.rem_euclid(n) as u32;
-    let px = |xx: f32, yy: f32| {
-        let p = tex.get_pixel(wrap(xx, w), wrap(yy, h)).0;
-        [p[0] as f32 / 255.0, p[1] as f32 / 255.0, p[2] as f32 / 255.0]
+    let wrap = |a: f32, n: usize| (a as i64).rem_euclid(n as i64) as usize;
+    let (xa, xb, ya, yb) = (wrap(x0, w), wrap(x0 + 1.0, w), wrap(y0, h), wrap(y0 + 1.0, h));
+    let raw = tex.as_raw();
+    let px = |xx: usize, yy: usize| {
+        let i = 3 * (yy * w + xx);
+        [f32::from(raw[i]), f32::from(raw[i + 1]), f32::from(raw[i + 2])]
     };
-    let top = lerp(px(x0, y0), px(x0 + 1.0, y0), fx);
-    let bottom = lerp(px(x0, y0 + 1.0), px(x0 + 1.0, y0 + 1.0), fx);
-    lerp(top, bottom, fy)
+    let top = lerp(px(xa, ya), px(xb, ya), fx);
+    let bottom = lerp(px(xa, yb), px(xb, yb), fx);
+    lerp(top, bottom, fy).map(|c| c / 255.0)
 }
 
 #[cfg(test)]

@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value};
+use descry_graph::{
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::{Dataset, DatasetError, Layer};
@@ -115,14 +117,18 @@ impl TypedOperator for SourceDataset {
         let frames = ctx.map_items(&chosen, "reading frames", |_, &i| {
             Ok(Frame { index: i, image: Arc::new(ds.frame(i).map_err(dataset_error)?), split: split_of(i) })
         })?;
-        let info = SeqInfo { name: meta.name.clone(), object: meta.object.clone(), background: meta.background.clone() };
+        let info =
+            SeqInfo { name: meta.name.clone(), object: meta.object.clone(), background: meta.background.clone() };
         let mut out = Outputs::new().with("frames", Value::new(FrameSeq { frames, fps: meta.fps, info }));
         if want_masks {
-            let masks = ctx.map_items(&chosen, "reading masks", |_, &i| Ok(Arc::new(ds.mask(Layer::Masks, i).map_err(dataset_error)?)))?;
+            let masks = ctx.map_items(&chosen, "reading masks", |_, &i| {
+                Ok(Arc::new(ds.mask(Layer::Masks, i).map_err(dataset_error)?))
+            })?;
             out.set("masks", Value::new(MaskSeq { indices: chosen.clone(), masks }));
         }
         if want_coords {
-            let maps = ctx.map_items(&chosen, "reading coords", |_, &i| Ok(Arc::new(ds.coords(i).map_err(dataset_error)?)))?;
+            let maps =
+                ctx.map_items(&chosen, "reading coords", |_, &i| Ok(Arc::new(ds.coords(i).map_err(dataset_error)?)))?;
             out.set("coords", Value::new(CoordSeq { indices: chosen.clone(), maps }));
         }
         // Flow files hold consecutive pairs: keep the pairs whose both frames were chosen.
@@ -134,11 +140,17 @@ impl TypedOperator for SourceDataset {
             ));
         }
         if want_flow {
-            let fields = ctx.map_items(&pairs, "reading flow", |_, &i| Ok(Arc::new(ds.flow(i).map_err(dataset_error)?)))?;
-            out.set("flow", Value::new(FlowSeq { from: pairs.clone(), to: pairs.iter().map(|i| i + 1).collect(), fields }));
+            let fields =
+                ctx.map_items(&pairs, "reading flow", |_, &i| Ok(Arc::new(ds.flow(i).map_err(dataset_error)?)))?;
+            out.set(
+                "flow",
+                Value::new(FlowSeq { from: pairs.clone(), to: pairs.iter().map(|i| i + 1).collect(), fields }),
+            );
         }
         if want_valid {
-            let masks = ctx.map_items(&pairs, "reading validity", |_, &i| Ok(Arc::new(ds.mask(Layer::Valid, i).map_err(dataset_error)?)))?;
+            let masks = ctx.map_items(&pairs, "reading validity", |_, &i| {
+                Ok(Arc::new(ds.mask(Layer::Valid, i).map_err(dataset_error)?))
+            })?;
             out.set("valid", Value::new(MaskSeq { indices: pairs, masks }));
         }
         Ok(out)

@@ -3,11 +3,13 @@
 
 use std::sync::Arc;
 
-use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value};
+use descry_graph::{
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
 
 use crate::render::motion::MotionParams;
 use crate::render::{RenderedFrame, Scene, SceneParams};
-use crate::types::{CoordSeq, Frame, FrameSeq, FlowSeq, MaskSeq, SeqInfo, Split};
+use crate::types::{CoordSeq, FlowSeq, Frame, FrameSeq, MaskSeq, SeqInfo, Split};
 
 op_params! {
     /// Params of `source.render`.
@@ -82,10 +84,15 @@ impl RenderParams {
 
     /// The video's name.
     pub fn video_name(&self) -> String {
-        let stem = |s: &str| std::path::Path::new(s).file_stem().map(|x| x.to_string_lossy().into_owned()).unwrap_or_default();
+        let stem =
+            |s: &str| std::path::Path::new(s).file_stem().map(|x| x.to_string_lossy().into_owned()).unwrap_or_default();
         self.name.clone().unwrap_or_else(|| format!("{}-{}", stem(&self.object), stem(&self.background)))
     }
 }
+
+/// Frames rendered per chunk: their visibility buffers are kept for the flow of the
+/// frame before (16 bytes per pixel each).
+const RENDER_CHUNK: usize = 16;
 
 /// Renders a video with ground truth.
 pub struct SourceRender;
@@ -147,11 +154,15 @@ impl TypedOperator for SourceRender {
 
     fn run(p: &RenderParams, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let seed = p.seed.unwrap_or(ctx.seed);
-        let scene = Scene::build(&p.scene(), seed, &ctx.resolve_path(std::path::Path::new(".")))
-            .map_err(|e| OpError::with_help(e.to_string(), "use a built-in name or a path relative to the graph file"))?;
-        let indices: Vec<usize> = (0..p.frames).collect();
+        let scene = Scene::build(&p.scene(), seed, &ctx.resolve_path(std::path::Path::new("."))).map_err(|e| {
+            OpError::with_help(e.to_string(), "use a built-in name or a path relative to the graph file")
+        })?;
         let with_flow = ctx.output_wanted("flow") || ctx.output_wanted("valid");
-        let rendered = ctx.map_items(&indices, "rendering", |_, &t| Ok(scene.render_frame(t, with_flow)))?;
+        let bar = ctx.progress(p.frames, "rendering");
+        let rendered = scene
+            .render_all(with_flow, RENDER_CHUNK, &|| bar.inc(1), &|| ctx.check_cancelled().is_err())
+            .ok_or(OpError::Cancelled)?;
+        bar.finish_and_clear();
         Ok(outputs(p, rendered, with_flow))
     }
 }
@@ -159,11 +170,7 @@ impl TypedOperator for SourceRender {
 /// Packs rendered frames into the operator's output values.
 fn outputs(p: &RenderParams, rendered: Vec<RenderedFrame>, with_flow: bool) -> Outputs {
     let n = rendered.len();
-    let info = SeqInfo {
-        name: p.video_name(),
-        object: Some(p.object.clone()),
-        background: Some(p.background.clone()),
-    };
+    let info = SeqInfo { name: p.video_name(), object: Some(p.object.clone()), background: Some(p.background.clone()) };
     let mut frames = Vec::with_capacity(n);
     let mut masks = Vec::with_capacity(n);
     let mut coords = Vec::with_capacity(n);

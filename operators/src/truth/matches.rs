@@ -1,6 +1,8 @@
 //! `truth.matches`: ground-truth correspondences for frame pairs, from coordinate maps.
 
-use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value};
+use descry_graph::{
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::rng::Rng;
@@ -81,12 +83,17 @@ impl TypedOperator for TruthMatches {
             PairMode::Random => Vec::new(),
         };
         if pairs.is_empty() {
-            return Err(OpError::with_help(format!("{n} frames give no pair"), "give at least two frames (more than `gap`)"));
+            return Err(OpError::with_help(
+                format!("{n} frames give no pair"),
+                "give at least two frames (more than `gap`)",
+            ));
         }
         let result = ctx.map_items(&pairs, "matching", |k, &(a, b)| {
             let (ma, mb) = (&coords.maps[a], &coords.maps[b]);
-            let on_object: Vec<[u32; 2]> =
-                (0..ma.height).flat_map(|y| (0..ma.width).map(move |x| [x, y])).filter(|&[x, y]| ma.get(x, y).is_some()).collect();
+            let on_object: Vec<[u32; 2]> = (0..ma.height)
+                .flat_map(|y| (0..ma.width).map(move |x| [x, y]))
+                .filter(|&[x, y]| ma.get(x, y).is_some())
+                .collect();
             let queries: Vec<[u32; 2]> = if p.queries == 0 || p.queries >= on_object.len() {
                 on_object
             } else {

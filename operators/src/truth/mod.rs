@@ -85,7 +85,7 @@ mod tests {
     fn finds_shifted_points_and_rejects_unseen_ones() {
         // B shows the same surface shifted by (3, 1) pixels, and not its left part.
         let a = map(20, 10, |x, y| Some([x as f32 * 0.01, y as f32 * 0.01, 0.0]));
-        let b = map(20, 10, |x, y| (x >= 8).then(|| [(x as f32 - 3.0) * 0.01, (y as f32 - 1.0) * 0.01, 0.0]));
+        let b = map(20, 10, |x, y| (x >= 8).then_some([(x as f32 - 3.0) * 0.01, (y as f32 - 1.0) * 0.01, 0.0]));
         let m = correspondences(&a, &b, &[[10, 4], [2, 4], [16, 8]], 0.004);
         assert_eq!(m, vec![Some([13, 5]), None, Some([19, 9])]);
     }

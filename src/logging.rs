@@ -1,6 +1,6 @@
 //! Log setup: tracing to stderr (without tearing progress bars) and to the run's log file.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::Path;
 use std::sync::Mutex;
 
@@ -15,7 +15,10 @@ use tracing_subscriber::{fmt, EnvFilter, Layer};
 pub fn init(filter: &str, progress: &MultiProgress, log_file: Option<&Path>) -> anyhow::Result<()> {
     let env = EnvFilter::try_new(filter)
         .map_err(|e| anyhow::anyhow!("bad --log filter `{filter}`: {e} (try `info` or `debug`)"))?;
-    let stderr = fmt::layer().with_target(false).with_writer(SuspendingStderr(progress.clone()));
+    let stderr = fmt::layer()
+        .with_target(false)
+        .with_ansi(std::io::stderr().is_terminal())
+        .with_writer(SuspendingStderr(progress.clone()));
     let file = match log_file {
         Some(path) => {
             let f = std::fs::File::create(path)

@@ -220,9 +220,17 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
     let result = result.and_then(|mut outputs| {
         let mut produced = Vec::new();
         for (p, port) in spec.outputs.iter().enumerate() {
-            let value = outputs.take(&port.name).ok_or_else(|| {
-                OpError::failed(format!("operator bug: `{}` did not produce output `{}`", spec.name, port.name))
-            })?;
+            let value = match outputs.take(&port.name) {
+                Some(v) => v,
+                // Outputs nobody consumes may be skipped by the operator.
+                None if state.plan.consumers_of(i, p) == 0 => continue,
+                None => {
+                    return Err(OpError::failed(format!(
+                        "operator bug: `{}` did not produce output `{}`",
+                        spec.name, port.name
+                    )))
+                }
+            };
             if value.value_type() != port.ty {
                 return Err(OpError::failed(format!(
                     "operator bug: `{}` produced {} on output `{}`, declared {}",

@@ -28,6 +28,20 @@ pub struct Frame {
     pub split: Option<Split>,
 }
 
+/// Pinhole camera intrinsics in pixels (pixel centres at half-integers).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Intrinsics {
+    /// Focal length along x.
+    pub fx: f64,
+    /// Focal length along y.
+    pub fy: f64,
+    /// Principal point x.
+    pub cx: f64,
+    /// Principal point y.
+    pub cy: f64,
+}
+
 /// Where a sequence comes from (recorded with results; used to group evaluations).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SeqInfo {
@@ -37,6 +51,8 @@ pub struct SeqInfo {
     pub object: Option<String>,
     /// The background, when known (rendered data).
     pub background: Option<String>,
+    /// The camera, when known.
+    pub camera: Option<Intrinsics>,
 }
 
 /// An ordered sequence of RGB frames that all have the same size.

@@ -195,3 +195,23 @@ fn a_plane_under_known_motion_gives_the_analytic_flow() {
     assert!(count > 3000, "{count}");
     assert!(worst < 0.02, "max deviation from the analytic flow: {worst} px");
 }
+
+#[test]
+fn correspondences_from_coordinates_agree_with_the_flow() {
+    let s = scene("figure", 0.5, 0.35);
+    let (f0, f1) = (s.render(0), s.render(1));
+    let (flow, _) = f0.flow.as_ref().unwrap();
+    let queries = interior(&f0).into_iter().map(|(x, y)| [x, y]).collect::<Vec<_>>();
+    let found = descry_operators::truth::correspondences(&f0.coords, &f1.coords, &queries, 1.5);
+    let mut far = 0;
+    for (q, m) in queries.iter().zip(&found) {
+        let m = m.expect("interior valid pixels are visible in the next frame");
+        let [dx, dy] = flow.get(q[0], q[1]);
+        let (ex, ey) = (q[0] as f32 + 0.5 + dx, q[1] as f32 + 0.5 + dy);
+        let err = ((m[0] as f32 + 0.5 - ex).powi(2) + (m[1] as f32 + 0.5 - ey).powi(2)).sqrt();
+        if err > 1.0 {
+            far += 1;
+        }
+    }
+    assert!(far * 100 < queries.len(), "{far} of {} matches more than 1 px from the flow", queries.len());
+}

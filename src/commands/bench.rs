@@ -65,4 +65,24 @@ fn render(frames: usize) {
         }
     }
     println!("frames/s; target: ≥ 60 at 640×480 with ~20k triangles on 2 cores, near-linear scaling");
+    correspondence_speed();
+}
+
+/// Queries per second of the ground-truth correspondence search between two frames.
+fn correspondence_speed() {
+    let p = SceneParams { object: "figure".into(), size: [640, 480], frames: 8, ..SceneParams::default() };
+    let Ok(scene) = Scene::build(&p, 1, Path::new(".")) else { return };
+    let (a, b) = (scene.render_frame(0, false), scene.render_frame(7, false));
+    let queries: Vec<[u32; 2]> =
+        (0..480).flat_map(|y| (0..640).map(move |x| [x, y])).filter(|&[x, y]| a.coords.get(x, y).is_some()).collect();
+    let start = Instant::now();
+    let found = descry_operators::truth::correspondences(&a.coords, &b.coords, &queries, 1.5);
+    let secs = start.elapsed().as_secs_f64();
+    let visible = found.iter().filter(|m| m.is_some()).count();
+    println!(
+        "truth.matches: {} object pixels of a 640×480 pair (frames 0 and 7) in {:.1} ms, {:.2} M queries/s, {visible} visible in B",
+        queries.len(),
+        secs * 1e3,
+        queries.len() as f64 / secs / 1e6
+    );
 }

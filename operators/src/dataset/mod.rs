@@ -74,19 +74,7 @@ impl fmt::Display for Layer {
     }
 }
 
-/// Pinhole camera intrinsics in pixels (pixel centres at half-integers).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Intrinsics {
-    /// Focal length along x.
-    pub fx: f64,
-    /// Focal length along y.
-    pub fy: f64,
-    /// Principal point x.
-    pub cx: f64,
-    /// Principal point y.
-    pub cy: f64,
-}
+pub use crate::types::Intrinsics;
 
 /// Contents of `meta.yaml`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

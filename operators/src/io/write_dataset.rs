@@ -112,7 +112,7 @@ impl TypedOperator for WriteDataset {
             background: frames.info.background.clone(),
             split,
             layers,
-            camera: None,
+            camera: frames.info.camera,
             generator: Some(format!("descry {} io.write_dataset", env!("CARGO_PKG_VERSION"))),
         };
         writer.finish(&meta).map_err(err)?;

@@ -117,8 +117,12 @@ impl TypedOperator for SourceDataset {
         let frames = ctx.map_items(&chosen, "reading frames", |_, &i| {
             Ok(Frame { index: i, image: Arc::new(ds.frame(i).map_err(dataset_error)?), split: split_of(i) })
         })?;
-        let info =
-            SeqInfo { name: meta.name.clone(), object: meta.object.clone(), background: meta.background.clone() };
+        let info = SeqInfo {
+            name: meta.name.clone(),
+            object: meta.object.clone(),
+            background: meta.background.clone(),
+            camera: meta.camera,
+        };
         let mut out = Outputs::new().with("frames", Value::new(FrameSeq { frames, fps: meta.fps, info }));
         if want_masks {
             let masks = ctx.map_items(&chosen, "reading masks", |_, &i| {

@@ -9,7 +9,7 @@ use descry_graph::{
 
 use crate::render::motion::MotionParams;
 use crate::render::{RenderedFrame, Scene, SceneParams};
-use crate::types::{CoordSeq, FlowSeq, Frame, FrameSeq, MaskSeq, SeqInfo, Split};
+use crate::types::{CoordSeq, FlowSeq, Frame, FrameSeq, Intrinsics, MaskSeq, SeqInfo, Split};
 
 op_params! {
     /// Params of `source.render`.
@@ -163,14 +163,21 @@ impl TypedOperator for SourceRender {
             .render_all(with_flow, RENDER_CHUNK, &|| bar.inc(1), &|| ctx.check_cancelled().is_err())
             .ok_or(OpError::Cancelled)?;
         bar.finish_and_clear();
-        Ok(outputs(p, rendered, with_flow))
+        Ok(outputs(p, &scene, rendered, with_flow))
     }
 }
 
 /// Packs rendered frames into the operator's output values.
-fn outputs(p: &RenderParams, rendered: Vec<RenderedFrame>, with_flow: bool) -> Outputs {
+fn outputs(p: &RenderParams, scene: &Scene, rendered: Vec<RenderedFrame>, with_flow: bool) -> Outputs {
     let n = rendered.len();
-    let info = SeqInfo { name: p.video_name(), object: Some(p.object.clone()), background: Some(p.background.clone()) };
+    let c = &scene.camera;
+    let stem = |s: &str| std::path::Path::new(s).file_stem().map(|x| x.to_string_lossy().into_owned());
+    let info = SeqInfo {
+        name: p.video_name(),
+        object: stem(&p.object),
+        background: stem(&p.background),
+        camera: Some(Intrinsics { fx: c.fx.into(), fy: c.fy.into(), cx: c.cx.into(), cy: c.cy.into() }),
+    };
     let mut frames = Vec::with_capacity(n);
     let mut masks = Vec::with_capacity(n);
     let mut coords = Vec::with_capacity(n);

@@ -31,8 +31,8 @@ op_params! {
         count: usize = 20,
         /// Query pixels per pair, sampled on A's object; 0 queries every object pixel.
         queries: usize = 1000,
-        /// Largest object-space distance (object radius = 1) between a point and its match.
-        tolerance: f32 = 0.01,
+        /// Largest distance between a point and its match, in pixel footprints on the surface around the query.
+        tolerance: f32 = 1.5,
     }
 }
 
@@ -45,7 +45,7 @@ impl TypedOperator for TruthMatches {
     const VERSION: u32 = 1;
     const DOC: &'static str = "Finds, for query pixels of frame A, the pixel of frame B that sees the nearest surface \
         point (object coordinates), for any pair of frames — not only consecutive ones. Points farther than \
-        `tolerance` from every point seen in B are marked not visible. Pairs are processed in parallel, each with a \
+        `tolerance` pixel footprints from every point seen in B are marked not visible. Pairs are processed in parallel, each with a \
         spatial grid over B's surface.";
 
     fn inputs() -> Vec<PortSpec> {

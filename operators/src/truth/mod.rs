@@ -57,11 +57,41 @@ fn key(p: [f32; 3], cell: f32) -> (i32, i32, i32) {
     ((p[0] / cell).floor() as i32, (p[1] / cell).floor() as i32, (p[2] / cell).floor() as i32)
 }
 
+/// The object-space distance between the surface points of neighbouring pixels at (x, y)
+/// of `map`: the size of one pixel on the surface there (the smallest over the four
+/// neighbours, so that a depth edge beside the pixel does not inflate it).
+pub fn footprint(map: &CoordMap, x: u32, y: u32) -> Option<f32> {
+    let p = map.get(x, y)?;
+    let mut best: Option<f32> = None;
+    for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+        if nx < 0 || ny < 0 || nx >= map.width as i64 || ny >= map.height as i64 {
+            continue;
+        }
+        if let Some(q) = map.get(nx as u32, ny as u32) {
+            let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+            best = Some(best.map_or(d, |b: f32| b.min(d)));
+        }
+    }
+    best
+}
+
 /// For each query pixel of A: its ground-truth match in B, or `None` when the query is off
-/// the object or its surface point is not visible in B (nearest point beyond `tolerance`).
-pub fn correspondences(a: &CoordMap, b: &CoordMap, queries: &[[u32; 2]], tolerance: f32) -> Vec<Option<[u32; 2]>> {
-    let index = SurfaceIndex::new(b, tolerance);
-    queries.iter().map(|&[x, y]| a.get(x, y).and_then(|p| index.nearest(p, tolerance))).collect()
+/// the object or its surface point is not visible in B — no point seen in B lies within
+/// `tolerance_px` pixel footprints (measured around the query in A) of it.
+pub fn correspondences(a: &CoordMap, b: &CoordMap, queries: &[[u32; 2]], tolerance_px: f32) -> Vec<Option<[u32; 2]>> {
+    let tolerances: Vec<Option<f32>> =
+        queries.iter().map(|&[x, y]| footprint(a, x, y).map(|f| (f * tolerance_px).max(1e-6))).collect();
+    let cell = tolerances.iter().flatten().copied().fold(0.0f32, f32::max);
+    if cell == 0.0 {
+        return vec![None; queries.len()];
+    }
+    let index = SurfaceIndex::new(b, cell);
+    queries
+        .iter()
+        .zip(tolerances)
+        .map(|(&[x, y], tol)| a.get(x, y).zip(tol).and_then(|(p, tol)| index.nearest(p, tol)))
+        .collect()
 }
 
 #[cfg(test)]
@@ -86,7 +116,8 @@ mod tests {
         // B shows the same surface shifted by (3, 1) pixels, and not its left part.
         let a = map(20, 10, |x, y| Some([x as f32 * 0.01, y as f32 * 0.01, 0.0]));
         let b = map(20, 10, |x, y| (x >= 8).then_some([(x as f32 - 3.0) * 0.01, (y as f32 - 1.0) * 0.01, 0.0]));
-        let m = correspondences(&a, &b, &[[10, 4], [2, 4], [16, 8]], 0.004);
+        let m = correspondences(&a, &b, &[[10, 4], [2, 4], [16, 8]], 0.4);
+        assert!((footprint(&a, 3, 3).unwrap() - 0.01).abs() < 1e-6);
         assert_eq!(m, vec![Some([13, 5]), None, Some([19, 9])]);
     }
 }

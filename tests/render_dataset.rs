@@ -1,0 +1,131 @@
+//! `descry render` writes valid datasets; `source.dataset` reads them back identically;
+//! missing layers and corrupt files give errors naming them.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+fn all_files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    for layer in ["frames", "masks", "coords", "flow", "valid"] {
+        let d = dir.join(layer);
+        let mut files: Vec<_> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().path()).collect();
+        files.sort();
+        for f in files {
+            out.push((f.strip_prefix(dir).unwrap().to_path_buf(), std::fs::read(&f).unwrap()));
+        }
+    }
+    out
+}
+
+fn run_graph(dir: &Path, name: &str, yaml: &str) -> std::process::Output {
+    let graph = dir.join(name);
+    std::fs::write(&graph, yaml).unwrap();
+    let out = dir.join(format!("{name}.run"));
+    common::run(&["run", graph.to_str().unwrap(), "--no-progress", "--out", out.to_str().unwrap()])
+}
+
+#[test]
+fn paper_preset_round_trips_through_source_dataset() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("paper");
+    let out = common::run(&[
+        "render",
+        "--preset",
+        "paper",
+        "--frames",
+        "4",
+        "--size",
+        "48x36",
+        "--antialias",
+        "1",
+        "--no-progress",
+        "--out",
+        ds.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    for video in ["drill-office", "drill-clutter", "figure-office", "figure-clutter"] {
+        let meta = std::fs::read_to_string(ds.join(video).join("meta.yaml")).unwrap();
+        assert!(meta.contains("frames: 4") && meta.contains("- test"), "{meta}");
+        assert_eq!(std::fs::read_dir(ds.join(video).join("flow")).unwrap().count(), 3);
+    }
+    assert!(ds.join("render.yaml").exists(), "the generating graph is kept");
+
+    let copy = tmp.path().join("copy");
+    let yaml = format!(
+        "version: 1\nnodes:\n  read: {{op: source.dataset, params: {{dir: {}}}}}\n  write:\n    op: io.write_dataset\n    in: {{frames: read.frames, masks: read.masks, coords: read.coords, flow: read.flow, valid: read.valid}}\n    params: {{dir: {}}}\n",
+        ds.join("figure-clutter").display(),
+        copy.display()
+    );
+    let out = run_graph(tmp.path(), "copy.yaml", &yaml);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    assert_eq!(all_files(&ds.join("figure-clutter")), all_files(&copy), "read back identically");
+    let a = std::fs::read_to_string(ds.join("figure-clutter/meta.yaml")).unwrap();
+    let b = std::fs::read_to_string(copy.join("meta.yaml")).unwrap();
+    assert_eq!(a, b);
+    assert!(a.contains("camera:") && a.contains("fx:"), "{a}");
+}
+
+#[test]
+fn missing_layers_and_corrupt_files_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let frames_only = tmp.path().join("frames-only");
+    let yaml = format!(
+        "version: 1\nnodes:\n  video: {{op: source.render, params: {{size: [32, 24], frames: 3}}}}\n  write: {{op: io.write_dataset, in: {{frames: video.frames}}, params: {{dir: {}}}}}\n",
+        frames_only.display()
+    );
+    assert_eq!(run_graph(tmp.path(), "make.yaml", &yaml).status.code(), Some(0));
+    let needs_flow = format!(
+        "version: 1\nnodes:\n  read: {{op: source.dataset, params: {{dir: {}}}}}\n  write: {{op: io.write_dataset, in: {{frames: read.frames, flow: read.flow}}, params: {{dir: {}}}}}\n",
+        frames_only.display(),
+        tmp.path().join("never").display()
+    );
+    let out = run_graph(tmp.path(), "needs.yaml", &needs_flow);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("has no `flow` layer, which node `read` needs for its output `flow`"), "{text}");
+
+    let full = tmp.path().join("full");
+    let out =
+        common::run(&["render", "--frames", "3", "--size", "32x24", "--no-progress", "--out", full.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let flo = full.join("drill-office/flow/000001.flo");
+    let bytes = std::fs::read(&flo).unwrap();
+    std::fs::write(&flo, &bytes[..bytes.len() / 2]).unwrap();
+    let read_flow = format!(
+        "version: 1\nnodes:\n  read: {{op: source.dataset, params: {{dir: {}}}}}\n  write: {{op: io.write_dataset, in: {{frames: read.frames, flow: read.flow}}, params: {{dir: {}}}}}\n",
+        full.join("drill-office").display(),
+        tmp.path().join("never2").display()
+    );
+    let out = run_graph(tmp.path(), "corrupt.yaml", &read_flow);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("flow/000001.flo") && text.contains("data bytes"), "{text}");
+
+    let out =
+        common::run(&["render", "--frames", "3", "--size", "32x24", "--no-progress", "--out", full.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(common::text(&out).contains("already holds a dataset; pass --overwrite"));
+}
+
+#[test]
+fn render_graph_runs_with_truth_matches() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = common::run(&[
+        "run",
+        "graphs/render.yaml",
+        "--no-progress",
+        "--set",
+        "video.params.size=[64,48]",
+        "--set",
+        "video.params.frames=6",
+        "--out",
+        tmp.path().join("run").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let record = common::read_json(&tmp.path().join("run/run.json"));
+    let truth = record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == "truth").unwrap();
+    let summary = truth["outputs"]["matches"].as_str().unwrap();
+    assert!(summary.starts_with("10 pairs, "), "{summary}");
+    assert!(tmp.path().join("run/nodes/dataset/meta.yaml").exists());
+}

@@ -5,7 +5,9 @@
 //! Value types of the vision domain (frame sequences …) are defined in [`types`].
 //! Nothing here knows about the command line.
 
+pub mod cv;
 pub mod dataset;
+pub mod flow;
 pub mod frames;
 pub mod io;
 pub mod render;
@@ -26,6 +28,10 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<io::write_images::WriteImages>()?;
     registry.register_typed::<io::write_dataset::WriteDataset>()?;
     registry.register_typed::<truth::matches::TruthMatches>()?;
+    registry.register_typed::<flow::farneback::FlowFarneback>()?;
+    registry.register_typed::<flow::dis::FlowDis>()?;
+    registry.register_typed::<flow::tvl1::FlowTvl1>()?;
+    registry.register_typed::<flow::deepflow::FlowDeepFlow>()?;
     Ok(())
 }
 

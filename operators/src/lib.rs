@@ -12,6 +12,7 @@ pub mod frames;
 pub mod io;
 pub mod render;
 pub mod rng;
+pub mod segment;
 pub mod source;
 pub mod truth;
 pub mod types;
@@ -23,15 +24,21 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<source::images::SourceImages>()?;
     registry.register_typed::<source::render::SourceRender>()?;
     registry.register_typed::<source::dataset::SourceDataset>()?;
+    registry.register_typed::<source::video::SourceVideo>()?;
     registry.register_typed::<frames::resize::FramesResize>()?;
     registry.register_typed::<frames::select::FramesSelect>()?;
     registry.register_typed::<io::write_images::WriteImages>()?;
     registry.register_typed::<io::write_dataset::WriteDataset>()?;
+    registry.register_typed::<io::write_video::WriteVideo>()?;
+    registry.register_typed::<io::write_masks::WriteMasks>()?;
     registry.register_typed::<truth::matches::TruthMatches>()?;
     registry.register_typed::<flow::farneback::FlowFarneback>()?;
     registry.register_typed::<flow::dis::FlowDis>()?;
     registry.register_typed::<flow::tvl1::FlowTvl1>()?;
     registry.register_typed::<flow::deepflow::FlowDeepFlow>()?;
+    registry.register_typed::<segment::truth::SegmentTruth>()?;
+    registry.register_typed::<segment::motion::SegmentMotion>()?;
+    registry.register_typed::<segment::onnx::SegmentOnnx>()?;
     Ok(())
 }
 

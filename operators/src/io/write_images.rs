@@ -1,9 +1,7 @@
 //! `io.write_images`: a frame sequence written as image files, atomically and in parallel.
 
-use std::io::Cursor;
 use std::path::PathBuf;
 
-use descry_graph::rundir::write_atomic;
 use descry_graph::{
     op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value,
 };
@@ -66,12 +64,7 @@ impl TypedOperator for WriteImages {
         };
         let paths = ctx.map_items(&seq.frames, "writing", |_, frame| {
             let path = dir.join(format!("{}{:06}.{ext}", p.prefix, frame.index));
-            let mut bytes = Vec::new();
-            frame
-                .image
-                .write_to(&mut Cursor::new(&mut bytes), format)
-                .map_err(|e| OpError::failed(format!("cannot encode `{}`: {e}", path.display())))?;
-            write_atomic(&path, &bytes).map_err(|e| OpError::io("write", &path, e))?;
+            super::write_image(&path, frame.image.as_ref(), format)?;
             Ok(path)
         })?;
         Ok(Outputs::new().with("files", Value::new(FileList { paths })))

@@ -3,3 +3,4 @@
 pub mod dataset;
 pub mod images;
 pub mod render;
+pub mod video;

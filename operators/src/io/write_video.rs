@@ -1,0 +1,84 @@
+//! `io.write_video`: a frame sequence encoded as a video file by OpenCV's VideoWriter.
+
+use std::path::PathBuf;
+
+use descry_graph::{op_params, FileList, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value};
+use opencv::prelude::*;
+
+use crate::cv::{bgr_from_rgb, cv_error};
+use crate::types::FrameSeq;
+
+op_params! {
+    /// Params of `io.write_video`.
+    pub struct WriteVideoParams {
+        /// Output file; `video.<ext>` in the node's folder when absent (relative to the graph file).
+        path: Option<PathBuf> = None,
+        /// Four-character codec code: mp4v (MPEG-4, .mp4) or MJPG (.avi), as the FFMPEG build supports.
+        codec: String = "mp4v".into(),
+        /// Frame rate; the sequence's own (or 5) when absent.
+        fps: Option<f64> = None,
+    }
+}
+
+/// Writes frames as a video file.
+pub struct WriteVideo;
+
+impl TypedOperator for WriteVideo {
+    type Params = WriteVideoParams;
+    const NAME: &'static str = "io.write_video";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "Encodes the frames as a video with OpenCV's VideoWriter (RGB converted to BGR); written \
+        to a temporary name and renamed when complete.";
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("frames", FrameSeq::TYPE, "the frames to encode")]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::optional("files", FileList::TYPE, "the video file")]
+    }
+
+    fn check(p: &WriteVideoParams) -> Vec<ParamIssue> {
+        let mut issues = Vec::new();
+        if p.codec.chars().count() != 4 || !p.codec.is_ascii() {
+            issues.push(ParamIssue::at("codec", "a codec is four ASCII characters, e.g. mp4v or MJPG"));
+        }
+        if matches!(p.fps, Some(f) if !(f.is_finite() && f > 0.0)) {
+            issues.push(ParamIssue::at("fps", "`fps` must be positive"));
+        }
+        issues
+    }
+
+    fn run(p: &WriteVideoParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let frames = inputs.get::<FrameSeq>("frames")?;
+        let ext = if p.codec.eq_ignore_ascii_case("mjpg") { "avi" } else { "mp4" };
+        let path = match &p.path {
+            Some(x) => ctx.resolve_path(x),
+            None => ctx.artifact_dir()?.join(format!("video.{ext}")),
+        };
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| OpError::io("create", dir, e))?;
+        }
+        let file_ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_else(|| ext.into());
+        let tmp = path.with_extension(format!("tmp-{}.{file_ext}", std::process::id()));
+        let c: Vec<char> = p.codec.chars().collect();
+        let fourcc = opencv::videoio::VideoWriter::fourcc(c[0], c[1], c[2], c[3]).map_err(|e| cv_error("make a codec code", e))?;
+        let (w, h) = frames.size();
+        let fps = p.fps.or(frames.fps).unwrap_or(5.0);
+        let mut writer = opencv::videoio::VideoWriter::new(tmp.to_string_lossy().as_ref(), fourcc, fps, opencv::core::Size::new(w as i32, h as i32), true)
+            .map_err(|e| cv_error("create the video writer", e))?;
+        if !writer.is_opened().map_err(|e| cv_error("create the video writer", e))? {
+            return Err(OpError::with_help(
+                format!("OpenCV cannot write `{}` with codec {}", path.display(), p.codec),
+                "try codec MJPG with an .avi file",
+            ));
+        }
+        for f in &frames.frames {
+            ctx.check_cancelled()?;
+            writer.write(&bgr_from_rgb(&f.image)?).map_err(|e| cv_error("encode a frame", e))?;
+        }
+        writer.release().map_err(|e| cv_error("finish the video", e))?;
+        std::fs::rename(&tmp, &path).map_err(|e| OpError::io("rename", &tmp, e))?;
+        Ok(Outputs::new().with("files", Value::new(FileList { paths: vec![path] })))
+    }
+}

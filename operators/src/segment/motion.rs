@@ -57,10 +57,10 @@ impl TypedOperator for SegmentMotion {
 
     fn check(p: &MotionSegParams) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
-        if !(p.threshold > 0.0) {
+        if p.threshold.is_nan() || p.threshold <= 0.0 {
             issues.push(ParamIssue::at("threshold", "`threshold` must be positive"));
         }
-        if !(p.min_motion > 0.0) {
+        if p.min_motion.is_nan() || p.min_motion <= 0.0 {
             issues.push(ParamIssue::at("min_motion", "`min_motion` must be positive"));
         }
         if p.background_samples < 3 {

@@ -108,7 +108,7 @@ fn decode(path: &Path, p: &VideoParams, ctx: &NodeContext) -> Result<(Vec<Frame>
         if p.end.is_some_and(|e| time(i) >= e) || p.max_frames.is_some_and(|m| frames.len() >= m) {
             break;
         }
-        let wanted = time(i) >= p.start && (i % step == 0);
+        let wanted = time(i) >= p.start && i.is_multiple_of(step);
         let ok = if wanted { cap.read(&mut mat) } else { cap.grab() }.map_err(|e| cv_error(&format!("decode frame {i}"), e))?;
         if !ok {
             // FFMPEG's frame count is an estimate; a stream ending well before it is corrupt.

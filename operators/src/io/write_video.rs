@@ -17,6 +17,8 @@ op_params! {
         codec: String = "mp4v".into(),
         /// Frame rate; the sequence's own (or 5) when absent.
         fps: Option<f64> = None,
+        /// Encoder quality 0–100 where the codec supports it (MJPG does).
+        quality: f64 = 95.0,
     }
 }
 
@@ -43,6 +45,9 @@ impl TypedOperator for WriteVideo {
         if p.codec.chars().count() != 4 || !p.codec.is_ascii() {
             issues.push(ParamIssue::at("codec", "a codec is four ASCII characters, e.g. mp4v or MJPG"));
         }
+        if !(0.0..=100.0).contains(&p.quality) {
+            issues.push(ParamIssue::at("quality", "`quality` is between 0 and 100"));
+        }
         if matches!(p.fps, Some(f) if !(f.is_finite() && f > 0.0)) {
             issues.push(ParamIssue::at("fps", "`fps` must be positive"));
         }
@@ -67,7 +72,10 @@ impl TypedOperator for WriteVideo {
         let fps = p.fps.or(frames.fps).unwrap_or(5.0);
         let mut writer = opencv::videoio::VideoWriter::new(tmp.to_string_lossy().as_ref(), fourcc, fps, opencv::core::Size::new(w as i32, h as i32), true)
             .map_err(|e| cv_error("create the video writer", e))?;
-        if !writer.is_opened().map_err(|e| cv_error("create the video writer", e))? {
+        if writer.is_opened().map_err(|e| cv_error("create the video writer", e))? {
+            // Codecs without a quality setting ignore it.
+            let _ = writer.set(opencv::videoio::VIDEOWRITER_PROP_QUALITY, p.quality);
+        } else {
             return Err(OpError::with_help(
                 format!("OpenCV cannot write `{}` with codec {}", path.display(), p.codec),
                 "try codec MJPG with an .avi file",

@@ -169,4 +169,14 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 24)]
         frames: usize,
     },
+    /// Flow accuracy (EPE against exact flow) and speed per flow operator; graph overhead;
+    /// thread scaling; segmenter IoU.
+    Flow {
+        /// Frames per rendered video.
+        #[arg(long, default_value_t = 10)]
+        frames: usize,
+        /// Also measure `segment.onnx` with this model (threshold mode, ImageNet normalisation).
+        #[arg(long)]
+        onnx_model: Option<PathBuf>,
+    },
 }

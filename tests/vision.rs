@@ -34,10 +34,15 @@ fn flow_and_segmentation_operators_swap_by_editing_op_only() {
         let out = run_graph(tmp.path(), "p.yaml", PIPELINE, &[&format!("flow.op={flow}")]);
         let text = common::text(&out);
         assert_eq!(out.status.code(), Some(0), "{flow}: {text}");
-        assert!(text.contains(&format!("{flow}")) && text.contains("3 flow fields 64×48"), "{flow}: {text}");
+        assert!(text.contains(flow) && text.contains("3 flow fields 64×48"), "{flow}: {text}");
     }
-    let onnx_params = format!("segment.params={{model: {}, input_size: [32, 32], mean: [0, 0, 0], std: [255, 255, 255]}}", model.display());
-    for (seg, extra) in [("segment.truth", None), ("segment.motion", None), ("segment.onnx", Some(onnx_params.as_str()))] {
+    let onnx_params = format!(
+        "segment.params={{model: {}, input_size: [32, 32], mean: [0, 0, 0], std: [255, 255, 255]}}",
+        model.display()
+    );
+    for (seg, extra) in
+        [("segment.truth", None), ("segment.motion", None), ("segment.onnx", Some(onnx_params.as_str()))]
+    {
         let op = format!("segment.op={seg}");
         let mut sets = vec![op.as_str()];
         sets.extend(extra);
@@ -55,7 +60,11 @@ fn onnx_segmenter_finds_the_red_object() {
     std::fs::create_dir_all(&frames).unwrap();
     for i in 0..3u32 {
         let img = image::RgbImage::from_fn(80, 60, |x, y| {
-            if (20 + 5 * i..50 + 5 * i).contains(&x) && (15..45).contains(&y) { image::Rgb([230, 30, 30]) } else { image::Rgb([128, 128, 128]) }
+            if (20 + 5 * i..50 + 5 * i).contains(&x) && (15..45).contains(&y) {
+                image::Rgb([230, 30, 30])
+            } else {
+                image::Rgb([128, 128, 128])
+            }
         });
         img.save(frames.join(format!("{i:06}.png"))).unwrap();
     }
@@ -78,7 +87,8 @@ fn onnx_segmenter_finds_the_red_object() {
 
     let bad = tmp.path().join("bad.onnx");
     std::fs::write(&bad, b"not a protobuf").unwrap();
-    let out = run_graph(tmp.path(), "bad.yaml", &yaml.replace(&model.display().to_string(), &bad.display().to_string()), &[]);
+    let out =
+        run_graph(tmp.path(), "bad.yaml", &yaml.replace(&model.display().to_string(), &bad.display().to_string()), &[]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(1));
     assert!(text.contains("cannot load ONNX model") && text.contains("bad.onnx"), "{text}");
@@ -127,7 +137,9 @@ fn bad_video_inputs_give_clear_errors() {
     std::fs::write(&text_file, "this is not a video\n").unwrap();
     let empty = tmp.path().join("empty.mp4");
     std::fs::write(&empty, b"").unwrap();
-    let graph = |path: &Path| format!("version: 1\nnodes:\n  clip: {{op: source.video, params: {{path: {}}}}}\n  png: {{op: io.write_images, in: {{frames: clip.frames}}}}\n", path.display());
+    let graph = |path: &Path| {
+        format!("version: 1\nnodes:\n  clip: {{op: source.video, params: {{path: {}}}}}\n  png: {{op: io.write_images, in: {{frames: clip.frames}}}}\n", path.display())
+    };
     for (path, expect) in [
         (tmp.path().join("missing.mp4"), "does not exist"),
         (text_file.clone(), "cannot open"),
@@ -136,7 +148,11 @@ fn bad_video_inputs_give_clear_errors() {
         let out = run_graph(tmp.path(), "v.yaml", &graph(&path), &[]);
         let text = common::text(&out);
         assert_eq!(out.status.code(), Some(1), "{text}");
-        assert!(text.contains("node `clip` (source.video) failed") && text.contains(expect), "{}: {text}", path.display());
+        assert!(
+            text.contains("node `clip` (source.video) failed") && text.contains(expect),
+            "{}: {text}",
+            path.display()
+        );
         assert!(!text.contains("panicked"), "{text}");
     }
     let out = run_graph(tmp.path(), "bad.yaml", PIPELINE, &["flow.params.winsize=16"]);

@@ -18,10 +18,12 @@ pub fn cv_error(what: &str, e: opencv::Error) -> OpError {
 /// frame's buffer into the returned image's buffer.
 pub fn gray(img: &RgbImage) -> Result<GrayImage, OpError> {
     let (w, h) = img.dimensions();
-    let src = Mat::new_rows_cols_with_bytes::<Vec3b>(h as i32, w as i32, img.as_raw()).map_err(|e| cv_error("wrap a frame", e))?;
+    let src = Mat::new_rows_cols_with_bytes::<Vec3b>(h as i32, w as i32, img.as_raw())
+        .map_err(|e| cv_error("wrap a frame", e))?;
     let mut out = GrayImage::new(w, h);
     {
-        let mut dst = Mat::new_rows_cols_with_bytes_mut::<u8>(h as i32, w as i32, &mut out).map_err(|e| cv_error("wrap a buffer", e))?;
+        let mut dst = Mat::new_rows_cols_with_bytes_mut::<u8>(h as i32, w as i32, &mut out)
+            .map_err(|e| cv_error("wrap a buffer", e))?;
         opencv::imgproc::cvt_color_def(&src, &mut dst, opencv::imgproc::COLOR_RGB2GRAY)
             .map_err(|e| cv_error("convert to grey", e))?;
     }
@@ -49,8 +51,10 @@ pub fn rgb_from_bgr(m: &Mat) -> Result<RgbImage, OpError> {
     let (w, h) = (m.cols() as u32, m.rows() as u32);
     let mut out = RgbImage::new(w, h);
     {
-        let mut dst = Mat::new_rows_cols_with_bytes_mut::<Vec3b>(h as i32, w as i32, &mut out).map_err(|e| cv_error("wrap a buffer", e))?;
-        opencv::imgproc::cvt_color_def(m, &mut dst, opencv::imgproc::COLOR_BGR2RGB).map_err(|e| cv_error("convert BGR to RGB", e))?;
+        let mut dst = Mat::new_rows_cols_with_bytes_mut::<Vec3b>(h as i32, w as i32, &mut out)
+            .map_err(|e| cv_error("wrap a buffer", e))?;
+        opencv::imgproc::cvt_color_def(m, &mut dst, opencv::imgproc::COLOR_BGR2RGB)
+            .map_err(|e| cv_error("convert BGR to RGB", e))?;
     }
     Ok(out)
 }
@@ -58,9 +62,11 @@ pub fn rgb_from_bgr(m: &Mat) -> Result<RgbImage, OpError> {
 /// An RGB image as a new BGR `Mat` (for OpenCV writers).
 pub fn bgr_from_rgb(img: &RgbImage) -> Result<Mat, OpError> {
     let (w, h) = img.dimensions();
-    let src = Mat::new_rows_cols_with_bytes::<Vec3b>(h as i32, w as i32, img.as_raw()).map_err(|e| cv_error("wrap a frame", e))?;
+    let src = Mat::new_rows_cols_with_bytes::<Vec3b>(h as i32, w as i32, img.as_raw())
+        .map_err(|e| cv_error("wrap a frame", e))?;
     let mut out = Mat::default();
-    opencv::imgproc::cvt_color_def(&src, &mut out, opencv::imgproc::COLOR_RGB2BGR).map_err(|e| cv_error("convert RGB to BGR", e))?;
+    opencv::imgproc::cvt_color_def(&src, &mut out, opencv::imgproc::COLOR_RGB2BGR)
+        .map_err(|e| cv_error("convert RGB to BGR", e))?;
     Ok(out)
 }
 

@@ -21,7 +21,8 @@ fn run(name: &str, params: serde_json::Value, inputs: &[(&str, Value)]) -> Outpu
     let op = registry.get(name).unwrap();
     let bound = op.bind(&params).unwrap_or_else(|e| panic!("{name}: {e:?}"));
     let spec = op.spec();
-    let values = spec.inputs.iter().map(|p| inputs.iter().find(|(n, _)| *n == p.name).map(|(_, v)| v.clone())).collect();
+    let values =
+        spec.inputs.iter().map(|p| inputs.iter().find(|(n, _)| *n == p.name).map(|(_, v)| v.clone())).collect();
     let inputs = Inputs::new(&spec.inputs, values);
     let (cancel, hub, dir) = (AtomicBool::new(false), ProgressHub::hidden(), tempfile::tempdir().unwrap());
     let graph_dir = PathBuf::from(".");
@@ -31,7 +32,8 @@ fn run(name: &str, params: serde_json::Value, inputs: &[(&str, Value)]) -> Outpu
 }
 
 fn seq(images: Vec<RgbImage>) -> Value {
-    let frames = images.into_iter().enumerate().map(|(i, im)| Frame { index: i, image: Arc::new(im), split: None }).collect();
+    let frames =
+        images.into_iter().enumerate().map(|(i, im)| Frame { index: i, image: Arc::new(im), split: None }).collect();
     Value::new(FrameSeq { frames, fps: None, info: Default::default() })
 }
 
@@ -59,7 +61,9 @@ fn rigid_pair() -> (RgbImage, RgbImage, FlowField) {
         let (fx, fy) = (x - x0 as f32, y - y0 as f32);
         let px = |xx, yy| base.get_pixel(xx, yy).0.map(f32::from);
         let (a, b, cc, d) = (px(x0, y0), px(x0 + 1, y0), px(x0, y0 + 1), px(x0 + 1, y0 + 1));
-        image::Rgb(std::array::from_fn(|k| ((a[k] * (1.0 - fx) + b[k] * fx) * (1.0 - fy) + (cc[k] * (1.0 - fx) + d[k] * fx) * fy).round() as u8))
+        image::Rgb(std::array::from_fn(|k| {
+            ((a[k] * (1.0 - fx) + b[k] * fx) * (1.0 - fy) + (cc[k] * (1.0 - fx) + d[k] * fx) * fy).round() as u8
+        }))
     };
     let moved = RgbImage::from_fn(w, h, |x, y| sample(inverse([x as f32, y as f32])));
     let mut flow = FlowField::zeros(w, h);
@@ -75,7 +79,9 @@ fn rigid_pair() -> (RgbImage, RgbImage, FlowField) {
 }
 
 fn interior(w: u32, h: u32, border: u32) -> GrayImage {
-    GrayImage::from_fn(w, h, |x, y| image::Luma([if x >= border && y >= border && x < w - border && y < h - border { 255 } else { 0 }]))
+    GrayImage::from_fn(w, h, |x, y| {
+        image::Luma([if x >= border && y >= border && x < w - border && y < h - border { 255 } else { 0 }])
+    })
 }
 
 #[test]
@@ -118,7 +124,11 @@ fn forward_backward_check_flags_occluded_pixels() {
     };
     let (f0, f1) = (scene.render(0), scene.render(1));
     let (_, gt_valid) = f0.flow.as_ref().unwrap();
-    let mut out = run("flow.dis", serde_json::json!({"fb_check": true, "fb_threshold": 1.0}), &[("frames", seq(vec![f0.rgb, f1.rgb]))]);
+    let mut out = run(
+        "flow.dis",
+        serde_json::json!({"fb_check": true, "fb_threshold": 1.0}),
+        &[("frames", seq(vec![f0.rgb, f1.rgb]))],
+    );
     let valid = out.take("valid").unwrap();
     let est_valid = &valid.get::<MaskSeq>().unwrap().masks[0];
     let (mut occluded, mut occluded_flagged, mut visible, mut visible_flagged) = (0, 0, 0, 0);

@@ -22,7 +22,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Graph { graph, format } => graph::export(&registry, &graph, format),
         Command::Ops { command } => ops::ops(&registry, command),
         Command::Render(args) => render::render(&registry, args),
-        Command::Bench { command } => bench::bench(command),
+        Command::Bench { command } => bench::bench(&registry, command),
     }
 }
 

@@ -45,7 +45,8 @@ impl TypedOperator for FlowDis {
     type Params = DisParams;
     const NAME: &'static str = "flow.dis";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "Dense optical flow by Dense Inverse Search (OpenCV DISOpticalFlow) with its presets and \
+    const DOC: &'static str =
+        "Dense optical flow by Dense Inverse Search (OpenCV DISOpticalFlow) with its presets and \
         optional overrides; much faster than Farnebäck at similar accuracy; pairs in parallel.";
 
     fn inputs() -> Vec<PortSpec> {

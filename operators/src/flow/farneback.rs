@@ -32,7 +32,8 @@ impl TypedOperator for FlowFarneback {
     type Params = FarnebackParams;
     const NAME: &'static str = "flow.farneback";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "Dense optical flow by Farnebäck's polynomial expansion (OpenCV calcOpticalFlowFarneback), \
+    const DOC: &'static str =
+        "Dense optical flow by Farnebäck's polynomial expansion (OpenCV calcOpticalFlowFarneback), \
         with every OpenCV parameter exposed; pairs in parallel.";
 
     fn inputs() -> Vec<PortSpec> {
@@ -67,7 +68,18 @@ impl TypedOperator for FlowFarneback {
         let flags = if p.gaussian_window { opencv::video::OPTFLOW_FARNEBACK_GAUSSIAN } else { 0 };
         let method = |a: &MatRef, b: &MatRef| {
             let mut flow = Mat::default();
-            opencv::video::calc_optical_flow_farneback(a, b, &mut flow, p.pyr_scale, p.levels, p.winsize, p.iterations, p.poly_n, p.poly_sigma, flags)?;
+            opencv::video::calc_optical_flow_farneback(
+                a,
+                b,
+                &mut flow,
+                p.pyr_scale,
+                p.levels,
+                p.winsize,
+                p.iterations,
+                p.poly_n,
+                p.poly_sigma,
+                flags,
+            )?;
             Ok(flow)
         };
         super::run(&p.common(), inputs, ctx, &method)

@@ -112,18 +112,33 @@ impl<F: Fn(&MatRef, &MatRef) -> opencv::Result<Mat> + Sync> FlowMethod for F {
 }
 
 /// Runs `method` over every consecutive pair of the input frames, in parallel.
-pub fn run(common: &FlowCommon, inputs: &Inputs, ctx: &NodeContext, method: &dyn FlowMethod) -> Result<Outputs, OpError> {
+pub fn run(
+    common: &FlowCommon,
+    inputs: &Inputs,
+    ctx: &NodeContext,
+    method: &dyn FlowMethod,
+) -> Result<Outputs, OpError> {
     let frames = inputs.get::<FrameSeq>("frames")?;
     let masks = inputs.optional::<MaskSeq>("masks")?;
     if frames.len() < 2 {
-        return Err(OpError::with_help(format!("flow needs at least two frames, got {}", frames.len()), "give the source more frames"));
+        return Err(OpError::with_help(
+            format!("flow needs at least two frames, got {}", frames.len()),
+            "give the source more frames",
+        ));
     }
     if common.masked && masks.is_none() {
-        return Err(OpError::with_help("`masked: true` needs the `masks` input", "wire `masks` (e.g. from a segment.* node) or set `masked: false`"));
+        return Err(OpError::with_help(
+            "`masked: true` needs the `masks` input",
+            "wire `masks` (e.g. from a segment.* node) or set `masked: false`",
+        ));
     }
     if let Some(m) = masks {
         if m.masks.len() != frames.len() {
-            return Err(OpError::failed(format!("{} masks for {} frames: give one mask per frame", m.masks.len(), frames.len())));
+            return Err(OpError::failed(format!(
+                "{} masks for {} frames: give one mask per frame",
+                m.masks.len(),
+                frames.len()
+            )));
         }
         if m.masks.first().map(|m| m.dimensions()) != Some(frames.size()) {
             return Err(OpError::failed("masks and frames differ in size"));
@@ -148,25 +163,31 @@ pub fn run(common: &FlowCommon, inputs: &Inputs, ctx: &NodeContext, method: &dyn
     let results = ctx.map_items(&pairs, "flow", |_, &i| {
         let (a, b) = (cv::gray_mat(&grays[i])?, cv::gray_mat(&grays[i + 1])?);
         let forward = cv::flow_from_mat(&method.compute(&a, &b).map_err(|e| cv_error("compute flow", e))?)?;
-        let valid = if common.fb_check {
-            let backward = cv::flow_from_mat(&method.compute(&b, &a).map_err(|e| cv_error("compute backward flow", e))?)?;
-            consistency(&forward, Some(&backward), common.fb_threshold)
+        let valid = if !common.fb_check && !ctx.output_wanted("valid") {
+            None
+        } else if common.fb_check {
+            let backward =
+                cv::flow_from_mat(&method.compute(&b, &a).map_err(|e| cv_error("compute backward flow", e))?)?;
+            Some(consistency(&forward, Some(&backward), common.fb_threshold))
         } else {
-            consistency(&forward, None, common.fb_threshold)
+            Some(consistency(&forward, None, common.fb_threshold))
         };
         if let Some(dir) = &dir {
             let path = dir.join(format!("{:06}.flo", frames.frames[i].index));
             descry_graph::rundir::write_atomic(&path, &crate::dataset::flo::encode(&forward))
                 .map_err(|e| OpError::io("write", &path, e))?;
         }
-        Ok((Arc::new(forward), Arc::new(valid)))
+        Ok((Arc::new(forward), valid.map(Arc::new)))
     })?;
     let (fields, valid): (Vec<_>, Vec<_>) = results.into_iter().unzip();
     let from: Vec<usize> = pairs.iter().map(|&i| frames.frames[i].index).collect();
     let to: Vec<usize> = pairs.iter().map(|&i| frames.frames[i + 1].index).collect();
-    Ok(Outputs::new()
-        .with("flow", Value::new(FlowSeq { from: from.clone(), to, fields }))
-        .with("valid", Value::new(MaskSeq { indices: from, masks: valid })))
+    let mut out = Outputs::new().with("flow", Value::new(FlowSeq { from: from.clone(), to, fields }));
+    // Validity is computed whenever it is consumed or the check was asked for.
+    if let Some(masks) = valid.into_iter().collect::<Option<Vec<_>>>() {
+        out.set("valid", Value::new(MaskSeq { indices: from, masks }));
+    }
+    Ok(out)
 }
 
 /// Validity of a forward flow: its target must be inside the image and, with a backward

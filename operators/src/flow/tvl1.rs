@@ -41,7 +41,8 @@ impl TypedOperator for FlowTvl1 {
     type Params = Tvl1Params;
     const NAME: &'static str = "flow.tvl1";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "Dense optical flow by the TV-L1 variational method (OpenCV contrib DualTVL1OpticalFlow): \
+    const DOC: &'static str =
+        "Dense optical flow by the TV-L1 variational method (OpenCV contrib DualTVL1OpticalFlow): \
         accurate, sharp motion boundaries, slow; pairs in parallel.";
 
     fn inputs() -> Vec<PortSpec> {
@@ -68,7 +69,10 @@ impl TypedOperator for FlowTvl1 {
             ("median_filtering", p.median_filtering >= 1),
         ] {
             if !ok {
-                issues.push(ParamIssue::at(name, format!("`{name}` is out of range (tau ≤ 0.25 for stability, scale_step < 1)")));
+                issues.push(ParamIssue::at(
+                    name,
+                    format!("`{name}` is out of range (tau ≤ 0.25 for stability, scale_step < 1)"),
+                ));
             }
         }
         issues

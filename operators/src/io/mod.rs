@@ -2,8 +2,8 @@
 
 pub mod write_dataset;
 pub mod write_images;
-pub mod write_video;
 pub mod write_masks;
+pub mod write_video;
 
 use std::path::Path;
 

@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-use descry_graph::{op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value};
+use descry_graph::{
+    op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value,
+};
 
 use crate::types::MaskSeq;
 
@@ -40,7 +42,8 @@ impl TypedOperator for WriteMasks {
             Some(d) => ctx.resolve_path(d),
             None => ctx.artifact_dir()?.to_path_buf(),
         };
-        let items: Vec<(usize, &std::sync::Arc<image::GrayImage>)> = masks.indices.iter().copied().zip(&masks.masks).collect();
+        let items: Vec<(usize, &std::sync::Arc<image::GrayImage>)> =
+            masks.indices.iter().copied().zip(&masks.masks).collect();
         let paths = ctx.map_items(&items, "writing", |_, (index, mask)| {
             let path = dir.join(format!("{}{index:06}.png", p.prefix));
             super::write_image(&path, mask.as_ref(), image::ImageFormat::Png)?;

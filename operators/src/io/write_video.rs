@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-use descry_graph::{op_params, FileList, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value};
+use descry_graph::{
+    op_params, FileList, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
 use opencv::prelude::*;
 
 use crate::cv::{bgr_from_rgb, cv_error};
@@ -29,7 +31,8 @@ impl TypedOperator for WriteVideo {
     type Params = WriteVideoParams;
     const NAME: &'static str = "io.write_video";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "Encodes the frames as a video with OpenCV's VideoWriter (RGB converted to BGR); written \
+    const DOC: &'static str =
+        "Encodes the frames as a video with OpenCV's VideoWriter (RGB converted to BGR); written \
         to a temporary name and renamed when complete.";
 
     fn inputs() -> Vec<PortSpec> {
@@ -67,11 +70,18 @@ impl TypedOperator for WriteVideo {
         let file_ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_else(|| ext.into());
         let tmp = path.with_extension(format!("tmp-{}.{file_ext}", std::process::id()));
         let c: Vec<char> = p.codec.chars().collect();
-        let fourcc = opencv::videoio::VideoWriter::fourcc(c[0], c[1], c[2], c[3]).map_err(|e| cv_error("make a codec code", e))?;
+        let fourcc = opencv::videoio::VideoWriter::fourcc(c[0], c[1], c[2], c[3])
+            .map_err(|e| cv_error("make a codec code", e))?;
         let (w, h) = frames.size();
         let fps = p.fps.or(frames.fps).unwrap_or(5.0);
-        let mut writer = opencv::videoio::VideoWriter::new(tmp.to_string_lossy().as_ref(), fourcc, fps, opencv::core::Size::new(w as i32, h as i32), true)
-            .map_err(|e| cv_error("create the video writer", e))?;
+        let mut writer = opencv::videoio::VideoWriter::new(
+            tmp.to_string_lossy().as_ref(),
+            fourcc,
+            fps,
+            opencv::core::Size::new(w as i32, h as i32),
+            true,
+        )
+        .map_err(|e| cv_error("create the video writer", e))?;
         if writer.is_opened().map_err(|e| cv_error("create the video writer", e))? {
             // Codecs without a quality setting ignore it.
             let _ = writer.set(opencv::videoio::VIDEOWRITER_PROP_QUALITY, p.quality);

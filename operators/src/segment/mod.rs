@@ -21,7 +21,11 @@ use crate::types::{FrameSeq, MaskSeq};
 pub fn inputs() -> Vec<PortSpec> {
     vec![
         PortSpec::new("frames", FrameSeq::TYPE, "the frames to segment"),
-        PortSpec::optional("truth", MaskSeq::TYPE, "ground-truth masks: the result of segment.truth, an IoU reference for the others"),
+        PortSpec::optional(
+            "truth",
+            MaskSeq::TYPE,
+            "ground-truth masks: the result of segment.truth, an IoU reference for the others",
+        ),
     ]
 }
 
@@ -46,7 +50,12 @@ pub fn iou(a: &GrayImage, b: &GrayImage) -> f64 {
 }
 
 /// Packs masks as the `masks` output; with `truth`, logs and records the mean IoU.
-pub fn finish(masks: Vec<GrayImage>, frames: &FrameSeq, truth: Option<&MaskSeq>, ctx: &NodeContext) -> Result<Outputs, OpError> {
+pub fn finish(
+    masks: Vec<GrayImage>,
+    frames: &FrameSeq,
+    truth: Option<&MaskSeq>,
+    ctx: &NodeContext,
+) -> Result<Outputs, OpError> {
     if let Some(t) = truth {
         if t.masks.len() == masks.len() {
             let ious: Vec<f64> = masks.iter().zip(&t.masks).map(|(m, t)| iou(m, t)).collect();
@@ -54,7 +63,8 @@ pub fn finish(masks: Vec<GrayImage>, frames: &FrameSeq, truth: Option<&MaskSeq>,
             tracing::info!(mean_iou = format_args!("{mean:.4}"), "segmentation vs truth");
             let json = serde_json::json!({"mean_iou": mean, "per_frame": ious});
             let path = ctx.artifact_dir()?.join("iou.json");
-            descry_graph::rundir::write_atomic(&path, json.to_string().as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+            descry_graph::rundir::write_atomic(&path, json.to_string().as_bytes())
+                .map_err(|e| OpError::io("write", &path, e))?;
         } else {
             tracing::warn!(masks = masks.len(), truth = t.masks.len(), "truth has a different number of masks; no IoU");
         }
@@ -79,22 +89,38 @@ pub struct Cleanup {
 /// Opening, closing, largest component and hole filling of a binary mask (OpenCV).
 pub fn clean(mask: &GrayImage, c: &Cleanup) -> Result<GrayImage, OpError> {
     let (w, h) = mask.dimensions();
-    let mut m = Mat::new_rows_cols_with_bytes::<u8>(h as i32, w as i32, mask.as_raw()).map_err(|e| cv_error("wrap a mask", e))?.clone_pointee();
+    let mut m = Mat::new_rows_cols_with_bytes::<u8>(h as i32, w as i32, mask.as_raw())
+        .map_err(|e| cv_error("wrap a mask", e))?
+        .clone_pointee();
     for (op, r) in [(opencv::imgproc::MORPH_OPEN, c.open_radius), (opencv::imgproc::MORPH_CLOSE, c.close_radius)] {
         if r > 0 {
-            let k = opencv::imgproc::get_structuring_element(opencv::imgproc::MORPH_ELLIPSE, Size::new(2 * r + 1, 2 * r + 1), Point::new(-1, -1))
-                .map_err(|e| cv_error("make a structuring element", e))?;
+            let k = opencv::imgproc::get_structuring_element(
+                opencv::imgproc::MORPH_ELLIPSE,
+                Size::new(2 * r + 1, 2 * r + 1),
+                Point::new(-1, -1),
+            )
+            .map_err(|e| cv_error("make a structuring element", e))?;
             let mut out = Mat::default();
-            opencv::imgproc::morphology_ex(&m, &mut out, op, &k, Point::new(-1, -1), 1, BORDER_CONSTANT, Scalar::all(0.0))
-                .map_err(|e| cv_error("apply morphology", e))?;
+            opencv::imgproc::morphology_ex(
+                &m,
+                &mut out,
+                op,
+                &k,
+                Point::new(-1, -1),
+                1,
+                BORDER_CONSTANT,
+                Scalar::all(0.0),
+            )
+            .map_err(|e| cv_error("apply morphology", e))?;
             m = out;
         }
     }
     let mut bytes: Vec<u8> = m.data_bytes().map_err(|e| cv_error("read a mask", e))?.to_vec();
     if c.largest_component {
         let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
-        let n = opencv::imgproc::connected_components_with_stats(&m, &mut labels, &mut stats, &mut centroids, 8, CV_32S)
-            .map_err(|e| cv_error("label components", e))?;
+        let n =
+            opencv::imgproc::connected_components_with_stats(&m, &mut labels, &mut stats, &mut centroids, 8, CV_32S)
+                .map_err(|e| cv_error("label components", e))?;
         if n > 1 {
             let area = |l: i32| stats.at_2d::<i32>(l, opencv::imgproc::CC_STAT_AREA).copied().unwrap_or(0);
             let best = (1..n).max_by_key(|&l| (area(l), -l)).unwrap_or(1);
@@ -113,7 +139,8 @@ pub fn clean(mask: &GrayImage, c: &Cleanup) -> Result<GrayImage, OpError> {
 /// Sets every background pixel not connected to the image border (4-connectivity).
 fn fill_holes(mask: &mut [u8], w: usize, h: usize) {
     let mut outside = vec![false; w * h];
-    let mut stack: Vec<usize> = (0..w).flat_map(|x| [x, (h - 1) * w + x]).chain((0..h).flat_map(|y| [y * w, y * w + w - 1])).collect();
+    let mut stack: Vec<usize> =
+        (0..w).flat_map(|x| [x, (h - 1) * w + x]).chain((0..h).flat_map(|y| [y * w, y * w + w - 1])).collect();
     while let Some(i) = stack.pop() {
         if outside[i] || mask[i] > 127 {
             continue;

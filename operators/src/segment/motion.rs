@@ -76,7 +76,10 @@ impl TypedOperator for SegmentMotion {
         let frames = inputs.get::<FrameSeq>("frames")?;
         let truth = inputs.optional::<MaskSeq>("truth")?;
         if frames.len() < 3 {
-            return Err(OpError::with_help("segment.motion needs at least three frames", "give the source more frames"));
+            return Err(OpError::with_help(
+                "segment.motion needs at least three frames",
+                "give the source more frames",
+            ));
         }
         let cleanup = Cleanup {
             open_radius: p.open_radius,
@@ -89,14 +92,17 @@ impl TypedOperator for SegmentMotion {
         let sampled: Vec<usize> = (0..images.len()).step_by(step).collect();
         let mut background = median_background(&images, &sampled, None);
         for _ in 0..p.refine {
-            let fg: Vec<GrayImage> = ctx.map_items(&sampled, "background", |_, &i| Ok(difference(images[i], &background, p.threshold)))?;
+            let fg: Vec<GrayImage> =
+                ctx.map_items(&sampled, "background", |_, &i| Ok(difference(images[i], &background, p.threshold)))?;
             background = median_background(&images, &sampled, Some(&fg));
         }
         let motion: Vec<Option<crate::types::FlowField>> = if p.use_flow {
             opencv::core::set_num_threads(1).map_err(|e| cv_error("set its thread count", e))?;
             let grays = ctx.map_items(&images, "grey", |_, f| cv::gray(f))?;
             let n = grays.len();
-            ctx.map_items(&grays, "motion", |i, g| dis_flow(g, if i + 1 < n { &grays[i + 1] } else { &grays[i - 1] }).map(Some))?
+            ctx.map_items(&grays, "motion", |i, g| {
+                dis_flow(g, if i + 1 < n { &grays[i + 1] } else { &grays[i - 1] }).map(Some)
+            })?
         } else {
             vec![None; images.len()]
         };
@@ -159,7 +165,8 @@ fn median_background(images: &[&RgbImage], sampled: &[usize], foreground: Option
 }
 
 fn dis_flow(a: &GrayImage, b: &GrayImage) -> Result<crate::types::FlowField, OpError> {
-    let mut dis = opencv::video::DISOpticalFlow::create(opencv::video::DISOpticalFlow_PRESET_FAST).map_err(|e| cv_error("create DIS", e))?;
+    let mut dis = opencv::video::DISOpticalFlow::create(opencv::video::DISOpticalFlow_PRESET_FAST)
+        .map_err(|e| cv_error("create DIS", e))?;
     let mut flow = Mat::default();
     dis.calc(&cv::gray_mat(a)?, &cv::gray_mat(b)?, &mut flow).map_err(|e| cv_error("compute flow", e))?;
     cv::flow_from_mat(&flow)

@@ -45,7 +45,8 @@ impl TypedOperator for SegmentOnnx {
     type Params = OnnxParams;
     const NAME: &'static str = "segment.onnx";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "Segments the dominant object with an ONNX model on the CPU (OpenCV dnn): frames resized to \
+    const DOC: &'static str =
+        "Segments the dominant object with an ONNX model on the CPU (OpenCV dnn): frames resized to \
         `input_size` and normalised with `mean`/`std` (RGB order, NCHW), then either the arg-max class compared with \
         `class_id` (DeepLab-style) or one score channel thresholded (salient-object models), resized back, and \
         reduced to the largest component with holes filled.";
@@ -79,9 +80,18 @@ impl TypedOperator for SegmentOnnx {
                 "set `model` to an ONNX segmentation model file (descry ships none; see docs/operators.md)",
             ));
         }
-        let mut net = opencv::dnn::read_net_from_onnx(path.to_string_lossy().as_ref())
-            .map_err(|e| OpError::with_help(format!("cannot load ONNX model `{}`: {}", path.display(), e.message), "is it a valid ONNX file?"))?;
-        let cleanup = Cleanup { open_radius: 0, close_radius: 0, largest_component: p.largest_component, fill_holes: p.fill_holes };
+        let mut net = opencv::dnn::read_net_from_onnx(path.to_string_lossy().as_ref()).map_err(|e| {
+            OpError::with_help(
+                format!("cannot load ONNX model `{}`: {}", path.display(), e.message),
+                "is it a valid ONNX file?",
+            )
+        })?;
+        let cleanup = Cleanup {
+            open_radius: 0,
+            close_radius: 0,
+            largest_component: p.largest_component,
+            fill_holes: p.fill_holes,
+        };
         let bar = ctx.progress(frames.len(), "segmenting");
         let mut masks = Vec::with_capacity(frames.len());
         // One network, frames in order: an OpenCV Net is not shareable between threads.
@@ -106,9 +116,12 @@ fn segment_frame(net: &mut opencv::dnn::Net, img: &RgbImage, p: &OnnxParams) -> 
             blob[c * plane + i] = (f32::from(px.0[c]) - p.mean[c]) / p.std[c];
         }
     }
-    let input = Mat::new_nd_with_data(&[1, 3, h as i32, w as i32], &blob).map_err(|e| cv_error("build the input blob", e))?;
+    let input =
+        Mat::new_nd_with_data(&[1, 3, h as i32, w as i32], &blob).map_err(|e| cv_error("build the input blob", e))?;
     net.set_input_def(&input).map_err(|e| cv_error("set the network input", e))?;
-    let out = net.forward_single_def().map_err(|e| OpError::failed(format!("the ONNX model failed on a frame: {}", e.message)))?;
+    let out = net
+        .forward_single_def()
+        .map_err(|e| OpError::failed(format!("the ONNX model failed on a frame: {}", e.message)))?;
     let dims = out.mat_size();
     let dims: Vec<i32> = dims.iter().copied().collect();
     let (c, oh, ow) = match dims.as_slice() {
@@ -132,7 +145,10 @@ fn segment_frame(net: &mut opencv::dnn::Net, img: &RgbImage, p: &OnnxParams) -> 
         }
         None => {
             if p.channel >= c {
-                return Err(OpError::failed(format!("`channel` {} is out of range: the model outputs {c} channels", p.channel)));
+                return Err(OpError::failed(format!(
+                    "`channel` {} is out of range: the model outputs {c} channels",
+                    p.channel
+                )));
             }
             GrayImage::from_fn(ow, oh, |x, y| {
                 let v = data[p.channel * plane + (y * ow + x) as usize];
@@ -142,8 +158,11 @@ fn segment_frame(net: &mut opencv::dnn::Net, img: &RgbImage, p: &OnnxParams) -> 
         }
     };
     let (fw, fh) = img.dimensions();
-    let filter = if p.class_id.is_some() { image::imageops::FilterType::Nearest } else { image::imageops::FilterType::Triangle };
+    let filter =
+        if p.class_id.is_some() { image::imageops::FilterType::Nearest } else { image::imageops::FilterType::Triangle };
     let full = image::imageops::resize(&small, fw, fh, filter);
     let cut = if p.class_id.is_some() { 127.0 } else { p.threshold * 255.0 };
-    Ok(GrayImage::from_fn(fw, fh, |x, y| image::Luma([if f32::from(full.get_pixel(x, y).0[0]) > cut { 255 } else { 0 }])))
+    Ok(GrayImage::from_fn(fw, fh, |x, y| {
+        image::Luma([if f32::from(full.get_pixel(x, y).0[0]) > cut { 255 } else { 0 }])
+    }))
 }

@@ -20,7 +20,8 @@ impl TypedOperator for SegmentTruth {
     type Params = TruthParams;
     const NAME: &'static str = "segment.truth";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "Uses the ground-truth masks wired to `truth` (from source.render or source.dataset) as the \
+    const DOC: &'static str =
+        "Uses the ground-truth masks wired to `truth` (from source.render or source.dataset) as the \
         segmentation, optionally grown or shrunk by `margin` pixels — the upper bound the learned and classical \
         segmenters are measured against.";
 
@@ -35,7 +36,10 @@ impl TypedOperator for SegmentTruth {
     fn run(p: &TruthParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let frames = inputs.get::<FrameSeq>("frames")?;
         let truth = inputs.optional::<MaskSeq>("truth")?.ok_or_else(|| {
-            OpError::with_help("segment.truth needs its `truth` input", "wire `truth: <source>.masks` from source.render or source.dataset")
+            OpError::with_help(
+                "segment.truth needs its `truth` input",
+                "wire `truth: <source>.masks` from source.render or source.dataset",
+            )
         })?;
         if truth.masks.len() != frames.len() {
             return Err(OpError::failed(format!("{} truth masks for {} frames", truth.masks.len(), frames.len())));
@@ -57,7 +61,8 @@ pub fn morph(m: &GrayImage, r: i32) -> GrayImage {
     let on = |x: i32, y: i32| x >= 0 && y >= 0 && x < w && y < h && m.get_pixel(x as u32, y as u32).0[0] > 127;
     GrayImage::from_fn(w as u32, h as u32, |x, y| {
         let (x, y) = (x as i32, y as i32);
-        let mut disk = (-r..=r).flat_map(|dy| (-r..=r).map(move |dx| (dx, dy))).filter(|(dx, dy)| dx * dx + dy * dy <= r * r);
+        let mut disk =
+            (-r..=r).flat_map(|dy| (-r..=r).map(move |dx| (dx, dy))).filter(|(dx, dy)| dx * dx + dy * dy <= r * r);
         let set = if grow { disk.any(|(dx, dy)| on(x + dx, y + dy)) } else { disk.all(|(dx, dy)| on(x + dx, y + dy)) };
         image::Luma([if set { 255 } else { 0 }])
     })

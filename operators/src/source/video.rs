@@ -3,7 +3,9 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value};
+use descry_graph::{
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
 use opencv::core::Mat;
 use opencv::prelude::*;
 use opencv::videoio::{VideoCapture, CAP_FFMPEG, CAP_PROP_FPS, CAP_PROP_FRAME_COUNT};
@@ -36,7 +38,8 @@ impl TypedOperator for SourceVideo {
     type Params = VideoParams;
     const NAME: &'static str = "source.video";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "Decodes a video file with OpenCV's FFMPEG backend (BGR converted to RGB), with frame-rate \
+    const DOC: &'static str =
+        "Decodes a video file with OpenCV's FFMPEG backend (BGR converted to RGB), with frame-rate \
         subsampling, a time range, resizing and a frame limit. Missing, unreadable, empty and corrupt files are errors \
         naming the file (and the frame where decoding failed).";
 
@@ -72,7 +75,8 @@ impl TypedOperator for SourceVideo {
         let path = ctx.resolve_path(&p.path);
         let (frames, fps) = decode(&path, p, ctx)?;
         let name = path.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        Ok(Outputs::new().with("frames", Value::new(FrameSeq { frames, fps, info: SeqInfo { name, ..Default::default() } })))
+        Ok(Outputs::new()
+            .with("frames", Value::new(FrameSeq { frames, fps, info: SeqInfo { name, ..Default::default() } })))
     }
 }
 
@@ -83,7 +87,8 @@ fn decode(path: &Path, p: &VideoParams, ctx: &NodeContext) -> Result<(Vec<Frame>
             "set `path` to a video file (relative paths start at the graph file's folder)",
         ));
     }
-    let mut cap = VideoCapture::from_file(path.to_string_lossy().as_ref(), CAP_FFMPEG).map_err(|e| cv_error("open the video", e))?;
+    let mut cap = VideoCapture::from_file(path.to_string_lossy().as_ref(), CAP_FFMPEG)
+        .map_err(|e| cv_error("open the video", e))?;
     if !cap.is_opened().map_err(|e| cv_error("open the video", e))? {
         return Err(OpError::with_help(
             format!("cannot open `{}` as a video", path.display()),
@@ -109,7 +114,8 @@ fn decode(path: &Path, p: &VideoParams, ctx: &NodeContext) -> Result<(Vec<Frame>
             break;
         }
         let wanted = time(i) >= p.start && i.is_multiple_of(step);
-        let ok = if wanted { cap.read(&mut mat) } else { cap.grab() }.map_err(|e| cv_error(&format!("decode frame {i}"), e))?;
+        let ok = if wanted { cap.read(&mut mat) } else { cap.grab() }
+            .map_err(|e| cv_error(&format!("decode frame {i}"), e))?;
         if !ok {
             // FFMPEG's frame count is an estimate; a stream ending well before it is corrupt.
             if reported > 0 && i + 2 < reported && i < reported.saturating_mul(9) / 10 {
@@ -124,14 +130,23 @@ fn decode(path: &Path, p: &VideoParams, ctx: &NodeContext) -> Result<(Vec<Frame>
         if wanted {
             let rgb = rgb_from_bgr(&mat)?;
             let rgb = match p.resize {
-                Some([w, h]) if rgb.dimensions() != (w, h) => image::imageops::resize(&rgb, w, h, image::imageops::FilterType::Triangle),
+                Some([w, h]) if rgb.dimensions() != (w, h) => {
+                    image::imageops::resize(&rgb, w, h, image::imageops::FilterType::Triangle)
+                }
                 _ => rgb,
             };
             match size {
                 None => size = Some(rgb.dimensions()),
                 Some(s) if s != rgb.dimensions() => {
                     return Err(OpError::with_help(
-                        format!("frame {i} of `{}` is {}×{}, earlier frames are {}×{}", path.display(), rgb.width(), rgb.height(), s.0, s.1),
+                        format!(
+                            "frame {i} of `{}` is {}×{}, earlier frames are {}×{}",
+                            path.display(),
+                            rgb.width(),
+                            rgb.height(),
+                            s.0,
+                            s.1
+                        ),
                         "set `resize` to give every frame one size",
                     ));
                 }

@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Sets up a fresh Debian machine for descry: installs the system packages it builds
 # against (OpenCV 4.6 and clang for the OpenCV bindings), then builds descry in release
-# mode. Safe to re-run: packages already present are skipped.
+# mode. Safe to re-run: packages already present are skipped. (contrib brings the
+# `optflow` module: TV-L1 and DeepFlow.)
 #
 #   scripts/setup.sh              install packages, then `cargo build --release`
 #   scripts/setup.sh --deps-only  install packages only (CI)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-packages=(pkg-config clang libclang-dev libopencv-dev)
+packages=(pkg-config clang libclang-dev libopencv-dev libopencv-contrib-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -12,6 +12,7 @@ pub mod frames;
 pub mod io;
 pub mod render;
 pub mod rng;
+pub mod sample;
 pub mod segment;
 pub mod source;
 pub mod truth;
@@ -39,6 +40,7 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<segment::truth::SegmentTruth>()?;
     registry.register_typed::<segment::motion::SegmentMotion>()?;
     registry.register_typed::<segment::onnx::SegmentOnnx>()?;
+    registry.register_typed::<sample::pairs::SamplePairs>()?;
     Ok(())
 }
 

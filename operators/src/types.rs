@@ -261,3 +261,92 @@ impl PortValue for MatchSet {
 impl TypedValue for MatchSet {
     const TYPE: ValueType = ValueType { name: "matches", doc: "ground-truth pixel correspondences for frame pairs" };
 }
+
+/// How many samples survived each rejection step of a frame pair.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SampleStats {
+    /// Candidate match pixels drawn on A's object.
+    pub drawn: usize,
+    /// Rejected: the flow leads out of the image.
+    pub out_of_image: usize,
+    /// Rejected: the flow is marked invalid there.
+    pub invalid_flow: usize,
+    /// Rejected: the flow lands off the object in B.
+    pub off_object: usize,
+    /// Matches kept.
+    pub matches: usize,
+    /// Non-matches drawn (for the kept matches).
+    pub non_matches: usize,
+}
+
+/// Training samples of one frame pair: the (augmented) images and pixel pairs.
+#[derive(Clone, Debug)]
+pub struct PairSamples {
+    /// Source index of frame A.
+    pub a: usize,
+    /// Source index of frame B.
+    pub b: usize,
+    /// Image A.
+    pub image_a: Arc<RgbImage>,
+    /// Image B after augmentation (the coordinates below refer to it).
+    pub image_b: Arc<RgbImage>,
+    /// B was flipped horizontally / vertically.
+    pub flipped: [bool; 2],
+    /// Match pixels (x, y) in A.
+    pub match_a: Vec<[u32; 2]>,
+    /// Their matches (x, y) in B.
+    pub match_b: Vec<[u32; 2]>,
+    /// Non-match pixels in A (each a match pixel, repeated per non-match).
+    pub non_match_a: Vec<[u32; 2]>,
+    /// Non-match pixels in B.
+    pub non_match_b: Vec<[u32; 2]>,
+    /// Rejection counts.
+    pub stats: SampleStats,
+}
+
+/// Training samples for a set of frame pairs.
+#[derive(Clone, Debug, Default)]
+pub struct SampleSet {
+    /// One entry per frame pair.
+    pub pairs: Vec<PairSamples>,
+}
+
+impl SampleSet {
+    /// Rejection counts summed over all pairs.
+    pub fn totals(&self) -> SampleStats {
+        self.pairs.iter().fold(SampleStats::default(), |t, p| SampleStats {
+            drawn: t.drawn + p.stats.drawn,
+            out_of_image: t.out_of_image + p.stats.out_of_image,
+            invalid_flow: t.invalid_flow + p.stats.invalid_flow,
+            off_object: t.off_object + p.stats.off_object,
+            matches: t.matches + p.stats.matches,
+            non_matches: t.non_matches + p.stats.non_matches,
+        })
+    }
+}
+
+impl PortValue for SampleSet {
+    fn value_type(&self) -> ValueType {
+        Self::TYPE
+    }
+    fn summary(&self) -> String {
+        let t = self.totals();
+        format!(
+            "{} pairs, {} matches, {} non-matches (of {} drawn: {} left the image, {} invalid flow, {} off the object)",
+            self.pairs.len(),
+            t.matches,
+            t.non_matches,
+            t.drawn,
+            t.out_of_image,
+            t.invalid_flow,
+            t.off_object
+        )
+    }
+}
+
+impl TypedValue for SampleSet {
+    const TYPE: ValueType = ValueType {
+        name: "samples",
+        doc: "pixel matches and non-matches for frame pairs, with the (augmented) images",
+    };
+}

@@ -163,7 +163,8 @@ fn masked_flow_needs_masks_and_matching_sizes() {
     let frames = seq(vec![a, b]);
     let e = bound.run(&Inputs::new(&spec.inputs, vec![Some(frames.clone()), None]), &ctx).unwrap_err().to_string();
     assert!(e.contains("`masked: true` needs the `masks` input"), "{e}");
-    let small = Value::new(MaskSeq { indices: vec![0, 1], masks: (0..2).map(|_| Arc::new(GrayImage::new(8, 8))).collect() });
+    let small =
+        Value::new(MaskSeq { indices: vec![0, 1], masks: (0..2).map(|_| Arc::new(GrayImage::new(8, 8))).collect() });
     let e = bound.run(&Inputs::new(&spec.inputs, vec![Some(frames), Some(small)]), &ctx).unwrap_err().to_string();
     assert!(e.contains("differ in size"), "{e}");
     assert!(op.bind(&serde_json::json!({"winsize": 16})).is_err(), "even window sizes are refused");

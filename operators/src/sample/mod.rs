@@ -1,0 +1,3 @@
+//! Sampling of training pixel pairs from flow: the `sample.pairs` operator.
+
+pub mod pairs;

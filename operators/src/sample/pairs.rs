@@ -1,0 +1,305 @@
+//! `sample.pairs`: matches from optical flow and non-matches on the object, per frame
+//! pair, with the paper's flip augmentation and optional background randomisation.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use descry_graph::{
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
+use image::{GrayImage, RgbImage};
+
+use crate::rng::Rng;
+use crate::types::{FlowField, FlowSeq, FrameSeq, MaskSeq, PairSamples, SampleSet, SampleStats};
+
+op_params! {
+    /// Params of `sample.pairs`.
+    pub struct SampleParams {
+        /// Match candidates drawn uniformly on the object in A per pair (before rejection).
+        matches: usize = 2500,
+        /// Non-matches per kept match, drawn uniformly on the object in B.
+        non_matches: usize = 120,
+        /// Smallest distance in pixels between a non-match and the true match in B.
+        min_non_match_distance: f32 = 5.0,
+        /// Probability of flipping B horizontally (coordinates transformed accordingly).
+        flip_horizontal: f32 = 0.5,
+        /// Probability of flipping B vertically.
+        flip_vertical: f32 = 0.5,
+        /// Replace the background of A and B by random noise (needs masks for both).
+        randomize_background: bool = false,
+    }
+}
+
+/// Draws training pixel pairs from flow.
+pub struct SamplePairs;
+
+impl TypedOperator for SamplePairs {
+    type Params = SampleParams;
+    const NAME: &'static str = "sample.pairs";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "For every flow pair (A, B): draws match candidates uniformly on A's object, maps them \
+        through the flow and rejects those that leave the image, have invalid flow or land off B's object; for each \
+        kept match draws non-matches uniformly on B's object away from the true match. Augments B by random \
+        horizontal/vertical flips (coordinates transformed to match) and optionally randomises both backgrounds. \
+        Seeded per pair; reports how many samples each rejection step removed.";
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::new("frames", FrameSeq::TYPE, "the frames"),
+            PortSpec::new("masks", MaskSeq::TYPE, "object masks of the frames (from a segment.* node)"),
+            PortSpec::new("flow", FlowSeq::TYPE, "flow between frame pairs (from a flow.* node or ground truth)"),
+            PortSpec::optional("valid", MaskSeq::TYPE, "where that flow is valid; all of it when unwired"),
+        ]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("samples", SampleSet::TYPE, "matches and non-matches per pair, with the augmented images")]
+    }
+
+    fn check(p: &SampleParams) -> Vec<ParamIssue> {
+        let mut issues = Vec::new();
+        if p.matches == 0 {
+            issues.push(ParamIssue::at("matches", "draw at least one match"));
+        }
+        for (name, v) in [("flip_horizontal", p.flip_horizontal), ("flip_vertical", p.flip_vertical)] {
+            if !(0.0..=1.0).contains(&v) {
+                issues.push(ParamIssue::at(name, format!("`{name}` is a probability between 0 and 1")));
+            }
+        }
+        if p.min_non_match_distance.is_nan() || p.min_non_match_distance < 0.0 {
+            issues.push(ParamIssue::at("min_non_match_distance", "a distance ≥ 0 in pixels"));
+        }
+        issues
+    }
+
+    fn run(p: &SampleParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let frames = inputs.get::<FrameSeq>("frames")?;
+        let masks = inputs.get::<MaskSeq>("masks")?;
+        let flow = inputs.get::<FlowSeq>("flow")?;
+        let valid = inputs.optional::<MaskSeq>("valid")?;
+        let frame_at: HashMap<usize, &RgbImage> = frames.frames.iter().map(|f| (f.index, f.image.as_ref())).collect();
+        let frame_arc: HashMap<usize, &Arc<RgbImage>> = frames.frames.iter().map(|f| (f.index, &f.image)).collect();
+        let mask_at: HashMap<usize, &GrayImage> =
+            masks.indices.iter().copied().zip(masks.masks.iter().map(|m| m.as_ref())).collect();
+        let valid_at: HashMap<usize, &GrayImage> = valid
+            .map(|v| v.indices.iter().copied().zip(v.masks.iter().map(|m| m.as_ref())).collect())
+            .unwrap_or_default();
+        let pairs: Vec<usize> = (0..flow.fields.len()).collect();
+        let result = ctx.map_items(&pairs, "sampling", |k, &i| {
+            let (a, b) = (flow.from[i], flow.to[i]);
+            let missing = |what: &str, idx: usize| {
+                OpError::failed(format!("no {what} for frame {idx}: flow, frames and masks must cover the same frames"))
+            };
+            let img_a = frame_arc.get(&a).ok_or_else(|| missing("frame", a))?;
+            let img_b = *frame_at.get(&b).ok_or_else(|| missing("frame", b))?;
+            let mask_a = *mask_at.get(&a).ok_or_else(|| missing("mask", a))?;
+            let mask_b = *mask_at.get(&b).ok_or_else(|| missing("mask", b))?;
+            let field = &flow.fields[i];
+            if field.width != img_b.width()
+                || field.height != img_b.height()
+                || mask_a.dimensions() != img_b.dimensions()
+            {
+                return Err(OpError::failed(format!("frames, masks and flow of pair {a}→{b} differ in size")));
+            }
+            let mut rng = Rng::new(ctx.item_seed(k));
+            sample_pair(p, a, b, img_a, img_b, mask_a, mask_b, field, valid_at.get(&a).copied(), &mut rng)
+        })?;
+        Ok(Outputs::new().with("samples", Value::new(SampleSet { pairs: result })))
+    }
+}
+
+/// Pixels of `mask` that are set.
+fn on(mask: &GrayImage) -> Vec<[u32; 2]> {
+    mask.enumerate_pixels().filter(|(_, _, p)| p.0[0] > 127).map(|(x, y, _)| [x, y]).collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sample_pair(
+    p: &SampleParams,
+    a: usize,
+    b: usize,
+    img_a: &Arc<RgbImage>,
+    img_b: &RgbImage,
+    mask_a: &GrayImage,
+    mask_b: &GrayImage,
+    flow: &FlowField,
+    valid: Option<&GrayImage>,
+    rng: &mut Rng,
+) -> Result<PairSamples, OpError> {
+    let (w, h) = img_b.dimensions();
+    let object_a = on(mask_a);
+    let object_b = on(mask_b);
+    let mut stats = SampleStats::default();
+    let (mut match_a, mut match_b) = (Vec::new(), Vec::new());
+    if !object_a.is_empty() && !object_b.is_empty() {
+        for _ in 0..p.matches {
+            let [x, y] = object_a[rng.below(object_a.len())];
+            stats.drawn += 1;
+            let [dx, dy] = flow.get(x, y);
+            let (u, v) = (x as f32 + 0.5 + dx, y as f32 + 0.5 + dy);
+            if !(u >= 0.0 && v >= 0.0 && u < w as f32 && v < h as f32) {
+                stats.out_of_image += 1;
+                continue;
+            }
+            if valid.is_some_and(|m| m.get_pixel(x, y).0[0] < 128) {
+                stats.invalid_flow += 1;
+                continue;
+            }
+            let (bx, by) = (u as u32, v as u32);
+            if mask_b.get_pixel(bx, by).0[0] < 128 {
+                stats.off_object += 1;
+                continue;
+            }
+            match_a.push([x, y]);
+            match_b.push([bx, by]);
+        }
+    }
+    let (mut non_a, mut non_b) = (Vec::new(), Vec::new());
+    let min_d2 = p.min_non_match_distance * p.min_non_match_distance;
+    for (ma, mb) in match_a.iter().zip(&match_b) {
+        let mut drawn = 0;
+        let mut tries = 0;
+        while drawn < p.non_matches && tries < 4 * p.non_matches + 16 {
+            tries += 1;
+            let q = object_b[rng.below(object_b.len())];
+            let d2 = (q[0] as f32 - mb[0] as f32).powi(2) + (q[1] as f32 - mb[1] as f32).powi(2);
+            if d2 < min_d2 {
+                continue;
+            }
+            non_a.push(*ma);
+            non_b.push(q);
+            drawn += 1;
+        }
+    }
+    stats.matches = match_a.len();
+    stats.non_matches = non_a.len();
+    // Augmentation of B: flips transform B's coordinates; the images are transformed alike.
+    let flipped = [rng.unit() < p.flip_horizontal, rng.unit() < p.flip_vertical];
+    let flip = |c: &mut [u32; 2]| {
+        if flipped[0] {
+            c[0] = w - 1 - c[0];
+        }
+        if flipped[1] {
+            c[1] = h - 1 - c[1];
+        }
+    };
+    match_b.iter_mut().for_each(flip);
+    non_b.iter_mut().for_each(flip);
+    let mut b_img = img_b.clone();
+    let mut mask_b_aug = mask_b.clone();
+    if flipped[0] {
+        image::imageops::flip_horizontal_in_place(&mut b_img);
+        image::imageops::flip_horizontal_in_place(&mut mask_b_aug);
+    }
+    if flipped[1] {
+        image::imageops::flip_vertical_in_place(&mut b_img);
+        image::imageops::flip_vertical_in_place(&mut mask_b_aug);
+    }
+    let image_a = if p.randomize_background {
+        let mut img = img_a.as_ref().clone();
+        randomize(&mut img, mask_a, rng);
+        randomize(&mut b_img, &mask_b_aug, rng);
+        Arc::new(img)
+    } else {
+        img_a.clone()
+    };
+    Ok(PairSamples {
+        a,
+        b,
+        image_a,
+        image_b: Arc::new(b_img),
+        flipped,
+        match_a,
+        match_b,
+        non_match_a: non_a,
+        non_match_b: non_b,
+        stats,
+    })
+}
+
+/// Replaces the background (mask < 128) by smooth random colour noise.
+fn randomize(img: &mut RgbImage, mask: &GrayImage, rng: &mut Rng) {
+    let seed = rng.next_u64();
+    let scale = 4.0 + 12.0 * rng.unit();
+    for (x, y, px) in img.enumerate_pixels_mut() {
+        if mask.get_pixel(x, y).0[0] < 128 {
+            let (u, v) = (x as f32 / scale, y as f32 / scale);
+            let c = |k: u64| (crate::render::texture::fbm(u, v, 3, seed.wrapping_add(k)) * 255.0) as u8;
+            *px = image::Rgb([c(0), c(1), c(2)]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn disk(w: u32, h: u32, cx: f32, cy: f32, r: f32) -> GrayImage {
+        GrayImage::from_fn(w, h, |x, y| {
+            image::Luma([if (x as f32 - cx).powi(2) + (y as f32 - cy).powi(2) < r * r { 255 } else { 0 }])
+        })
+    }
+
+    #[test]
+    fn matches_lie_on_both_objects_and_flips_transform_coordinates() {
+        let (w, h) = (64, 48);
+        let img = Arc::new(RgbImage::from_fn(w, h, |x, y| image::Rgb([x as u8 * 3, y as u8 * 5, 7])));
+        let (ma, mb) = (disk(w, h, 30.0, 24.0, 10.0), disk(w, h, 34.0, 24.0, 10.0));
+        let mut flow = FlowField::zeros(w, h);
+        for i in 0..(w * h) as usize {
+            flow.data[2 * i] = 4.0;
+        }
+        for (fh, fv) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+            let p = SampleParams {
+                matches: 300,
+                non_matches: 5,
+                flip_horizontal: fh,
+                flip_vertical: fv,
+                ..Default::default()
+            };
+            let s = sample_pair(&p, 0, 1, &img, &img, &ma, &mb, &flow, None, &mut Rng::new(3)).unwrap();
+            assert_eq!(s.flipped, [fh == 1.0, fv == 1.0]);
+            assert!(s.stats.matches > 250, "{:?}", s.stats);
+            assert_eq!(
+                s.stats.drawn,
+                s.stats.matches + s.stats.out_of_image + s.stats.invalid_flow + s.stats.off_object
+            );
+            let unflip = |c: [u32; 2]| {
+                [if s.flipped[0] { w - 1 - c[0] } else { c[0] }, if s.flipped[1] { h - 1 - c[1] } else { c[1] }]
+            };
+            for (a, b) in s.match_a.iter().zip(&s.match_b) {
+                assert_eq!(ma.get_pixel(a[0], a[1]).0[0], 255, "match on A's object");
+                let b0 = unflip(*b);
+                assert_eq!(b0, [a[0] + 4, a[1]], "mapped through the flow");
+                // The augmented image B shows at b what the original B shows at b0.
+                assert_eq!(s.image_b.get_pixel(b[0], b[1]), img.get_pixel(b0[0], b0[1]));
+            }
+            for (a, b) in s.non_match_a.iter().zip(&s.non_match_b) {
+                let b0 = unflip(*b);
+                assert_eq!(mb.get_pixel(b0[0], b0[1]).0[0], 255, "non-match on B's object");
+                let d2 = (b0[0] as f32 - (a[0] + 4) as f32).powi(2) + (b0[1] as f32 - a[1] as f32).powi(2);
+                assert!(d2 >= 25.0);
+            }
+        }
+    }
+
+    #[test]
+    fn rejection_steps_are_counted() {
+        let (w, h) = (32, 32);
+        let img = Arc::new(RgbImage::new(w, h));
+        let all = GrayImage::from_pixel(w, h, image::Luma([255]));
+        let mut flow = FlowField::zeros(w, h);
+        for i in 0..(w * h) as usize {
+            flow.data[2 * i] = 20.0; // half the pixels leave the image
+        }
+        let mut valid = GrayImage::from_pixel(w, h, image::Luma([255]));
+        for y in 0..h {
+            valid.put_pixel(0, y, image::Luma([0]));
+        }
+        let p = SampleParams { matches: 2000, non_matches: 1, ..Default::default() };
+        let s = sample_pair(&p, 0, 1, &img, &img, &all, &all, &flow, Some(&valid), &mut Rng::new(1)).unwrap();
+        assert!(s.stats.out_of_image > 800, "{:?}", s.stats);
+        assert!(s.stats.invalid_flow > 0, "{:?}", s.stats);
+        assert_eq!(s.stats.off_object, 0);
+    }
+}

@@ -18,13 +18,6 @@ fn all_files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     out
 }
 
-fn run_graph(dir: &Path, name: &str, yaml: &str) -> std::process::Output {
-    let graph = dir.join(name);
-    std::fs::write(&graph, yaml).unwrap();
-    let out = dir.join(format!("{name}.run"));
-    common::run(&["run", graph.to_str().unwrap(), "--no-progress", "--out", out.to_str().unwrap()])
-}
-
 #[test]
 fn paper_preset_round_trips_through_source_dataset() {
     let tmp = tempfile::tempdir().unwrap();
@@ -57,7 +50,7 @@ fn paper_preset_round_trips_through_source_dataset() {
         ds.join("figure-clutter").display(),
         copy.display()
     );
-    let out = run_graph(tmp.path(), "copy.yaml", &yaml);
+    let out = common::run_graph(tmp.path(), "copy.yaml", &yaml, &[]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     assert_eq!(all_files(&ds.join("figure-clutter")), all_files(&copy), "read back identically");
     let a = std::fs::read_to_string(ds.join("figure-clutter/meta.yaml")).unwrap();
@@ -74,13 +67,13 @@ fn missing_layers_and_corrupt_files_are_named() {
         "version: 1\nnodes:\n  video: {{op: source.render, params: {{size: [32, 24], frames: 3}}}}\n  write: {{op: io.write_dataset, in: {{frames: video.frames}}, params: {{dir: {}}}}}\n",
         frames_only.display()
     );
-    assert_eq!(run_graph(tmp.path(), "make.yaml", &yaml).status.code(), Some(0));
+    assert_eq!(common::run_graph(tmp.path(), "make.yaml", &yaml, &[]).status.code(), Some(0));
     let needs_flow = format!(
         "version: 1\nnodes:\n  read: {{op: source.dataset, params: {{dir: {}}}}}\n  write: {{op: io.write_dataset, in: {{frames: read.frames, flow: read.flow}}, params: {{dir: {}}}}}\n",
         frames_only.display(),
         tmp.path().join("never").display()
     );
-    let out = run_graph(tmp.path(), "needs.yaml", &needs_flow);
+    let out = common::run_graph(tmp.path(), "needs.yaml", &needs_flow, &[]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(text.contains("has no `flow` layer, which node `read` needs for its output `flow`"), "{text}");
@@ -97,7 +90,7 @@ fn missing_layers_and_corrupt_files_are_named() {
         full.join("drill-office").display(),
         tmp.path().join("never2").display()
     );
-    let out = run_graph(tmp.path(), "corrupt.yaml", &read_flow);
+    let out = common::run_graph(tmp.path(), "corrupt.yaml", &read_flow, &[]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(text.contains("flow/000001.flo") && text.contains("data bytes"), "{text}");

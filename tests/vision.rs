@@ -5,18 +5,6 @@ mod common;
 
 use std::path::Path;
 
-fn run_graph(dir: &Path, name: &str, yaml: &str, sets: &[&str]) -> std::process::Output {
-    let graph = dir.join(name);
-    std::fs::write(&graph, yaml).unwrap();
-    let out = dir.join(format!("{name}.run"));
-    let mut args = vec!["run", graph.to_str().unwrap(), "--no-progress", "--overwrite", "--out", out.to_str().unwrap()];
-    for s in sets {
-        args.push("--set");
-        args.push(s);
-    }
-    common::run(&args)
-}
-
 const PIPELINE: &str = "version: 1
 nodes:
   video: {op: source.render, params: {object: figure, size: [64, 48], frames: 4}}
@@ -31,7 +19,7 @@ fn flow_and_segmentation_operators_swap_by_editing_op_only() {
     let model = tmp.path().join("red.onnx");
     std::fs::write(&model, common::onnx::red_saliency_model(32)).unwrap();
     for flow in ["flow.farneback", "flow.dis", "flow.tvl1", "flow.deepflow"] {
-        let out = run_graph(tmp.path(), "p.yaml", PIPELINE, &[&format!("flow.op={flow}")]);
+        let out = common::run_graph(tmp.path(), "p.yaml", PIPELINE, &[&format!("flow.op={flow}")]);
         let text = common::text(&out);
         assert_eq!(out.status.code(), Some(0), "{flow}: {text}");
         assert!(text.contains(flow) && text.contains("3 flow fields 64×48"), "{flow}: {text}");
@@ -46,7 +34,7 @@ fn flow_and_segmentation_operators_swap_by_editing_op_only() {
         let op = format!("segment.op={seg}");
         let mut sets = vec![op.as_str()];
         sets.extend(extra);
-        let out = run_graph(tmp.path(), "p.yaml", PIPELINE, &sets);
+        let out = common::run_graph(tmp.path(), "p.yaml", PIPELINE, &sets);
         let text = common::text(&out);
         assert_eq!(out.status.code(), Some(0), "{seg}: {text}");
         assert!(text.contains("4 masks 64×48"), "{seg}: {text}");
@@ -75,7 +63,7 @@ fn onnx_segmenter_finds_the_red_object() {
         frames.display(),
         model.display()
     );
-    let out = run_graph(tmp.path(), "onnx.yaml", &yaml, &[]);
+    let out = common::run_graph(tmp.path(), "onnx.yaml", &yaml, &[]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     let mask = image::open(tmp.path().join("onnx.yaml.run/nodes/out/000001.png")).unwrap().to_luma8();
     let wrong = mask.enumerate_pixels().filter(|(x, y, p)| {
@@ -87,8 +75,12 @@ fn onnx_segmenter_finds_the_red_object() {
 
     let bad = tmp.path().join("bad.onnx");
     std::fs::write(&bad, b"not a protobuf").unwrap();
-    let out =
-        run_graph(tmp.path(), "bad.yaml", &yaml.replace(&model.display().to_string(), &bad.display().to_string()), &[]);
+    let out = common::run_graph(
+        tmp.path(),
+        "bad.yaml",
+        &yaml.replace(&model.display().to_string(), &bad.display().to_string()),
+        &[],
+    );
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(1));
     assert!(text.contains("cannot load ONNX model") && text.contains("bad.onnx"), "{text}");
@@ -102,13 +94,13 @@ fn video_round_trip_keeps_frame_count_and_quality() {
         "version: 1\nnodes:\n  video: {{op: source.render, params: {{object: drill, background: plain, size: [96, 72], frames: 12, antialias: 2}}}}\n  encode: {{op: io.write_video, in: {{frames: video.frames}}, params: {{path: {}, codec: MJPG, fps: 10, quality: 100}}}}\n  png: {{op: io.write_images, in: {{frames: video.frames}}}}\n",
         video.display()
     );
-    let out = run_graph(tmp.path(), "w.yaml", &write, &[]);
+    let out = common::run_graph(tmp.path(), "w.yaml", &write, &[]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     let read = format!(
         "version: 1\nnodes:\n  clip: {{op: source.video, params: {{path: {}}}}}\n  png: {{op: io.write_images, in: {{frames: clip.frames}}}}\n",
         video.display()
     );
-    let out = run_graph(tmp.path(), "r.yaml", &read, &[]);
+    let out = common::run_graph(tmp.path(), "r.yaml", &read, &[]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(0), "{text}");
     assert!(text.contains("12 frames 96×72 at 10 fps"), "{text}");
@@ -126,7 +118,7 @@ fn video_round_trip_keeps_frame_count_and_quality() {
     assert!(psnr > 30.0, "round-trip PSNR {psnr:.1} dB");
 
     // Subsampling to a lower frame rate keeps every second frame.
-    let out = run_graph(tmp.path(), "r.yaml", &read, &["clip.params.fps=5"]);
+    let out = common::run_graph(tmp.path(), "r.yaml", &read, &["clip.params.fps=5"]);
     assert!(common::text(&out).contains("6 frames 96×72 at 5 fps"), "{}", common::text(&out));
 }
 
@@ -145,7 +137,7 @@ fn bad_video_inputs_give_clear_errors() {
         (text_file.clone(), "cannot open"),
         (empty.clone(), "cannot open"),
     ] {
-        let out = run_graph(tmp.path(), "v.yaml", &graph(&path), &[]);
+        let out = common::run_graph(tmp.path(), "v.yaml", &graph(&path), &[]);
         let text = common::text(&out);
         assert_eq!(out.status.code(), Some(1), "{text}");
         assert!(
@@ -155,7 +147,7 @@ fn bad_video_inputs_give_clear_errors() {
         );
         assert!(!text.contains("panicked"), "{text}");
     }
-    let out = run_graph(tmp.path(), "bad.yaml", PIPELINE, &["flow.params.winsize=16"]);
+    let out = common::run_graph(tmp.path(), "bad.yaml", PIPELINE, &["flow.params.winsize=16"]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(2), "{text}");
     assert!(text.contains("--set flow.params.winsize=16: error: `winsize` must be odd and at least 3"), "{text}");

@@ -62,3 +62,17 @@ pub fn write_frames(dir: &Path, frames: &[image::RgbImage]) {
 pub fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
+
+/// Writes `yaml` to `dir/name`, runs it (`--out dir/name.run`, `--overwrite`) with the
+/// given `--set` overrides, and returns the process output.
+pub fn run_graph(dir: &Path, name: &str, yaml: &str, sets: &[&str]) -> Output {
+    let graph = dir.join(name);
+    std::fs::write(&graph, yaml).unwrap();
+    let out = dir.join(format!("{name}.run"));
+    let mut args = vec!["run", graph.to_str().unwrap(), "--no-progress", "--overwrite", "--out", out.to_str().unwrap()];
+    for s in sets {
+        args.push("--set");
+        args.push(s);
+    }
+    run(&args)
+}

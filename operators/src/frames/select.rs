@@ -37,14 +37,7 @@ impl TypedOperator for FramesSelect {
     }
 
     fn check(p: &SelectParams) -> Vec<ParamIssue> {
-        let mut issues = Vec::new();
-        if p.step == 0 {
-            issues.push(ParamIssue::at("step", "`step` must be at least 1"));
-        }
-        if matches!(p.end, Some(end) if end <= p.start) {
-            issues.push(ParamIssue::at("end", "`end` must be greater than `start`"));
-        }
-        issues
+        crate::frames::range_issues(p.start, p.end, p.step)
     }
 
     fn run(p: &SelectParams, inputs: &Inputs, _ctx: &NodeContext) -> Result<Outputs, OpError> {

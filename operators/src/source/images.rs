@@ -46,15 +46,7 @@ impl TypedOperator for SourceImages {
     }
 
     fn check(p: &ImagesParams) -> Vec<ParamIssue> {
-        let mut issues = Vec::new();
-        if p.step == 0 {
-            issues.push(ParamIssue::at("step", "`step` must be at least 1"));
-        }
-        if let Some(end) = p.end {
-            if end <= p.start {
-                issues.push(ParamIssue::at("end", format!("`end` ({end}) must be greater than `start` ({})", p.start)));
-            }
-        }
+        let mut issues = crate::frames::range_issues(p.start, p.end, p.step);
         if matches!(p.fps, Some(f) if !(f.is_finite() && f > 0.0)) {
             issues.push(ParamIssue::at("fps", "`fps` must be a positive number"));
         }

@@ -94,3 +94,19 @@ fn good_graph_validates_with_warnings_only() {
     assert!(text.contains("ok — graph `quickstart`, 5 nodes, 4 wires"), "{text}");
     assert!(Path::new(&common::repo().join("graphs/quickstart.yaml")).exists());
 }
+
+#[test]
+fn every_shipped_graph_validates() {
+    let dir = common::repo().join("graphs");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "yaml") {
+            let rel = path.strip_prefix(common::repo()).unwrap();
+            let out = common::run(&["validate", rel.to_str().unwrap()]);
+            assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+            n += 1;
+        }
+    }
+    assert!(n >= 3, "graphs/ holds {n} graphs");
+}

@@ -10,11 +10,15 @@ pub mod dataset;
 pub mod flow;
 pub mod frames;
 pub mod io;
+pub mod learn;
+pub mod loss;
+pub mod model;
 pub mod render;
 pub mod rng;
 pub mod sample;
 pub mod segment;
 pub mod source;
+pub mod train;
 pub mod truth;
 pub mod types;
 
@@ -41,6 +45,11 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<segment::motion::SegmentMotion>()?;
     registry.register_typed::<segment::onnx::SegmentOnnx>()?;
     registry.register_typed::<sample::pairs::SamplePairs>()?;
+    registry.register_typed::<model::fcn::ModelFcn>()?;
+    registry.register_typed::<loss::contrastive::LossContrastive>()?;
+    registry.register_typed::<train::fit::Train>()?;
+    registry.register_typed::<model::describe::ModelDescribe>()?;
+    registry.register_typed::<io::write_descriptors::WriteDescriptors>()?;
     Ok(())
 }
 

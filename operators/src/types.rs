@@ -350,3 +350,48 @@ impl TypedValue for SampleSet {
         doc: "pixel matches and non-matches for frame pairs, with the (augmented) images",
     };
 }
+
+/// A dense descriptor image: `dim` values per pixel, row-major, pixel-interleaved.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DescriptorMap {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Channels per pixel.
+    pub dim: usize,
+    /// `width * height * dim` values.
+    pub data: Vec<f32>,
+}
+
+impl DescriptorMap {
+    /// The descriptor of pixel (x, y).
+    pub fn get(&self, x: u32, y: u32) -> &[f32] {
+        let i = (y as usize * self.width as usize + x as usize) * self.dim;
+        &self.data[i..i + self.dim]
+    }
+}
+
+/// Per-frame descriptor images.
+#[derive(Clone, Debug)]
+pub struct DescriptorSeq {
+    /// Source frame index of each map.
+    pub indices: Vec<usize>,
+    /// The maps.
+    pub maps: Vec<Arc<DescriptorMap>>,
+}
+
+impl PortValue for DescriptorSeq {
+    fn value_type(&self) -> ValueType {
+        Self::TYPE
+    }
+    fn summary(&self) -> String {
+        let m = self.maps.first();
+        let (w, h, d) = m.map(|m| (m.width, m.height, m.dim)).unwrap_or((0, 0, 0));
+        format!("{} descriptor images {w}×{h}×{d}", self.maps.len())
+    }
+}
+
+impl TypedValue for DescriptorSeq {
+    const TYPE: ValueType = ValueType { name: "descriptors", doc: "per-frame dense descriptor images (H×W×D float)" };
+}

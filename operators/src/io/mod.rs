@@ -1,6 +1,7 @@
 //! Writers: operators that put results on disk.
 
 pub mod write_dataset;
+pub mod write_descriptors;
 pub mod write_images;
 pub mod write_masks;
 pub mod write_video;

@@ -1,0 +1,143 @@
+//! `io.write_descriptors`: descriptor images as `.npy` (H×W×D float32) and as RGB PNGs
+//! (the first three channels, or a PCA to three, normalised), like the paper's figures.
+
+use std::path::PathBuf;
+
+use descry_graph::rundir::write_atomic;
+use descry_graph::{
+    op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value,
+};
+
+use crate::types::{DescriptorMap, DescriptorSeq};
+
+op_params! {
+    /// Params of `io.write_descriptors`.
+    pub struct WriteDescriptorsParams {
+        /// Output folder; the node's folder in the run directory when absent (relative to the graph file).
+        dir: Option<PathBuf> = None,
+        /// Colour images from a PCA of all descriptors to 3 components (otherwise the first three channels).
+        pca: bool = true,
+        /// Also write the raw descriptors as `.npy`.
+        npy: bool = true,
+    }
+}
+
+/// Writes descriptor images.
+pub struct WriteDescriptors;
+
+impl TypedOperator for WriteDescriptors {
+    type Params = WriteDescriptorsParams;
+    const NAME: &'static str = "io.write_descriptors";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "Writes each descriptor image as `<index>.npy` (float32, H×W×D) and `<index>.png` (RGB: \
+        a PCA of all images' descriptors to three components, or the first three channels, each normalised to 0–255 \
+        over the whole sequence so colours are comparable between frames).";
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("descriptors", DescriptorSeq::TYPE, "the descriptor images")]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::optional("files", FileList::TYPE, "the written files")]
+    }
+
+    fn run(p: &WriteDescriptorsParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let seq = inputs.get::<DescriptorSeq>("descriptors")?;
+        let dir = match &p.dir {
+            Some(d) => ctx.resolve_path(d),
+            None => ctx.artifact_dir()?.to_path_buf(),
+        };
+        let basis = if p.pca { pca3(&seq.maps) } else { first3(seq.maps.first().map_or(3, |m| m.dim)) };
+        let project = |m: &DescriptorMap| -> Vec<[f32; 3]> {
+            m.data
+                .chunks(m.dim)
+                .map(|d| std::array::from_fn(|k| d.iter().zip(&basis[k]).map(|(a, b)| a * b).sum()))
+                .collect()
+        };
+        let projected: Vec<Vec<[f32; 3]>> = ctx.map_items(&seq.maps, "projecting", |_, m| Ok(project(m)))?;
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for v in projected.iter().flatten() {
+            for k in 0..3 {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
+            }
+        }
+        let items: Vec<usize> = (0..seq.maps.len()).collect();
+        let files = ctx.map_items(&items, "writing", |_, &i| {
+            let m = &seq.maps[i];
+            let mut written = Vec::new();
+            if p.npy {
+                let path = dir.join(format!("{:06}.npy", seq.indices[i]));
+                let bytes = crate::dataset::npy::encode(&[m.height as usize, m.width as usize, m.dim], &m.data);
+                write_atomic(&path, &bytes).map_err(|e| OpError::io("write", &path, e))?;
+                written.push(path);
+            }
+            let img = image::RgbImage::from_fn(m.width, m.height, |x, y| {
+                let v = projected[i][(y * m.width + x) as usize];
+                image::Rgb(std::array::from_fn(|k| {
+                    let span = (hi[k] - lo[k]).max(1e-12);
+                    (((v[k] - lo[k]) / span) * 255.0).round().clamp(0.0, 255.0) as u8
+                }))
+            });
+            let path = dir.join(format!("{:06}.png", seq.indices[i]));
+            super::write_image(&path, &img, image::ImageFormat::Png)?;
+            written.push(path);
+            Ok(written)
+        })?;
+        Ok(Outputs::new().with("files", Value::new(FileList { paths: files.into_iter().flatten().collect() })))
+    }
+}
+
+/// The unit vectors of the first three channels (zero rows when D < 3).
+fn first3(dim: usize) -> [Vec<f32>; 3] {
+    std::array::from_fn(|k| (0..dim).map(|j| if j == k { 1.0 } else { 0.0 }).collect())
+}
+
+/// The top three principal directions of all descriptors (power iteration with deflation
+/// on the D×D covariance of a subsample), deterministic.
+fn pca3(maps: &[std::sync::Arc<DescriptorMap>]) -> [Vec<f32>; 3] {
+    let dim = maps.first().map_or(3, |m| m.dim);
+    if dim <= 3 {
+        return first3(dim);
+    }
+    let total: usize = maps.iter().map(|m| m.data.len() / dim).sum();
+    let stride = (total / 50_000).max(1);
+    let mut mean = vec![0.0f64; dim];
+    let mut n = 0.0f64;
+    let samples = || maps.iter().flat_map(|m| m.data.chunks(dim)).step_by(stride);
+    for d in samples() {
+        for (a, v) in mean.iter_mut().zip(d) {
+            *a += f64::from(*v);
+        }
+        n += 1.0;
+    }
+    mean.iter_mut().for_each(|a| *a /= n.max(1.0));
+    let mut cov = vec![vec![0.0f64; dim]; dim];
+    for d in samples() {
+        for i in 0..dim {
+            let di = f64::from(d[i]) - mean[i];
+            for j in 0..dim {
+                cov[i][j] += di * (f64::from(d[j]) - mean[j]);
+            }
+        }
+    }
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    for k in 0..3 {
+        let mut v: Vec<f64> = (0..dim).map(|i| if i == k { 1.0 } else { 0.1 }).collect();
+        for _ in 0..100 {
+            let mut w: Vec<f64> = (0..dim).map(|i| (0..dim).map(|j| cov[i][j] * v[j]).sum()).collect();
+            for b in &basis {
+                let dot: f64 = w.iter().zip(b).map(|(a, c)| a * c).sum();
+                w.iter_mut().zip(b).for_each(|(a, c)| *a -= dot * c);
+            }
+            let norm = w.iter().map(|a| a * a).sum::<f64>().sqrt();
+            if norm < 1e-20 {
+                break;
+            }
+            v = w.into_iter().map(|a| a / norm).collect();
+        }
+        basis.push(v);
+    }
+    std::array::from_fn(|k| basis[k].iter().map(|&a| a as f32).collect())
+}

@@ -1,0 +1,157 @@
+//! The pixelwise contrastive loss (Schmidt et al., as used by the paper): D² for matches
+//! and max(0, M − D)² for non-matches, where D is the Euclidean distance between
+//! descriptors, each term averaged over its pairs — or the non-match term over the hard
+//! negatives only (those with a positive hinge), as in Dense Object Nets. Descriptors are
+//! gathered at the sample coordinates on the backend (`select`), not in Rust loops.
+
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+use serde::{Deserialize, Serialize};
+
+use crate::types::PairSamples;
+
+/// Loss settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContrastiveLoss {
+    /// Margin M of the non-match hinge.
+    pub margin: f32,
+    /// Average the non-match term over hard negatives only.
+    pub hard_negatives: bool,
+    /// Weight of the non-match term.
+    pub non_match_weight: f32,
+}
+
+impl Default for ContrastiveLoss {
+    fn default() -> Self {
+        ContrastiveLoss { margin: 0.5, hard_negatives: false, non_match_weight: 1.0 }
+    }
+}
+
+/// Flat pixel indices (y · width + x) of one pair's samples.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SampleIndices {
+    /// Matches in A.
+    pub match_a: Vec<i64>,
+    /// Matches in B.
+    pub match_b: Vec<i64>,
+    /// Non-matches in A.
+    pub non_match_a: Vec<i64>,
+    /// Non-matches in B.
+    pub non_match_b: Vec<i64>,
+}
+
+impl SampleIndices {
+    /// The indices of a sampled pair for images of width `width`.
+    pub fn of(p: &PairSamples, width: u32) -> Self {
+        let flat = |v: &[[u32; 2]]| v.iter().map(|[x, y]| i64::from(*y) * i64::from(width) + i64::from(*x)).collect();
+        SampleIndices {
+            match_a: flat(&p.match_a),
+            match_b: flat(&p.match_b),
+            non_match_a: flat(&p.non_match_a),
+            non_match_b: flat(&p.non_match_b),
+        }
+    }
+}
+
+/// The loss of a batch and its two terms (each a one-element tensor).
+pub struct LossTerms {
+    /// Match term + weighted non-match term, averaged over the batch.
+    pub total: Tensor<1>,
+    /// The match term.
+    pub matches: Tensor<1>,
+    /// The non-match term.
+    pub non_matches: Tensor<1>,
+}
+
+fn gather(desc: &Tensor<4>, n: usize, idx: &[i64]) -> Tensor<2> {
+    let [_, d, h, w] = desc.dims();
+    let flat = desc.clone().slice([n..n + 1, 0..d, 0..h, 0..w]).reshape([d, h * w]);
+    flat.select(1, Tensor::<1, Int>::from_ints(idx, &desc.device()))
+}
+
+impl ContrastiveLoss {
+    /// The loss of descriptors `a`, `b` (`[N, D, H, W]`) at the samples of each of the N pairs.
+    pub fn forward(&self, a: &Tensor<4>, b: &Tensor<4>, samples: &[SampleIndices]) -> LossTerms {
+        let device = a.device();
+        let zero = || Tensor::<1>::zeros([1], &device);
+        let (mut matches, mut non_matches) = (zero(), zero());
+        for (n, s) in samples.iter().enumerate() {
+            if !s.match_a.is_empty() {
+                let d2 = (gather(a, n, &s.match_a) - gather(b, n, &s.match_b)).powf_scalar(2.0).sum_dim(0);
+                matches = matches + d2.mean().reshape([1]);
+            }
+            if !s.non_match_a.is_empty() {
+                let d2 = (gather(a, n, &s.non_match_a) - gather(b, n, &s.non_match_b)).powf_scalar(2.0).sum_dim(0);
+                // sqrt has an infinite slope at 0: keep D away from it.
+                let dist = d2.add_scalar(1e-12).sqrt();
+                let hinge = relu(dist.neg().add_scalar(self.margin)).powf_scalar(2.0);
+                let term = if self.hard_negatives {
+                    let hard = hinge.clone().greater_elem(0.0).float().sum().clamp_min(1.0);
+                    hinge.sum() / hard
+                } else {
+                    hinge.mean()
+                };
+                non_matches = non_matches + term.reshape([1]);
+            }
+        }
+        let count = samples.len().max(1) as f32;
+        let (matches, non_matches) = (matches.div_scalar(count), non_matches.div_scalar(count));
+        let total = matches.clone() + non_matches.clone().mul_scalar(self.non_match_weight);
+        LossTerms { total, matches, non_matches }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn descriptors(values: &[f32], device: &Device) -> Tensor<4> {
+        Tensor::<1>::from_floats(values, device).reshape([1, 2, 2, 3])
+    }
+
+    #[test]
+    fn known_values_and_hard_negative_averaging() {
+        let device = Device::flex();
+        // D = 2 channels on a 3×2 image; pixel i has descriptor (c0[i], c1[i]).
+        let a = descriptors(&[0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], &device);
+        let s = SampleIndices {
+            match_a: vec![0, 1],
+            match_b: vec![0, 1],
+            non_match_a: vec![0, 0],
+            non_match_b: vec![1, 2],
+        };
+        let loss = ContrastiveLoss { margin: 2.0, ..Default::default() };
+        let t = loss.forward(&a, &a, std::slice::from_ref(&s));
+        assert!(t.matches.into_scalar::<f32>().abs() < 1e-6, "identical descriptors match perfectly");
+        // Non-matches: |(0,0)-(1,0)| = 1 and |(0,0)-(0,1)| = 1, hinge (2-1)² = 1 each.
+        assert!((t.non_matches.into_scalar::<f32>() - 1.0).abs() < 1e-5);
+        let far = ContrastiveLoss { margin: 1.0, hard_negatives: true, ..Default::default() };
+        assert!(far.forward(&a, &a, &[s]).non_matches.into_scalar::<f32>().abs() < 1e-6, "no hard negative");
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let device = Device::flex().autodiff();
+        let values: Vec<f32> = (0..12).map(|i| ((i * 7 % 5) as f32 - 2.0) * 0.13).collect();
+        let other: Vec<f32> = (0..12).map(|i| ((i * 3 % 7) as f32 - 3.0) * 0.09).collect();
+        let s = vec![SampleIndices {
+            match_a: vec![0, 4],
+            match_b: vec![1, 5],
+            non_match_a: vec![2, 3],
+            non_match_b: vec![0, 4],
+        }];
+        let loss = ContrastiveLoss { margin: 0.8, ..Default::default() };
+        let b = descriptors(&other, &device);
+        let eval = |v: &[f32]| loss.forward(&descriptors(v, &device), &b, &s).total.into_scalar::<f32>();
+        let a = descriptors(&values, &device).require_grad();
+        let grads = loss.forward(&a, &b, &s).total.backward();
+        let g = a.grad(&grads).expect("a has a gradient").into_data().try_into_vec::<f32>().unwrap();
+        for i in 0..12 {
+            let (mut up, mut down) = (values.clone(), values.clone());
+            up[i] += 1e-3;
+            down[i] -= 1e-3;
+            let numeric = (eval(&up) - eval(&down)) / 2e-3;
+            assert!((numeric - g[i]).abs() < 2e-3, "d/dx{i}: analytic {} numeric {numeric}", g[i]);
+        }
+    }
+}

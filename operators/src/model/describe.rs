@@ -1,0 +1,64 @@
+//! `model.describe`: descriptor images of frames under a model.
+
+use std::sync::Arc;
+
+use descry_graph::{
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
+
+use crate::learn::model::DescriptorModel;
+use crate::types::{DescriptorSeq, FrameSeq};
+
+op_params! {
+    /// Params of `model.describe`.
+    pub struct DescribeParams {
+        /// Frames per forward pass.
+        batch: usize = 4,
+    }
+}
+
+/// Applies a descriptor network to frames.
+pub struct ModelDescribe;
+
+impl TypedOperator for ModelDescribe {
+    type Params = DescribeParams;
+    const NAME: &'static str = "model.describe";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "Runs a descriptor network (inference mode: batch norm uses its running statistics) on \
+        every frame, `batch` frames per forward pass, giving one H×W×D descriptor image per frame.";
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::new("model", DescriptorModel::TYPE, "the network (from model.fcn or train)"),
+            PortSpec::new("frames", FrameSeq::TYPE, "the frames to describe"),
+        ]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("descriptors", DescriptorSeq::TYPE, "one descriptor image per frame")]
+    }
+
+    fn check(p: &DescribeParams) -> Vec<ParamIssue> {
+        if p.batch == 0 {
+            vec![ParamIssue::at("batch", "`batch` must be at least 1")]
+        } else {
+            Vec::new()
+        }
+    }
+
+    fn run(p: &DescribeParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let model = inputs.get::<DescriptorModel>("model")?;
+        let frames = inputs.get::<FrameSeq>("frames")?;
+        let bar = ctx.progress(frames.len(), "describing");
+        let mut maps = Vec::with_capacity(frames.len());
+        for chunk in frames.frames.chunks(p.batch) {
+            ctx.check_cancelled()?;
+            let images: Vec<&image::RgbImage> = chunk.iter().map(|f| f.image.as_ref()).collect();
+            maps.extend(model.describe(&images, p.batch).into_iter().map(Arc::new));
+            bar.inc(chunk.len() as u64);
+        }
+        bar.finish_and_clear();
+        let indices = frames.frames.iter().map(|f| f.index).collect();
+        Ok(Outputs::new().with("descriptors", Value::new(DescriptorSeq { indices, maps })))
+    }
+}

@@ -1,0 +1,61 @@
+//! `model.fcn`: a fresh dense descriptor network (ResNet encoder, transposed-conv decoder
+//! with skips, L2-normalised D-channel output).
+
+use std::sync::Mutex;
+
+use burn::prelude::*;
+use descry_graph::{
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
+
+use crate::learn::fcn::{Encoder, Fcn};
+use crate::learn::model::{Architecture, DescriptorModel};
+
+op_params! {
+    /// Params of `model.fcn`.
+    pub struct FcnParams {
+        /// Encoder: resnet34 (the paper's) or resnet18.
+        encoder: Encoder = Encoder::Resnet34,
+        /// Descriptor channels D (the paper's figures use 3 for RGB views).
+        dim: usize = 16,
+    }
+}
+
+/// Builds a randomly initialised descriptor network.
+pub struct ModelFcn;
+
+impl TypedOperator for ModelFcn {
+    type Params = FcnParams;
+    const NAME: &'static str = "model.fcn";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "A fully convolutional descriptor network on burn: ResNet-18/34 encoder, six transposed \
+        convolutions with skip connections from the encoder stages, a 1×1 head with D channels, L2-normalised per \
+        pixel; any input size (padded to a multiple of 32, cropped back). Randomly initialised from the node's seed \
+        (the run log says so): no pretrained weights are loaded.";
+
+    fn inputs() -> Vec<PortSpec> {
+        Vec::new()
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("model", DescriptorModel::TYPE, "the untrained network")]
+    }
+
+    fn check(p: &FcnParams) -> Vec<ParamIssue> {
+        if (1..=256).contains(&p.dim) {
+            Vec::new()
+        } else {
+            vec![ParamIssue::at("dim", "`dim` must be between 1 and 256 channels")]
+        }
+    }
+
+    fn run(p: &FcnParams, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let device = Device::flex();
+        device.seed(ctx.seed);
+        tracing::info!(encoder = ?p.encoder, dim = p.dim, "descriptor network randomly initialised (no pretrained weights)");
+        let net = Fcn::new(p.encoder, p.dim, &device);
+        let model =
+            DescriptorModel { arch: Architecture { encoder: p.encoder, dim: p.dim }, net: Mutex::new(net), steps: 0 };
+        Ok(Outputs::new().with("model", Value::new(model)))
+    }
+}

@@ -1,0 +1,189 @@
+//! `train.fit`: minimises a loss over sampled frame pairs with Adam or AdamW on burn
+//! (backend `flex` with autodiff), batch by batch, epoch by epoch, with a NaN guard and a
+//! loss log.
+
+use std::sync::Mutex;
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, AdamWConfig, GradientsParams};
+use burn::prelude::*;
+use descry_graph::rundir::write_atomic;
+use descry_graph::{
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::learn::fcn::{images_to_tensor, Fcn};
+use crate::learn::loss::SampleIndices;
+use crate::learn::model::DescriptorModel;
+use crate::loss::contrastive::LossValue;
+use crate::rng::Rng;
+use crate::types::SampleSet;
+
+/// Optimiser.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OptimizerKind {
+    /// Adam.
+    #[default]
+    Adam,
+    /// Adam with decoupled weight decay.
+    Adamw,
+}
+
+/// Learning-rate schedule.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Schedule {
+    /// The same rate throughout.
+    #[default]
+    Constant,
+    /// Cosine decay from `lr` to 0 over all steps.
+    Cosine,
+}
+
+op_params! {
+    /// Params of `train.fit`.
+    pub struct TrainParams {
+        /// Passes over all sampled pairs (the paper trains about 10).
+        epochs: usize = 10,
+        /// Frame pairs per optimiser step.
+        batch: usize = 2,
+        /// Learning rate.
+        lr: f64 = 1e-4,
+        /// Optimiser: adam or adamw.
+        optimizer: OptimizerKind = OptimizerKind::Adam,
+        /// Weight decay (AdamW's decoupled decay, or Adam's L2 penalty).
+        weight_decay: f64 = 0.0,
+        /// Learning-rate schedule: constant or cosine.
+        schedule: Schedule = Schedule::Constant,
+        /// Clip the gradient norm to this value.
+        grad_clip: Option<f32> = None,
+    }
+}
+
+/// Trains a descriptor network.
+pub struct Train;
+
+impl TypedOperator for Train {
+    type Params = TrainParams;
+    const NAME: &'static str = "train.fit";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "Trains the network on the sampled pairs: per step a batch of pairs (order shuffled per \
+        epoch from the node's seed), both images through the network, the loss at the samples, backward, and an \
+        Adam/AdamW step (optional cosine schedule and gradient-norm clipping). A non-finite loss stops training with \
+        the epoch, step and pairs named. Writes loss.csv (per step) in its folder.";
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::new("model", DescriptorModel::TYPE, "the network to train (from model.fcn)"),
+            PortSpec::new("samples", SampleSet::TYPE, "matches and non-matches per frame pair (from sample.pairs)"),
+            PortSpec::new("loss", LossValue::TYPE, "the loss (from loss.contrastive)"),
+        ]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("model", DescriptorModel::TYPE, "the trained network")]
+    }
+
+    fn check(p: &TrainParams) -> Vec<ParamIssue> {
+        let mut issues = Vec::new();
+        if p.epochs == 0 {
+            issues.push(ParamIssue::at("epochs", "train for at least one epoch"));
+        }
+        if p.batch == 0 {
+            issues.push(ParamIssue::at("batch", "`batch` must be at least 1"));
+        }
+        if !(p.lr.is_finite() && p.lr > 0.0) {
+            issues.push(ParamIssue::at("lr", "the learning rate must be positive"));
+        }
+        if !(p.weight_decay.is_finite() && p.weight_decay >= 0.0) {
+            issues.push(ParamIssue::at("weight_decay", "weight decay must be ≥ 0"));
+        }
+        if matches!(p.grad_clip, Some(c) if !(c.is_finite() && c > 0.0)) {
+            issues.push(ParamIssue::at("grad_clip", "the clipping norm must be positive"));
+        }
+        issues
+    }
+
+    fn run(p: &TrainParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let model = inputs.get::<DescriptorModel>("model")?;
+        let samples = inputs.get::<SampleSet>("samples")?;
+        let loss = inputs.get::<LossValue>("loss")?.0;
+        let usable: Vec<usize> = (0..samples.pairs.len()).filter(|&i| samples.pairs[i].stats.matches > 0).collect();
+        if usable.is_empty() {
+            return Err(OpError::with_help(
+                "no frame pair has any match to train on",
+                "check the segmentation and the flow (sample.pairs' summary says what it rejected)",
+            ));
+        }
+        let (w, h) = samples.pairs[usable[0]].image_a.dimensions();
+        let device = Device::flex().autodiff();
+        device.seed(ctx.seed);
+        let start: Fcn = model.net.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        let mut net = start.fork(&device).train();
+        let clip = p.grad_clip.map(burn::grad_clipping::GradientClippingConfig::Norm);
+        let mut adam = AdamConfig::new().with_grad_clipping(clip.clone());
+        if p.weight_decay > 0.0 {
+            adam = adam.with_weight_decay(Some(burn::optim::decay::WeightDecayConfig::new(p.weight_decay as f32)));
+        }
+        let mut opt_adam = (p.optimizer == OptimizerKind::Adam).then(|| adam.init());
+        let mut opt_adamw = (p.optimizer == OptimizerKind::Adamw)
+            .then(|| AdamWConfig::new().with_weight_decay(p.weight_decay as f32).with_grad_clipping(clip).init());
+        let steps_per_epoch = usable.len().div_ceil(p.batch);
+        let total = steps_per_epoch * p.epochs;
+        let bar = ctx.progress(total, "training");
+        let mut rng = Rng::new(ctx.seed);
+        let mut csv = String::from("epoch,step,lr,loss,match_loss,non_match_loss\n");
+        let mut step = 0usize;
+        for epoch in 0..p.epochs {
+            let mut order = usable.clone();
+            for i in (1..order.len()).rev() {
+                order.swap(i, rng.below(i + 1));
+            }
+            for batch in order.chunks(p.batch) {
+                ctx.check_cancelled()?;
+                let pairs: Vec<_> = batch.iter().map(|&i| &samples.pairs[i]).collect();
+                if pairs.iter().any(|s| s.image_a.dimensions() != (w, h) || s.image_b.dimensions() != (w, h)) {
+                    return Err(OpError::failed("all sampled images must have one size to be batched"));
+                }
+                let a = images_to_tensor(&pairs.iter().map(|s| s.image_a.as_ref()).collect::<Vec<_>>(), &device);
+                let b = images_to_tensor(&pairs.iter().map(|s| s.image_b.as_ref()).collect::<Vec<_>>(), &device);
+                let idx: Vec<SampleIndices> = pairs.iter().map(|s| SampleIndices::of(s, w)).collect();
+                let terms = loss.forward(&net.forward(a), &net.forward(b), &idx);
+                let value = terms.total.clone().into_scalar::<f32>();
+                if !value.is_finite() {
+                    let names: Vec<String> = pairs.iter().map(|s| format!("{}→{}", s.a, s.b)).collect();
+                    return Err(OpError::with_help(
+                        format!(
+                            "the loss became {value} at epoch {epoch}, step {step}, batch of pairs {}",
+                            names.join(", ")
+                        ),
+                        "lower `lr`, set `grad_clip`, or check those frames' samples",
+                    ));
+                }
+                let lr = match p.schedule {
+                    Schedule::Constant => p.lr,
+                    Schedule::Cosine => p.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()),
+                };
+                let grads = GradientsParams::from_grads(terms.total.backward(), &net);
+                net = match (&mut opt_adam, &mut opt_adamw) {
+                    (Some(o), _) => o.step(lr, net, grads),
+                    (_, Some(o)) => o.step(lr, net, grads),
+                    _ => unreachable!("one optimiser is always built"),
+                };
+                let (m, n) = (terms.matches.into_scalar::<f32>(), terms.non_matches.into_scalar::<f32>());
+                csv.push_str(&format!("{epoch},{step},{lr:.3e},{value:.6},{m:.6},{n:.6}\n"));
+                bar.set_message(format!("epoch {epoch} loss {value:.4}"));
+                bar.inc(1);
+                step += 1;
+            }
+            tracing::info!(epoch, step, "epoch done");
+        }
+        bar.finish_and_clear();
+        let path = ctx.artifact_dir()?.join("loss.csv");
+        write_atomic(&path, csv.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+        let trained = DescriptorModel { arch: model.arch, net: Mutex::new(net.valid()), steps: model.steps + step };
+        Ok(Outputs::new().with("model", Value::new(trained)))
+    }
+}

@@ -1,0 +1,3 @@
+//! Training: the `train.fit` operator (see [`fit`]).
+
+pub mod fit;

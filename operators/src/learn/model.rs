@@ -30,7 +30,7 @@ pub struct DescriptorModel {
 
 impl DescriptorModel {
     /// Descriptors of `images` (all of one size), in inference mode, `batch` at a time.
-    pub fn describe(&self, images: &[&image::RgbImage], batch: usize) -> Vec<DescriptorMap> {
+    pub fn describe(&self, images: &[&image::RgbImage], batch: usize) -> Result<Vec<DescriptorMap>, String> {
         let device = Device::flex();
         let net = self.net.lock().unwrap_or_else(|e| e.into_inner()).valid();
         let mut out = Vec::with_capacity(images.len());
@@ -38,7 +38,11 @@ impl DescriptorModel {
             let desc = net.forward(images_to_tensor(chunk, &device));
             let [n, d, h, w] = desc.dims();
             // [N, D, H, W] → [N, H, W, D]: pixel-interleaved maps.
-            let data = desc.permute([0, 2, 3, 1]).into_data().try_into_vec::<f32>().unwrap_or_default();
+            let data = desc
+                .permute([0, 2, 3, 1])
+                .into_data()
+                .try_into_vec::<f32>()
+                .map_err(|e| format!("cannot read the network's output as float32: {e:?}"))?;
             for k in 0..n {
                 let plane = h * w * d;
                 out.push(DescriptorMap {
@@ -49,7 +53,7 @@ impl DescriptorModel {
                 });
             }
         }
-        out
+        Ok(out)
     }
 }
 

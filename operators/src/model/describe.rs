@@ -54,7 +54,7 @@ impl TypedOperator for ModelDescribe {
         for chunk in frames.frames.chunks(p.batch) {
             ctx.check_cancelled()?;
             let images: Vec<&image::RgbImage> = chunk.iter().map(|f| f.image.as_ref()).collect();
-            maps.extend(model.describe(&images, p.batch).into_iter().map(Arc::new));
+            maps.extend(model.describe(&images, p.batch).map_err(OpError::failed)?.into_iter().map(Arc::new));
             bar.inc(chunk.len() as u64);
         }
         bar.finish_and_clear();

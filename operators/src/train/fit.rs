@@ -62,6 +62,12 @@ op_params! {
     }
 }
 
+/// The optimiser in use (each burn optimiser is its own type).
+enum Opt<A, W> {
+    Adam(A),
+    AdamW(W),
+}
+
 /// Trains a descriptor network.
 pub struct Train;
 
@@ -127,9 +133,11 @@ impl TypedOperator for Train {
         if p.weight_decay > 0.0 {
             adam = adam.with_weight_decay(Some(burn::optim::decay::WeightDecayConfig::new(p.weight_decay as f32)));
         }
-        let mut opt_adam = (p.optimizer == OptimizerKind::Adam).then(|| adam.init());
-        let mut opt_adamw = (p.optimizer == OptimizerKind::Adamw)
-            .then(|| AdamWConfig::new().with_weight_decay(p.weight_decay as f32).with_grad_clipping(clip).init());
+        let adamw = AdamWConfig::new().with_weight_decay(p.weight_decay as f32).with_grad_clipping(clip);
+        let mut optimizer = match p.optimizer {
+            OptimizerKind::Adam => Opt::Adam(adam.init()),
+            OptimizerKind::Adamw => Opt::AdamW(adamw.init()),
+        };
         let steps_per_epoch = usable.len().div_ceil(p.batch);
         let total = steps_per_epoch * p.epochs;
         let bar = ctx.progress(total, "training");
@@ -167,10 +175,9 @@ impl TypedOperator for Train {
                     Schedule::Cosine => p.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()),
                 };
                 let grads = GradientsParams::from_grads(terms.total.backward(), &net);
-                net = match (&mut opt_adam, &mut opt_adamw) {
-                    (Some(o), _) => o.step(lr, net, grads),
-                    (_, Some(o)) => o.step(lr, net, grads),
-                    _ => unreachable!("one optimiser is always built"),
+                net = match &mut optimizer {
+                    Opt::Adam(o) => o.step(lr, net, grads),
+                    Opt::AdamW(o) => o.step(lr, net, grads),
                 };
                 let (m, n) = (terms.matches.into_scalar::<f32>(), terms.non_matches.into_scalar::<f32>());
                 csv.push_str(&format!("{epoch},{step},{lr:.3e},{value:.6},{m:.6},{n:.6}\n"));

@@ -40,4 +40,18 @@ fn the_training_graph_runs_end_to_end() {
     assert_eq!((png.width(), png.height()), (64, 48));
     let npy = std::fs::read(run.join("nodes/write/000002.npy")).unwrap();
     assert!(String::from_utf8_lossy(&npy[..80]).contains("(48, 64, 16)"));
+
+    // One checkpoint per epoch; model.fcn starts from one, and refuses one of another shape.
+    let last = run.join("nodes/train/checkpoints/epoch-001.safetensors");
+    assert!(run.join("nodes/train/checkpoints/epoch-000.safetensors").exists() && last.exists());
+    let describe = format!(
+        "version: 1\nnodes:\n  video: {{op: source.render, params: {{size: [64, 48], frames: 2}}}}\n  fcn: {{op: model.fcn, params: {{encoder: resnet18, weights: {}}}}}\n  describe: {{op: model.describe, in: {{model: fcn.model, frames: video.frames}}}}\n  write: {{op: io.write_descriptors, in: {{descriptors: describe.descriptors}}}}\n",
+        last.display()
+    );
+    let out = common::run_graph(tmp.path(), "reuse.yaml", &describe, &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let out = common::run_graph(tmp.path(), "reuse.yaml", &describe, &["fcn.params.dim=8"]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("node `fcn` (model.fcn) failed") && text.contains("epoch-001.safetensors"), "{text}");
 }

@@ -18,6 +18,8 @@ op_params! {
         encoder: Encoder = Encoder::Resnet34,
         /// Descriptor channels D (the paper's figures use 3 for RGB views).
         dim: usize = 16,
+        /// Start from these weights: a SafeTensors checkpoint written by `train.fit` (relative to the graph file).
+        weights: Option<std::path::PathBuf> = None,
     }
 }
 
@@ -31,14 +33,14 @@ impl TypedOperator for ModelFcn {
     const DOC: &'static str = "A fully convolutional descriptor network on burn: ResNet-18/34 encoder, six transposed \
         convolutions with skip connections from the encoder stages, a 1×1 head with D channels, L2-normalised per \
         pixel; any input size (padded to a multiple of 32, cropped back). Randomly initialised from the node's seed \
-        (the run log says so): no pretrained weights are loaded.";
+        (the run log says so), or loaded from a checkpoint written by `train.fit` (`weights`).";
 
     fn inputs() -> Vec<PortSpec> {
         Vec::new()
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("model", DescriptorModel::TYPE, "the untrained network")]
+        vec![PortSpec::new("model", DescriptorModel::TYPE, "the network (untrained, or with the checkpoint's weights)")]
     }
 
     fn check(p: &FcnParams) -> Vec<ParamIssue> {
@@ -52,10 +54,22 @@ impl TypedOperator for ModelFcn {
     fn run(p: &FcnParams, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let device = Device::flex();
         device.seed(ctx.seed);
-        tracing::info!(encoder = ?p.encoder, dim = p.dim, "descriptor network randomly initialised (no pretrained weights)");
-        let net = Fcn::new(p.encoder, p.dim, &device);
-        let model =
-            DescriptorModel { arch: Architecture { encoder: p.encoder, dim: p.dim }, net: Mutex::new(net), steps: 0 };
+        let arch = Architecture { encoder: p.encoder, dim: p.dim };
+        let net = match &p.weights {
+            Some(w) => {
+                let path = ctx.resolve_path(w);
+                let net = crate::learn::checkpoint::load(arch, &path, &device).map_err(|e| {
+                    OpError::with_help(e, "give a checkpoint of the same `encoder` and `dim` (train.fit writes checkpoints/epoch-NNN.safetensors)")
+                })?;
+                tracing::info!(weights = %path.display(), "descriptor network loaded");
+                net
+            }
+            None => {
+                tracing::info!(encoder = ?p.encoder, dim = p.dim, "descriptor network randomly initialised (no pretrained weights)");
+                Fcn::new(p.encoder, p.dim, &device)
+            }
+        };
+        let model = DescriptorModel { arch, net: Mutex::new(net), steps: 0 };
         Ok(Outputs::new().with("model", Value::new(model)))
     }
 }

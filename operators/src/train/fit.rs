@@ -78,7 +78,8 @@ impl TypedOperator for Train {
     const DOC: &'static str = "Trains the network on the sampled pairs: per step a batch of pairs (order shuffled per \
         epoch from the node's seed), both images through the network, the loss at the samples, backward, and an \
         Adam/AdamW step (optional cosine schedule and gradient-norm clipping). A non-finite loss stops training with \
-        the epoch, step and pairs named. Writes loss.csv (per step) in its folder.";
+        the epoch, step and pairs named (and the last good checkpoint). Writes a SafeTensors checkpoint per epoch \
+        (checkpoints/epoch-NNN.safetensors, atomically; `model.fcn`'s `weights` loads one) and loss.csv (per step).";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -144,6 +145,7 @@ impl TypedOperator for Train {
         let mut rng = Rng::new(ctx.seed);
         let mut csv = String::from("epoch,step,lr,loss,match_loss,non_match_loss\n");
         let mut step = 0usize;
+        let mut last_checkpoint: Option<std::path::PathBuf> = None;
         for epoch in 0..p.epochs {
             let mut order = usable.clone();
             for i in (1..order.len()).rev() {
@@ -162,9 +164,13 @@ impl TypedOperator for Train {
                 let value = terms.total.clone().into_scalar::<f32>();
                 if !value.is_finite() {
                     let names: Vec<String> = pairs.iter().map(|s| format!("{}→{}", s.a, s.b)).collect();
+                    let kept = match &last_checkpoint {
+                        Some(p) => format!("; the last good weights are in `{}`", p.display()),
+                        None => String::new(),
+                    };
                     return Err(OpError::with_help(
                         format!(
-                            "the loss became {value} at epoch {epoch}, step {step}, batch of pairs {}",
+                            "the loss became {value} at epoch {epoch}, step {step}, batch of pairs {}{kept}",
                             names.join(", ")
                         ),
                         "lower `lr`, set `grad_clip`, or check those frames' samples",
@@ -185,7 +191,10 @@ impl TypedOperator for Train {
                 bar.inc(1);
                 step += 1;
             }
-            tracing::info!(epoch, step, "epoch done");
+            let path = ctx.artifact_dir()?.join("checkpoints").join(format!("epoch-{epoch:03}.safetensors"));
+            crate::learn::checkpoint::save(&net.valid(), &path).map_err(OpError::failed)?;
+            last_checkpoint = Some(path);
+            tracing::info!(epoch, step, "epoch done, checkpoint written");
         }
         bar.finish_and_clear();
         let path = ctx.artifact_dir()?.join("loss.csv");

@@ -1,0 +1,83 @@
+//! Network checkpoints as SafeTensors files (burn-store), written atomically; loading
+//! checks that the file matches the architecture.
+
+use std::path::Path;
+
+use burn::prelude::*;
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+
+use super::fcn::Fcn;
+use super::model::Architecture;
+
+/// Writes the network's weights to `path` (temporary file + rename).
+pub fn save(net: &Fcn, path: &Path) -> Result<(), String> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
+    }
+    let tmp = path.with_extension(format!("tmp-{}.safetensors", std::process::id()));
+    let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
+    net.save_into(&mut store).map_err(|e| format!("cannot write checkpoint `{}`: {e}", path.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("cannot move checkpoint into `{}`: {e}", path.display()))
+}
+
+/// A network of architecture `arch` with the weights of checkpoint `path`.
+pub fn load(arch: Architecture, path: &Path, device: &Device) -> Result<Fcn, String> {
+    if !path.is_file() {
+        return Err(format!("checkpoint `{}` does not exist", path.display()));
+    }
+    let mut net = Fcn::new(arch.encoder, arch.dim, device);
+    let mut store = SafetensorsStore::from_file(path).allow_partial(false).validate(true);
+    let result = net.load_from(&mut store).map_err(|e| {
+        format!("cannot read checkpoint `{}` (corrupt, or not a SafeTensors file): {e}", path.display())
+    })?;
+    if !result.missing.is_empty() || !result.errors.is_empty() || !result.unused.is_empty() {
+        let first = result
+            .missing
+            .first()
+            .map(|(p, _)| format!("missing `{p}`"))
+            .or_else(|| result.errors.first().map(|e| format!("{e:?}")))
+            .or_else(|| result.unused.first().map(|u| format!("unexpected `{u}`")))
+            .unwrap_or_default();
+        return Err(format!(
+            "checkpoint `{}` does not fit a {:?} network with {} channels: {} missing, {} mismatched, {} unexpected tensors (first: {first})",
+            path.display(),
+            arch.encoder,
+            arch.dim,
+            result.missing.len(),
+            result.errors.len(),
+            result.unused.len()
+        ));
+    }
+    Ok(net)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::fcn::{images_to_tensor, Encoder};
+
+    #[test]
+    fn save_load_round_trip_and_clear_errors() {
+        let device = Device::flex();
+        device.seed(3);
+        let arch = Architecture { encoder: Encoder::Resnet18, dim: 3 };
+        let net = Fcn::new(arch.encoder, arch.dim, &device);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ck/epoch-000.safetensors");
+        save(&net, &path).unwrap();
+        let back = load(arch, &path, &device).unwrap();
+        let img = image::RgbImage::from_fn(32, 32, |x, y| image::Rgb([x as u8 * 8, y as u8 * 8, 50]));
+        let a = net.valid().forward(images_to_tensor(&[&img], &device)).into_data().try_into_vec::<f32>().unwrap();
+        let b = back.valid().forward(images_to_tensor(&[&img], &device)).into_data().try_into_vec::<f32>().unwrap();
+        assert_eq!(a, b, "a loaded checkpoint computes the same descriptors");
+
+        let wrong = Architecture { encoder: Encoder::Resnet18, dim: 16 };
+        let e = load(wrong, &path, &device).unwrap_err();
+        assert!(e.contains("does not fit") || e.contains("cannot read"), "{e}");
+        let corrupt = dir.path().join("corrupt.safetensors");
+        std::fs::write(&corrupt, b"not safetensors at all").unwrap();
+        let e = load(arch, &corrupt, &device).unwrap_err();
+        assert!(e.contains("corrupt.safetensors"), "{e}");
+        assert!(load(arch, &dir.path().join("none.safetensors"), &device).unwrap_err().contains("does not exist"));
+    }
+}

@@ -19,20 +19,30 @@ pub fn bench(registry: &Registry, command: BenchCommand) -> anyhow::Result<ExitC
     Ok(ExitCode::SUCCESS)
 }
 
-/// Runs a graph given as text and returns its report (node wall times, summaries).
-fn run_graph(registry: &Registry, yaml: &str, threads: usize) -> anyhow::Result<descry_graph::RunReport> {
+/// Runs a graph given as text in `run_dir` and returns its report, failed nodes included.
+fn run_graph_in(
+    registry: &Registry,
+    yaml: &str,
+    threads: usize,
+    run_dir: &Path,
+) -> anyhow::Result<descry_graph::RunReport> {
     let mut loaded = descry_graph::load_str(Path::new("bench.yaml"), yaml, &[]);
     let spec =
         loaded.spec.take().ok_or_else(|| anyhow::anyhow!("{}", loaded.sources.render_all(&loaded.diagnostics)))?;
     let plan = descry_graph::validate(spec, registry, &mut loaded.diagnostics)
         .ok_or_else(|| anyhow::anyhow!("{}", loaded.sources.render_all(&loaded.diagnostics)))?;
-    let dir = tempfile::tempdir()?;
     let opts = descry_graph::RunOptions {
         threads,
-        run_dir: dir.path().to_path_buf(),
+        run_dir: run_dir.to_path_buf(),
         progress: descry_graph::ProgressHub::hidden(),
     };
-    let report = descry_graph::execute(&plan, &opts)?;
+    Ok(descry_graph::execute(&plan, &opts)?)
+}
+
+/// Runs a graph given as text in a temporary folder; a failed node is an error.
+fn run_graph(registry: &Registry, yaml: &str, threads: usize) -> anyhow::Result<descry_graph::RunReport> {
+    let dir = tempfile::tempdir()?;
+    let report = run_graph_in(registry, yaml, threads, dir.path())?;
     if let Some(f) = report.failures().next() {
         anyhow::bail!("node `{}` failed: {}", f.id, f.error.clone().unwrap_or_default());
     }
@@ -186,18 +196,7 @@ fn segmenters(registry: &Registry, frames: usize, onnx: Option<&Path>) -> anyhow
                 "version: 1\nnodes:\n  video: {{op: source.render, params: {{object: {object}, background: {background}, size: [320, 240], frames: {frames}, seed: 3}}}}\n  seg: {{op: {op}, in: {{frames: video.frames, truth: video.masks}}{params}}}\n  iou: {{op: io.write_masks, in: {{masks: seg.masks}}}}\n"
             );
             let dir = tempfile::tempdir()?;
-            let graph = dir.path().join("g.yaml");
-            std::fs::write(&graph, &yaml)?;
-            let mut loaded = descry_graph::load(&graph, &[]);
-            let spec = loaded.spec.take().ok_or_else(|| anyhow::anyhow!("bad bench graph"))?;
-            let plan = descry_graph::validate(spec, registry, &mut loaded.diagnostics)
-                .ok_or_else(|| anyhow::anyhow!("invalid bench graph"))?;
-            let opts = descry_graph::RunOptions {
-                threads: 2,
-                run_dir: dir.path().join("run"),
-                progress: descry_graph::ProgressHub::hidden(),
-            };
-            let report = descry_graph::execute(&plan, &opts)?;
+            let report = run_graph_in(registry, &yaml, 2, &dir.path().join("run"))?;
             let iou = if op == &"segment.truth" {
                 1.0
             } else {

@@ -31,8 +31,7 @@ pub fn render(registry: &Registry, args: RenderArgs) -> anyhow::Result<ExitCode>
     let out = args.out.canonicalize().with_context(|| format!("cannot resolve `{}`", args.out.display()))?;
     let mut nodes = serde_json::Map::new();
     for (i, (object, background)) in videos.iter().enumerate() {
-        let stem =
-            |s: &str| std::path::Path::new(s).file_stem().map(|x| x.to_string_lossy().into_owned()).unwrap_or_default();
+        let stem = |s: &str| descry_operators::source::render::stem(s).unwrap_or_default();
         let name = format!("{}-{}", stem(object), stem(background));
         if out.join(&name).join("meta.yaml").exists() && !args.overwrite {
             anyhow::bail!("`{}` already holds a dataset; pass --overwrite to replace it", out.join(&name).display());

@@ -84,10 +84,16 @@ impl RenderParams {
 
     /// The video's name.
     pub fn video_name(&self) -> String {
-        let stem =
-            |s: &str| std::path::Path::new(s).file_stem().map(|x| x.to_string_lossy().into_owned()).unwrap_or_default();
-        self.name.clone().unwrap_or_else(|| format!("{}-{}", stem(&self.object), stem(&self.background)))
+        self.name.clone().unwrap_or_else(|| {
+            format!("{}-{}", stem(&self.object).unwrap_or_default(), stem(&self.background).unwrap_or_default())
+        })
     }
+}
+
+/// The file stem of an object or background given as a built-in name or a path
+/// (`figure` → `figure`, `models/duck.obj` → `duck`).
+pub fn stem(name: &str) -> Option<String> {
+    std::path::Path::new(name).file_stem().map(|x| x.to_string_lossy().into_owned())
 }
 
 /// Frames rendered per chunk: their visibility buffers are kept for the flow of the
@@ -171,7 +177,6 @@ impl TypedOperator for SourceRender {
 fn outputs(p: &RenderParams, scene: &Scene, rendered: Vec<RenderedFrame>, with_flow: bool) -> Outputs {
     let n = rendered.len();
     let c = &scene.camera;
-    let stem = |s: &str| std::path::Path::new(s).file_stem().map(|x| x.to_string_lossy().into_owned());
     let info = SeqInfo {
         name: p.video_name(),
         object: stem(&p.object),

@@ -67,6 +67,11 @@ pub struct RunArgs {
     /// Replace a run that already exists in `--out`.
     #[arg(long)]
     pub overwrite: bool,
+    /// Continue an interrupted run in its run directory: the graph (with its overrides) must
+    /// resolve to the one that run started with; nodes that saved state (training) go on
+    /// from it and give the same results as an uninterrupted run.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["out", "overwrite"])]
+    pub resume: Option<PathBuf>,
     /// Worker threads (default: number of cores).
     #[arg(long)]
     pub threads: Option<usize>,

@@ -55,3 +55,91 @@ fn the_training_graph_runs_end_to_end() {
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(text.contains("node `fcn` (model.fcn) failed") && text.contains("epoch-001.safetensors"), "{text}");
 }
+
+/// Training interrupted with Ctrl-C (SIGINT) and resumed with `--resume` gives exactly what an
+/// uninterrupted run gives: the same loss log, weights and descriptors.
+#[test]
+fn an_interrupted_training_resumes_to_the_same_result() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sets = [
+        "vars.size=[64,48]",
+        "video.params.frames=6",
+        "fcn.params.encoder=resnet18",
+        "fcn.params.dim=8",
+        "train.params.epochs=3",
+        "sample.params.matches=300",
+        "sample.params.non_matches=10",
+    ];
+    let args = |out: &std::path::Path| {
+        let mut a: Vec<String> = vec!["run".into(), "graphs/train.yaml".into(), "--no-progress".into()];
+        for s in sets {
+            a.push("--set".into());
+            a.push(s.into());
+        }
+        a.push("--out".into());
+        a.push(out.display().to_string());
+        a
+    };
+    let straight = tmp.path().join("straight");
+    let out = common::descry().args(args(&straight)).current_dir(common::repo()).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+
+    // Interrupt after the first epoch's checkpoint, while the second epoch trains.
+    let cut = tmp.path().join("cut");
+    let child = common::descry()
+        .args(args(&cut))
+        .current_dir(common::repo())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let first = cut.join("nodes/train/checkpoints/epoch-000.safetensors");
+    let t0 = std::time::Instant::now();
+    while !first.exists() {
+        assert!(t0.elapsed().as_secs() < 600, "no checkpoint appeared");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("interrupted; continue with: descry run graphs/train.yaml"), "{text}");
+    assert_eq!(common::read_json(&cut.join("run.json"))["status"], "interrupted");
+    assert!(cut.join("nodes/train/resume/state.json").exists());
+    assert!(!cut.join("nodes/train/checkpoints/epoch-002.safetensors").exists(), "training was really cut short");
+
+    // Resuming with other settings is refused, naming the run directory.
+    let mut other = args(&cut);
+    let n = other.len();
+    other.truncate(n - 2);
+    other.extend(["--set".into(), "train.params.lr=0.01".into(), "--resume".into(), cut.display().to_string()]);
+    let out = common::descry().args(&other).current_dir(common::repo()).output().unwrap();
+    let text = common::text(&out);
+    assert_ne!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("the graph differs from the one") && text.contains("cut"), "{text}");
+
+    let mut resume = args(&cut);
+    resume.truncate(n - 2);
+    resume.extend(["--resume".into(), cut.display().to_string()]);
+    let out = common::descry().args(&resume).current_dir(common::repo()).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let record = common::read_json(&cut.join("run.json"));
+    assert_eq!((record["status"].as_str(), record["resumed"].as_u64()), (Some("succeeded"), Some(1)));
+
+    let read = |root: &std::path::Path, f: &str| std::fs::read(root.join(f)).unwrap();
+    for f in ["nodes/train/loss.csv", "nodes/train/checkpoints/epoch-002.safetensors", "nodes/write/000004.npy"] {
+        assert!(read(&straight, f) == read(&cut, f), "{f} differs between the straight and the resumed run");
+    }
+    let png = image::open(cut.join("nodes/train/loss.png")).unwrap();
+    assert_eq!((png.width(), png.height()), (800, 480));
+}
+
+#[test]
+fn resuming_needs_a_run_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = common::run(&["run", "graphs/train.yaml", "--resume", tmp.path().to_str().unwrap()]);
+    let text = common::text(&out);
+    assert_ne!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("holds no run to resume"), "{text}");
+}

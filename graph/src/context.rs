@@ -56,6 +56,7 @@ pub struct NodeContext<'a> {
     cancel: &'a AtomicBool,
     progress: &'a ProgressHub,
     wanted: Vec<String>,
+    resuming: bool,
 }
 
 impl<'a> NodeContext<'a> {
@@ -68,13 +69,26 @@ impl<'a> NodeContext<'a> {
         cancel: &'a AtomicBool,
         progress: &'a ProgressHub,
     ) -> Self {
-        NodeContext { node_id, seed, graph_dir, artifact_dir, cancel, progress, wanted: Vec::new() }
+        NodeContext { node_id, seed, graph_dir, artifact_dir, cancel, progress, wanted: Vec::new(), resuming: false }
     }
 
     /// Declares which outputs some downstream node consumes (the scheduler calls this).
     pub fn with_wanted_outputs(mut self, wanted: Vec<String>) -> Self {
         self.wanted = wanted;
         self
+    }
+
+    /// Marks this run as the continuation of an interrupted one (the scheduler calls this).
+    pub fn with_resume(mut self, resuming: bool) -> Self {
+        self.resuming = resuming;
+        self
+    }
+
+    /// True when this run continues an interrupted run in the same run directory: the
+    /// artifact folder may hold state the node saved before (a node that saves none simply
+    /// recomputes). A resumed node must give the same results as an uninterrupted run.
+    pub fn resuming(&self) -> bool {
+        self.resuming
     }
 
     /// True when output `name` is wired to a consumer. An operator may skip computing an

@@ -13,6 +13,9 @@ pub enum RunDirError {
     /// The folder already holds a finished or started run.
     #[error("`{}` already holds a run (it has a run.json)", .0.display())]
     Occupied(PathBuf),
+    /// The folder holds no run to resume.
+    #[error("`{}` holds no run (no run.json)", .0.display())]
+    NoRun(PathBuf),
     /// A file-system error.
     #[error("cannot {action} `{}`: {source}", path.display())]
     Io {
@@ -42,6 +45,14 @@ impl RunDir {
             path: root.into(),
             source,
         })?;
+        Ok(RunDir { root: root.to_path_buf() })
+    }
+
+    /// Opens an existing run directory (to resume the run in it).
+    pub fn open(root: &Path) -> Result<Self, RunDirError> {
+        if !root.join("run.json").is_file() {
+            return Err(RunDirError::NoRun(root.to_path_buf()));
+        }
         Ok(RunDir { root: root.to_path_buf() })
     }
 

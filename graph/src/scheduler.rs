@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use serde::Serialize;
@@ -30,6 +30,25 @@ pub struct RunOptions {
     pub run_dir: PathBuf,
     /// Progress bars.
     pub progress: ProgressHub,
+    /// Set from outside (Ctrl-C) to stop the run: nodes not started are cancelled, running
+    /// ones stop at their next `check_cancelled` (and may save state to resume from).
+    pub interrupt: Arc<AtomicBool>,
+    /// This run continues an interrupted one in the same run directory: nodes may pick up
+    /// state they left in their artifact folders (see [`NodeContext::resuming`]).
+    pub resume: bool,
+}
+
+impl RunOptions {
+    /// Options for a fresh run of `threads` workers into `run_dir`, without progress bars.
+    pub fn new(threads: usize, run_dir: PathBuf) -> Self {
+        RunOptions {
+            threads,
+            run_dir,
+            progress: ProgressHub::hidden(),
+            interrupt: Arc::new(AtomicBool::new(false)),
+            resume: false,
+        }
+    }
 }
 
 /// Final state of a node.
@@ -116,7 +135,7 @@ struct State<'p> {
     opts: &'p RunOptions,
     store: ValueStore,
     pending: Vec<AtomicUsize>,
-    cancel: AtomicBool,
+    cancel: Arc<AtomicBool>,
     reports: Vec<Mutex<NodeReport>>,
     consumers: Vec<Vec<usize>>,
     start: Instant,
@@ -142,7 +161,7 @@ pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerErr
         opts,
         store: ValueStore::new(),
         pending: plan.nodes.iter().map(|p| AtomicUsize::new(p.wires.len())).collect(),
-        cancel: AtomicBool::new(false),
+        cancel: opts.interrupt.clone(),
         reports: plan
             .nodes
             .iter()
@@ -204,6 +223,7 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
         &state.cancel,
         &state.opts.progress,
     )
+    .with_resume(state.opts.resume)
     .with_wanted_outputs(
         spec.outputs
             .iter()

@@ -11,7 +11,7 @@ use descry_graph::operator::{BoundOperator, OpSpec};
 use descry_graph::params::ParamIssue;
 use descry_graph::{
     execute, load_str, validate, Diagnostics, Inputs, NodeContext, NodeStatus, OpError, Operator, Outputs, PortSpec,
-    PortValue, ProgressHub, Registry, RunOptions, TypedValue, Value, ValueType,
+    PortValue, Registry, RunOptions, TypedValue, Value, ValueType,
 };
 
 /// A number on a port; counts live instances so tests can see when values are dropped.
@@ -110,7 +110,7 @@ fn plan(registry: &Registry, yaml: &str) -> descry_graph::Plan {
 }
 
 fn opts(threads: usize, dir: &Path) -> RunOptions {
-    RunOptions { threads, run_dir: dir.to_path_buf(), progress: ProgressHub::hidden() }
+    RunOptions::new(threads, dir.to_path_buf())
 }
 
 const DIAMOND: &str = "version: 1\nseed: 11\nnodes:\n  src: {op: t.seed}\n  left: {op: t.left, in: {a: src.out}}\n  right: {op: t.right, in: {a: src.out}}\n  join: {op: t.join, in: {a: left.out, b: right.out}}\n";

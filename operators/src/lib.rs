@@ -13,6 +13,7 @@ pub mod io;
 pub mod learn;
 pub mod loss;
 pub mod model;
+pub mod plot;
 pub mod render;
 pub mod rng;
 pub mod sample;

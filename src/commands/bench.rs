@@ -31,11 +31,7 @@ fn run_graph_in(
         loaded.spec.take().ok_or_else(|| anyhow::anyhow!("{}", loaded.sources.render_all(&loaded.diagnostics)))?;
     let plan = descry_graph::validate(spec, registry, &mut loaded.diagnostics)
         .ok_or_else(|| anyhow::anyhow!("{}", loaded.sources.render_all(&loaded.diagnostics)))?;
-    let opts = descry_graph::RunOptions {
-        threads,
-        run_dir: run_dir.to_path_buf(),
-        progress: descry_graph::ProgressHub::hidden(),
-    };
+    let opts = descry_graph::RunOptions::new(threads, run_dir.to_path_buf());
     Ok(descry_graph::execute(&plan, &opts)?)
 }
 

@@ -95,6 +95,7 @@ pub fn render(registry: &Registry, args: RenderArgs) -> anyhow::Result<ExitCode>
             graph: GraphArgs { file: graph_file, set: Vec::new() },
             out: Some(out.join("_run")),
             overwrite: true,
+            resume: None,
             threads: args.threads,
             log: "info".into(),
             no_progress: args.no_progress,

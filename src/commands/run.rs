@@ -2,6 +2,8 @@
 
 use std::path::Path;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::Context;
@@ -24,13 +26,23 @@ pub fn run(registry: &Registry, args: RunArgs) -> anyhow::Result<ExitCode> {
         Some(n) => n,
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
-    let out = args.out.clone().unwrap_or_else(|| RunDir::default_path(Path::new("runs"), &plan.spec.name));
-    let run_dir = RunDir::create(&out, args.overwrite)
-        .with_context(|| "cannot prepare the run directory (pass --overwrite to replace it, or another --out)")?;
+    let resolved = plan.spec.resolved.to_yaml_string();
+    let (run_dir, resumed) = match &args.resume {
+        Some(dir) => (open_for_resume(dir, &resolved)?, previous_resumes(dir) + 1),
+        None => {
+            let out = args.out.clone().unwrap_or_else(|| RunDir::default_path(Path::new("runs"), &plan.spec.name));
+            let dir = RunDir::create(&out, args.overwrite).with_context(|| {
+                "cannot prepare the run directory (pass --overwrite to replace it, or another --out)"
+            })?;
+            (dir, 0)
+        }
+    };
     let progress = ProgressHub::new(!args.no_progress);
     logging::init(&args.log, progress.multi(), Some(&run_dir.root().join("log.txt")))?;
+    let interrupt = Arc::new(AtomicBool::new(false));
+    install_interrupt_handler(&interrupt);
 
-    run_dir.write("graph.yaml", plan.spec.resolved.to_yaml_string().as_bytes())?;
+    run_dir.write("graph.yaml", resolved.as_bytes())?;
     let started_unix = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
     let header = json!({
         "format": 1,
@@ -41,13 +53,25 @@ pub fn run(registry: &Registry, args: RunArgs) -> anyhow::Result<ExitCode> {
         "seed": plan.spec.seed,
         "threads": threads,
         "started_unix": started_unix,
+        "resumed": resumed,
     });
     write_record(&run_dir, &header, "running", None)?;
     tracing::info!(graph = %plan.spec.name, nodes = plan.nodes.len(), threads, dir = %run_dir.root().display(), "run started");
 
-    let opts = RunOptions { threads, run_dir: run_dir.root().to_path_buf(), progress };
+    let opts = RunOptions {
+        threads,
+        run_dir: run_dir.root().to_path_buf(),
+        progress,
+        interrupt: interrupt.clone(),
+        resume: args.resume.is_some(),
+    };
     let report = descry_graph::execute(&plan, &opts)?;
-    let status = if report.succeeded() { "succeeded" } else { "failed" };
+    let interrupted = interrupt.load(Ordering::SeqCst) && report.failures().next().is_none();
+    let status = match (report.succeeded(), interrupted) {
+        (true, _) => "succeeded",
+        (false, true) => "interrupted",
+        (false, false) => "failed",
+    };
     write_record(&run_dir, &header, status, Some(&report))?;
     print_summary(&report);
     println!("run directory: {}", run_dir.root().display());
@@ -64,7 +88,64 @@ pub fn run(registry: &Registry, args: RunArgs) -> anyhow::Result<ExitCode> {
         if cancelled > 0 {
             eprintln!("{cancelled} node(s) cancelled; outputs of finished nodes are kept in the run directory");
         }
+        if interrupted {
+            let sets: String = args.graph.set.iter().map(|s| format!(" --set '{s}'")).collect();
+            eprintln!(
+                "interrupted; continue with: descry run {}{sets} --resume {}",
+                args.graph.file.display(),
+                run_dir.root().display()
+            );
+        }
         Ok(ExitCode::from(EXIT_FAILED))
+    }
+}
+
+/// Opens the run directory of an interrupted run, refusing one that holds no run or whose
+/// graph differs from the one given now.
+fn open_for_resume(dir: &Path, resolved: &str) -> anyhow::Result<RunDir> {
+    let record = dir.join("run.json");
+    if !record.is_file() {
+        anyhow::bail!("`{}` holds no run to resume (no run.json); start one with `descry run GRAPH`", dir.display());
+    }
+    let graph = dir.join("graph.yaml");
+    let before = std::fs::read_to_string(&graph).with_context(|| format!("cannot read `{}`", graph.display()))?;
+    if before != resolved {
+        let line = before
+            .lines()
+            .zip(resolved.lines())
+            .position(|(a, b)| a != b)
+            .map(|i| i + 1)
+            .unwrap_or_else(|| before.lines().count().min(resolved.lines().count()) + 1);
+        anyhow::bail!(
+            "the graph differs from the one `{}` was started with (first at line {line} of its graph.yaml); pass the \
+             same graph file and --set overrides, or start a new run",
+            dir.display()
+        );
+    }
+    Ok(RunDir::open(dir)?)
+}
+
+/// How often the run in `dir` was resumed before.
+fn previous_resumes(dir: &Path) -> u64 {
+    std::fs::read_to_string(dir.join("run.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["resumed"].as_u64())
+        .unwrap_or(0)
+}
+
+/// First Ctrl-C: ask nodes to stop (training saves its state); second: exit at once.
+fn install_interrupt_handler(flag: &Arc<AtomicBool>) {
+    let flag = flag.clone();
+    let result = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            eprintln!("\ninterrupted again: exiting without waiting for nodes");
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupting: running nodes stop at their next check (press Ctrl-C again to exit at once)");
+    });
+    if let Err(e) = result {
+        tracing::warn!(error = %e, "cannot install the Ctrl-C handler; an interrupt will not save training state");
     }
 }
 

@@ -15,7 +15,10 @@ pub fn save(net: &Fcn, path: &Path) -> Result<(), String> {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
     }
     let tmp = path.with_extension(format!("tmp-{}.safetensors", std::process::id()));
-    let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
+    // One metadata entry only: the format keeps metadata in a hash map, and several entries
+    // would be written in a different order each time (same weights, different bytes).
+    let mut store =
+        SafetensorsStore::from_file(&tmp).overwrite(true).clear_metadata().metadata("producer", "descry (burn 0.22)");
     net.save_into(&mut store).map_err(|e| format!("cannot write checkpoint `{}`: {e}", path.display()))?;
     std::fs::rename(&tmp, path).map_err(|e| format!("cannot move checkpoint into `{}`: {e}", path.display()))
 }

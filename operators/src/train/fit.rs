@@ -5,7 +5,8 @@
 use std::sync::Mutex;
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, AdamWConfig, GradientsParams};
+use burn::optim::decay::WeightDecayConfig;
+use burn::optim::{AdamConfig, AdamWConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use descry_graph::rundir::write_atomic;
 use descry_graph::{
@@ -13,6 +14,7 @@ use descry_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::state::{self, Progress};
 use crate::learn::fcn::{images_to_tensor, Fcn};
 use crate::learn::loss::SampleIndices;
 use crate::learn::model::DescriptorModel;
@@ -62,10 +64,49 @@ op_params! {
     }
 }
 
-/// The optimiser in use (each burn optimiser is its own type).
-enum Opt<A, W> {
-    Adam(A),
-    AdamW(W),
+/// The optimiser the params ask for.
+fn optimizer(p: &TrainParams) -> ModuleOptimizer {
+    let clip = p.grad_clip.map(burn::grad_clipping::GradientClippingConfig::Norm);
+    match p.optimizer {
+        OptimizerKind::Adam => {
+            let mut adam = AdamConfig::new().with_grad_clipping(clip);
+            if p.weight_decay > 0.0 {
+                adam = adam.with_weight_decay(Some(WeightDecayConfig::new(p.weight_decay as f32)));
+            }
+            adam.init()
+        }
+        OptimizerKind::Adamw => {
+            AdamWConfig::new().with_weight_decay(p.weight_decay as f32).with_grad_clipping(clip).init()
+        }
+    }
+}
+
+/// Writes loss.csv and its plot, loss.png.
+fn write_loss_log(dir: &std::path::Path, csv: &str) -> Result<(), OpError> {
+    let path = dir.join("loss.csv");
+    write_atomic(&path, csv.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+    let mut total = Vec::new();
+    let mut matches = Vec::new();
+    let mut non_matches = Vec::new();
+    for line in csv.lines().skip(1) {
+        let f: Vec<f64> = line.split(',').skip(1).filter_map(|v| v.parse().ok()).collect();
+        if let [step, _, l, m, n] = f[..] {
+            total.push((step, l));
+            matches.push((step, m));
+            non_matches.push((step, n));
+        }
+    }
+    let chart = crate::plot::LineChart {
+        title: "training loss".into(),
+        x_label: "step".into(),
+        y_label: "loss".into(),
+        series: vec![
+            crate::plot::Series { name: "total".into(), points: total },
+            crate::plot::Series { name: "matches".into(), points: matches },
+            crate::plot::Series { name: "non-matches".into(), points: non_matches },
+        ],
+    };
+    chart.write_png(&dir.join("loss.png"), 800, 480).map_err(OpError::failed)
 }
 
 /// Trains a descriptor network.
@@ -79,7 +120,9 @@ impl TypedOperator for Train {
         epoch from the node's seed), both images through the network, the loss at the samples, backward, and an \
         Adam/AdamW step (optional cosine schedule and gradient-norm clipping). A non-finite loss stops training with \
         the epoch, step and pairs named (and the last good checkpoint). Writes a SafeTensors checkpoint per epoch \
-        (checkpoints/epoch-NNN.safetensors, atomically; `model.fcn`'s `weights` loads one) and loss.csv (per step).";
+        (checkpoints/epoch-NNN.safetensors, atomically; `model.fcn`'s `weights` loads one), loss.csv (per step) and \
+        loss.png. Interrupted (Ctrl-C), it saves network, optimiser and position in resume/ (also at every epoch end); \
+        `descry run --resume RUN_DIR` continues from there with the same result as an uninterrupted run.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -125,38 +168,71 @@ impl TypedOperator for Train {
             ));
         }
         let (w, h) = samples.pairs[usable[0]].image_a.dimensions();
+        if let Some(s) =
+            samples.pairs.iter().find(|s| s.image_a.dimensions() != (w, h) || s.image_b.dimensions() != (w, h))
+        {
+            return Err(OpError::failed(format!(
+                "all sampled images must have one size to be batched: pair {}→{} is {}×{}, the first is {w}×{h}",
+                s.a,
+                s.b,
+                s.image_b.width(),
+                s.image_b.height()
+            )));
+        }
         let device = Device::flex().autodiff();
         device.seed(ctx.seed);
-        let start: Fcn = model.net.lock().unwrap_or_else(|e| e.into_inner()).clone();
-        let mut net = start.fork(&device).train();
-        let clip = p.grad_clip.map(burn::grad_clipping::GradientClippingConfig::Norm);
-        let mut adam = AdamConfig::new().with_grad_clipping(clip.clone());
-        if p.weight_decay > 0.0 {
-            adam = adam.with_weight_decay(Some(burn::optim::decay::WeightDecayConfig::new(p.weight_decay as f32)));
-        }
-        let adamw = AdamWConfig::new().with_weight_decay(p.weight_decay as f32).with_grad_clipping(clip);
-        let mut optimizer = match p.optimizer {
-            OptimizerKind::Adam => Opt::Adam(adam.init()),
-            OptimizerKind::Adamw => Opt::AdamW(adamw.init()),
+        let artifacts = ctx.artifact_dir()?.to_path_buf();
+        let state_dir = state::dir(&artifacts);
+        let fingerprint = format!("{p:?}; {:?}; {} pairs of {w}×{h}", model.arch, usable.len());
+        let mut optimizer = optimizer(p);
+        let saved = if ctx.resuming() {
+            state::load(&state_dir, &fingerprint, model.arch, &Device::flex()).map_err(|e| {
+                OpError::with_help(e, "start a new run (without --resume), or delete that state folder to retrain")
+            })?
+        } else {
+            if state_dir.exists() {
+                std::fs::remove_dir_all(&state_dir).map_err(|e| OpError::io("remove", &state_dir, e))?;
+            }
+            None
+        };
+        let (mut net, mut progress) = match saved {
+            Some(s) => {
+                tracing::info!(epoch = s.progress.epoch, step = s.progress.step, "resuming training from saved state");
+                optimizer = optimizer.load_record(s.optimizer);
+                (s.net.fork(&device).train(), s.progress)
+            }
+            None => {
+                let start: Fcn = model.net.lock().unwrap_or_else(|e| e.into_inner()).clone();
+                let csv = String::from("epoch,step,lr,loss,match_loss,non_match_loss\n");
+                (start.fork(&device).train(), Progress { csv, ..Progress::default() })
+            }
         };
         let steps_per_epoch = usable.len().div_ceil(p.batch);
         let total = steps_per_epoch * p.epochs;
         let bar = ctx.progress(total, "training");
+        bar.set_position(progress.step as u64);
+        // The shuffle of every epoch comes from one stream; a resumed run replays the
+        // epochs it skips so later epochs see the same orders.
         let mut rng = Rng::new(ctx.seed);
-        let mut csv = String::from("epoch,step,lr,loss,match_loss,non_match_loss\n");
-        let mut step = 0usize;
-        let mut last_checkpoint: Option<std::path::PathBuf> = None;
         for epoch in 0..p.epochs {
             let mut order = usable.clone();
             for i in (1..order.len()).rev() {
                 order.swap(i, rng.below(i + 1));
             }
-            for batch in order.chunks(p.batch) {
-                ctx.check_cancelled()?;
-                let pairs: Vec<_> = batch.iter().map(|&i| &samples.pairs[i]).collect();
-                if pairs.iter().any(|s| s.image_a.dimensions() != (w, h) || s.image_b.dimensions() != (w, h)) {
-                    return Err(OpError::failed("all sampled images must have one size to be batched"));
+            if progress.done || epoch < progress.epoch {
+                continue;
+            }
+            for (index, batch) in order.chunks(p.batch).enumerate() {
+                if epoch == progress.epoch && index < progress.batch {
+                    continue;
                 }
+                if ctx.check_cancelled().is_err() {
+                    state::save(&state_dir, &fingerprint, &progress, &net.valid(), &optimizer)
+                        .map_err(OpError::failed)?;
+                    tracing::info!(epoch, step = progress.step, "interrupted; training state saved to resume from");
+                    return Err(OpError::Cancelled);
+                }
+                let pairs: Vec<_> = batch.iter().map(|&i| &samples.pairs[i]).collect();
                 let a = images_to_tensor(&pairs.iter().map(|s| s.image_a.as_ref()).collect::<Vec<_>>(), &device);
                 let b = images_to_tensor(&pairs.iter().map(|s| s.image_b.as_ref()).collect::<Vec<_>>(), &device);
                 let idx: Vec<SampleIndices> = pairs.iter().map(|s| SampleIndices::of(s, w)).collect();
@@ -164,13 +240,14 @@ impl TypedOperator for Train {
                 let value = terms.total.clone().into_scalar::<f32>();
                 if !value.is_finite() {
                     let names: Vec<String> = pairs.iter().map(|s| format!("{}→{}", s.a, s.b)).collect();
-                    let kept = match &last_checkpoint {
+                    let kept = match &progress.last_checkpoint {
                         Some(p) => format!("; the last good weights are in `{}`", p.display()),
                         None => String::new(),
                     };
                     return Err(OpError::with_help(
                         format!(
-                            "the loss became {value} at epoch {epoch}, step {step}, batch of pairs {}{kept}",
+                            "the loss became {value} at epoch {epoch}, step {}, batch of pairs {}{kept}",
+                            progress.step,
                             names.join(", ")
                         ),
                         "lower `lr`, set `grad_clip`, or check those frames' samples",
@@ -178,28 +255,34 @@ impl TypedOperator for Train {
                 }
                 let lr = match p.schedule {
                     Schedule::Constant => p.lr,
-                    Schedule::Cosine => p.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()),
+                    Schedule::Cosine => {
+                        p.lr * 0.5 * (1.0 + (std::f64::consts::PI * progress.step as f64 / total as f64).cos())
+                    }
                 };
                 let grads = GradientsParams::from_grads(terms.total.backward(), &net);
-                net = match &mut optimizer {
-                    Opt::Adam(o) => o.step(lr, net, grads),
-                    Opt::AdamW(o) => o.step(lr, net, grads),
-                };
+                net = optimizer.step(lr, net, grads);
                 let (m, n) = (terms.matches.into_scalar::<f32>(), terms.non_matches.into_scalar::<f32>());
-                csv.push_str(&format!("{epoch},{step},{lr:.3e},{value:.6},{m:.6},{n:.6}\n"));
+                progress.csv.push_str(&format!("{epoch},{},{lr:.3e},{value:.6},{m:.6},{n:.6}\n", progress.step));
+                progress.step += 1;
+                progress.batch = index + 1;
                 bar.set_message(format!("epoch {epoch} loss {value:.4}"));
                 bar.inc(1);
-                step += 1;
             }
-            let path = ctx.artifact_dir()?.join("checkpoints").join(format!("epoch-{epoch:03}.safetensors"));
-            crate::learn::checkpoint::save(&net.valid(), &path).map_err(OpError::failed)?;
-            last_checkpoint = Some(path);
-            tracing::info!(epoch, step, "epoch done, checkpoint written");
+            let path = artifacts.join("checkpoints").join(format!("epoch-{epoch:03}.safetensors"));
+            let valid = net.valid();
+            crate::learn::checkpoint::save(&valid, &path).map_err(OpError::failed)?;
+            progress.epoch = epoch + 1;
+            progress.batch = 0;
+            progress.last_checkpoint = Some(path);
+            progress.done = epoch + 1 == p.epochs;
+            state::save(&state_dir, &fingerprint, &progress, &valid, &optimizer).map_err(OpError::failed)?;
+            write_loss_log(&artifacts, &progress.csv)?;
+            tracing::info!(epoch, step = progress.step, "epoch done, checkpoint written");
         }
         bar.finish_and_clear();
-        let path = ctx.artifact_dir()?.join("loss.csv");
-        write_atomic(&path, csv.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
-        let trained = DescriptorModel { arch: model.arch, net: Mutex::new(net.valid()), steps: model.steps + step };
+        write_loss_log(&artifacts, &progress.csv)?;
+        let trained =
+            DescriptorModel { arch: model.arch, net: Mutex::new(net.valid()), steps: model.steps + progress.step };
         Ok(Outputs::new().with("model", Value::new(trained)))
     }
 }

@@ -1,3 +1,4 @@
-//! Training: the `train.fit` operator (see [`fit`]).
+//! Training: the `train.fit` operator (see [`fit`]) and its resumable state.
 
 pub mod fit;
+pub mod state;

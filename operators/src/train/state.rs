@@ -1,0 +1,145 @@
+//! Resumable training state in a node's artifact folder: the network and optimiser (burnpack
+//! files, which keep parameter ids so the optimiser's moments find their parameters again),
+//! and where training stood (epoch, batch, step, loss log) in `resume/state.json`, written
+//! last and atomically so a crash never leaves a state that points at half-written files.
+
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use burn::optim::{ModuleOptimizer, OptimizerRecord};
+use burn::prelude::*;
+use burn::store::{BurnpackStore, ModuleSnapshot};
+use descry_graph::rundir::write_atomic;
+use serde::{Deserialize, Serialize};
+
+use crate::learn::fcn::Fcn;
+use crate::learn::model::Architecture;
+
+const FORMAT: u32 = 1;
+
+/// Where training stands.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Progress {
+    /// Current epoch (0-based).
+    pub epoch: usize,
+    /// Batches of the current epoch already done.
+    pub batch: usize,
+    /// Optimiser steps done in all.
+    pub step: usize,
+    /// The loss log so far (CSV text with header).
+    pub csv: String,
+    /// The newest per-epoch checkpoint, if any.
+    pub last_checkpoint: Option<PathBuf>,
+    /// All epochs are done.
+    pub done: bool,
+}
+
+#[derive(Serialize, Deserialize)]
+struct StateFile {
+    format: u32,
+    /// What the state belongs to (params, architecture, data size); a resume must match.
+    fingerprint: String,
+    progress: Progress,
+    model: String,
+    optimizer: String,
+}
+
+/// The state folder inside a node's artifact folder.
+pub fn dir(artifacts: &Path) -> PathBuf {
+    artifacts.join("resume")
+}
+
+/// Saves `net` and `optimizer` with `progress`. Files are named by step and the state file
+/// is replaced last; files of older states are removed afterwards.
+pub fn save(
+    dir: &Path,
+    fingerprint: &str,
+    progress: &Progress,
+    net: &Fcn,
+    optimizer: &ModuleOptimizer,
+) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
+    let model = format!("model-{:06}.bpk", progress.step);
+    let optim = format!("optimizer-{:06}.bpk", progress.step);
+    let tmp = |name: &str| dir.join(format!("{name}.tmp-{}", std::process::id()));
+    let mut store = BurnpackStore::from_file(tmp(&model)).auto_extension(false).overwrite(true);
+    net.save_into(&mut store).map_err(|e| format!("cannot write training state in `{}`: {e}", dir.display()))?;
+    optimizer
+        .to_record()
+        .save(tmp(&optim))
+        .map_err(|e| format!("cannot write optimiser state in `{}`: {e}", dir.display()))?;
+    for name in [&model, &optim] {
+        std::fs::rename(tmp(name), dir.join(name))
+            .map_err(|e| format!("cannot move training state into `{}`: {e}", dir.display()))?;
+    }
+    let file = StateFile {
+        format: FORMAT,
+        fingerprint: fingerprint.to_string(),
+        progress: progress.clone(),
+        model: model.clone(),
+        optimizer: optim.clone(),
+    };
+    let json = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
+    let path = dir.join("state.json");
+    write_atomic(&path, json.as_bytes()).map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+    // Older states are no longer referenced.
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().to_string();
+            if name.ends_with(".bpk") && name != model && name != optim {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A saved state: where training stood, the network and the optimiser's record.
+pub struct Saved {
+    /// Where training stood.
+    pub progress: Progress,
+    /// The network (inference copy, on `flex`).
+    pub net: Fcn,
+    /// The optimiser's moments and step counts.
+    pub optimizer: OptimizerRecord,
+}
+
+/// Loads the state in `dir`, or `None` when there is none. A state made with other params,
+/// architecture or data is refused, as is a damaged one.
+pub fn load(dir: &Path, fingerprint: &str, arch: Architecture, device: &Device) -> Result<Option<Saved>, String> {
+    let path = dir.join("state.json");
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    let file: StateFile =
+        serde_json::from_str(&text).map_err(|e| format!("training state `{}` is damaged: {e}", path.display()))?;
+    if file.format != FORMAT {
+        return Err(format!(
+            "training state `{}` has format {}, this descry reads {FORMAT}",
+            path.display(),
+            file.format
+        ));
+    }
+    if file.fingerprint != fingerprint {
+        return Err(format!(
+            "training state `{}` was saved for other settings ({}), not the current ones ({fingerprint})",
+            path.display(),
+            file.fingerprint
+        ));
+    }
+    let mut net = Fcn::new(arch.encoder, arch.dim, device);
+    let model = dir.join(&file.model);
+    let mut store = BurnpackStore::from_file(&model).auto_extension(false).allow_partial(false).validate(true);
+    let applied = net.load_from(&mut store).map_err(|e| format!("cannot read `{}`: {e}", model.display()))?;
+    if !applied.missing.is_empty() || !applied.errors.is_empty() || !applied.unused.is_empty() {
+        return Err(format!(
+            "`{}` does not fit the network ({} tensors missing)",
+            model.display(),
+            applied.missing.len()
+        ));
+    }
+    let optim = dir.join(&file.optimizer);
+    let optimizer = OptimizerRecord::load(&optim).map_err(|e| format!("cannot read `{}`: {e}", optim.display()))?;
+    Ok(Some(Saved { progress: file.progress, net: net.valid(), optimizer }))
+}

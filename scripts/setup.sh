@@ -9,7 +9,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-packages=(pkg-config clang libclang-dev libopencv-dev libopencv-contrib-dev)
+# fontconfig + a TrueType font: text in the PNG charts (plotters).
+packages=(pkg-config clang libclang-dev libopencv-dev libopencv-contrib-dev libfontconfig1-dev fonts-dejavu-core)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -7,6 +7,7 @@
 
 pub mod cv;
 pub mod dataset;
+pub mod eval;
 pub mod flow;
 pub mod frames;
 pub mod io;
@@ -51,6 +52,7 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<train::fit::Train>()?;
     registry.register_typed::<model::describe::ModelDescribe>()?;
     registry.register_typed::<io::write_descriptors::WriteDescriptors>()?;
+    registry.register_typed::<eval::correspondence::EvalCorrespondence>()?;
     Ok(())
 }
 

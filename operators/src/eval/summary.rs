@@ -1,0 +1,223 @@
+//! Aggregates of per-query correspondence results: per pair and over a whole evaluation,
+//! and the `correspondence-eval` value that carries them between nodes.
+
+use descry_graph::value::{PortValue, TypedValue, ValueType};
+use serde::Serialize;
+
+use super::metric::QueryResult;
+
+/// The thresholds (pixels) at which PCK is reported in summaries.
+pub const PCK_REPORTED: [u32; 6] = [1, 3, 5, 10, 25, 50];
+
+/// The results of one frame pair.
+#[derive(Clone, Debug)]
+pub struct PairEval {
+    /// Source index of frame A.
+    pub a: usize,
+    /// Source index of frame B.
+    pub b: usize,
+    /// One result per query with a visible ground-truth match.
+    pub queries: Vec<QueryResult>,
+}
+
+/// Statistics of a set of queries.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Stats {
+    /// Queries.
+    pub queries: usize,
+    /// Mean false-positive percentile over the whole image of B (%).
+    pub fp_image_mean: f64,
+    /// Median of the same (%).
+    pub fp_image_median: f64,
+    /// Mean false-positive percentile over B's object mask (%), when masks were given.
+    pub fp_object_mean: Option<f64>,
+    /// Median of the same (%).
+    pub fp_object_median: Option<f64>,
+    /// Mean pixel error of the best match.
+    pub error_px_mean: f64,
+    /// Median pixel error of the best match.
+    pub error_px_median: f64,
+    /// Share of queries whose best match lies within k pixels, for k in [`PCK_REPORTED`].
+    pub pck: Vec<(u32, f64)>,
+    /// Area under the PCK curve for k = 1…`pck_max` (1 = every best match exact).
+    pub pck_auc: f64,
+    /// Share of queries whose best match is off the object (when masks were given).
+    pub off_object: Option<f64>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+/// The PCK curve: share of queries with error ≤ k, for k = 1…`max`.
+pub fn pck_curve(queries: &[QueryResult], max: u32) -> Vec<f64> {
+    let n = queries.len().max(1) as f64;
+    (1..=max).map(|k| queries.iter().filter(|q| q.error_px <= k as f32).count() as f64 / n).collect()
+}
+
+impl Stats {
+    /// Statistics of `queries`; PCK's area is taken over k = 1…`pck_max`.
+    pub fn of(queries: &[QueryResult], pck_max: u32) -> Stats {
+        let fp: Vec<f64> = queries.iter().map(|q| f64::from(q.fp_image)).collect();
+        let fo: Vec<f64> = queries.iter().filter_map(|q| q.fp_object.map(f64::from)).collect();
+        let err: Vec<f64> = queries.iter().map(|q| f64::from(q.error_px)).collect();
+        let curve = pck_curve(queries, pck_max.max(1));
+        let n = queries.len().max(1) as f64;
+        let has_mask = !fo.is_empty();
+        Stats {
+            queries: queries.len(),
+            fp_image_mean: mean(&fp),
+            fp_image_median: median(fp),
+            fp_object_mean: has_mask.then(|| mean(&fo)),
+            fp_object_median: has_mask.then(|| median(fo.clone())),
+            error_px_mean: mean(&err),
+            error_px_median: median(err),
+            pck: PCK_REPORTED
+                .iter()
+                .map(|&k| (k, queries.iter().filter(|q| q.error_px <= k as f32).count() as f64 / n))
+                .collect(),
+            pck_auc: mean(&curve),
+            off_object: has_mask
+                .then(|| queries.iter().filter(|q| q.best_on_object == Some(false)).count() as f64 / n),
+        }
+    }
+}
+
+/// Mean and standard deviation (population) of per-pair values.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct MeanStd {
+    /// Mean.
+    pub mean: f64,
+    /// Standard deviation.
+    pub std: f64,
+}
+
+impl MeanStd {
+    /// Of `values` (NaN for none).
+    pub fn of(values: &[f64]) -> MeanStd {
+        let m = mean(values);
+        let var = mean(&values.iter().map(|v| (v - m).powi(2)).collect::<Vec<_>>());
+        MeanStd { mean: m, std: var.sqrt() }
+    }
+}
+
+/// A whole evaluation: per-pair statistics, all queries pooled, and per-pair spread.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// What was evaluated (the descriptor source).
+    pub method: String,
+    /// Pairs evaluated.
+    pub pairs: usize,
+    /// All queries pooled.
+    pub pooled: Stats,
+    /// Mean ± std over pairs of each pair's mean false-positive percentile (image).
+    pub fp_image_over_pairs: MeanStd,
+    /// The same over the object mask.
+    pub fp_object_over_pairs: Option<MeanStd>,
+    /// Per pair: (A, B, statistics).
+    pub per_pair: Vec<(usize, usize, Stats)>,
+}
+
+/// The result of `eval.correspondence`.
+#[derive(Clone, Debug)]
+pub struct CorrespondenceEval {
+    /// What was evaluated.
+    pub method: String,
+    /// PCK curve range.
+    pub pck_max: u32,
+    /// Per pair results.
+    pub pairs: Vec<PairEval>,
+}
+
+impl CorrespondenceEval {
+    /// Every query of every pair.
+    pub fn all_queries(&self) -> Vec<QueryResult> {
+        self.pairs.iter().flat_map(|p| p.queries.iter().copied()).collect()
+    }
+
+    /// The aggregated statistics.
+    pub fn summary(&self) -> Summary {
+        let per_pair: Vec<(usize, usize, Stats)> =
+            self.pairs.iter().map(|p| (p.a, p.b, Stats::of(&p.queries, self.pck_max))).collect();
+        let with_queries: Vec<&Stats> = per_pair.iter().map(|(_, _, s)| s).filter(|s| s.queries > 0).collect();
+        let fp_image: Vec<f64> = with_queries.iter().map(|s| s.fp_image_mean).collect();
+        let fp_object: Vec<f64> = with_queries.iter().filter_map(|s| s.fp_object_mean).collect();
+        Summary {
+            method: self.method.clone(),
+            pairs: self.pairs.len(),
+            pooled: Stats::of(&self.all_queries(), self.pck_max),
+            fp_image_over_pairs: MeanStd::of(&fp_image),
+            fp_object_over_pairs: (!fp_object.is_empty()).then(|| MeanStd::of(&fp_object)),
+            per_pair,
+        }
+    }
+}
+
+impl PortValue for CorrespondenceEval {
+    fn value_type(&self) -> ValueType {
+        Self::TYPE
+    }
+    fn summary(&self) -> String {
+        let s = self.summary();
+        let object = s.fp_object_over_pairs.map(|m| format!(", object {:.2} ± {:.2} %", m.mean, m.std)).unwrap_or_default();
+        format!(
+            "{}: {} pairs, {} queries, false positives image {:.2} ± {:.2} %{object}, median error {:.1} px",
+            s.method, s.pairs, s.pooled.queries, s.fp_image_over_pairs.mean, s.fp_image_over_pairs.std, s.pooled.error_px_median
+        )
+    }
+}
+
+impl TypedValue for CorrespondenceEval {
+    const TYPE: ValueType = ValueType {
+        name: "correspondence-eval",
+        doc: "per-query correspondence results (false-positive percentile, best-match error) for frame pairs",
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn q(fp: f32, err: f32, on: bool) -> QueryResult {
+        QueryResult {
+            a: [0, 0],
+            truth: [0, 0],
+            fp_image: fp,
+            fp_object: Some(fp * 2.0),
+            best: [0, 0],
+            error_px: err,
+            best_on_object: Some(on),
+        }
+    }
+
+    #[test]
+    fn statistics_of_known_queries() {
+        let s = Stats::of(&[q(0.0, 0.0, true), q(10.0, 2.0, true), q(20.0, 30.0, false), q(30.0, 100.0, false)], 100);
+        assert_eq!((s.queries, s.fp_image_mean, s.fp_image_median), (4, 15.0, 15.0));
+        assert_eq!((s.fp_object_mean, s.error_px_median, s.off_object), (Some(30.0), 16.0, Some(0.5)));
+        assert_eq!(s.pck[0], (1, 0.25));
+        assert_eq!(s.pck[3], (10, 0.5));
+        // AUC over k = 1..100: 1/4 + 1/4·[k ≥ 2] + 1/4·[k ≥ 30] + 1/4·[k ≥ 100], averaged.
+        let auc = (100.0 + 99.0 + 71.0 + 1.0) / 400.0;
+        assert!((s.pck_auc - auc).abs() < 1e-12, "{}", s.pck_auc);
+        let m = MeanStd::of(&[1.0, 3.0]);
+        assert_eq!((m.mean, m.std), (2.0, 1.0));
+    }
+}

@@ -143,3 +143,36 @@ fn resuming_needs_a_run_directory() {
     assert_ne!(out.status.code(), Some(0), "{text}");
     assert!(text.contains("holds no run to resume"), "{text}");
 }
+
+/// A tiny training run on a rendered 64×48 video lowers the loss and, on a held-out video
+/// (another trajectory), the false-positive percentile against the untrained network.
+#[test]
+fn tiny_training_lowers_loss_and_evaluation_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    let out = common::run(&["run", "tests/graphs/train-eval.yaml", "--no-progress", "--out", run.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let csv = std::fs::read_to_string(run.join("nodes/train/loss.csv")).unwrap();
+    let epoch_mean = |e: &str| {
+        let v: Vec<f64> = csv
+            .lines()
+            .skip(1)
+            .filter(|l| l.split(',').next() == Some(e))
+            .map(|l| l.split(',').nth(3).unwrap().parse().unwrap())
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (first, last) = (epoch_mean("0"), epoch_mean("3"));
+    assert!(last < 0.5 * first, "loss of the last epoch {last} vs the first {first}");
+    let metrics = |node: &str| common::read_json(&run.join(format!("nodes/{node}/metrics.json")));
+    let (before, after) = (metrics("eval_before"), metrics("eval_after"));
+    let fp = |m: &serde_json::Value, k: &str| m["pooled"][k].as_f64().unwrap();
+    assert_eq!(before["pooled"]["queries"], after["pooled"]["queries"], "the same queries");
+    assert!(before["pooled"]["queries"].as_u64().unwrap() > 1000);
+    for k in ["fp_image_mean", "fp_object_mean"] {
+        assert!(fp(&after, k) < 0.9 * fp(&before, k), "{k}: trained {} vs untrained {}", fp(&after, k), fp(&before, k));
+    }
+    assert!(fp(&after, "pck_auc") > fp(&before, "pck_auc"));
+    let rows = std::fs::read_to_string(run.join("nodes/eval_after/queries.csv")).unwrap().lines().count();
+    assert_eq!(rows as u64, 1 + after["pooled"]["queries"].as_u64().unwrap());
+}

@@ -82,7 +82,10 @@ impl TypedOperator for EvalCorrespondence {
             let mask = match (&masks, &mask_by_index) {
                 (Some(m), Some(ix)) => {
                     let k = ix.get(&pm.b).ok_or_else(|| {
-                        OpError::failed(format!("frame {} of the matches has no mask; give masks of the same frames", pm.b))
+                        OpError::failed(format!(
+                            "frame {} of the matches has no mask; give masks of the same frames",
+                            pm.b
+                        ))
                     })?;
                     Some(m.masks[*k].as_ref())
                 }
@@ -104,7 +107,8 @@ impl TypedOperator for EvalCorrespondence {
         let json = serde_json::to_string_pretty(&eval.summary()).map_err(|e| OpError::failed(e.to_string()))?;
         let path = dir.join("metrics.json");
         write_atomic(&path, json.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
-        let mut csv = String::from("a,b,ax,ay,truth_x,truth_y,fp_image,fp_object,best_x,best_y,error_px,best_on_object\n");
+        let mut csv =
+            String::from("a,b,ax,ay,truth_x,truth_y,fp_image,fp_object,best_x,best_y,error_px,best_on_object\n");
         for pe in &eval.pairs {
             for q in &pe.queries {
                 let opt = |v: Option<String>| v.unwrap_or_default();

@@ -135,7 +135,8 @@ pub fn evaluate_pair(
         }
         let qs = Tensor::<2>::from_data(TensorData::new(values, [q, d]), device);
         let q_norms = qs.clone().powf_scalar(2.0).sum_dim(1);
-        let dist = qs.matmul(feats_t.clone()).mul_scalar(-2.0) + q_norms.expand([q, hw]) + norms.clone().expand([q, hw]);
+        let dist =
+            qs.matmul(feats_t.clone()).mul_scalar(-2.0) + q_norms.expand([q, hw]) + norms.clone().expand([q, hw]);
         let truth: Vec<i64> = chunk.iter().map(|&(_, b)| b[1] as i64 * w as i64 + b[0] as i64).collect();
         let truth_idx = Tensor::<1, Int>::from_ints(truth.as_slice(), device).reshape([q, 1]);
         let at_truth = dist.clone().gather(1, truth_idx).expand([q, hw]);
@@ -157,7 +158,8 @@ pub fn evaluate_pair(
             .map_err(|e| MetricError::Readback(format!("{e:?}")))?;
         for (k, &(a, t)) in chunk.iter().enumerate() {
             let best_px = [(best[k] as usize % w) as u32, (best[k] as usize / w) as u32];
-            let error_px = ((best_px[0] as f32 - t[0] as f32).powi(2) + (best_px[1] as f32 - t[1] as f32).powi(2)).sqrt();
+            let error_px =
+                ((best_px[0] as f32 - t[0] as f32).powi(2) + (best_px[1] as f32 - t[1] as f32).powi(2)).sqrt();
             let on_mask = |p: [u32; 2]| mask_values.as_ref().map(|v| v[p[1] as usize * w + p[0] as usize] > 0.0);
             let fp_image = 100.0 * (image_counts[k] - 0.5) / (hw as f32 - 1.0).max(1.0);
             let fp_object = object_counts.as_ref().zip(object_pixels).map(|(c, n)| {

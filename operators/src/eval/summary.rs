@@ -94,8 +94,7 @@ impl Stats {
                 .map(|&k| (k, queries.iter().filter(|q| q.error_px <= k as f32).count() as f64 / n))
                 .collect(),
             pck_auc: mean(&curve),
-            off_object: has_mask
-                .then(|| queries.iter().filter(|q| q.best_on_object == Some(false)).count() as f64 / n),
+            off_object: has_mask.then(|| queries.iter().filter(|q| q.best_on_object == Some(false)).count() as f64 / n),
         }
     }
 }
@@ -176,10 +175,16 @@ impl PortValue for CorrespondenceEval {
     }
     fn summary(&self) -> String {
         let s = self.summary();
-        let object = s.fp_object_over_pairs.map(|m| format!(", object {:.2} ± {:.2} %", m.mean, m.std)).unwrap_or_default();
+        let object =
+            s.fp_object_over_pairs.map(|m| format!(", object {:.2} ± {:.2} %", m.mean, m.std)).unwrap_or_default();
         format!(
             "{}: {} pairs, {} queries, false positives image {:.2} ± {:.2} %{object}, median error {:.1} px",
-            s.method, s.pairs, s.pooled.queries, s.fp_image_over_pairs.mean, s.fp_image_over_pairs.std, s.pooled.error_px_median
+            s.method,
+            s.pairs,
+            s.pooled.queries,
+            s.fp_image_over_pairs.mean,
+            s.fp_image_over_pairs.std,
+            s.pooled.error_px_median
         )
     }
 }

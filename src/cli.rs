@@ -160,7 +160,7 @@ pub struct RenderArgs {
 
 /// Parses `WIDTHxHEIGHT`.
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("`{s}` is not WIDTHxHEIGHT, e.g. 320x240"))?;
+    let (w, h) = s.split_once(['x', 'X', '×']).ok_or_else(|| format!("`{s}` is not WIDTHxHEIGHT, e.g. 320x240"))?;
     let parse = |v: &str| v.trim().parse::<u32>().map_err(|_| format!("`{v}` in `{s}` is not a whole number"));
     Ok([parse(w)?, parse(h)?])
 }
@@ -184,4 +184,35 @@ pub enum BenchCommand {
         #[arg(long)]
         onnx_model: Option<PathBuf>,
     },
+    /// Training step time and peak memory of the FCN per size (with the PyTorch reference
+    /// when its script is given), the loss's share of a step, and `sample.pairs` speed.
+    Train {
+        /// Frame sizes WIDTHxHEIGHT, comma-separated.
+        #[arg(long, value_delimiter = ',', value_parser = parse_size, default_value = "160x120,320x240,640x480")]
+        sizes: Vec<[u32; 2]>,
+        /// Encoder: resnet18 or resnet34.
+        #[arg(long, value_parser = parse_encoder, default_value = "resnet34")]
+        encoder: descry_operators::learn::fcn::Encoder,
+        /// Timed steps per size.
+        #[arg(long, default_value_t = 3)]
+        steps: usize,
+        /// Untimed warm-up steps per size.
+        #[arg(long, default_value_t = 1)]
+        warmup: usize,
+        /// The PyTorch reference script (torch_fcn_step.py) to run beside, same sizes.
+        #[arg(long)]
+        torch_script: Option<PathBuf>,
+        /// Python interpreter for the reference.
+        #[arg(long, default_value = "python3")]
+        python: String,
+    },
+}
+
+/// `resnet18` / `resnet34` → the encoder.
+fn parse_encoder(s: &str) -> Result<descry_operators::learn::fcn::Encoder, String> {
+    match s {
+        "resnet18" => Ok(descry_operators::learn::fcn::Encoder::Resnet18),
+        "resnet34" => Ok(descry_operators::learn::fcn::Encoder::Resnet34),
+        _ => Err(format!("unknown encoder `{s}` (resnet18, resnet34)")),
+    }
 }

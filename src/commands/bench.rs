@@ -10,11 +10,18 @@ use descry_graph::Registry;
 
 use crate::cli::BenchCommand;
 
+mod train;
+
 /// Runs a benchmark and prints its table.
 pub fn bench(registry: &Registry, command: BenchCommand) -> anyhow::Result<ExitCode> {
     match command {
         BenchCommand::Render { frames } => render(frames.max(2)),
         BenchCommand::Flow { frames, onnx_model } => flow(registry, frames.max(3), onnx_model.as_deref())?,
+        BenchCommand::Train { sizes, encoder, steps, warmup, torch_script, python } => {
+            let sizes = sizes.iter().map(|&[w, h]| (w as usize, h as usize)).collect();
+            let b = train::TrainBench { sizes, encoder, steps: steps.max(1), warmup, torch_script, python };
+            train::run(registry, &b)?
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,6 +1,8 @@
 //! Learning on burn 0.22 (backend `flex` by default): the fully convolutional descriptor
-//! network ([`fcn`]) and the pixelwise contrastive loss ([`loss`]).
+//! network ([`fcn`]), the pixelwise contrastive loss ([`loss`]), Adam/AdamW with a fused CPU
+//! update ([`adam`]), checkpoints and the `model` value.
 
+pub mod adam;
 pub mod checkpoint;
 pub mod fcn;
 pub mod loss;

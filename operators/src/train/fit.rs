@@ -5,8 +5,7 @@
 use std::sync::Mutex;
 
 use burn::module::Module;
-use burn::optim::decay::WeightDecayConfig;
-use burn::optim::{AdamConfig, AdamWConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use descry_graph::rundir::write_atomic;
 use descry_graph::{
@@ -15,6 +14,7 @@ use descry_graph::{
 use serde::{Deserialize, Serialize};
 
 use super::state::{self, Progress};
+use crate::learn::adam::{Decay, FusedAdam};
 use crate::learn::fcn::{images_to_tensor, Fcn};
 use crate::learn::loss::SampleIndices;
 use crate::learn::model::DescriptorModel;
@@ -64,20 +64,17 @@ op_params! {
     }
 }
 
-/// The optimiser the params ask for.
-fn optimizer(p: &TrainParams) -> ModuleOptimizer {
-    let clip = p.grad_clip.map(burn::grad_clipping::GradientClippingConfig::Norm);
-    match p.optimizer {
-        OptimizerKind::Adam => {
-            let mut adam = AdamConfig::new().with_grad_clipping(clip);
-            if p.weight_decay > 0.0 {
-                adam = adam.with_weight_decay(Some(WeightDecayConfig::new(p.weight_decay as f32)));
-            }
-            adam.init()
-        }
-        OptimizerKind::Adamw => {
-            AdamWConfig::new().with_weight_decay(p.weight_decay as f32).with_grad_clipping(clip).init()
-        }
+/// The optimiser the params ask for (Adam/AdamW with the fused CPU update).
+pub fn optimizer(p: &TrainParams) -> ModuleOptimizer {
+    let decay = match (p.optimizer, p.weight_decay as f32) {
+        (_, wd) if wd == 0.0 => Decay::None,
+        (OptimizerKind::Adam, wd) => Decay::L2(wd),
+        (OptimizerKind::Adamw, wd) => Decay::Decoupled(wd),
+    };
+    let optimizer = ModuleOptimizer::from(FusedAdam::new(decay));
+    match p.grad_clip {
+        Some(c) => optimizer.with_grad_clipping(burn::grad_clipping::GradientClippingConfig::Norm(c).init()),
+        None => optimizer,
     }
 }
 

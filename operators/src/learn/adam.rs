@@ -1,0 +1,152 @@
+//! Adam and AdamW with a fused update on the CPU backend: one pass over parameter,
+//! gradient and both moments instead of the ten tensor operations (each a full pass over
+//! memory) of the generic implementation — Adam's step on a ResNet-34 FCN drops from about
+//! 0.6 s to a fraction of that on 2 cores. The state is burn's own [`AdamState`], so
+//! records (resume files) have the same layout, and on other devices the update runs as
+//! burn's Adam. The arithmetic is burn's: m ← β₁m + (1−β₁)g, v ← β₂v + (1−β₂)g²,
+//! p ← p − lr · m·c / (√v + ε·√(1−β₂ᵗ)) with c = √(1−β₂ᵗ)/(1−β₁ᵗ); Adam's weight decay adds
+//! wd·p to g, AdamW's multiplies p by (1 − lr·wd) first.
+
+use burn::optim::{Adam, AdamConfig, AdamState, AdaptiveMomentumState, LearningRate, Optimizer};
+use burn::prelude::*;
+use rayon::prelude::*;
+
+/// How weight decay is applied.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Decay {
+    /// None.
+    None,
+    /// L2 penalty added to the gradient (Adam's `weight_decay`).
+    L2(f32),
+    /// Decoupled decay of the weights (AdamW).
+    Decoupled(f32),
+}
+
+/// Adam/AdamW with a fused CPU update.
+#[derive(Clone)]
+pub struct FusedAdam {
+    beta_1: f32,
+    beta_2: f32,
+    epsilon: f32,
+    decay: Decay,
+    /// burn's Adam for devices other than `flex` (same state type).
+    generic: Adam,
+}
+
+impl FusedAdam {
+    /// Adam with burn's defaults β₁ = 0.9, β₂ = 0.999, ε = 1e-5.
+    pub fn new(decay: Decay) -> Self {
+        let (beta_1, beta_2, epsilon) = (0.9, 0.999, 1e-5);
+        let generic = AdamConfig::new().with_beta_1(beta_1).with_beta_2(beta_2).with_epsilon(epsilon).build();
+        FusedAdam { beta_1, beta_2, epsilon, decay, generic }
+    }
+}
+
+/// Elements per parallel chunk of the fused loop.
+const CHUNK: usize = 1 << 15;
+
+impl Optimizer for FusedAdam {
+    type State<const D: usize> = AdamState<D>;
+
+    fn step<const D: usize>(
+        &self,
+        lr: LearningRate,
+        tensor: Tensor<D>,
+        grad: Tensor<D>,
+        state: Option<Self::State<D>>,
+    ) -> (Tensor<D>, Option<Self::State<D>>) {
+        let device = tensor.device();
+        if device != Device::flex() {
+            return self.generic_step(lr, tensor, grad, state);
+        }
+        let dims = tensor.dims();
+        let n = tensor.shape().num_elements();
+        let (time, m, v) = match state {
+            Some(s) => (s.momentum.time + 1, Some(s.momentum.moment_1), Some(s.momentum.moment_2)),
+            None => (1, None, None),
+        };
+        let read = |t: Tensor<D>| t.into_data().try_into_vec::<f32>().ok();
+        let (Some(mut p), Some(g)) = (read(tensor.clone()), read(grad.clone())) else {
+            return self.generic_step(lr, tensor, grad, None);
+        };
+        let mut m = m.and_then(read).unwrap_or_else(|| vec![0.0; n]);
+        let mut v = v.and_then(read).unwrap_or_else(|| vec![0.0; n]);
+        let (b1, b2) = (self.beta_1, self.beta_2);
+        let bc2 = (1.0 - b2.powi(time as i32)).sqrt();
+        let factor = bc2 / (1.0 - b1.powi(time as i32));
+        let eps = self.epsilon * bc2;
+        let lr = lr as f32;
+        let (l2, keep) = match self.decay {
+            Decay::None => (0.0, 1.0),
+            Decay::L2(wd) => (wd, 1.0),
+            Decay::Decoupled(wd) => (0.0, 1.0 - lr * wd),
+        };
+        p.par_chunks_mut(CHUNK)
+            .zip(g.par_chunks(CHUNK))
+            .zip(m.par_chunks_mut(CHUNK))
+            .zip(v.par_chunks_mut(CHUNK))
+            .for_each(|(((p, g), m), v)| {
+                for i in 0..p.len() {
+                    let gi = g[i] + l2 * p[i];
+                    let mi = b1 * m[i] + (1.0 - b1) * gi;
+                    let vi = b2 * v[i] + (1.0 - b2) * gi * gi;
+                    m[i] = mi;
+                    v[i] = vi;
+                    p[i] = p[i] * keep - lr * (mi * factor / (vi.sqrt() + eps));
+                }
+            });
+        let make = |data: Vec<f32>| Tensor::<D>::from_data(TensorData::new(data, dims), &device);
+        let momentum = AdaptiveMomentumState::new(time, make(m), make(v));
+        (make(p), Some(AdamState::new(momentum)))
+    }
+
+    fn to_device<const D: usize>(state: Self::State<D>, device: &Device) -> Self::State<D> {
+        <Adam as Optimizer>::to_device(state, device)
+    }
+}
+
+impl FusedAdam {
+    /// The same update through burn's tensor operations.
+    fn generic_step<const D: usize>(
+        &self,
+        lr: LearningRate,
+        tensor: Tensor<D>,
+        grad: Tensor<D>,
+        state: Option<AdamState<D>>,
+    ) -> (Tensor<D>, Option<AdamState<D>>) {
+        let (tensor, grad) = match self.decay {
+            Decay::None => (tensor, grad),
+            Decay::L2(wd) => (tensor.clone(), grad + tensor.mul_scalar(wd)),
+            Decay::Decoupled(wd) => (tensor.mul_scalar(1.0 - lr as f32 * wd), grad),
+        };
+        self.generic.step(lr, tensor, grad, state)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fused update equals the generic one (burn's Adam) step after step.
+    #[test]
+    fn fused_update_matches_the_generic_one() {
+        let device = Device::flex();
+        for decay in [Decay::None, Decay::L2(0.01), Decay::Decoupled(0.1)] {
+            let opt = FusedAdam::new(decay);
+            let mut p = Tensor::<2>::from_floats([[0.5, -1.0, 2.0], [0.0, 3.0, -0.25]], &device);
+            let mut q = p.clone();
+            let (mut sp, mut sq) = (None, None);
+            for k in 0..4 {
+                let g =
+                    Tensor::<2>::from_floats([[0.1, -0.2, 0.3], [1.0, -1.0, 0.5]], &device).mul_scalar(k as f32 + 1.0);
+                (p, sp) = opt.step(1e-2, p, g.clone(), sp);
+                (q, sq) = opt.generic_step(1e-2, q, g, sq);
+            }
+            let (a, b) = (p.into_data().try_into_vec::<f32>().unwrap(), q.into_data().try_into_vec::<f32>().unwrap());
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() < 1e-6, "{decay:?}: {a:?} vs {b:?}");
+            }
+            assert_eq!(sp.unwrap().momentum.time, 4);
+        }
+    }
+}

@@ -1,0 +1,248 @@
+//! `descry bench train`: milliseconds per training step (forward + backward + Adam) and peak
+//! memory of the descriptor FCN at several sizes, next to the PyTorch reference workload
+//! measured in the same run; the contrastive loss's share of a step; and the speed of
+//! `sample.pairs`.
+//!
+//! The workload follows the PyTorch reference script: a batch of 2 images (one frame pair),
+//! 2000 matches and 8000 non-matches at indices from the same LCG, margin 0.5, Adam with
+//! lr 1e-4, fp32.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::Context;
+use burn::module::Module;
+use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use burn::tensor::Distribution;
+use descry_graph::Registry;
+use descry_operators::learn::adam::{Decay, FusedAdam};
+use descry_operators::learn::fcn::{Encoder, Fcn};
+use descry_operators::learn::loss::{ContrastiveLoss, SampleIndices};
+
+/// Settings of the training benchmark.
+pub struct TrainBench {
+    /// Frame sizes (width, height).
+    pub sizes: Vec<(usize, usize)>,
+    /// Encoder.
+    pub encoder: Encoder,
+    /// Timed steps per size.
+    pub steps: usize,
+    /// Untimed steps first.
+    pub warmup: usize,
+    /// The PyTorch reference script, when it is to be run.
+    pub torch_script: Option<PathBuf>,
+    /// Python interpreter for it.
+    pub python: String,
+}
+
+/// The reference's index generator: `(n)` indices below `modulo` from seed `seed`.
+fn lcg_indices(n: usize, modulo: usize, seed: u64) -> Vec<i64> {
+    let mut s = seed;
+    (0..n)
+        .map(|_| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 33) % modulo as u64) as i64
+        })
+        .collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Resets the process's peak resident memory (Linux; ignored elsewhere).
+fn reset_peak_memory() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// Peak resident memory of this process since the last reset, in MiB.
+fn peak_memory_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
+}
+
+/// Median ms of the parts of a step: forward, backward (with the loss), optimiser.
+#[derive(Clone, Copy, Debug, Default)]
+struct Parts {
+    forward: f64,
+    backward: f64,
+    optimizer: f64,
+}
+
+/// Median and minimum ms of one training step of the FCN at `w`×`h`, and its parts.
+fn burn_step(encoder: Encoder, w: usize, h: usize, steps: usize, warmup: usize) -> (f64, f64, Parts) {
+    let device = Device::flex().autodiff();
+    device.seed(0);
+    let mut net = Fcn::new(encoder, 16, &device).train();
+    let mut optimizer = ModuleOptimizer::from(FusedAdam::new(Decay::None));
+    let x = Tensor::<4>::random([2, 3, h, w], Distribution::Normal(0.0, 1.0), &device);
+    let loss = ContrastiveLoss::default();
+    let idx = [indices(w * h)];
+    let mut times = Vec::new();
+    let (mut fw, mut bw, mut op) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..warmup + steps {
+        let t0 = Instant::now();
+        let out = net.forward(x.clone());
+        // flex runs eagerly: reading one value waits for the forward pass.
+        let _ = out.clone().slice([0..1, 0..1, 0..1, 0..1]).into_scalar::<f32>();
+        let t1 = Instant::now();
+        let [_, d, _, _] = out.dims();
+        let a = out.clone().slice([0..1, 0..d, 0..h, 0..w]);
+        let b = out.slice([1..2, 0..d, 0..h, 0..w]);
+        let terms = loss.forward(&a, &b, &idx);
+        let grads = GradientsParams::from_grads(terms.total.clone().backward(), &net);
+        let t2 = Instant::now();
+        net = optimizer.step(1e-4, net, grads);
+        let _ = terms.total.into_scalar::<f32>();
+        if i >= warmup {
+            let t3 = Instant::now();
+            times.push((t3 - t0).as_secs_f64() * 1e3);
+            fw.push((t1 - t0).as_secs_f64() * 1e3);
+            bw.push((t2 - t1).as_secs_f64() * 1e3);
+            op.push((t3 - t2).as_secs_f64() * 1e3);
+        }
+    }
+    let min = times.iter().copied().fold(f64::MAX, f64::min);
+    (median(times), min, Parts { forward: median(fw), backward: median(bw), optimizer: median(op) })
+}
+
+fn indices(hw: usize) -> SampleIndices {
+    SampleIndices {
+        match_a: lcg_indices(2000, hw, 1),
+        match_b: lcg_indices(2000, hw, 2),
+        non_match_a: lcg_indices(8000, hw, 3),
+        non_match_b: lcg_indices(8000, hw, 4),
+    }
+}
+
+/// Median ms of the loss alone (forward + backward) on descriptors of `w`×`h`.
+fn loss_step(w: usize, h: usize, steps: usize) -> f64 {
+    let device = Device::flex().autodiff();
+    let loss = ContrastiveLoss::default();
+    let idx = [indices(w * h)];
+    let times = (0..steps + 1)
+        .map(|_| {
+            let a = Tensor::<4>::random([1, 16, h, w], Distribution::Normal(0.0, 1.0), &device).require_grad();
+            let b = Tensor::<4>::random([1, 16, h, w], Distribution::Normal(0.0, 1.0), &device).require_grad();
+            let t0 = Instant::now();
+            let terms = loss.forward(&a, &b, &idx);
+            let grads = terms.total.clone().backward();
+            let _ = (a.grad(&grads), b.grad(&grads), terms.total.into_scalar::<f32>());
+            t0.elapsed().as_secs_f64() * 1e3
+        })
+        .skip(1)
+        .collect();
+    median(times)
+}
+
+/// The reference's median ms and peak memory (MiB) at `w`×`h`, or why it did not run.
+fn torch_step(b: &TrainBench, script: &Path, w: usize, h: usize, threads: usize) -> Result<(f64, f64), String> {
+    let depth = match b.encoder {
+        Encoder::Resnet18 => "18",
+        Encoder::Resnet34 => "34",
+    };
+    // Run the script unchanged, then print the interpreter's peak memory on stderr.
+    let wrapper = "import resource, runpy, sys\nscript = sys.argv[1]\nsys.argv = sys.argv[1:]\n\
+        runpy.run_path(script, run_name='__main__')\n\
+        print('peak_kib', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n";
+    let out = Command::new(&b.python)
+        .args(["-c", wrapper])
+        .arg(script)
+        .args(["--depth", depth, "--height", &h.to_string(), "--width", &w.to_string()])
+        .args(["--threads", &threads.to_string(), "--steps", &b.steps.to_string(), "--warmup", &b.warmup.to_string()])
+        .output()
+        .map_err(|e| format!("cannot start `{}`: {e}", b.python))?;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() {
+        let last = stderr.lines().last().unwrap_or("").to_string();
+        return Err(format!("reference failed ({last}); `pip install torch numpy` makes it available"));
+    }
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = stdout.lines().rev().find(|l| l.starts_with('{')).ok_or("the reference printed no JSON line")?;
+    let v: serde_json::Value = serde_json::from_str(line).map_err(|e| format!("unreadable reference output: {e}"))?;
+    let ms = v["median_ms"].as_f64().ok_or("the reference printed no median_ms")?;
+    let peak = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("peak_kib ").and_then(|k| k.trim().parse::<f64>().ok()))
+        .map(|k| k / 1024.0)
+        .unwrap_or(f64::NAN);
+    Ok((ms, peak))
+}
+
+/// Runs the benchmark and prints its tables.
+pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
+    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    println!(
+        "training step of the {:?} FCN (16 channels, batch 2 = one pair, 2000 matches + 8000 non-matches, Adam), \
+         {threads} threads; median of {} steps after {} warm-up:",
+        b.encoder, b.steps, b.warmup
+    );
+    println!("  (descry pads inputs to a multiple of 32: 240 rows run as 256, 120 as 128)");
+    println!(
+        "  {:>9}  {:>14}  {:>12}  {:>12}  {:>14}  {:>12}  {:>11}",
+        "size", "flex ms/step", "flex min ms", "flex peak", "torch ms/step", "torch peak", "flex/torch"
+    );
+    for &(w, h) in &b.sizes {
+        reset_peak_memory();
+        let (ms, min, parts) = burn_step(b.encoder, w, h, b.steps, b.warmup);
+        let peak = peak_memory_mib().map(|m| format!("{m:.0} MiB")).unwrap_or_else(|| "-".into());
+        let torch = b.torch_script.as_deref().map(|s| torch_step(b, s, w, h, threads));
+        let (tms, tpeak, ratio) = match &torch {
+            Some(Ok((t, p))) => (format!("{t:.1}"), format!("{p:.0} MiB"), format!("{:.2}×", ms / t)),
+            _ => ("-".into(), "-".into(), "-".into()),
+        };
+        println!(
+            "  {:>9}  {ms:>14.1}  {min:>12.1}  {peak:>12}  {tms:>14}  {tpeak:>12}  {ratio:>11}",
+            format!("{w}×{h}")
+        );
+        if let Some(Err(e)) = torch {
+            println!("             PyTorch reference: {e}");
+        }
+        println!(
+            "             flex parts: forward {:.0} ms, loss + backward {:.0} ms, Adam {:.0} ms",
+            parts.forward, parts.backward, parts.optimizer
+        );
+        let loss_ms = loss_step(w, h, b.steps);
+        println!(
+            "             loss.contrastive forward + backward: {loss_ms:.1} ms = {:.1} % of the step",
+            100.0 * loss_ms / ms
+        );
+    }
+    if b.torch_script.is_none() {
+        println!("  (no PyTorch reference: pass --torch-script PATH to the reference script)");
+    }
+    sampler(registry)
+}
+
+/// Samples per second of `sample.pairs` with its defaults on a rendered 320×240 video.
+fn sampler(registry: &Registry) -> anyhow::Result<()> {
+    let yaml = "version: 1\nnodes:\n  video: {op: source.render, params: {size: [320, 240], frames: 9, seed: 3}}\n  \
+        sample: {op: sample.pairs, in: {frames: video.frames, masks: video.masks, flow: video.flow, valid: video.valid}}\n";
+    let report = super::run_graph(registry, yaml, 2).context("the sampler benchmark graph failed")?;
+    let node = report.nodes.iter().find(|n| n.id == "sample").context("no sample node")?;
+    let summary = node.outputs.get("samples").cloned().unwrap_or_default();
+    let count = |label: &str| -> f64 {
+        summary
+            .split(", ")
+            .find_map(|part| {
+                let mut words = part.split_whitespace();
+                let n = words.next()?.parse().ok()?;
+                (words.next() == Some(label)).then_some(n)
+            })
+            .unwrap_or(f64::NAN)
+    };
+    let (m, n) = (count("matches"), count("non-matches"));
+    let secs = node.wall_ms.unwrap_or(f64::NAN) / 1e3;
+    println!();
+    println!(
+        "sample.pairs (defaults, 8 pairs at 320×240, 2 threads): {m} matches + {n} non-matches in {:.1} ms = {:.2} M samples/s",
+        secs * 1e3,
+        (m + n) / secs / 1e6
+    );
+    Ok(())
+}

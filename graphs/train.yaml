@@ -1,18 +1,22 @@
-# The paper's pipeline, small enough for a 2-core CPU: render a video of the drill, segment
-# it, compute Farnebäck flow on the masked frames, sample matches and non-matches from the
-# flow, and train a ResNet-34 FCN with the pixelwise contrastive loss; then describe the
-# frames with the trained network and write the descriptor images.
-#   descry run graphs/train.yaml
+# The paper's pipeline, small enough for a 2-core CPU (about 6 minutes there): render a video
+# of the drill, segment it, compute Farnebäck flow on the masked frames, sample matches and
+# non-matches from the flow, and train a ResNet-34 FCN with the pixelwise contrastive loss.
+# Then describe two held-out videos (new trajectories; the office background seen in training
+# and the unseen clutter background) and evaluate the descriptors against exact ground truth:
+# the paper's false-positive percentile, over the image and over the object.
+#   descry run graphs/train.yaml          (Ctrl-C stops it; --resume RUN_DIR goes on)
 # Swap any operator by editing its `op:` line (flow.dis, segment.motion, …) or with --set.
+# The paper-size variant is graphs/train-paper.yaml.
 version: 1
 name: train
 seed: 1
 vars:
   size: [160, 120]
+  object: drill
 nodes:
   video:
     op: source.render
-    params: {object: drill, background: office, size: "${vars.size}", frames: 24, light_variation: 1.0, antialias: 2}
+    params: {object: "${vars.object}", background: office, size: "${vars.size}", frames: 24, light_variation: 1.0, antialias: 2}
   segment:
     op: segment.truth
     in: {frames: video.frames, truth: video.masks}
@@ -40,3 +44,33 @@ nodes:
   write:
     op: io.write_descriptors
     in: {descriptors: describe.descriptors}
+
+  # Held-out evaluation: same object, new trajectories and lighting.
+  test_same:
+    op: source.render
+    params: {object: "${vars.object}", background: office, size: "${vars.size}", frames: 12, light_variation: 1.0, antialias: 2, seed: 101}
+  test_other:
+    op: source.render
+    params: {object: "${vars.object}", background: clutter, size: "${vars.size}", frames: 12, light_variation: 1.0, antialias: 2, seed: 102}
+  truth_same:
+    op: truth.matches
+    in: {coords: test_same.coords}
+    params: {pairs: random, count: 10, queries: 500}
+  truth_other:
+    op: truth.matches
+    in: {coords: test_other.coords}
+    params: {pairs: random, count: 10, queries: 500}
+  describe_same:
+    op: model.describe
+    in: {model: train.model, frames: test_same.frames}
+  describe_other:
+    op: model.describe
+    in: {model: train.model, frames: test_other.frames}
+  eval_same:
+    op: eval.correspondence
+    in: {descriptors: describe_same.descriptors, matches: truth_same.matches, masks: test_same.masks}
+    params: {label: "ours, same background"}
+  eval_other:
+    op: eval.correspondence
+    in: {descriptors: describe_other.descriptors, matches: truth_other.matches, masks: test_other.masks}
+    params: {label: "ours, other background"}

@@ -190,7 +190,7 @@ pub enum BenchCommand {
         /// Frame sizes WIDTHxHEIGHT, comma-separated.
         #[arg(long, value_delimiter = ',', value_parser = parse_size, default_value = "160x120,320x240,640x480")]
         sizes: Vec<[u32; 2]>,
-        /// Encoder: resnet18 or resnet34.
+        /// Encoder: resnet18, resnet34 or mobilenetv2.
         #[arg(long, value_parser = parse_encoder, default_value = "resnet34")]
         encoder: descry_operators::learn::fcn::Encoder,
         /// Timed steps per size.
@@ -213,6 +213,7 @@ fn parse_encoder(s: &str) -> Result<descry_operators::learn::fcn::Encoder, Strin
     match s {
         "resnet18" => Ok(descry_operators::learn::fcn::Encoder::Resnet18),
         "resnet34" => Ok(descry_operators::learn::fcn::Encoder::Resnet34),
-        _ => Err(format!("unknown encoder `{s}` (resnet18, resnet34)")),
+        "mobilenetv2" => Ok(descry_operators::learn::fcn::Encoder::Mobilenetv2),
+        _ => Err(format!("unknown encoder `{s}` (resnet18, resnet34, mobilenetv2)")),
     }
 }

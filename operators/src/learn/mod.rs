@@ -5,5 +5,9 @@
 pub mod adam;
 pub mod checkpoint;
 pub mod fcn;
+pub mod layers;
 pub mod loss;
+pub mod mobilenet;
 pub mod model;
+pub mod pretrained;
+pub mod resnet;

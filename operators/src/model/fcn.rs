@@ -1,5 +1,6 @@
-//! `model.fcn`: a fresh dense descriptor network (ResNet encoder, transposed-conv decoder
-//! with skips, L2-normalised D-channel output).
+//! `model.fcn`: a dense descriptor network (ResNet or MobileNetV2 encoder, transposed-conv
+//! decoder with skips, L2-normalised D-channel output), fresh, with a pretrained encoder, or
+//! from a checkpoint.
 
 use std::sync::Mutex;
 
@@ -14,12 +15,14 @@ use crate::learn::model::{Architecture, DescriptorModel};
 op_params! {
     /// Params of `model.fcn`.
     pub struct FcnParams {
-        /// Encoder: resnet34 (the paper's) or resnet18.
+        /// Encoder: resnet34 (the paper's), resnet18 or mobilenetv2.
         encoder: Encoder = Encoder::Resnet34,
         /// Descriptor channels D (the paper's figures use 3 for RGB views).
         dim: usize = 16,
         /// Start from these weights: a SafeTensors checkpoint written by `train.fit` (relative to the graph file).
         weights: Option<std::path::PathBuf> = None,
+        /// Pretrained encoder weights in PyTorch layout (torchvision ResNet or MobileNetV2, .pth/.pt/.safetensors; scripts/fetch-weights.sh fetches ImageNet MobileNetV2 features); the decoder stays random.
+        pretrained: Option<std::path::PathBuf> = None,
     }
 }
 
@@ -30,10 +33,11 @@ impl TypedOperator for ModelFcn {
     type Params = FcnParams;
     const NAME: &'static str = "model.fcn";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "A fully convolutional descriptor network on burn: ResNet-18/34 encoder, six transposed \
-        convolutions with skip connections from the encoder stages, a 1×1 head with D channels, L2-normalised per \
-        pixel; any input size (padded to a multiple of 32, cropped back). Randomly initialised from the node's seed \
-        (the run log says so), or loaded from a checkpoint written by `train.fit` (`weights`).";
+    const DOC: &'static str = "A fully convolutional descriptor network on burn: ResNet-18/34 or MobileNetV2 encoder, \
+        six transposed convolutions with skip connections from the encoder's stride-16/8/4/2 features, a 1×1 head \
+        with D channels, L2-normalised per pixel; any input size (padded to a multiple of 32, cropped back). \
+        Randomly initialised from the node's seed (the run log says so), with an ImageNet-pretrained encoder in \
+        PyTorch layout (`pretrained`), or loaded whole from a checkpoint written by `train.fit` (`weights`).";
 
     fn inputs() -> Vec<PortSpec> {
         Vec::new()
@@ -44,11 +48,17 @@ impl TypedOperator for ModelFcn {
     }
 
     fn check(p: &FcnParams) -> Vec<ParamIssue> {
-        if (1..=256).contains(&p.dim) {
-            Vec::new()
-        } else {
-            vec![ParamIssue::at("dim", "`dim` must be between 1 and 256 channels")]
+        let mut issues = Vec::new();
+        if !(1..=256).contains(&p.dim) {
+            issues.push(ParamIssue::at("dim", "`dim` must be between 1 and 256 channels"));
         }
+        if p.weights.is_some() && p.pretrained.is_some() {
+            issues.push(ParamIssue::at(
+                "pretrained",
+                "give `weights` (a whole network) or `pretrained` (an encoder), not both",
+            ));
+        }
+        issues
     }
 
     fn run(p: &FcnParams, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
@@ -65,8 +75,20 @@ impl TypedOperator for ModelFcn {
                 net
             }
             None => {
-                tracing::info!(encoder = ?p.encoder, dim = p.dim, "descriptor network randomly initialised (no pretrained weights)");
-                Fcn::new(p.encoder, p.dim, &device)
+                let mut net = Fcn::new(p.encoder, p.dim, &device);
+                match &p.pretrained {
+                    Some(w) => {
+                        let path = ctx.resolve_path(w);
+                        let imported = crate::learn::pretrained::load_encoder(&mut net, p.encoder, &path).map_err(|e| {
+                            OpError::with_help(e, "give encoder weights of the same architecture in PyTorch layout (scripts/fetch-weights.sh fetches MobileNetV2's)")
+                        })?;
+                        tracing::info!(weights = %path.display(), tensors = imported.tensors, ignored = imported.ignored, layout = ?imported.layout, "pretrained encoder loaded; decoder randomly initialised");
+                    }
+                    None => {
+                        tracing::info!(encoder = ?p.encoder, dim = p.dim, "descriptor network randomly initialised (no pretrained weights)")
+                    }
+                }
+                net
             }
         };
         let model = DescriptorModel { arch, net: Mutex::new(net), steps: 0 };

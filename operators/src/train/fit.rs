@@ -66,10 +66,11 @@ op_params! {
 
 /// The optimiser the params ask for (Adam/AdamW with the fused CPU update).
 pub fn optimizer(p: &TrainParams) -> ModuleOptimizer {
-    let decay = match (p.optimizer, p.weight_decay as f32) {
-        (_, wd) if wd == 0.0 => Decay::None,
-        (OptimizerKind::Adam, wd) => Decay::L2(wd),
-        (OptimizerKind::Adamw, wd) => Decay::Decoupled(wd),
+    let wd = p.weight_decay as f32;
+    let decay = match p.optimizer {
+        _ if wd == 0.0 => Decay::None,
+        OptimizerKind::Adam => Decay::L2(wd),
+        OptimizerKind::Adamw => Decay::Decoupled(wd),
     };
     let optimizer = ModuleOptimizer::from(FusedAdam::new(decay));
     match p.grad_clip {

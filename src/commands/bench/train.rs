@@ -145,6 +145,7 @@ fn torch_step(b: &TrainBench, script: &Path, w: usize, h: usize, threads: usize)
     let depth = match b.encoder {
         Encoder::Resnet18 => "18",
         Encoder::Resnet34 => "34",
+        Encoder::Mobilenetv2 => return Err("the reference has ResNet encoders only".into()),
     };
     // Run the script unchanged, then print the interpreter's peak memory on stderr.
     let wrapper = "import resource, runpy, sys\nscript = sys.argv[1]\nsys.argv = sys.argv[1:]\n\

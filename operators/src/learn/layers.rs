@@ -1,0 +1,73 @@
+//! Building blocks shared by the encoders and the decoder: convolution + batch norm, and a
+//! transposed convolution + batch norm + ReLU.
+
+use burn::module::Module;
+use burn::nn::conv::{Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig};
+use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+
+/// Convolution (no bias, "same" padding) + batch norm; the activation is the caller's.
+#[derive(Module, Debug)]
+pub struct ConvBn {
+    conv: Conv2d,
+    bn: BatchNorm,
+}
+
+impl ConvBn {
+    /// A `k`×`k` convolution `cin` → `cout` with `stride`.
+    pub fn new(cin: usize, cout: usize, k: usize, stride: usize, device: &Device) -> Self {
+        Self::grouped(cin, cout, k, stride, 1, device)
+    }
+
+    /// The same with `groups` groups (`groups == cin == cout`: depthwise).
+    pub fn grouped(cin: usize, cout: usize, k: usize, stride: usize, groups: usize, device: &Device) -> Self {
+        let p = k / 2;
+        ConvBn {
+            conv: Conv2dConfig::new([cin, cout], [k, k])
+                .with_stride([stride, stride])
+                .with_padding(PaddingConfig2d::Explicit(p, p, p, p))
+                .with_groups(groups)
+                .with_bias(false)
+                .init(device),
+            bn: BatchNormConfig::new(cout).init(device),
+        }
+    }
+
+    /// Convolution then batch norm.
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        self.bn.forward(self.conv.forward(x))
+    }
+}
+
+/// ReLU clipped at 6 (MobileNet's activation).
+pub fn relu6(x: Tensor<4>) -> Tensor<4> {
+    x.clamp(0.0, 6.0)
+}
+
+/// Transposed convolution (×`stride` up-sampling) + batch norm + ReLU.
+#[derive(Module, Debug)]
+pub struct UpBlock {
+    up: ConvTranspose2d,
+    bn: BatchNorm,
+}
+
+impl UpBlock {
+    /// A 3×3 transposed convolution `cin` → `cout`; output size = input size × `stride`.
+    pub fn new(cin: usize, cout: usize, stride: usize, device: &Device) -> Self {
+        let out_pad = stride - 1;
+        UpBlock {
+            up: ConvTranspose2dConfig::new([cin, cout], [3, 3])
+                .with_stride([stride, stride])
+                .with_padding([1, 1])
+                .with_padding_out([out_pad, out_pad])
+                .init(device),
+            bn: BatchNormConfig::new(cout).init(device),
+        }
+    }
+
+    /// Up-sample, normalise, ReLU.
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        relu(self.bn.forward(self.up.forward(x)))
+    }
+}

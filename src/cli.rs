@@ -72,6 +72,10 @@ pub struct RunArgs {
     /// from it and give the same results as an uninterrupted run.
     #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["out", "overwrite"])]
     pub resume: Option<PathBuf>,
+    /// Backend of every node that has a `backend` param (training, inference): flex, or tch
+    /// in a build with the `tch` feature. The same as `--set <node>.params.backend=…` for each.
+    #[arg(long)]
+    pub backend: Option<String>,
     /// Worker threads (default: number of cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -205,6 +209,9 @@ pub enum BenchCommand {
         /// Python interpreter for the reference.
         #[arg(long, default_value = "python3")]
         python: String,
+        /// Backends to measure, comma-separated (default: all this build has).
+        #[arg(long, value_delimiter = ',', value_parser = descry_operators::learn::backend::Backend::parse)]
+        backends: Vec<descry_operators::learn::backend::Backend>,
     },
 }
 

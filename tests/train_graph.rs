@@ -176,3 +176,25 @@ fn tiny_training_lowers_loss_and_evaluation_error() {
     let rows = std::fs::read_to_string(run.join("nodes/eval_after/queries.csv")).unwrap().lines().count();
     assert_eq!(rows as u64, 1 + after["pooled"]["queries"].as_u64().unwrap());
 }
+
+/// `--backend` sets the backend of every training and inference node; a backend this build
+/// lacks is refused before anything runs, at each node, with how to get it.
+#[test]
+fn a_missing_backend_is_refused_at_validation() {
+    if cfg!(feature = "tch") {
+        return;
+    }
+    let out = common::run(&["run", "graphs/train.yaml", "--backend", "tch", "--no-progress"]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    for node in ["train", "describe", "describe_same", "describe_other"] {
+        assert!(
+            text.contains(&format!(
+                "--set {node}.params.backend=tch: error: this descry was built without the `tch` feature"
+            )),
+            "{node}: {text}"
+        );
+    }
+    let out = common::run(&["run", "graphs/train.yaml", "--set", "train.params.backend=cuda", "--no-progress"]);
+    assert_eq!(out.status.code(), Some(2), "{}", common::text(&out));
+}

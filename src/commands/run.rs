@@ -16,7 +16,11 @@ use crate::cli::RunArgs;
 use crate::{logging, EXIT_FAILED};
 
 /// Runs a graph end to end.
-pub fn run(registry: &Registry, args: RunArgs) -> anyhow::Result<ExitCode> {
+pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
+    if let Some(backend) = &args.backend {
+        let extra = backend_overrides(registry, &args.graph, backend);
+        args.graph.set.extend(extra);
+    }
     let plan = match super::load_plan(registry, &args.graph) {
         Ok(p) => p,
         Err(code) => return Ok(code),
@@ -98,6 +102,18 @@ pub fn run(registry: &Registry, args: RunArgs) -> anyhow::Result<ExitCode> {
         }
         Ok(ExitCode::from(EXIT_FAILED))
     }
+}
+
+/// `--set <node>.params.backend=<backend>` for every node whose operator has a `backend`
+/// param (a graph that does not load gets none: its errors are reported by the real load).
+fn backend_overrides(registry: &Registry, graph: &crate::cli::GraphArgs, backend: &str) -> Vec<String> {
+    let loaded = descry_graph::load(&graph.file, &graph.set);
+    let Some(spec) = loaded.spec else { return Vec::new() };
+    spec.nodes
+        .iter()
+        .filter(|n| registry.get(&n.op).is_some_and(|op| op.spec().params.iter().any(|p| p.name == "backend")))
+        .map(|n| format!("{}.params.backend={backend}", n.id))
+        .collect()
 }
 
 /// Opens the run directory of an interrupted run, refusing one that holds no run or whose

@@ -3,6 +3,7 @@
 //! update ([`adam`]), checkpoints and the `model` value.
 
 pub mod adam;
+pub mod backend;
 pub mod checkpoint;
 pub mod fcn;
 pub mod layers;

@@ -18,7 +18,7 @@ pub struct Architecture {
     pub dim: usize,
 }
 
-/// A descriptor network on the CPU (`flex`), its architecture and how it was made.
+/// A descriptor network, its architecture and how it was made (it runs on whichever backend a node asks for).
 pub struct DescriptorModel {
     /// Architecture.
     pub arch: Architecture,
@@ -29,13 +29,17 @@ pub struct DescriptorModel {
 }
 
 impl DescriptorModel {
-    /// Descriptors of `images` (all of one size), in inference mode, `batch` at a time.
-    pub fn describe(&self, images: &[&image::RgbImage], batch: usize) -> Result<Vec<DescriptorMap>, String> {
-        let device = Device::flex();
-        let net = self.net.lock().unwrap_or_else(|e| e.into_inner()).valid();
+    /// Descriptors of `images` (all of one size), in inference mode, `batch` at a time, on `device`.
+    pub fn describe(
+        &self,
+        images: &[&image::RgbImage],
+        batch: usize,
+        device: &Device,
+    ) -> Result<Vec<DescriptorMap>, String> {
+        let net = self.net.lock().unwrap_or_else(|e| e.into_inner()).valid().to_device(device);
         let mut out = Vec::with_capacity(images.len());
         for chunk in images.chunks(batch.max(1)) {
-            let desc = net.forward(images_to_tensor(chunk, &device));
+            let desc = net.forward(images_to_tensor(chunk, device));
             let [n, d, h, w] = desc.dims();
             // [N, D, H, W] → [N, H, W, D]: pixel-interleaved maps.
             let data = desc

@@ -14,6 +14,8 @@ op_params! {
     pub struct DescribeParams {
         /// Frames per forward pass.
         batch: usize = 4,
+        /// Backend: flex (built in) or tch (libtorch, cargo feature `tch`); `descry run --backend` sets it.
+        backend: crate::learn::backend::Backend = crate::learn::backend::Backend::Flex,
     }
 }
 
@@ -39,11 +41,14 @@ impl TypedOperator for ModelDescribe {
     }
 
     fn check(p: &DescribeParams) -> Vec<ParamIssue> {
+        let mut issues = Vec::new();
         if p.batch == 0 {
-            vec![ParamIssue::at("batch", "`batch` must be at least 1")]
-        } else {
-            Vec::new()
+            issues.push(ParamIssue::at("batch", "`batch` must be at least 1"));
         }
+        if let Err(e) = p.backend.device() {
+            issues.push(ParamIssue::at("backend", e));
+        }
+        issues
     }
 
     fn run(p: &DescribeParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
@@ -51,10 +56,11 @@ impl TypedOperator for ModelDescribe {
         let frames = inputs.get::<FrameSeq>("frames")?;
         let bar = ctx.progress(frames.len(), "describing");
         let mut maps = Vec::with_capacity(frames.len());
+        let device = p.backend.device().map_err(OpError::failed)?;
         for chunk in frames.frames.chunks(p.batch) {
             ctx.check_cancelled()?;
             let images: Vec<&image::RgbImage> = chunk.iter().map(|f| f.image.as_ref()).collect();
-            maps.extend(model.describe(&images, p.batch).map_err(OpError::failed)?.into_iter().map(Arc::new));
+            maps.extend(model.describe(&images, p.batch, &device).map_err(OpError::failed)?.into_iter().map(Arc::new));
             bar.inc(chunk.len() as u64);
         }
         bar.finish_and_clear();

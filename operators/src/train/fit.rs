@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use super::state::{self, Progress};
 use crate::learn::adam::{Decay, FusedAdam};
+use crate::learn::backend::Backend;
 use crate::learn::fcn::{images_to_tensor, Fcn};
 use crate::learn::loss::SampleIndices;
 use crate::learn::model::DescriptorModel;
@@ -61,6 +62,8 @@ op_params! {
         schedule: Schedule = Schedule::Constant,
         /// Clip the gradient norm to this value.
         grad_clip: Option<f32> = None,
+        /// Backend: flex (built in) or tch (libtorch, cargo feature `tch`); `descry run --backend` sets it.
+        backend: Backend = Backend::Flex,
     }
 }
 
@@ -151,6 +154,9 @@ impl TypedOperator for Train {
         if matches!(p.grad_clip, Some(c) if !(c.is_finite() && c > 0.0)) {
             issues.push(ParamIssue::at("grad_clip", "the clipping norm must be positive"));
         }
+        if let Err(e) = p.backend.device() {
+            issues.push(ParamIssue::at("backend", e));
+        }
         issues
     }
 
@@ -177,7 +183,7 @@ impl TypedOperator for Train {
                 s.image_b.height()
             )));
         }
-        let device = Device::flex().autodiff();
+        let device = p.backend.device().map_err(OpError::failed)?.autodiff();
         device.seed(ctx.seed);
         let artifacts = ctx.artifact_dir()?.to_path_buf();
         let state_dir = state::dir(&artifacts);

@@ -18,6 +18,7 @@ use burn::prelude::*;
 use burn::tensor::Distribution;
 use descry_graph::Registry;
 use descry_operators::learn::adam::{Decay, FusedAdam};
+use descry_operators::learn::backend::Backend;
 use descry_operators::learn::fcn::{Encoder, Fcn};
 use descry_operators::learn::loss::{ContrastiveLoss, SampleIndices};
 
@@ -35,6 +36,8 @@ pub struct TrainBench {
     pub torch_script: Option<PathBuf>,
     /// Python interpreter for it.
     pub python: String,
+    /// Backends to measure.
+    pub backends: Vec<Backend>,
 }
 
 /// The reference's index generator: `(n)` indices below `modulo` from seed `seed`.
@@ -75,8 +78,8 @@ struct Parts {
 }
 
 /// Median and minimum ms of one training step of the FCN at `w`×`h`, and its parts.
-fn burn_step(encoder: Encoder, w: usize, h: usize, steps: usize, warmup: usize) -> (f64, f64, Parts) {
-    let device = Device::flex().autodiff();
+fn burn_step(device: &Device, encoder: Encoder, w: usize, h: usize, steps: usize, warmup: usize) -> (f64, f64, Parts) {
+    let device = device.clone().autodiff();
     device.seed(0);
     let mut net = Fcn::new(encoder, 16, &device).train();
     let mut optimizer = ModuleOptimizer::from(FusedAdam::new(Decay::None));
@@ -185,34 +188,55 @@ pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
     );
     println!("  (descry pads inputs to a multiple of 32: 240 rows run as 256, 120 as 128)");
     println!(
-        "  {:>9}  {:>14}  {:>12}  {:>12}  {:>14}  {:>12}  {:>11}",
-        "size", "flex ms/step", "flex min ms", "flex peak", "torch ms/step", "torch peak", "flex/torch"
+        "  {:>9}  {:>7}  {:>10}  {:>9}  {:>10}  {:>13}  {:>11}  {:>10}",
+        "size", "backend", "ms/step", "min ms", "peak", "torch ms/step", "torch peak", "vs torch"
     );
     for &(w, h) in &b.sizes {
-        reset_peak_memory();
-        let (ms, min, parts) = burn_step(b.encoder, w, h, b.steps, b.warmup);
-        let peak = peak_memory_mib().map(|m| format!("{m:.0} MiB")).unwrap_or_else(|| "-".into());
         let torch = b.torch_script.as_deref().map(|s| torch_step(b, s, w, h, threads));
-        let (tms, tpeak, ratio) = match &torch {
-            Some(Ok((t, p))) => (format!("{t:.1}"), format!("{p:.0} MiB"), format!("{:.2}×", ms / t)),
-            _ => ("-".into(), "-".into(), "-".into()),
+        let (tms, tpeak) = match &torch {
+            Some(Ok((t, p))) => (format!("{t:.1}"), format!("{p:.0} MiB")),
+            _ => ("-".into(), "-".into()),
         };
-        println!(
-            "  {:>9}  {ms:>14.1}  {min:>12.1}  {peak:>12}  {tms:>14}  {tpeak:>12}  {ratio:>11}",
-            format!("{w}×{h}")
-        );
+        let mut flex_ms = None;
+        for &backend in &b.backends {
+            let device = match backend.device() {
+                Ok(d) => d,
+                Err(e) => {
+                    println!("  {:>9}  {:>7}  not available: {e}", format!("{w}×{h}"), backend.name());
+                    continue;
+                }
+            };
+            reset_peak_memory();
+            let (ms, min, parts) = burn_step(&device, b.encoder, w, h, b.steps, b.warmup);
+            if backend == Backend::Flex {
+                flex_ms = Some(ms);
+            }
+            let peak = peak_memory_mib().map(|m| format!("{m:.0} MiB")).unwrap_or_else(|| "-".into());
+            let ratio = match &torch {
+                Some(Ok((t, _))) => format!("{:.2}×", ms / t),
+                _ => "-".into(),
+            };
+            println!(
+                "  {:>9}  {:>7}  {ms:>10.1}  {min:>9.1}  {peak:>10}  {tms:>13}  {tpeak:>11}  {ratio:>10}",
+                format!("{w}×{h}"),
+                backend.name()
+            );
+            println!(
+                "             parts: forward {:.0} ms, loss + backward {:.0} ms, Adam {:.0} ms",
+                parts.forward, parts.backward, parts.optimizer
+            );
+        }
         if let Some(Err(e)) = torch {
             println!("             PyTorch reference: {e}");
         }
-        println!(
-            "             flex parts: forward {:.0} ms, loss + backward {:.0} ms, Adam {:.0} ms",
-            parts.forward, parts.backward, parts.optimizer
-        );
         let loss_ms = loss_step(w, h, b.steps);
-        println!(
-            "             loss.contrastive forward + backward: {loss_ms:.1} ms = {:.1} % of the step",
-            100.0 * loss_ms / ms
-        );
+        match flex_ms {
+            Some(ms) => println!(
+                "             loss.contrastive forward + backward (flex): {loss_ms:.1} ms = {:.1} % of a flex step",
+                100.0 * loss_ms / ms
+            ),
+            None => println!("             loss.contrastive forward + backward (flex): {loss_ms:.1} ms"),
+        }
     }
     if b.torch_script.is_none() {
         println!("  (no PyTorch reference: pass --torch-script PATH to the reference script)");

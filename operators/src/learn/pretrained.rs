@@ -120,6 +120,14 @@ pub struct Imported {
     pub layout: Layout,
 }
 
+/// The start of the encoder's parameter names in a descry network.
+fn encoder_prefix(encoder: Encoder) -> &'static str {
+    match encoder {
+        Encoder::Resnet18 | Encoder::Resnet34 => "resnet.",
+        Encoder::Mobilenetv2 => "mobilenet.",
+    }
+}
+
 fn detect_layout(keys: &[String]) -> Layout {
     if keys.iter().any(|k| k.starts_with("features.1.conv.0.0.")) {
         Layout::Torchvision
@@ -134,10 +142,7 @@ pub fn load_encoder(net: &mut Fcn, encoder: Encoder, path: &Path) -> Result<Impo
         return Err(format!("pretrained weights `{}` do not exist", path.display()));
     }
     let shown = path.display();
-    let prefix = match encoder {
-        Encoder::Resnet18 | Encoder::Resnet34 => "resnet.",
-        Encoder::Mobilenetv2 => "mobilenet.",
-    };
+    let prefix = encoder_prefix(encoder);
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     let result = match ext.as_str() {
         "pth" | "pt" => {
@@ -185,10 +190,7 @@ pub fn load_encoder(net: &mut Fcn, encoder: Encoder, path: &Path) -> Result<Impo
 /// Writes the encoder of `net` with PyTorch names (`layout`) as SafeTensors — the inverse of
 /// [`load_encoder`], for tests and for sharing an encoder with PyTorch code.
 pub fn save_encoder(net: &Fcn, encoder: Encoder, layout: Layout, path: &Path) -> Result<(), String> {
-    let prefix = match encoder {
-        Encoder::Resnet18 | Encoder::Resnet34 => "resnet.",
-        Encoder::Mobilenetv2 => "mobilenet.",
-    };
+    let prefix = encoder_prefix(encoder);
     let mut store = SafetensorsStore::from_file(path)
         .overwrite(true)
         .with_regex(format!("^{}", regex_escape(prefix)))

@@ -23,12 +23,20 @@ pub struct PortSpec {
     /// Inputs: must the graph wire it? Outputs: is leaving it unused worth a warning?
     /// (`false` for outputs that only record a side effect, such as written files.)
     pub required: bool,
+    /// Inputs only: does the port take a list of wires (`port: [a.out, b.out]`)? A required
+    /// list port needs at least one wire; the operator reads them with [`Inputs::all`].
+    pub many: bool,
 }
 
 impl PortSpec {
     /// A required input or an output.
     pub fn new(name: &str, ty: ValueType, doc: &str) -> Self {
-        PortSpec { name: name.into(), ty, doc: doc.into(), required: true }
+        PortSpec { name: name.into(), ty, doc: doc.into(), required: true, many: false }
+    }
+
+    /// A required input that takes a list of one or more wires, in the order written.
+    pub fn many(name: &str, ty: ValueType, doc: &str) -> Self {
+        PortSpec { many: true, ..PortSpec::new(name, ty, doc) }
     }
 
     /// An input the graph may leave unwired, or an output it may leave unused.
@@ -127,20 +135,42 @@ impl OpError {
 /// The values wired into a node's input ports.
 pub struct Inputs<'a> {
     ports: &'a [PortSpec],
-    values: Vec<Option<Value>>,
+    values: Vec<Vec<Value>>,
 }
 
 impl<'a> Inputs<'a> {
     /// Inputs for `ports`; `values[i]` belongs to `ports[i]` (`None` when unwired).
     pub fn new(ports: &'a [PortSpec], values: Vec<Option<Value>>) -> Self {
+        Inputs { ports, values: values.into_iter().map(|v| v.into_iter().collect()).collect() }
+    }
+
+    /// Inputs for `ports` where `values[i]` lists every value wired into `ports[i]`, in
+    /// wiring order (list ports may hold several).
+    pub fn from_lists(ports: &'a [PortSpec], values: Vec<Vec<Value>>) -> Self {
         Inputs { ports, values }
     }
 
-    fn slot(&self, name: &str) -> Result<Option<&Value>, OpError> {
+    fn slot_all(&self, name: &str) -> Result<&[Value], OpError> {
         let idx = self.ports.iter().position(|p| p.name == name).ok_or_else(|| {
             OpError::failed(format!("operator bug: it reads input `{name}`, which it does not declare"))
         })?;
-        Ok(self.values[idx].as_ref())
+        Ok(&self.values[idx])
+    }
+
+    fn slot(&self, name: &str) -> Result<Option<&Value>, OpError> {
+        Ok(self.slot_all(name)?.first())
+    }
+
+    /// Every value on a list input (see [`PortSpec::many`]), as `T`, in wiring order.
+    pub fn all<T: TypedValue>(&self, name: &str) -> Result<Vec<&T>, OpError> {
+        self.slot_all(name)?
+            .iter()
+            .map(|v| {
+                v.get::<T>().ok_or_else(|| {
+                    OpError::failed(format!("input `{name}` holds {}, expected {}", v.value_type(), T::TYPE))
+                })
+            })
+            .collect()
     }
 
     /// The value on a required input, as `T`.

@@ -20,6 +20,7 @@ use crate::operator::{Inputs, OpError};
 use crate::seed;
 use crate::store::ValueStore;
 use crate::validate::Plan;
+use crate::value::Value;
 
 /// How to run a plan.
 #[derive(Clone)]
@@ -210,11 +211,11 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
     let _guard = span.enter();
     let started = state.start.elapsed().as_secs_f64() * 1e3;
     let seed = seed::node_seed(state.plan.spec.seed, &node.id);
-    let mut slots = vec![None; spec.inputs.len()];
+    let mut slots: Vec<Vec<Value>> = vec![Vec::new(); spec.inputs.len()];
     for w in &node.wires {
-        slots[w.port] = state.store.get((w.from, w.from_port));
+        slots[w.port].extend(state.store.get((w.from, w.from_port)));
     }
-    let inputs = Inputs::new(&spec.inputs, slots);
+    let inputs = Inputs::from_lists(&spec.inputs, slots);
     let ctx = NodeContext::new(
         &node.id,
         seed,

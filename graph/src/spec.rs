@@ -69,6 +69,8 @@ pub struct InputSpec {
     pub from_port: String,
     /// Location of the `node.output` value.
     pub loc: Loc,
+    /// Written as an item of a list (`port: [a.out, b.out]`).
+    pub listed: bool,
 }
 
 /// A graph file read from disk, with everything needed to report on it.
@@ -265,8 +267,22 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
                 }
                 for (port, source) in entries {
                     wired_ports.push(port.name.clone());
-                    if let Some(input) = parse_input(port, source, diags) {
-                        inputs.push(input);
+                    match source.as_seq() {
+                        Some(items) => {
+                            if items.is_empty() {
+                                diags.push(
+                                    Diagnostic::error(source.loc, format!("input `{}` lists no wires", port.name))
+                                        .with_help("list at least one `node.output`, or leave the input out"),
+                                );
+                            }
+                            for item in items {
+                                if let Some(mut input) = parse_input(port, item, diags) {
+                                    input.listed = true;
+                                    inputs.push(input);
+                                }
+                            }
+                        }
+                        None => inputs.extend(parse_input(port, source, diags)),
                     }
                 }
             }
@@ -291,7 +307,8 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
 }
 
 fn parse_input(port: &YamlKey, source: &YamlNode, diags: &mut Diagnostics) -> Option<InputSpec> {
-    let wiring_help = "wire an input as `port: node.output`, e.g. `frames: video.frames`";
+    let wiring_help =
+        "wire an input as `port: node.output`, e.g. `frames: video.frames` (list ports take `[a.out, b.out]`)";
     let Some(text) = source.as_str() else {
         diags.push(
             Diagnostic::error(
@@ -309,6 +326,7 @@ fn parse_input(port: &YamlKey, source: &YamlNode, diags: &mut Diagnostics) -> Op
             from_node: node.to_string(),
             from_port: output.to_string(),
             loc: source.loc,
+            listed: false,
         }),
         _ => {
             diags.push(

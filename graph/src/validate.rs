@@ -100,6 +100,16 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
                 );
                 continue;
             };
+            if input.listed && !ospec.inputs[port].many {
+                diags.push(
+                    Diagnostic::error(
+                        input.loc,
+                        format!("input `{}` of `{}` takes one wire, not a list", input.port, ospec.name),
+                    )
+                    .with_help(format!("write `{}: node.output`", input.port)),
+                );
+                continue;
+            }
             let Some(&from) = index.get(input.from_node.as_str()) else {
                 diags.push(
                     Diagnostic::error(

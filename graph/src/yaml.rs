@@ -77,6 +77,14 @@ impl YamlNode {
         }
     }
 
+    /// The items when this is a sequence.
+    pub fn as_seq(&self) -> Option<&[YamlNode]> {
+        match &self.value {
+            Yaml::Seq(items) => Some(items),
+            _ => None,
+        }
+    }
+
     /// The text when this is a string.
     pub fn as_str(&self) -> Option<&str> {
         match &self.value {

@@ -244,3 +244,51 @@ fn values_are_dropped_after_their_last_consumer() {
     assert_eq!(report.nodes[3].outputs["out"], "2", "src.out was dropped once left and right ran");
     assert_eq!(live.load(Ordering::SeqCst), 0, "no value outlives the run");
 }
+
+#[test]
+fn a_list_port_receives_every_wire_in_order_and_single_ports_refuse_lists() {
+    let alive = Arc::new(AtomicUsize::new(0));
+    let ok: Behaviour = Arc::new(|i, _| sum_inputs(i, &["a"]));
+    let mut registry = diamond_registry(ok.clone(), ok, &alive);
+    // The values are concatenated as base-1000 digits, so the result shows their order.
+    struct WithSpec(OpSpec, Arc<dyn Operator>);
+    impl Operator for WithSpec {
+        fn spec(&self) -> &OpSpec {
+            &self.0
+        }
+        fn bind(&self, p: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>> {
+            self.1.bind(p)
+        }
+    }
+    let inner = Toy::operator(
+        "t.concat",
+        &[],
+        Arc::new(|i, _| Ok(i.all::<Num>("xs")?.iter().fold(0, |acc, n| acc * 1000 + n.value))),
+        alive.clone(),
+    );
+    let mut spec = inner.spec().clone();
+    spec.inputs = vec![PortSpec::many("xs", Num::TYPE, "numbers")];
+    registry.register(Arc::new(WithSpec(spec, inner))).unwrap();
+    let yaml = "version: 1\nseed: 11\nnodes:\n  src: {op: t.seed}\n  left: {op: t.left, in: {a: src.out}}\n  right: {op: t.right, in: {a: src.out}}\n  cat: {op: t.concat, in: {xs: [right.out, left.out, right.out]}}\n";
+    let dir = tempfile::tempdir().unwrap();
+    let p = plan(&registry, yaml);
+    let report = execute(&p, &opts(2, dir.path())).unwrap();
+    assert!(report.succeeded(), "{:?}", report.nodes);
+    let seed = report.nodes[0].outputs["out"].clone();
+    let s: u64 = seed.split_whitespace().next().unwrap().parse().unwrap();
+    let cat: u64 = report.nodes[3].outputs["out"].split_whitespace().next().unwrap().parse().unwrap();
+    assert_eq!(cat, (s * 1000 + s) * 1000 + s, "three wires, in order");
+
+    for (bad, want) in [
+        ("  cat: {op: t.concat, in: {xs: []}}\n", "lists no wires"),
+        ("  cat: {op: t.left, in: {a: [src.out, src.out]}}\n", "takes one wire, not a list"),
+    ] {
+        let text = format!("version: 1\nnodes:\n  src: {{op: t.seed}}\n{bad}");
+        let loaded = load_str(Path::new("test.yaml"), &text, &[]);
+        let mut diags = loaded.diagnostics;
+        if let Some(spec) = loaded.spec {
+            let _ = validate(spec, &registry, &mut diags);
+        }
+        assert!(diags.to_string().contains(want), "{bad}: {diags}");
+    }
+}

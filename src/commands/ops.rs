@@ -44,7 +44,8 @@ fn describe_text(spec: &OpSpec) -> String {
         }
         for p in ports {
             let req = if inputs && !p.required { ", optional" } else { "" };
-            s.push_str(&format!("  {} ({}{req})\n{}\n", p.name, p.ty, wrap(&p.doc, 84, "      ")));
+            let list = if p.many { ", list: [a.out, b.out, …]" } else { "" };
+            s.push_str(&format!("  {} ({}{req}{list})\n{}\n", p.name, p.ty, wrap(&p.doc, 84, "      ")));
         }
         s
     };
@@ -65,7 +66,7 @@ fn describe_text(spec: &OpSpec) -> String {
 }
 
 fn describe_json(spec: &OpSpec) -> serde_json::Value {
-    let port = |p: &descry_graph::PortSpec| serde_json::json!({"name": p.name, "type": p.ty.name, "doc": p.doc, "required": p.required});
+    let port = |p: &descry_graph::PortSpec| serde_json::json!({"name": p.name, "type": p.ty.name, "doc": p.doc, "required": p.required, "many": p.many});
     serde_json::json!({
         "name": spec.name,
         "version": spec.version,

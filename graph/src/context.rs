@@ -103,6 +103,15 @@ impl<'a> NodeContext<'a> {
         Ok(&self.artifact_dir)
     }
 
+    /// The run directory itself (the node's folder is `nodes/<id>` inside it). Only
+    /// operators that publish run-level results (tables, reports) write here, and only the
+    /// files their docs name.
+    pub fn run_dir(&self) -> Result<&Path, OpError> {
+        let dir = self.artifact_dir.parent().and_then(Path::parent).unwrap_or(Path::new("."));
+        std::fs::create_dir_all(dir).map_err(|e| OpError::io("create", dir, e))?;
+        Ok(dir)
+    }
+
     /// Resolves a path from the graph file: relative paths are relative to the graph's folder.
     pub fn resolve_path(&self, p: &Path) -> PathBuf {
         if p.is_absolute() {

@@ -5,6 +5,7 @@
 //! Value types of the vision domain (frame sequences …) are defined in [`types`].
 //! Nothing here knows about the command line.
 
+pub mod baseline;
 pub mod cv;
 pub mod dataset;
 pub mod eval;
@@ -16,6 +17,7 @@ pub mod loss;
 pub mod model;
 pub mod plot;
 pub mod render;
+pub mod report;
 pub mod rng;
 pub mod sample;
 pub mod segment;
@@ -53,6 +55,10 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<model::describe::ModelDescribe>()?;
     registry.register_typed::<io::write_descriptors::WriteDescriptors>()?;
     registry.register_typed::<eval::correspondence::EvalCorrespondence>()?;
+    registry.register_typed::<baseline::dense_sift::DenseSift>()?;
+    registry.register_typed::<baseline::sift_keypoints::SiftKeypoints>()?;
+    registry.register_typed::<baseline::sift_match::SiftMatch>()?;
+    registry.register_typed::<report::paper::ReportPaper>()?;
     Ok(())
 }
 

@@ -153,6 +153,15 @@ pub struct CoordSeq {
     pub indices: Vec<usize>,
     /// The maps.
     pub maps: Vec<Arc<CoordMap>>,
+    /// Split of each map's frame, where the source knows it (empty otherwise).
+    pub splits: Vec<Option<Split>>,
+}
+
+impl CoordSeq {
+    /// Split of the map at position `k`, if known.
+    pub fn split(&self, k: usize) -> Option<Split> {
+        self.splits.get(k).copied().flatten()
+    }
 }
 
 impl PortValue for CoordSeq {
@@ -245,6 +254,8 @@ pub struct PairMatches {
 pub struct MatchSet {
     /// One entry per frame pair.
     pub pairs: Vec<PairMatches>,
+    /// B's frames come from a second sequence (another video of the object), not A's.
+    pub across: bool,
 }
 
 impl PortValue for MatchSet {
@@ -394,4 +405,55 @@ impl PortValue for DescriptorSeq {
 
 impl TypedValue for DescriptorSeq {
     const TYPE: ValueType = ValueType { name: "descriptors", doc: "per-frame dense descriptor images (H×W×D float)" };
+}
+
+/// A detected keypoint with its descriptor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Keypoint {
+    /// Sub-pixel x.
+    pub x: f32,
+    /// Sub-pixel y.
+    pub y: f32,
+    /// Diameter of the described region (pixels).
+    pub size: f32,
+    /// Orientation in degrees.
+    pub angle: f32,
+    /// Detector response (higher = stronger).
+    pub response: f32,
+    /// The descriptor (unit length).
+    pub descriptor: Vec<f32>,
+}
+
+impl Keypoint {
+    /// The pixel containing the keypoint, clamped into a `width`×`height` image.
+    pub fn pixel(&self, width: u32, height: u32) -> [u32; 2] {
+        let c = |v: f32, n: u32| (v.round().max(0.0) as u32).min(n.saturating_sub(1));
+        [c(self.x, width), c(self.y, height)]
+    }
+}
+
+/// Per-frame keypoints.
+#[derive(Clone, Debug)]
+pub struct KeypointSeq {
+    /// Source frame index of each list.
+    pub indices: Vec<usize>,
+    /// Frame size (width, height) the keypoints were detected in.
+    pub size: (u32, u32),
+    /// The keypoints of each frame.
+    pub frames: Vec<Arc<Vec<Keypoint>>>,
+}
+
+impl PortValue for KeypointSeq {
+    fn value_type(&self) -> ValueType {
+        Self::TYPE
+    }
+    fn summary(&self) -> String {
+        let total: usize = self.frames.iter().map(|k| k.len()).sum();
+        format!("{total} keypoints in {} frames", self.frames.len())
+    }
+}
+
+impl TypedValue for KeypointSeq {
+    const TYPE: ValueType =
+        ValueType { name: "keypoints", doc: "per-frame keypoints (position, size, angle) with descriptors" };
 }

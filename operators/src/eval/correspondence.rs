@@ -1,7 +1,7 @@
 //! `eval.correspondence`: the paper's false-positive percentile and best-match errors for
 //! descriptor images against ground-truth matches.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
 
 use burn::prelude::*;
@@ -21,6 +21,9 @@ op_params! {
         label: Option<String> = None,
         /// PCK's area is taken over k = 1…pck_max pixels.
         pck_max: u32 = 100,
+        /// Labels of this evaluation for the results tables (`report.paper` reads `test`, `method`,
+        /// `object`, `background`, `split`), e.g. `{test: pairs, method: ours, split: test-test}`.
+        tags: BTreeMap<String, String> = BTreeMap::new(),
     }
 }
 
@@ -43,6 +46,12 @@ impl TypedOperator for EvalCorrespondence {
             PortSpec::new("descriptors", DescriptorSeq::TYPE, "descriptor images of the frames"),
             PortSpec::new("matches", MatchSet::TYPE, "ground-truth matches of the frame pairs (from truth.matches)"),
             PortSpec::optional("masks", MaskSeq::TYPE, "object masks of the frames (adds the object-mask variants)"),
+            PortSpec::optional(
+                "descriptors_b",
+                DescriptorSeq::TYPE,
+                "descriptor images of B's video, for matches across two videos (truth.matches with coords_b)",
+            ),
+            PortSpec::optional("masks_b", MaskSeq::TYPE, "object masks of B's video, for matches across two videos"),
         ]
     }
 
@@ -61,12 +70,31 @@ impl TypedOperator for EvalCorrespondence {
     fn run(p: &EvalParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let desc = inputs.get::<DescriptorSeq>("descriptors")?;
         let matches = inputs.get::<MatchSet>("matches")?;
-        let masks = inputs.optional::<MaskSeq>("masks")?;
-        let by_index: HashMap<usize, usize> = desc.indices.iter().enumerate().map(|(k, &i)| (i, k)).collect();
+        let (desc_b, masks) = if matches.across {
+            let d = inputs.optional::<DescriptorSeq>("descriptors_b")?.ok_or_else(|| {
+                OpError::with_help(
+                    "the matches pair frames of two videos, but `descriptors_b` is not wired",
+                    "wire the descriptors of B's video (the one given to truth.matches as coords_b) to descriptors_b",
+                )
+            })?;
+            (d, inputs.optional::<MaskSeq>("masks_b")?)
+        } else {
+            if inputs.value("descriptors_b")?.is_some() {
+                return Err(OpError::with_help(
+                    "`descriptors_b` is wired, but the matches pair frames of one video",
+                    "give truth.matches the second video's coordinate maps as coords_b, or unwire descriptors_b",
+                ));
+            }
+            (desc, inputs.optional::<MaskSeq>("masks")?)
+        };
+        let index = |seq: &DescriptorSeq| -> HashMap<usize, usize> {
+            seq.indices.iter().enumerate().map(|(k, &i)| (i, k)).collect()
+        };
+        let (by_index, by_index_b) = (index(desc), index(desc_b));
         let mask_by_index: Option<HashMap<usize, usize>> =
             masks.as_ref().map(|m| m.indices.iter().enumerate().map(|(k, &i)| (i, k)).collect());
-        let find = |i: usize, what: &str| {
-            by_index.get(&i).copied().ok_or_else(|| {
+        let find = |map: &HashMap<usize, usize>, i: usize, what: &str| {
+            map.get(&i).copied().ok_or_else(|| {
                 OpError::with_help(
                     format!("frame {i} of the matches has no descriptor image"),
                     format!("describe the same frames the matches were made from ({what})"),
@@ -78,7 +106,8 @@ impl TypedOperator for EvalCorrespondence {
         let mut pairs = Vec::with_capacity(matches.pairs.len());
         for pm in &matches.pairs {
             ctx.check_cancelled()?;
-            let (fa, fb) = (&desc.maps[find(pm.a, "frame A")?], &desc.maps[find(pm.b, "frame B")?]);
+            let (fa, fb) =
+                (&desc.maps[find(&by_index, pm.a, "frame A")?], &desc_b.maps[find(&by_index_b, pm.b, "frame B")?]);
             let mask = match (&masks, &mask_by_index) {
                 (Some(m), Some(ix)) => {
                     let k = ix.get(&pm.b).ok_or_else(|| {
@@ -101,38 +130,45 @@ impl TypedOperator for EvalCorrespondence {
         let eval = CorrespondenceEval {
             method: p.label.clone().unwrap_or_else(|| ctx.node_id.to_string()),
             pck_max: p.pck_max,
+            tags: p.tags.clone(),
             pairs,
         };
-        let dir = ctx.artifact_dir()?;
-        let json = serde_json::to_string_pretty(&eval.summary()).map_err(|e| OpError::failed(e.to_string()))?;
-        let path = dir.join("metrics.json");
-        write_atomic(&path, json.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
-        let mut csv =
-            String::from("a,b,ax,ay,truth_x,truth_y,fp_image,fp_object,best_x,best_y,error_px,best_on_object\n");
-        for pe in &eval.pairs {
-            for q in &pe.queries {
-                let opt = |v: Option<String>| v.unwrap_or_default();
-                let _ = writeln!(
-                    csv,
-                    "{},{},{},{},{},{},{:.4},{},{},{},{:.3},{}",
-                    pe.a,
-                    pe.b,
-                    q.a[0],
-                    q.a[1],
-                    q.truth[0],
-                    q.truth[1],
-                    q.fp_image,
-                    opt(q.fp_object.map(|v| format!("{v:.4}"))),
-                    q.best[0],
-                    q.best[1],
-                    q.error_px,
-                    opt(q.best_on_object.map(|b| u8::from(b).to_string()))
-                );
-            }
-        }
-        let path = dir.join("queries.csv");
-        write_atomic(&path, csv.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+        write_metrics(&eval, ctx)?;
         tracing::info!(summary = %descry_graph::PortValue::summary(&eval), "evaluated");
         Ok(Outputs::new().with("eval", Value::new(eval)))
     }
+}
+
+/// Writes `metrics.json` (pooled, per pair, mean ± std over pairs) and `queries.csv` (one
+/// row per query) of `eval` into the node's artifact folder, atomically.
+pub fn write_metrics(eval: &CorrespondenceEval, ctx: &NodeContext) -> Result<(), OpError> {
+    let dir = ctx.artifact_dir()?;
+    let json = serde_json::to_string_pretty(&eval.summary()).map_err(|e| OpError::failed(e.to_string()))?;
+    let path = dir.join("metrics.json");
+    write_atomic(&path, json.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+    let mut csv = String::from("a,b,ax,ay,truth_x,truth_y,fp_image,fp_object,best_x,best_y,error_px,best_on_object\n");
+    for pe in &eval.pairs {
+        for q in &pe.queries {
+            let opt = |v: Option<String>| v.unwrap_or_default();
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{},{:.4},{},{},{},{:.3},{}",
+                pe.a,
+                pe.b,
+                q.a[0],
+                q.a[1],
+                q.truth[0],
+                q.truth[1],
+                q.fp_image,
+                opt(q.fp_object.map(|v| format!("{v:.4}"))),
+                q.best[0],
+                q.best[1],
+                q.error_px,
+                opt(q.best_on_object.map(|b| u8::from(b).to_string()))
+            );
+        }
+    }
+    let path = dir.join("queries.csv");
+    write_atomic(&path, csv.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+    Ok(())
 }

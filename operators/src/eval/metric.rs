@@ -28,7 +28,8 @@ pub struct QueryResult {
     pub a: [u32; 2],
     /// Ground-truth match in B.
     pub truth: [u32; 2],
-    /// False-positive percentile over the whole image of B, in percent.
+    /// False-positive percentile over the whole image of B, in percent (NaN for sparse
+    /// matchers, which rank only keypoints).
     pub fp_image: f32,
     /// False-positive percentile over B's object mask, in percent (`None` without a mask).
     pub fp_object: Option<f32>,

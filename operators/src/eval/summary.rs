@@ -75,7 +75,8 @@ pub fn pck_curve(queries: &[QueryResult], max: u32) -> Vec<f64> {
 impl Stats {
     /// Statistics of `queries`; PCK's area is taken over k = 1…`pck_max`.
     pub fn of(queries: &[QueryResult], pck_max: u32) -> Stats {
-        let fp: Vec<f64> = queries.iter().map(|q| f64::from(q.fp_image)).collect();
+        // Sparse matchers (SIFT at keypoints) give no percentile: their NaNs are left out.
+        let fp: Vec<f64> = queries.iter().map(|q| f64::from(q.fp_image)).filter(|v| v.is_finite()).collect();
         let fo: Vec<f64> = queries.iter().filter_map(|q| q.fp_object.map(f64::from)).collect();
         let err: Vec<f64> = queries.iter().map(|q| f64::from(q.error_px)).collect();
         let curve = pck_curve(queries, pck_max.max(1));
@@ -122,6 +123,8 @@ impl MeanStd {
 pub struct Summary {
     /// What was evaluated (the descriptor source).
     pub method: String,
+    /// The evaluation's labels.
+    pub tags: std::collections::BTreeMap<String, String>,
     /// Pairs evaluated.
     pub pairs: usize,
     /// All queries pooled.
@@ -141,6 +144,8 @@ pub struct CorrespondenceEval {
     pub method: String,
     /// PCK curve range.
     pub pck_max: u32,
+    /// Labels for results tables (`test`, `method`, `object`, `background`, `split`, …).
+    pub tags: std::collections::BTreeMap<String, String>,
     /// Per pair results.
     pub pairs: Vec<PairEval>,
 }
@@ -160,6 +165,7 @@ impl CorrespondenceEval {
         let fp_object: Vec<f64> = with_queries.iter().filter_map(|s| s.fp_object_mean).collect();
         Summary {
             method: self.method.clone(),
+            tags: self.tags.clone(),
             pairs: self.pairs.len(),
             pooled: Stats::of(&self.all_queries(), self.pck_max),
             fp_image_over_pairs: MeanStd::of(&fp_image),

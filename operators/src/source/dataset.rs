@@ -126,7 +126,14 @@ impl TypedOperator for SourceDataset {
         if want_coords {
             let maps =
                 ctx.map_items(&chosen, "reading coords", |_, &i| Ok(Arc::new(ds.coords(i).map_err(dataset_error)?)))?;
-            out.set("coords", Value::new(CoordSeq { indices: chosen.clone(), maps }));
+            out.set(
+                "coords",
+                Value::new(CoordSeq {
+                    splits: chosen.iter().map(|&i| split_of(i)).collect(),
+                    indices: chosen.clone(),
+                    maps,
+                }),
+            );
         }
         // Flow files hold consecutive pairs: keep the pairs whose both frames were chosen.
         let pairs: Vec<usize> = chosen.windows(2).filter(|w| w[1] == w[0] + 1).map(|w| w[0]).collect();

@@ -201,7 +201,14 @@ fn outputs(p: &RenderParams, scene: &Scene, rendered: Vec<RenderedFrame>, with_f
     let mut out = Outputs::new()
         .with("frames", Value::new(FrameSeq { frames, fps: Some(p.fps), info }))
         .with("masks", Value::new(MaskSeq { indices: (0..n).collect(), masks }))
-        .with("coords", Value::new(CoordSeq { indices: (0..n).collect(), maps: coords }));
+        .with(
+            "coords",
+            Value::new(CoordSeq {
+                indices: (0..n).collect(),
+                maps: coords,
+                splits: (0..n).map(|i| Some(p.split(i))).collect(),
+            }),
+        );
     if with_flow {
         out.set("flow", Value::new(FlowSeq { from: (0..pairs).collect(), to: (1..=pairs).collect(), fields }));
         out.set("valid", Value::new(MaskSeq { indices: (0..pairs).collect(), masks: valid }));

@@ -1,0 +1,111 @@
+//! `baseline.dense_sift`: SIFT descriptors at every pixel (the paper's baseline).
+
+use std::collections::HashSet;
+use std::sync::Arc;
+
+use descry_graph::{
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
+
+use super::sift::describe_at;
+use crate::cv;
+use crate::types::{DescriptorMap, DescriptorSeq, FrameSeq, MatchSet};
+
+op_params! {
+    /// Params of `baseline.dense_sift`.
+    pub struct DenseSiftParams {
+        /// Keypoint diameter in pixels (OpenCV's `KeyPoint::size`); the descriptor spans about 6× this.
+        size: f32 = 4.0,
+        /// Orientation of every descriptor, degrees.
+        angle: f32 = 0.0,
+    }
+}
+
+/// Dense SIFT descriptor images.
+pub struct DenseSift;
+
+impl TypedOperator for DenseSift {
+    type Params = DenseSiftParams;
+    const NAME: &'static str = "baseline.dense_sift";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "SIFT descriptors (OpenCV, 128 values, unit length) at every pixel of each frame, \
+        all with the same scale (`size`) and orientation (`angle`): a 128-channel descriptor image that \
+        eval.correspondence scores exactly like a learned one. With `matches` wired, only the frames those pairs \
+        use are described (128 floats per pixel: 157 MB per 640×480 frame). Frames in parallel.";
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::new("frames", FrameSeq::TYPE, "the frames to describe"),
+            PortSpec::optional("matches", MatchSet::TYPE, "describe only the frames these pairs use (A's side)"),
+            PortSpec::optional(
+                "matches_b",
+                MatchSet::TYPE,
+                "describe only the frames these pairs use as B (for pairs across videos)",
+            ),
+        ]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("descriptors", DescriptorSeq::TYPE, "one 128-channel descriptor image per frame")]
+    }
+
+    fn check(p: &DenseSiftParams) -> Vec<ParamIssue> {
+        let mut issues = Vec::new();
+        if !(p.size > 0.0 && p.size.is_finite()) {
+            issues.push(ParamIssue::at("size", "`size` must be a positive diameter in pixels"));
+        }
+        if !p.angle.is_finite() {
+            issues.push(ParamIssue::at("angle", "`angle` must be a finite number of degrees"));
+        }
+        issues
+    }
+
+    fn run(p: &DenseSiftParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let frames = inputs.get::<FrameSeq>("frames")?;
+        let as_a = inputs.optional::<MatchSet>("matches")?;
+        let as_b = inputs.optional::<MatchSet>("matches_b")?;
+        let wanted: Option<HashSet<usize>> = (as_a.is_some() || as_b.is_some()).then(|| {
+            let a = as_a.into_iter().flat_map(|m| m.pairs.iter().flat_map(|p| [Some(p.a), (!m.across).then_some(p.b)]));
+            let b = as_b.into_iter().flat_map(|m| m.pairs.iter().map(|p| Some(p.b)));
+            a.chain(b).flatten().collect()
+        });
+        let chosen: Vec<_> =
+            frames.frames.iter().filter(|f| wanted.as_ref().is_none_or(|w| w.contains(&f.index))).collect();
+        if chosen.is_empty() {
+            return Err(OpError::with_help(
+                "none of the frames is used by the given matches",
+                "wire the matches made from these frames (or leave `matches` unwired to describe every frame)",
+            ));
+        }
+        let maps = ctx.map_items(&chosen, "dense SIFT", |_, f| {
+            let gray = cv::gray(&f.image)?;
+            let (w, h) = gray.dimensions();
+            let points: Vec<[f32; 2]> = (0..h).flat_map(|y| (0..w).map(move |x| [x as f32, y as f32])).collect();
+            let data = describe_at(&gray, &points, p.size, p.angle)?;
+            Ok(Arc::new(DescriptorMap { width: w, height: h, dim: 128, data }))
+        })?;
+        let indices = chosen.iter().map(|f| f.index).collect();
+        Ok(Outputs::new().with("descriptors", Value::new(DescriptorSeq { indices, maps })))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::{run_op, synthetic_frames};
+    use crate::types::PairMatches;
+
+    #[test]
+    fn describes_every_pixel_or_only_the_frames_of_the_pairs() {
+        let frames = Value::new(synthetic_frames(4, 24, 16, None));
+        let out = run_op::<DenseSift>(&DenseSiftParams::default(), vec![Some(frames.clone()), None, None]).unwrap();
+        let d = out.get::<DescriptorSeq>().unwrap();
+        assert_eq!(d.indices, vec![0, 1, 2, 3]);
+        assert_eq!((d.maps[0].width, d.maps[0].height, d.maps[0].dim), (24, 16, 128));
+        assert!(d.maps[0].data.iter().all(|v| v.is_finite()));
+        let m = MatchSet { pairs: vec![PairMatches { a: 1, b: 3, matches: Vec::new() }], across: false };
+        let out =
+            run_op::<DenseSift>(&DenseSiftParams::default(), vec![Some(frames), Some(Value::new(m)), None]).unwrap();
+        assert_eq!(out.get::<DescriptorSeq>().unwrap().indices, vec![1, 3]);
+    }
+}

@@ -39,6 +39,11 @@ impl PortSpec {
         PortSpec { many: true, ..PortSpec::new(name, ty, doc) }
     }
 
+    /// An input the graph may leave unwired or wire with a list of one or more wires.
+    pub fn optional_many(name: &str, ty: ValueType, doc: &str) -> Self {
+        PortSpec { many: true, required: false, ..PortSpec::new(name, ty, doc) }
+    }
+
     /// An input the graph may leave unwired, or an output it may leave unused.
     pub fn optional(name: &str, ty: ValueType, doc: &str) -> Self {
         PortSpec { required: false, ..PortSpec::new(name, ty, doc) }

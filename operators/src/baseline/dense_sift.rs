@@ -14,8 +14,9 @@ use crate::types::{DescriptorMap, DescriptorSeq, FrameSeq, MatchSet};
 op_params! {
     /// Params of `baseline.dense_sift`.
     pub struct DenseSiftParams {
-        /// Keypoint diameter in pixels (OpenCV's `KeyPoint::size`); the descriptor spans about 6× this.
-        size: f32 = 4.0,
+        /// Keypoint diameter in pixels (OpenCV's `KeyPoint::size`; the descriptor spans about 6× this);
+        /// when absent, the frame height / 30 (4 px at 160×120, 16 px at 640×480).
+        size: Option<f32> = None,
         /// Orientation of every descriptor, degrees.
         angle: f32 = 0.0,
     }
@@ -36,11 +37,15 @@ impl TypedOperator for DenseSift {
     fn inputs() -> Vec<PortSpec> {
         vec![
             PortSpec::new("frames", FrameSeq::TYPE, "the frames to describe"),
-            PortSpec::optional("matches", MatchSet::TYPE, "describe only the frames these pairs use (A's side)"),
-            PortSpec::optional(
+            PortSpec::optional_many(
+                "matches",
+                MatchSet::TYPE,
+                "describe only the frames these pairs use (as A, and as B for pairs within one video)",
+            ),
+            PortSpec::optional_many(
                 "matches_b",
                 MatchSet::TYPE,
-                "describe only the frames these pairs use as B (for pairs across videos)",
+                "describe only the frames these pairs use as B (pairs across videos whose B video this is)",
             ),
         ]
     }
@@ -51,7 +56,7 @@ impl TypedOperator for DenseSift {
 
     fn check(p: &DenseSiftParams) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
-        if !(p.size > 0.0 && p.size.is_finite()) {
+        if p.size.is_some_and(|s| !(s > 0.0 && s.is_finite())) {
             issues.push(ParamIssue::at("size", "`size` must be a positive diameter in pixels"));
         }
         if !p.angle.is_finite() {
@@ -62,11 +67,11 @@ impl TypedOperator for DenseSift {
 
     fn run(p: &DenseSiftParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let frames = inputs.get::<FrameSeq>("frames")?;
-        let as_a = inputs.optional::<MatchSet>("matches")?;
-        let as_b = inputs.optional::<MatchSet>("matches_b")?;
-        let wanted: Option<HashSet<usize>> = (as_a.is_some() || as_b.is_some()).then(|| {
-            let a = as_a.into_iter().flat_map(|m| m.pairs.iter().flat_map(|p| [Some(p.a), (!m.across).then_some(p.b)]));
-            let b = as_b.into_iter().flat_map(|m| m.pairs.iter().map(|p| Some(p.b)));
+        let as_a = inputs.all::<MatchSet>("matches")?;
+        let as_b = inputs.all::<MatchSet>("matches_b")?;
+        let wanted: Option<HashSet<usize>> = (!as_a.is_empty() || !as_b.is_empty()).then(|| {
+            let a = as_a.iter().flat_map(|m| m.pairs.iter().flat_map(|p| [Some(p.a), (!m.across).then_some(p.b)]));
+            let b = as_b.iter().flat_map(|m| m.pairs.iter().map(|p| Some(p.b)));
             a.chain(b).flatten().collect()
         });
         let chosen: Vec<_> =
@@ -81,7 +86,8 @@ impl TypedOperator for DenseSift {
             let gray = cv::gray(&f.image)?;
             let (w, h) = gray.dimensions();
             let points: Vec<[f32; 2]> = (0..h).flat_map(|y| (0..w).map(move |x| [x as f32, y as f32])).collect();
-            let data = describe_at(&gray, &points, p.size, p.angle)?;
+            let size = p.size.unwrap_or(h as f32 / 30.0);
+            let data = describe_at(&gray, &points, size, p.angle)?;
             Ok(Arc::new(DescriptorMap { width: w, height: h, dim: 128, data }))
         })?;
         let indices = chosen.iter().map(|f| f.index).collect();

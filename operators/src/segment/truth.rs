@@ -41,10 +41,23 @@ impl TypedOperator for SegmentTruth {
                 "wire `truth: <source>.masks` from source.render or source.dataset",
             )
         })?;
-        if truth.masks.len() != frames.len() {
-            return Err(OpError::failed(format!("{} truth masks for {} frames", truth.masks.len(), frames.len())));
-        }
-        let masks = ctx.map_items(&truth.masks, "masks", |_, m| Ok(morph(m, p.margin)))?;
+        // Masks are found by frame index, so a selection of the frames (frames.select) takes
+        // the matching masks of the full sequence.
+        let by_index: std::collections::HashMap<usize, usize> =
+            truth.indices.iter().enumerate().map(|(k, &i)| (i, k)).collect();
+        let chosen: Vec<&GrayImage> = frames
+            .frames
+            .iter()
+            .map(|f| {
+                by_index.get(&f.index).map(|&k| truth.masks[k].as_ref()).ok_or_else(|| {
+                    OpError::with_help(
+                        format!("frame {} has no truth mask ({} masks for {} frames)", f.index, truth.masks.len(), frames.len()),
+                        "wire the masks of the source the frames come from",
+                    )
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let masks = ctx.map_items(&chosen, "masks", |_, m| Ok(morph(m, p.margin)))?;
         super::finish(masks, frames, None, ctx)
     }
 }

@@ -1,0 +1,248 @@
+# The paper's four tests, end to end on the embedded procedural data: render, train the
+# descriptor network from Farnebäck flow (train halves of the videos only), describe, and
+# compare with dense SIFT against exact ground truth. Writes results.md, results.json and
+# figures/ into the run directory (`descry report RUN_DIR` makes one HTML page of it).
+#   descry run graphs/paper.yaml                                   (≈ 12 min on 2 CPU cores)
+#   descry run graphs/paper.yaml --set vars.size=[640,480] --set vars.frames=120   (paper size)
+#
+# Protocol (docs/results.md): each object has one video in the office background and one of
+# the same trajectory in the clutter background. Frames of the first half are the train split,
+# the rest the test split; the network sees only the office video's train half.
+#   Test 1 (paper Table 2): consecutive frames of the test half, drill and figure.
+#   Test 2 (Table 1): random pairs, Train-Train / Train-Test / Test-Test, B from the same
+#                     video (same background) or from the clutter video (different background).
+#   Test 3 (Fig. 6): every object pixel of test-test pairs, different background.
+#   Test 4 (Fig. 5): queries at SIFT keypoints, test-test pairs; SIFT matched at its own keypoints.
+version: 1
+name: paper
+seed: 7
+vars:
+  size: [160, 120]
+  frames: 32          # per video; half train, half test
+  train_end: 16       # = frames / 2
+  epochs: 10
+  encoder: resnet34
+  pairs: 10           # random pairs per table cell
+  queries: 400        # query pixels per pair
+nodes:
+  # ---------------------------------------------------------------- drill: data and training
+  drill_office:
+    op: source.render
+    params: {object: drill, background: office, size: "${vars.size}", frames: "${vars.frames}", light_variation: 1.0, antialias: 2, rotation_speed: 4.0, seed: 11}
+  drill_clutter:
+    op: source.render
+    params: {object: drill, background: clutter, size: "${vars.size}", frames: "${vars.frames}", light_variation: 1.0, antialias: 2, rotation_speed: 4.0, seed: 11}
+  drill_train_frames:
+    op: frames.select
+    in: {frames: drill_office.frames}
+    params: {end: "${vars.train_end}"}
+  drill_segment:
+    op: segment.truth
+    in: {frames: drill_train_frames.frames, truth: drill_office.masks}
+  drill_flow:
+    op: flow.farneback
+    in: {frames: drill_train_frames.frames, masks: drill_segment.masks}
+    params: {masked: true, fb_check: true}
+  drill_sample:
+    op: sample.pairs
+    in: {frames: drill_train_frames.frames, masks: drill_segment.masks, flow: drill_flow.flow, valid: drill_flow.valid}
+    params: {matches: 2500, non_matches: 120}
+  drill_fcn:
+    op: model.fcn
+    params: {encoder: "${vars.encoder}", dim: 16}
+  drill_train:
+    op: train.fit
+    in: {model: drill_fcn.model, samples: drill_sample.samples, loss: loss.loss}
+    params: {epochs: "${vars.epochs}", batch: 2, lr: 1.0e-4}
+  loss:
+    op: loss.contrastive
+    params: {margin: 0.5}
+  drill_ours_office:
+    op: model.describe
+    in: {model: drill_train.model, frames: drill_office.frames}
+  drill_ours_clutter:
+    op: model.describe
+    in: {model: drill_train.model, frames: drill_clutter.frames}
+  drill_figure:
+    op: io.write_descriptors
+    in: {descriptors: drill_ours_clutter.descriptors}
+
+  # ---------------------------------------------------------------- drill: ground truth
+  t1_drill:
+    op: truth.matches
+    in: {coords: drill_office.coords}
+    params: {pairs: consecutive, a_split: test, b_split: test, queries: "${vars.queries}"}
+  t2_same_tt:
+    op: truth.matches
+    in: {coords: drill_office.coords}
+    params: {pairs: random, count: "${vars.pairs}", a_split: train, b_split: train, queries: "${vars.queries}"}
+  t2_same_tx:
+    op: truth.matches
+    in: {coords: drill_office.coords}
+    params: {pairs: random, count: "${vars.pairs}", a_split: train, b_split: test, queries: "${vars.queries}"}
+  t2_same_xx:
+    op: truth.matches
+    in: {coords: drill_office.coords}
+    params: {pairs: random, count: "${vars.pairs}", a_split: test, b_split: test, queries: "${vars.queries}"}
+  t2_diff_tt:
+    op: truth.matches
+    in: {coords: drill_office.coords, coords_b: drill_clutter.coords}
+    params: {pairs: random, count: "${vars.pairs}", a_split: train, b_split: train, queries: "${vars.queries}"}
+  t2_diff_tx:
+    op: truth.matches
+    in: {coords: drill_office.coords, coords_b: drill_clutter.coords}
+    params: {pairs: random, count: "${vars.pairs}", a_split: train, b_split: test, queries: "${vars.queries}"}
+  t2_diff_xx:
+    op: truth.matches
+    in: {coords: drill_office.coords, coords_b: drill_clutter.coords}
+    params: {pairs: random, count: "${vars.pairs}", a_split: test, b_split: test, queries: "${vars.queries}"}
+  t3_pixels:
+    op: truth.matches
+    in: {coords: drill_office.coords, coords_b: drill_clutter.coords}
+    params: {pairs: random, count: 3, a_split: test, b_split: test, queries: 0}
+  drill_keypoints:
+    op: baseline.sift_keypoints
+    in: {frames: drill_office.frames, masks: drill_office.masks}
+  t4_keypoints:
+    op: truth.matches
+    in: {coords: drill_office.coords, keypoints: drill_keypoints.keypoints}
+    params: {pairs: random, count: "${vars.pairs}", a_split: test, b_split: test, queries: 0}
+
+  # ---------------------------------------------------------------- drill: dense SIFT
+  drill_sift_office:
+    op: baseline.dense_sift
+    in: {frames: drill_office.frames, matches: [t1_drill.matches, t2_same_tt.matches, t2_same_tx.matches, t2_same_xx.matches, t2_diff_tt.matches, t2_diff_tx.matches, t2_diff_xx.matches, t3_pixels.matches]}
+  drill_sift_clutter:
+    op: baseline.dense_sift
+    in: {frames: drill_clutter.frames, matches_b: [t2_diff_tt.matches, t2_diff_tx.matches, t2_diff_xx.matches, t3_pixels.matches]}
+
+  # ---------------------------------------------------------------- drill: evaluations
+  e1_drill_ours:
+    op: eval.correspondence
+    in: {descriptors: drill_ours_office.descriptors, matches: t1_drill.matches, masks: drill_office.masks}
+    params: {tags: {test: video, method: ours, object: drill}}
+  e1_drill_sift:
+    op: eval.correspondence
+    in: {descriptors: drill_sift_office.descriptors, matches: t1_drill.matches, masks: drill_office.masks}
+    params: {tags: {test: video, method: SIFT, object: drill}}
+  e2_ours_same_tt:
+    op: eval.correspondence
+    in: {descriptors: drill_ours_office.descriptors, matches: t2_same_tt.matches, masks: drill_office.masks}
+    params: {tags: {test: pairs, method: ours, object: drill, background: same, split: train-train}}
+  e2_ours_same_tx:
+    op: eval.correspondence
+    in: {descriptors: drill_ours_office.descriptors, matches: t2_same_tx.matches, masks: drill_office.masks}
+    params: {tags: {test: pairs, method: ours, object: drill, background: same, split: train-test}}
+  e2_ours_same_xx:
+    op: eval.correspondence
+    in: {descriptors: drill_ours_office.descriptors, matches: t2_same_xx.matches, masks: drill_office.masks}
+    params: {tags: {test: pairs, method: ours, object: drill, background: same, split: test-test}}
+  e2_ours_diff_tt:
+    op: eval.correspondence
+    in: {descriptors: drill_ours_office.descriptors, descriptors_b: drill_ours_clutter.descriptors, matches: t2_diff_tt.matches, masks_b: drill_clutter.masks}
+    params: {tags: {test: pairs, method: ours, object: drill, background: different, split: train-train}}
+  e2_ours_diff_tx:
+    op: eval.correspondence
+    in: {descriptors: drill_ours_office.descriptors, descriptors_b: drill_ours_clutter.descriptors, matches: t2_diff_tx.matches, masks_b: drill_clutter.masks}
+    params: {tags: {test: pairs, method: ours, object: drill, background: different, split: train-test}}
+  e2_ours_diff_xx:
+    op: eval.correspondence
+    in: {descriptors: drill_ours_office.descriptors, descriptors_b: drill_ours_clutter.descriptors, matches: t2_diff_xx.matches, masks_b: drill_clutter.masks}
+    params: {tags: {test: pairs, method: ours, object: drill, background: different, split: test-test}}
+  e2_sift_same_tt:
+    op: eval.correspondence
+    in: {descriptors: drill_sift_office.descriptors, matches: t2_same_tt.matches, masks: drill_office.masks}
+    params: {tags: {test: pairs, method: SIFT, object: drill, background: same, split: train-train}}
+  e2_sift_same_tx:
+    op: eval.correspondence
+    in: {descriptors: drill_sift_office.descriptors, matches: t2_same_tx.matches, masks: drill_office.masks}
+    params: {tags: {test: pairs, method: SIFT, object: drill, background: same, split: train-test}}
+  e2_sift_same_xx:
+    op: eval.correspondence
+    in: {descriptors: drill_sift_office.descriptors, matches: t2_same_xx.matches, masks: drill_office.masks}
+    params: {tags: {test: pairs, method: SIFT, object: drill, background: same, split: test-test}}
+  e2_sift_diff_tt:
+    op: eval.correspondence
+    in: {descriptors: drill_sift_office.descriptors, descriptors_b: drill_sift_clutter.descriptors, matches: t2_diff_tt.matches, masks_b: drill_clutter.masks}
+    params: {tags: {test: pairs, method: SIFT, object: drill, background: different, split: train-train}}
+  e2_sift_diff_tx:
+    op: eval.correspondence
+    in: {descriptors: drill_sift_office.descriptors, descriptors_b: drill_sift_clutter.descriptors, matches: t2_diff_tx.matches, masks_b: drill_clutter.masks}
+    params: {tags: {test: pairs, method: SIFT, object: drill, background: different, split: train-test}}
+  e2_sift_diff_xx:
+    op: eval.correspondence
+    in: {descriptors: drill_sift_office.descriptors, descriptors_b: drill_sift_clutter.descriptors, matches: t2_diff_xx.matches, masks_b: drill_clutter.masks}
+    params: {tags: {test: pairs, method: SIFT, object: drill, background: different, split: test-test}}
+  e3_ours:
+    op: eval.correspondence
+    in: {descriptors: drill_ours_office.descriptors, descriptors_b: drill_ours_clutter.descriptors, matches: t3_pixels.matches, masks_b: drill_clutter.masks}
+    params: {tags: {test: pixelwise, method: ours, object: drill}}
+  e3_sift:
+    op: eval.correspondence
+    in: {descriptors: drill_sift_office.descriptors, descriptors_b: drill_sift_clutter.descriptors, matches: t3_pixels.matches, masks_b: drill_clutter.masks}
+    params: {tags: {test: pixelwise, method: SIFT, object: drill}}
+  e4_ours:
+    op: eval.correspondence
+    in: {descriptors: drill_ours_office.descriptors, matches: t4_keypoints.matches, masks: drill_office.masks}
+    params: {tags: {test: keypoints, method: ours, object: drill}}
+  e4_sift:
+    op: baseline.sift_match
+    in: {keypoints: drill_keypoints.keypoints, matches: t4_keypoints.matches, masks: drill_office.masks}
+    params: {tags: {test: keypoints, method: SIFT, object: drill}}
+
+  # ---------------------------------------------------------------- figure: test 1
+  figure_office:
+    op: source.render
+    params: {object: figure, background: office, size: "${vars.size}", frames: "${vars.frames}", light_variation: 1.0, antialias: 2, rotation_speed: 4.0, seed: 12}
+  figure_train_frames:
+    op: frames.select
+    in: {frames: figure_office.frames}
+    params: {end: "${vars.train_end}"}
+  figure_segment:
+    op: segment.truth
+    in: {frames: figure_train_frames.frames, truth: figure_office.masks}
+  figure_flow:
+    op: flow.farneback
+    in: {frames: figure_train_frames.frames, masks: figure_segment.masks}
+    params: {masked: true, fb_check: true}
+  figure_sample:
+    op: sample.pairs
+    in: {frames: figure_train_frames.frames, masks: figure_segment.masks, flow: figure_flow.flow, valid: figure_flow.valid}
+    params: {matches: 2500, non_matches: 120}
+  figure_fcn:
+    op: model.fcn
+    params: {encoder: "${vars.encoder}", dim: 16}
+  figure_train:
+    op: train.fit
+    in: {model: figure_fcn.model, samples: figure_sample.samples, loss: loss.loss}
+    params: {epochs: "${vars.epochs}", batch: 2, lr: 1.0e-4}
+  figure_ours:
+    op: model.describe
+    in: {model: figure_train.model, frames: figure_office.frames}
+  t1_figure:
+    op: truth.matches
+    in: {coords: figure_office.coords}
+    params: {pairs: consecutive, a_split: test, b_split: test, queries: "${vars.queries}"}
+  figure_sift:
+    op: baseline.dense_sift
+    in: {frames: figure_office.frames, matches: [t1_figure.matches]}
+  e1_figure_ours:
+    op: eval.correspondence
+    in: {descriptors: figure_ours.descriptors, matches: t1_figure.matches, masks: figure_office.masks}
+    params: {tags: {test: video, method: ours, object: figure}}
+  e1_figure_sift:
+    op: eval.correspondence
+    in: {descriptors: figure_sift.descriptors, matches: t1_figure.matches, masks: figure_office.masks}
+    params: {tags: {test: video, method: SIFT, object: figure}}
+
+  # ---------------------------------------------------------------- tables and figures
+  results:
+    op: report.paper
+    in:
+      evals: [e1_drill_ours.eval, e1_drill_sift.eval, e1_figure_ours.eval, e1_figure_sift.eval,
+              e2_ours_same_tt.eval, e2_ours_same_tx.eval, e2_ours_same_xx.eval,
+              e2_ours_diff_tt.eval, e2_ours_diff_tx.eval, e2_ours_diff_xx.eval,
+              e2_sift_same_tt.eval, e2_sift_same_tx.eval, e2_sift_same_xx.eval,
+              e2_sift_diff_tt.eval, e2_sift_diff_tx.eval, e2_sift_diff_xx.eval,
+              e3_ours.eval, e3_sift.eval, e4_ours.eval, e4_sift.eval]
+    params: {title: "Visual descriptor learning from monocular video — the paper's tests on descry's rendered data"}

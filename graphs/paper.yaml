@@ -53,7 +53,7 @@ nodes:
   drill_train:
     op: train.fit
     in: {model: drill_fcn.model, samples: drill_sample.samples, loss: loss.loss}
-    params: {epochs: "${vars.epochs}", batch: 2, lr: 1.0e-4}
+    params: {epochs: "${vars.epochs}", batch: 2, lr: 1.0e-4, keep_checkpoints: 1}
   loss:
     op: loss.contrastive
     params: {margin: 0.5}
@@ -65,7 +65,13 @@ nodes:
     in: {model: drill_train.model, frames: drill_clutter.frames}
   drill_figure:
     op: io.write_descriptors
-    in: {descriptors: drill_ours_clutter.descriptors}
+    in: {descriptors: drill_ours_clutter.descriptors, frames: drill_clutter.frames}
+    params: {npy: false}
+  drill_track:
+    op: eval.track
+    in: {frames: drill_office.frames, descriptors: drill_ours_office.descriptors, masks: drill_office.masks, coords: drill_office.coords,
+         frames_b: drill_clutter.frames, descriptors_b: drill_ours_clutter.descriptors, coords_b: drill_clutter.coords}
+    params: {reference: "${vars.train_end}"}
 
   # ---------------------------------------------------------------- drill: ground truth
   t1_drill:
@@ -215,7 +221,7 @@ nodes:
   figure_train:
     op: train.fit
     in: {model: figure_fcn.model, samples: figure_sample.samples, loss: loss.loss}
-    params: {epochs: "${vars.epochs}", batch: 2, lr: 1.0e-4}
+    params: {epochs: "${vars.epochs}", batch: 2, lr: 1.0e-4, keep_checkpoints: 1}
   figure_ours:
     op: model.describe
     in: {model: figure_train.model, frames: figure_office.frames}

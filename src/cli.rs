@@ -31,6 +31,14 @@ pub enum Command {
     },
     /// Render videos with exact ground truth into dataset folders (format v1).
     Render(RenderArgs),
+    /// Turn a run directory into one self-contained HTML page (tables, figures, images).
+    Report {
+        /// The run directory (`descry run` prints it).
+        run_dir: PathBuf,
+        /// Where to write the page (default: RUN_DIR/report.html).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Benchmarks that print figures.
     Bench {
         /// Which benchmark.

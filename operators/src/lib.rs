@@ -58,6 +58,7 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<baseline::dense_sift::DenseSift>()?;
     registry.register_typed::<baseline::sift_keypoints::SiftKeypoints>()?;
     registry.register_typed::<baseline::sift_match::SiftMatch>()?;
+    registry.register_typed::<eval::track::EvalTrack>()?;
     registry.register_typed::<report::paper::ReportPaper>()?;
     Ok(())
 }

@@ -4,6 +4,7 @@ mod bench;
 mod graph;
 mod ops;
 mod render;
+mod report;
 mod run;
 
 use std::process::ExitCode;
@@ -23,6 +24,11 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Ops { command } => ops::ops(&registry, command),
         Command::Render(args) => render::render(&registry, args),
         Command::Bench { command } => bench::bench(&registry, command),
+        Command::Report { run_dir, out } => {
+            let path = report::report(&run_dir, out.as_deref())?;
+            println!("report: {}", path.display());
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 

@@ -23,3 +23,60 @@ where
         .map_err(|e| OpError::failed(format!("cannot encode `{}`: {e}", path.display())))?;
     write_atomic(path, &bytes).map_err(|e| OpError::io("write", path, e))
 }
+
+/// Encodes `images` (all of the first one's size) as a video at `path` with OpenCV's
+/// VideoWriter: `codec` is a four-character code (mp4v, MJPG), `quality` 0–100 where the
+/// codec has one. Written to a temporary name and renamed, so a file at `path` is complete.
+pub fn encode_video(
+    path: &Path,
+    images: &[&image::RgbImage],
+    fps: f64,
+    codec: &str,
+    quality: f64,
+    ctx: &descry_graph::NodeContext,
+) -> Result<(), OpError> {
+    use opencv::prelude::*;
+    let c: Vec<char> = codec.chars().collect();
+    if c.len() != 4 {
+        return Err(OpError::failed(format!("codec `{codec}` is not four characters (e.g. mp4v, MJPG)")));
+    }
+    let Some(first) = images.first() else {
+        return Err(OpError::failed(format!("no frames to encode into `{}`", path.display())));
+    };
+    let (w, h) = first.dimensions();
+    let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_else(|| "mp4".into());
+    let tmp = path.with_extension(format!("tmp-{}.{ext}", std::process::id()));
+    let fourcc = opencv::videoio::VideoWriter::fourcc(c[0], c[1], c[2], c[3])
+        .map_err(|e| crate::cv::cv_error("make a codec code", e))?;
+    let mut writer = opencv::videoio::VideoWriter::new(
+        tmp.to_string_lossy().as_ref(),
+        fourcc,
+        fps,
+        opencv::core::Size::new(w as i32, h as i32),
+        true,
+    )
+    .map_err(|e| crate::cv::cv_error("create the video writer", e))?;
+    if writer.is_opened().map_err(|e| crate::cv::cv_error("create the video writer", e))? {
+        // Codecs without a quality setting ignore it.
+        let _ = writer.set(opencv::videoio::VIDEOWRITER_PROP_QUALITY, quality);
+    } else {
+        return Err(OpError::with_help(
+            format!("OpenCV cannot write `{}` with codec {codec}", path.display()),
+            "try codec MJPG with an .avi file",
+        ));
+    }
+    for img in images {
+        ctx.check_cancelled()?;
+        if img.dimensions() != (w, h) {
+            return Err(OpError::failed(format!(
+                "frames of `{}` differ in size ({}×{} and {w}×{h})",
+                path.display(),
+                img.width(),
+                img.height()
+            )));
+        }
+        writer.write(&crate::cv::bgr_from_rgb(img)?).map_err(|e| crate::cv::cv_error("encode a frame", e))?;
+    }
+    writer.release().map_err(|e| crate::cv::cv_error("finish the video", e))?;
+    std::fs::rename(&tmp, path).map_err(|e| OpError::io("rename", &tmp, e))
+}

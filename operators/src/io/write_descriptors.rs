@@ -8,7 +8,7 @@ use descry_graph::{
     op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value,
 };
 
-use crate::types::{DescriptorMap, DescriptorSeq};
+use crate::types::{DescriptorMap, DescriptorSeq, FrameSeq};
 
 op_params! {
     /// Params of `io.write_descriptors`.
@@ -19,6 +19,8 @@ op_params! {
         pca: bool = true,
         /// Also write the raw descriptors as `.npy`.
         npy: bool = true,
+        /// With `frames` wired: frames shown in figure.png (evenly spaced over the sequence).
+        figure_frames: usize = 4,
     }
 }
 
@@ -31,10 +33,14 @@ impl TypedOperator for WriteDescriptors {
     const VERSION: u32 = 1;
     const DOC: &'static str = "Writes each descriptor image as `<index>.npy` (float32, H×W×D) and `<index>.png` (RGB: \
         a PCA of all images' descriptors to three components, or the first three channels, each normalised to 0–255 \
-        over the whole sequence so colours are comparable between frames).";
+        over the whole sequence so colours are comparable between frames). With `frames` wired, also `figure.png`: \
+        frames (top row) above their descriptor images (bottom row), like the paper's Fig. 2.";
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("descriptors", DescriptorSeq::TYPE, "the descriptor images")]
+        vec![
+            PortSpec::new("descriptors", DescriptorSeq::TYPE, "the descriptor images"),
+            PortSpec::optional("frames", FrameSeq::TYPE, "the frames described (adds figure.png)"),
+        ]
     }
 
     fn outputs() -> Vec<PortSpec> {
@@ -63,6 +69,16 @@ impl TypedOperator for WriteDescriptors {
                 hi[k] = hi[k].max(v[k]);
             }
         }
+        let colour = |i: usize| {
+            let m = &seq.maps[i];
+            image::RgbImage::from_fn(m.width, m.height, |x, y| {
+                let v = projected[i][(y * m.width + x) as usize];
+                image::Rgb(std::array::from_fn(|k| {
+                    let span = (hi[k] - lo[k]).max(1e-12);
+                    (((v[k] - lo[k]) / span) * 255.0).round().clamp(0.0, 255.0) as u8
+                }))
+            })
+        };
         let items: Vec<usize> = (0..seq.maps.len()).collect();
         let files = ctx.map_items(&items, "writing", |_, &i| {
             let m = &seq.maps[i];
@@ -73,20 +89,56 @@ impl TypedOperator for WriteDescriptors {
                 write_atomic(&path, &bytes).map_err(|e| OpError::io("write", &path, e))?;
                 written.push(path);
             }
-            let img = image::RgbImage::from_fn(m.width, m.height, |x, y| {
-                let v = projected[i][(y * m.width + x) as usize];
-                image::Rgb(std::array::from_fn(|k| {
-                    let span = (hi[k] - lo[k]).max(1e-12);
-                    (((v[k] - lo[k]) / span) * 255.0).round().clamp(0.0, 255.0) as u8
-                }))
-            });
             let path = dir.join(format!("{:06}.png", seq.indices[i]));
-            super::write_image(&path, &img, image::ImageFormat::Png)?;
+            super::write_image(&path, &colour(i), image::ImageFormat::Png)?;
             written.push(path);
             Ok(written)
         })?;
-        Ok(Outputs::new().with("files", Value::new(FileList { paths: files.into_iter().flatten().collect() })))
+        let mut files: Vec<PathBuf> = files.into_iter().flatten().collect();
+        if let Some(frames) = inputs.optional::<FrameSeq>("frames")? {
+            let shown = evenly_spaced(seq.maps.len(), p.figure_frames);
+            let mut tiles = Vec::new();
+            for &i in &shown {
+                let frame = frames.frames.iter().find(|f| f.index == seq.indices[i]).ok_or_else(|| {
+                    OpError::with_help(
+                        format!("frame {} has a descriptor image but is not among the frames", seq.indices[i]),
+                        "wire the frames the descriptors were computed from",
+                    )
+                })?;
+                tiles.push((frame.image.as_ref().clone(), colour(i)));
+            }
+            let path = dir.join("figure.png");
+            super::write_image(&path, &figure(&tiles), image::ImageFormat::Png)?;
+            files.push(path);
+        }
+        Ok(Outputs::new().with("files", Value::new(FileList { paths: files })))
     }
+}
+
+/// `k` positions spread evenly over 0..n (all of them when n ≤ k).
+pub fn evenly_spaced(n: usize, k: usize) -> Vec<usize> {
+    if n <= k || k == 0 {
+        return (0..n).collect();
+    }
+    if k == 1 {
+        return vec![0];
+    }
+    (0..k).map(|j| j * (n - 1) / (k - 1)).collect()
+}
+
+/// Frames over descriptor images, one column per pair, 4-pixel white gaps.
+fn figure(tiles: &[(image::RgbImage, image::RgbImage)]) -> image::RgbImage {
+    const GAP: u32 = 4;
+    let w: u32 = tiles.iter().map(|(f, _)| f.width()).max().unwrap_or(0);
+    let h: u32 = tiles.iter().map(|(f, d)| f.height().max(d.height())).max().unwrap_or(0);
+    let n = tiles.len() as u32;
+    let mut out = image::RgbImage::from_pixel((w + GAP) * n.max(1) - GAP, 2 * h + GAP, image::Rgb([255, 255, 255]));
+    for (k, (f, d)) in tiles.iter().enumerate() {
+        let x = k as u32 * (w + GAP);
+        image::imageops::overlay(&mut out, f, x.into(), 0);
+        image::imageops::overlay(&mut out, d, x.into(), (h + GAP).into());
+    }
+    out
 }
 
 /// The unit vectors of the first three channels (zero rows when D < 3).

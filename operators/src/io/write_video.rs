@@ -5,9 +5,7 @@ use std::path::PathBuf;
 use descry_graph::{
     op_params, FileList, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
 };
-use opencv::prelude::*;
 
-use crate::cv::{bgr_from_rgb, cv_error};
 use crate::types::FrameSeq;
 
 op_params! {
@@ -67,36 +65,8 @@ impl TypedOperator for WriteVideo {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(|e| OpError::io("create", dir, e))?;
         }
-        let file_ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_else(|| ext.into());
-        let tmp = path.with_extension(format!("tmp-{}.{file_ext}", std::process::id()));
-        let c: Vec<char> = p.codec.chars().collect();
-        let fourcc = opencv::videoio::VideoWriter::fourcc(c[0], c[1], c[2], c[3])
-            .map_err(|e| cv_error("make a codec code", e))?;
-        let (w, h) = frames.size();
-        let fps = p.fps.or(frames.fps).unwrap_or(5.0);
-        let mut writer = opencv::videoio::VideoWriter::new(
-            tmp.to_string_lossy().as_ref(),
-            fourcc,
-            fps,
-            opencv::core::Size::new(w as i32, h as i32),
-            true,
-        )
-        .map_err(|e| cv_error("create the video writer", e))?;
-        if writer.is_opened().map_err(|e| cv_error("create the video writer", e))? {
-            // Codecs without a quality setting ignore it.
-            let _ = writer.set(opencv::videoio::VIDEOWRITER_PROP_QUALITY, p.quality);
-        } else {
-            return Err(OpError::with_help(
-                format!("OpenCV cannot write `{}` with codec {}", path.display(), p.codec),
-                "try codec MJPG with an .avi file",
-            ));
-        }
-        for f in &frames.frames {
-            ctx.check_cancelled()?;
-            writer.write(&bgr_from_rgb(&f.image)?).map_err(|e| cv_error("encode a frame", e))?;
-        }
-        writer.release().map_err(|e| cv_error("finish the video", e))?;
-        std::fs::rename(&tmp, &path).map_err(|e| OpError::io("rename", &tmp, e))?;
+        let images: Vec<&image::RgbImage> = frames.frames.iter().map(|f| f.image.as_ref()).collect();
+        super::encode_video(&path, &images, p.fps.or(frames.fps).unwrap_or(5.0), &p.codec, p.quality, ctx)?;
         Ok(Outputs::new().with("files", Value::new(FileList { paths: vec![path] })))
     }
 }

@@ -51,7 +51,12 @@ impl TypedOperator for SegmentTruth {
             .map(|f| {
                 by_index.get(&f.index).map(|&k| truth.masks[k].as_ref()).ok_or_else(|| {
                     OpError::with_help(
-                        format!("frame {} has no truth mask ({} masks for {} frames)", f.index, truth.masks.len(), frames.len()),
+                        format!(
+                            "frame {} has no truth mask ({} masks for {} frames)",
+                            f.index,
+                            truth.masks.len(),
+                            frames.len()
+                        ),
                         "wire the masks of the source the frames come from",
                     )
                 })

@@ -64,6 +64,9 @@ op_params! {
         grad_clip: Option<f32> = None,
         /// Backend: flex (built in) or tch (libtorch, cargo feature `tch`); `descry run --backend` sets it.
         backend: Backend = Backend::Flex,
+        /// Keep only the newest this many epoch checkpoints (older ones are deleted after the
+        /// newer is written); every one when absent. A ResNet-34 checkpoint is about 88 MB.
+        keep_checkpoints: Option<usize> = None,
     }
 }
 
@@ -144,6 +147,10 @@ impl TypedOperator for Train {
         }
         if p.batch == 0 {
             issues.push(ParamIssue::at("batch", "`batch` must be at least 1"));
+        }
+        if p.keep_checkpoints == Some(0) {
+            issues
+                .push(ParamIssue::at("keep_checkpoints", "keep at least one checkpoint (or leave it out to keep all)"));
         }
         if !(p.lr.is_finite() && p.lr > 0.0) {
             issues.push(ParamIssue::at("lr", "the learning rate must be positive"));
@@ -275,6 +282,14 @@ impl TypedOperator for Train {
             let path = artifacts.join("checkpoints").join(format!("epoch-{epoch:03}.safetensors"));
             let valid = net.valid();
             crate::learn::checkpoint::save(&valid, &path).map_err(OpError::failed)?;
+            if let Some(keep) = p.keep_checkpoints {
+                for old in (0..=epoch).rev().skip(keep) {
+                    let stale = artifacts.join("checkpoints").join(format!("epoch-{old:03}.safetensors"));
+                    if stale.exists() {
+                        std::fs::remove_file(&stale).map_err(|e| OpError::io("delete", &stale, e))?;
+                    }
+                }
+            }
             progress.epoch = epoch + 1;
             progress.batch = 0;
             progress.last_checkpoint = Some(path);

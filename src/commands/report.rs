@@ -1,0 +1,172 @@
+//! `descry report RUN_DIR`: one self-contained HTML page of a run directory — run record,
+//! results tables, figures, loss curves, descriptor and tracking images and videos, all
+//! embedded (data URIs), so the file can be mailed or opened anywhere.
+
+mod markdown;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use base64::Engine as _;
+use descry_graph::rundir::write_atomic;
+
+use markdown::{escape, to_html};
+
+/// Media larger than this are linked by relative path instead of embedded.
+const EMBED_LIMIT: u64 = 24 << 20;
+
+const STYLE: &str = "body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}\
+table{border-collapse:collapse;margin:1em 0;font-size:14px}th,td{border:1px solid #ccc;padding:4px 8px}\
+th{background:#f3f3f3}td.num,th.num{text-align:right}code{background:#f3f3f3;padding:0 3px}\
+figure{display:inline-block;margin:8px;vertical-align:top}figcaption{font-size:13px;color:#555}\
+img,video{max-width:100%;border:1px solid #ddd}.failed{color:#b00}";
+
+fn data_uri(path: &Path, mime: &str) -> anyhow::Result<String> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read `{}`", path.display()))?;
+    Ok(format!("data:{mime};base64,{}", base64::engine::general_purpose::STANDARD.encode(bytes)))
+}
+
+/// Files with extension `ext` directly inside `dir`, sorted.
+fn files_in(dir: &Path, ext: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.is_file() && p.extension().is_some_and(|e| e == ext))
+        .collect();
+    v.sort();
+    v
+}
+
+fn media(out: &mut String, run: &Path, path: &Path) -> anyhow::Result<()> {
+    let rel = path.strip_prefix(run).unwrap_or(path).display().to_string();
+    let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    let is_video = path.extension().is_some_and(|e| e == "mp4");
+    let src = if size <= EMBED_LIMIT {
+        data_uri(path, if is_video { "video/mp4" } else { "image/png" })?
+    } else {
+        escape(&rel)
+    };
+    if is_video {
+        let _ = write!(
+            out,
+            "<figure><video controls loop src=\"{src}\"></video><figcaption>{}</figcaption></figure>\n",
+            escape(&rel)
+        );
+    } else {
+        let _ =
+            write!(out, "<figure><img src=\"{src}\" alt=\"{0}\"><figcaption>{0}</figcaption></figure>\n", escape(&rel));
+    }
+    Ok(())
+}
+
+/// Builds the page of run directory `run`.
+pub fn page(run: &Path) -> anyhow::Result<String> {
+    let record_path = run.join("run.json");
+    let text = std::fs::read_to_string(&record_path).with_context(|| {
+        format!("`{}` is not a run directory (no readable run.json); give a folder `descry run` wrote", run.display())
+    })?;
+    let record: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("`{}` is not valid JSON", record_path.display()))?;
+    let name = record["graph"].as_str().unwrap_or("run");
+    let mut out = String::new();
+    let _ = write!(
+        out,
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>descry — {0}</title><style>{STYLE}</style></head><body>\n\
+         <h1>descry run: {0}</h1>\n<p>Status <b>{1}</b>, {2:.1} s on {3} thread(s), seed {4}; graph <code>{5}</code>.</p>\n",
+        escape(name),
+        escape(record["status"].as_str().unwrap_or("?")),
+        record["wall_ms"].as_f64().unwrap_or(0.0) / 1e3,
+        record["threads"].as_u64().unwrap_or(0),
+        record["seed"],
+        escape(record["graph_file"].as_str().unwrap_or("")),
+    );
+
+    let results = run.join("results.md");
+    if results.is_file() {
+        let md = std::fs::read_to_string(&results).with_context(|| format!("cannot read `{}`", results.display()))?;
+        out.push_str(&to_html(&md));
+    }
+    let figures = files_in(&run.join("figures"), "png");
+    if !figures.is_empty() {
+        out.push_str("<h2>Figures</h2>\n");
+        for f in &figures {
+            media(&mut out, run, f)?;
+        }
+    }
+
+    // Per-node images and videos (files directly in each node's folder).
+    let nodes = record["nodes"].as_array().cloned().unwrap_or_default();
+    let mut node_media = String::new();
+    for n in &nodes {
+        let id = n["id"].as_str().unwrap_or("");
+        let dir = run.join("nodes").join(id);
+        // Named files (figure.png, loss.png, tracking.mp4) are shown; per-frame files
+        // (000012.png …) are counted, not embedded.
+        let all: Vec<PathBuf> = files_in(&dir, "png").into_iter().chain(files_in(&dir, "mp4")).collect();
+        let per_frame =
+            |p: &PathBuf| p.file_stem().is_some_and(|s| s.to_string_lossy().chars().all(|c| c.is_ascii_digit()));
+        let (frames, named): (Vec<PathBuf>, Vec<PathBuf>) = all.into_iter().partition(per_frame);
+        if named.is_empty() {
+            continue;
+        }
+        let _ =
+            writeln!(node_media, "<h3>{} <small>({})</small></h3>", escape(id), escape(n["op"].as_str().unwrap_or("")));
+        for f in &named {
+            media(&mut node_media, run, f)?;
+        }
+        if !frames.is_empty() {
+            let _ =
+                writeln!(node_media, "<p>{} per-frame images in <code>nodes/{}/</code>.</p>", frames.len(), escape(id));
+        }
+    }
+    if !node_media.is_empty() {
+        out.push_str("<h2>Images from the nodes</h2>\n");
+        out.push_str(&node_media);
+    }
+
+    out.push_str("<h2>Nodes</h2>\n<table><thead><tr><th>Node</th><th>Operator</th><th>Status</th><th class=\"num\">ms</th><th>Outputs / error</th></tr></thead><tbody>\n");
+    for n in &nodes {
+        let status = n["status"].as_str().unwrap_or("?");
+        let detail = match n["error"].as_str() {
+            Some(e) => format!("<span class=\"failed\">{}</span>", escape(e)),
+            None => n["outputs"]
+                .as_object()
+                .map(|o| {
+                    o.iter()
+                        .map(|(k, v)| format!("{}: {}", escape(k), escape(v.as_str().unwrap_or(""))))
+                        .collect::<Vec<_>>()
+                        .join("<br>")
+                })
+                .unwrap_or_default(),
+        };
+        let ms = n["wall_ms"].as_f64().map_or(String::new(), |v| format!("{v:.0}"));
+        let _ = writeln!(
+            out,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"num\">{ms}</td><td>{detail}</td></tr>",
+            escape(n["id"].as_str().unwrap_or("")),
+            escape(n["op"].as_str().unwrap_or("")),
+            escape(status)
+        );
+    }
+    out.push_str("</tbody></table>\n");
+    let graph = run.join("graph.yaml");
+    if let Ok(g) = std::fs::read_to_string(&graph) {
+        let _ = write!(out, "<h2>Graph (resolved)</h2>\n<pre>{}</pre>\n", escape(&g));
+    }
+    out.push_str("</body></html>\n");
+    Ok(out)
+}
+
+/// Writes the page of `run` to `out` (default `RUN/report.html`) and returns its path.
+pub fn report(run: &Path, out: Option<&Path>) -> anyhow::Result<PathBuf> {
+    if !run.is_dir() {
+        bail!("`{}` is not a folder; give a run directory written by `descry run`", run.display());
+    }
+    let html = page(run)?;
+    let path = out.map_or_else(|| run.join("report.html"), Path::to_path_buf);
+    write_atomic(&path, html.as_bytes()).with_context(|| format!("cannot write `{}`", path.display()))?;
+    Ok(path)
+}

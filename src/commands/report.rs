@@ -50,14 +50,14 @@ fn media(out: &mut String, run: &Path, path: &Path) -> anyhow::Result<()> {
         escape(&rel)
     };
     if is_video {
-        let _ = write!(
+        let _ = writeln!(
             out,
-            "<figure><video controls loop src=\"{src}\"></video><figcaption>{}</figcaption></figure>\n",
+            "<figure><video controls loop src=\"{src}\"></video><figcaption>{}</figcaption></figure>",
             escape(&rel)
         );
     } else {
         let _ =
-            write!(out, "<figure><img src=\"{src}\" alt=\"{0}\"><figcaption>{0}</figcaption></figure>\n", escape(&rel));
+            writeln!(out, "<figure><img src=\"{src}\" alt=\"{0}\"><figcaption>{0}</figcaption></figure>", escape(&rel));
     }
     Ok(())
 }

@@ -15,12 +15,15 @@ op_params! {
     /// Params of `baseline.dense_sift`.
     pub struct DenseSiftParams {
         /// Keypoint diameter in pixels (OpenCV's `KeyPoint::size`; the descriptor spans about 6× this);
-        /// when absent, the frame height / 30 (4 px at 160×120, 16 px at 640×480).
+        /// when absent, the frame height / 30 (4 px at 160×120, 16 px at 640×480), at least 1 px.
         size: Option<f32> = None,
         /// Orientation of every descriptor, degrees.
         angle: f32 = 0.0,
     }
 }
+
+/// The smallest keypoint diameter: OpenCV 4.6's SIFT corrupts memory below about 0.9 px.
+pub const MIN_SIZE: f32 = super::sift::MIN_SIZE;
 
 /// Dense SIFT descriptor images.
 pub struct DenseSift;
@@ -56,8 +59,11 @@ impl TypedOperator for DenseSift {
 
     fn check(p: &DenseSiftParams) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
-        if p.size.is_some_and(|s| !(s > 0.0 && s.is_finite())) {
-            issues.push(ParamIssue::at("size", "`size` must be a positive diameter in pixels"));
+        if p.size.is_some_and(|s| !(s >= MIN_SIZE && s.is_finite())) {
+            issues.push(ParamIssue::at(
+                "size",
+                format!("`size` must be a diameter of at least {MIN_SIZE} px (OpenCV's SIFT breaks below)"),
+            ));
         }
         if !p.angle.is_finite() {
             issues.push(ParamIssue::at("angle", "`angle` must be a finite number of degrees"));
@@ -86,7 +92,7 @@ impl TypedOperator for DenseSift {
             let gray = cv::gray(&f.image)?;
             let (w, h) = gray.dimensions();
             let points: Vec<[f32; 2]> = (0..h).flat_map(|y| (0..w).map(move |x| [x as f32, y as f32])).collect();
-            let size = p.size.unwrap_or(h as f32 / 30.0);
+            let size = p.size.unwrap_or((h as f32 / 30.0).max(MIN_SIZE));
             let data = describe_at(&gray, &points, size, p.angle)?;
             Ok(Arc::new(DescriptorMap { width: w, height: h, dim: 128, data }))
         })?;
@@ -109,6 +115,7 @@ mod tests {
         assert_eq!(d.indices, vec![0, 1, 2, 3]);
         assert_eq!((d.maps[0].width, d.maps[0].height, d.maps[0].dim), (24, 16, 128));
         assert!(d.maps[0].data.iter().all(|v| v.is_finite()));
+        assert!(!DenseSift::check(&DenseSiftParams { size: Some(0.5), ..Default::default() }).is_empty());
         let m = MatchSet { pairs: vec![PairMatches { a: 1, b: 3, matches: Vec::new() }], across: false };
         let out =
             run_op::<DenseSift>(&DenseSiftParams::default(), vec![Some(frames), Some(Value::new(m)), None]).unwrap();

@@ -54,10 +54,17 @@ fn rows(desc: &Mat, n: usize) -> Result<Vec<f32>, OpError> {
     Ok(data.iter().map(|v| v / SIFT_SCALE).collect())
 }
 
+/// The smallest keypoint diameter [`describe_at`] accepts: OpenCV 4.6's SIFT corrupts
+/// memory for keypoints below about 0.9 px (a double free, measured).
+pub const MIN_SIZE: f32 = 1.0;
+
 /// SIFT descriptors (128 values each, unit length) of `gray` at pixel centres `points`,
 /// all with keypoint diameter `size` and orientation `angle` (degrees). OpenCV keeps every
 /// given keypoint, so row k belongs to `points[k]`.
 pub fn describe_at(gray: &GrayImage, points: &[[f32; 2]], size: f32, angle: f32) -> Result<Vec<f32>, OpError> {
+    if !(size >= MIN_SIZE && size.is_finite()) {
+        return Err(OpError::failed(format!("SIFT keypoint size {size} is below {MIN_SIZE} px")));
+    }
     let mut kps: Vector<KeyPoint> = points
         .iter()
         .map(|p| KeyPoint::new_coords(p[0], p[1], size, angle, 0.0, 0, -1))

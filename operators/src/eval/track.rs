@@ -87,7 +87,7 @@ impl TypedOperator for EvalTrack {
     type Params = TrackParams;
     const NAME: &'static str = "eval.track";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "Point tracking as in the paper's Fig. 1: a patch of patch×patch points is chosen in \
+    const DOC: &'static str = "Point tracking as in the paper's Figure 1: a patch of patch×patch points is chosen in \
         the reference frame; in every other frame (and every frame of a second video, e.g. another background) \
         each point's nearest descriptor is marked in its colour. Writes frames/<video>-<index>.png (reference | \
         target), tracking.png (a montage) and tracking.mp4 (OpenCV VideoWriter); with coordinate maps, \

@@ -41,8 +41,8 @@ impl TypedOperator for ReportPaper {
     const VERSION: u32 = 1;
     const DOC: &'static str = "Collects evaluations (eval.correspondence, baseline.sift_match) into the paper's \
         tables by their tags: `test: video` (Table 2: columns per `object`), `test: pairs` (Table 1: `background` \
-        same|different × `split` train-train|train-test|test-test), `test: pixelwise` (Fig. 6), `test: keypoints` \
-        (Fig. 5); rows per `method`. Writes into the run directory results.md (mean ± std, over the image and over \
+        same|different × `split` train-train|train-test|test-test), `test: pixelwise` (Figure 6), `test: keypoints` \
+        (Figure 5); rows per `method`. Writes into the run directory results.md (mean ± std, over the image and over \
         the object mask), results.json (every row and every evaluation's summary) and figures/test1-cumulative.png, \
         figures/test3-pixelwise.png, figures/test4-errors.png for the tests present.";
 

@@ -50,6 +50,9 @@ pub enum Command {
         /// What to show.
         #[command(subcommand)]
         command: OpsCommand,
+        /// Also load the operators of this plugin library (repeatable).
+        #[arg(long = "plugin", value_name = "PATH", global = true)]
+        plugins: Vec<PathBuf>,
     },
 }
 
@@ -61,6 +64,9 @@ pub struct GraphArgs {
     /// Override a value before validation: `node.params.x=V`, `node.op=family.name`, `vars.x=V`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Load the operators of a plugin library (repeatable; graphs may also list `plugins:`).
+    #[arg(long = "plugin", value_name = "PATH")]
+    pub plugins: Vec<PathBuf>,
 }
 
 /// Arguments of `descry run`.

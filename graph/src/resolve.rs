@@ -12,7 +12,7 @@ use crate::suggest;
 use crate::yaml::{self, Yaml, YamlKey, YamlNode};
 
 /// Top-level keys of a graph file that `--set` may address directly.
-const TOP_LEVEL: &[&str] = &["version", "name", "description", "seed", "vars", "nodes"];
+const TOP_LEVEL: &[&str] = crate::spec::GRAPH_KEYS;
 
 /// Applies `--set` overrides to the document. `KEY` is `node.path…` (short for
 /// `nodes.node.path…`), `vars.x…` or a top-level key; `VALUE` is YAML (`21`, `[64, 48]`, `x`).

@@ -14,7 +14,7 @@ use crate::yaml::{self, Yaml, YamlKey, YamlNode};
 /// The graph-file format version this build reads.
 pub const FORMAT_VERSION: i64 = 1;
 
-const GRAPH_KEYS: &[&str] = &["version", "name", "description", "seed", "vars", "nodes"];
+pub(crate) const GRAPH_KEYS: &[&str] = &["version", "name", "description", "seed", "vars", "plugins", "nodes"];
 const NODE_KEYS: &[&str] = &["op", "in", "params", "doc"];
 
 /// A graph file after overrides and variables were resolved and its shape was checked.
@@ -32,6 +32,17 @@ pub struct GraphSpec {
     pub dir: PathBuf,
     /// The resolved document (written to run directories).
     pub resolved: YamlNode,
+    /// Plugin libraries the graph loads (`plugins:`), resolved against `dir`.
+    pub plugins: Vec<PluginRef>,
+}
+
+/// A plugin library named by a graph file.
+#[derive(Clone, Debug)]
+pub struct PluginRef {
+    /// The library's path (relative paths resolved against the graph's folder).
+    pub path: PathBuf,
+    /// Where the graph names it.
+    pub loc: Loc,
 }
 
 /// One node: an operator instance with its wiring and params.
@@ -174,7 +185,27 @@ fn parse_spec(path: &Path, text: &str, overrides: &[String], diags: &mut Diagnos
     };
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let dir = if dir.as_os_str().is_empty() { PathBuf::from(".") } else { dir };
-    Some(GraphSpec { name, description, seed, nodes, dir, resolved: doc })
+    let mut plugins = Vec::new();
+    if let Some(list) = doc.get("plugins") {
+        match list.as_seq() {
+            Some(items) => {
+                for item in items {
+                    match item.as_str() {
+                        Some(p) => plugins.push(PluginRef { path: dir.join(p), loc: item.loc }),
+                        None => diags.push(Diagnostic::error(
+                            item.loc,
+                            format!("a plugin is the path of a library, found {}", item.value.kind()),
+                        )),
+                    }
+                }
+            }
+            None => diags.push(
+                Diagnostic::error(list.loc, format!("`plugins` must be a list of paths, found {}", list.value.kind()))
+                    .with_help("write `plugins: [path/to/libmy_plugin.so]` (relative to the graph file)"),
+            ),
+        }
+    }
+    Some(GraphSpec { name, description, seed, nodes, dir, resolved: doc, plugins })
 }
 
 fn apply_and_resolve(doc: &mut YamlNode, overrides: &[String], diags: &mut Diagnostics) {

@@ -16,6 +16,7 @@ pub mod learn;
 pub mod loss;
 pub mod model;
 pub mod plot;
+pub mod plugin;
 pub mod render;
 pub mod report;
 pub mod rng;

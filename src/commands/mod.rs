@@ -21,7 +21,13 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run(args) => run::run(&registry, args),
         Command::Validate(args) => graph::validate(&registry, &args),
         Command::Graph { graph, format } => graph::export(&registry, &graph, format),
-        Command::Ops { command } => ops::ops(&registry, command),
+        Command::Ops { command, plugins } => {
+            let mut registry = registry;
+            for path in &plugins {
+                descry_operators::plugin::register(&mut registry, path)?;
+            }
+            ops::ops(&registry, command)
+        }
         Command::Render(args) => render::render(&registry, args),
         Command::Bench { command } => bench::bench(&registry, command),
         Command::Report { run_dir, out } => {
@@ -35,7 +41,25 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
 /// Loads, resolves and validates a graph, printing every diagnostic to stderr.
 /// `Err` carries the exit code to return when the graph is invalid.
 pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs) -> Result<Plan, ExitCode> {
+    let mut registry = registry.clone();
+    for path in &args.plugins {
+        if let Err(e) = descry_operators::plugin::register(&mut registry, path) {
+            eprintln!("error: {e}\n  (from --plugin {})", path.display());
+            return Err(ExitCode::from(EXIT_INVALID));
+        }
+    }
     let mut loaded = descry_graph::load(&args.file, &args.set);
+    if let Some(spec) = &loaded.spec {
+        for p in &spec.plugins {
+            if let Err(e) = descry_operators::plugin::register(&mut registry, &p.path) {
+                loaded.diagnostics.push(
+                    descry_graph::Diagnostic::error(p.loc, e.to_string())
+                        .with_help("plugin paths are relative to the graph file; build the plugin with `cargo build --release -p <crate>`"),
+                );
+            }
+        }
+    }
+    let registry = &registry;
     let plan = loaded.spec.take().and_then(|spec| descry_graph::validate(spec, registry, &mut loaded.diagnostics));
     if !loaded.diagnostics.0.is_empty() {
         eprint!("{}", loaded.sources.render_all(&loaded.diagnostics));

@@ -298,9 +298,13 @@ impl TypedOperator for EvalTrack {
                 let Some(e) = e else { continue };
                 let mut v = e.clone();
                 v.sort_by(f32::total_cmp);
-                let mean = v.iter().sum::<f32>() / v.len().max(1) as f32;
-                let median = v.get(v.len() / 2).copied().unwrap_or(f32::NAN);
-                let _ = writeln!(csv, "{},{},{},{},{mean:.3},{median:.3}", t.video, t.index, points.len(), v.len());
+                // No point of the patch visible in this frame: the error columns stay empty.
+                let (mean, median) = if v.is_empty() {
+                    (String::new(), String::new())
+                } else {
+                    (format!("{:.3}", v.iter().sum::<f32>() / v.len() as f32), format!("{:.3}", v[v.len() / 2]))
+                };
+                let _ = writeln!(csv, "{},{},{},{},{mean},{median}", t.video, t.index, points.len(), v.len());
                 all.extend(v);
             }
             all.sort_by(f32::total_cmp);

@@ -1,0 +1,149 @@
+//! descry values ↔ plugin buffers. Inputs are lent without copying (pointers into the
+//! values' own pixel buffers, kept alive for the call); outputs are copied out of the
+//! plugin's memory and checked (element type, channels, length).
+
+use std::sync::Arc;
+
+use descry_graph::{OpError, PortSpec, TypedValue, Value, ValueType};
+use descry_plugin::abi::{RawBuffer, RawList, ELEM_F32, ELEM_U8};
+use image::{GrayImage, RgbImage};
+
+use crate::types::{DescriptorMap, DescriptorSeq, FlowField, FlowSeq, Frame, FrameSeq, MaskSeq, SeqInfo};
+
+/// The descry value type a plugin names, if plugins may exchange it.
+pub fn value_type(name: &str) -> Option<ValueType> {
+    [FrameSeq::TYPE, MaskSeq::TYPE, FlowSeq::TYPE, DescriptorSeq::TYPE].into_iter().find(|t| t.name == name)
+}
+
+/// Buffers lent to a plugin, with the value that owns their memory.
+#[derive(Default)]
+pub struct Owned {
+    _value: Option<Value>,
+    buffers: Vec<RawBuffer>,
+}
+
+impl Owned {
+    /// The C view of the buffers.
+    pub fn list(&self) -> RawList {
+        RawList { items: self.buffers.as_ptr(), count: self.buffers.len() }
+    }
+}
+
+fn raw(elem: u32, w: u32, h: u32, c: u32, index: usize, to: usize, data: *const u8, len: usize) -> RawBuffer {
+    RawBuffer { elem, width: w, height: h, channels: c, index: index as u64, index_to: to as u64, data, len }
+}
+
+/// Lends the buffers of `value` (frames, masks, flow or descriptors).
+pub fn to_buffers(value: &Value) -> Result<Owned, OpError> {
+    let buffers = if let Some(s) = value.get::<FrameSeq>() {
+        s.frames
+            .iter()
+            .map(|f| {
+                let (w, h) = f.image.dimensions();
+                raw(ELEM_U8, w, h, 3, f.index, f.index, f.image.as_raw().as_ptr(), f.image.as_raw().len())
+            })
+            .collect()
+    } else if let Some(s) = value.get::<MaskSeq>() {
+        s.indices
+            .iter()
+            .zip(&s.masks)
+            .map(|(&i, m)| raw(ELEM_U8, m.width(), m.height(), 1, i, i, m.as_raw().as_ptr(), m.as_raw().len()))
+            .collect()
+    } else if let Some(s) = value.get::<FlowSeq>() {
+        s.from
+            .iter()
+            .zip(&s.to)
+            .zip(&s.fields)
+            .map(|((&a, &b), f)| {
+                raw(ELEM_F32, f.width, f.height, 2, a, b, f.data.as_ptr() as *const u8, f.data.len() * 4)
+            })
+            .collect()
+    } else if let Some(s) = value.get::<DescriptorSeq>() {
+        s.indices
+            .iter()
+            .zip(&s.maps)
+            .map(|(&i, m)| {
+                raw(ELEM_F32, m.width, m.height, m.dim as u32, i, i, m.data.as_ptr() as *const u8, m.data.len() * 4)
+            })
+            .collect()
+    } else {
+        return Err(OpError::failed(format!("{} values cannot be passed to plugins", value.value_type())));
+    };
+    Ok(Owned { _value: Some(value.clone()), buffers })
+}
+
+/// Copies a checked buffer's samples.
+///
+/// # Safety
+/// `b.data` must point to `b.len` readable bytes (the plugin's result, not yet freed).
+unsafe fn samples(b: &RawBuffer, port: &PortSpec, elem: u32, channels: Option<u32>) -> Result<Vec<u8>, OpError> {
+    let bad = |what: String| OpError::failed(format!("plugin operator bug: output `{}` {what}", port.name));
+    if b.elem != elem {
+        return Err(bad(format!("has element type {} (expected {elem})", b.elem)));
+    }
+    if let Some(c) = channels {
+        if b.channels != c {
+            return Err(bad(format!("has {} channels (expected {c})", b.channels)));
+        }
+    }
+    let size = if elem == ELEM_F32 { 4 } else { 1 };
+    let n = b.width as usize * b.height as usize * b.channels as usize * size;
+    if b.len != n || (n > 0 && b.data.is_null()) {
+        return Err(bad(format!("holds {} bytes for {}×{}×{}", b.len, b.width, b.height, b.channels)));
+    }
+    Ok(if n == 0 { Vec::new() } else { std::slice::from_raw_parts(b.data, n).to_vec() })
+}
+
+fn floats(bytes: Vec<u8>) -> Vec<f32> {
+    bytes.chunks_exact(4).map(|c| f32::from_ne_bytes([c[0], c[1], c[2], c[3]])).collect()
+}
+
+/// Copies a plugin's output list into a descry value of `port`'s type.
+///
+/// # Safety
+/// `list` must be part of a plugin result that was not freed yet.
+pub unsafe fn from_buffers(port: &PortSpec, list: &RawList) -> Result<Value, OpError> {
+    let items = if list.count == 0 { &[][..] } else { std::slice::from_raw_parts(list.items, list.count) };
+    let ty = port.ty.name;
+    let value = if ty == FrameSeq::TYPE.name {
+        let frames = items
+            .iter()
+            .map(|b| {
+                let img = RgbImage::from_raw(b.width, b.height, samples(b, port, ELEM_U8, Some(3))?)
+                    .ok_or_else(|| OpError::failed("plugin frame of the wrong size"))?;
+                Ok(Frame { index: b.index as usize, image: Arc::new(img), split: None })
+            })
+            .collect::<Result<Vec<_>, OpError>>()?;
+        Value::new(FrameSeq { frames, fps: None, info: SeqInfo::default() })
+    } else if ty == MaskSeq::TYPE.name {
+        let mut indices = Vec::new();
+        let mut masks = Vec::new();
+        for b in items {
+            let img = GrayImage::from_raw(b.width, b.height, samples(b, port, ELEM_U8, Some(1))?)
+                .ok_or_else(|| OpError::failed("plugin mask of the wrong size"))?;
+            indices.push(b.index as usize);
+            masks.push(Arc::new(img));
+        }
+        Value::new(MaskSeq { indices, masks })
+    } else if ty == FlowSeq::TYPE.name {
+        let mut seq = FlowSeq { from: Vec::new(), to: Vec::new(), fields: Vec::new() };
+        for b in items {
+            let data = floats(samples(b, port, ELEM_F32, Some(2))?);
+            seq.from.push(b.index as usize);
+            seq.to.push(b.index_to as usize);
+            seq.fields.push(Arc::new(FlowField { width: b.width, height: b.height, data }));
+        }
+        Value::new(seq)
+    } else if ty == DescriptorSeq::TYPE.name {
+        let mut seq = DescriptorSeq { indices: Vec::new(), maps: Vec::new() };
+        for b in items {
+            let data = floats(samples(b, port, ELEM_F32, None)?);
+            seq.indices.push(b.index as usize);
+            seq.maps.push(Arc::new(DescriptorMap { width: b.width, height: b.height, dim: b.channels as usize, data }));
+        }
+        Value::new(seq)
+    } else {
+        return Err(OpError::failed(format!("plugins cannot produce {ty} values")));
+    };
+    Ok(value)
+}

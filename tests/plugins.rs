@@ -1,0 +1,181 @@
+//! Native plugins end to end: the example plugins are built with cargo, loaded from a
+//! graph's `plugins:` list or `--plugin`, listed by `descry ops`, run in graphs; and every
+//! refusal (missing file, no entry point, wrong ABI version, name collision, panicking
+//! operator, malformed output) gives its clear error.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+struct Built {
+    blockmatch: PathBuf,
+    misbehave: PathBuf,
+    wrong_abi: PathBuf,
+    no_entry: PathBuf,
+}
+
+fn ext() -> &'static str {
+    if cfg!(target_os = "macos") {
+        "dylib"
+    } else {
+        "so"
+    }
+}
+
+/// Builds a package (dev profile, the tests' target folder) and copies its library to
+/// `name` in a folder of its own, so variants of one package do not overwrite each other.
+fn build(package: &str, features: &str, name: &str) -> PathBuf {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.args(["build", "-p", package]).current_dir(common::repo());
+    if !features.is_empty() {
+        cmd.args(["--features", features]);
+    }
+    let out = cmd.output().unwrap();
+    assert!(out.status.success(), "building {package}: {}", String::from_utf8_lossy(&out.stderr));
+    let target = Path::new(env!("CARGO_BIN_EXE_descry")).parent().unwrap().to_path_buf();
+    let lib = target.join(format!("lib{}.{}", package.replace('-', "_"), ext()));
+    let dir = target.join("plugin-tests");
+    std::fs::create_dir_all(&dir).unwrap();
+    let copy = dir.join(format!("lib{name}.{}", ext()));
+    std::fs::copy(&lib, &copy).unwrap();
+    copy
+}
+
+fn built() -> &'static Built {
+    static BUILT: OnceLock<Built> = OnceLock::new();
+    BUILT.get_or_init(|| Built {
+        blockmatch: build("descry-flow-blockmatch", "", "blockmatch"),
+        wrong_abi: build("descry-plugin-misbehave", "wrong-abi", "wrong_abi"),
+        no_entry: build("descry-plugin-misbehave", "no-entry", "no_entry"),
+        misbehave: build("descry-plugin-misbehave", "", "misbehave"),
+    })
+}
+
+fn graph(plugin: &Path, op_line: &str) -> String {
+    format!(
+        "version: 1\nplugins: [{}]\nnodes:\n  video: {{op: source.render, params: {{size: [64, 48], frames: 4, seed: 5}}}}\n  flow:\n    {op_line}\n    in: {{frames: video.frames}}\n",
+        plugin.display()
+    )
+}
+
+#[test]
+fn a_plugin_flow_operator_runs_in_a_graph_and_is_listed() {
+    let b = built();
+    let tmp = tempfile::tempdir().unwrap();
+    let yaml = graph(&b.blockmatch, "op: flow.blockmatch");
+    let out = common::run_graph(tmp.path(), "g.yaml", &yaml, &[]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    let record = common::read_json(&tmp.path().join("g.yaml.run/run.json"));
+    let flow = record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == "flow").unwrap();
+    assert_eq!(flow["outputs"]["flow"], "3 flow fields 64×48");
+    assert!(flow["provider"].as_str().unwrap().starts_with("plugin "), "{flow}");
+    assert_eq!(flow["params"]["block"], 8, "defaults from the plugin's manifest are recorded");
+
+    let lib = b.blockmatch.to_str().unwrap();
+    let out = common::run(&["ops", "list", "--plugin", lib]);
+    assert!(common::text(&out).contains("flow.blockmatch"), "{}", common::text(&out));
+    let out = common::run(&["ops", "describe", "flow.blockmatch", "--plugin", lib]);
+    let text = common::text(&out);
+    assert!(text.contains("radius: u32 (default 8)") && text.contains("valid (masks"), "{text}");
+
+    // Unknown params are refused at validation, with the node's location.
+    let bad = graph(&b.blockmatch, "op: flow.blockmatch\n    params: {radious: 3}");
+    let out = common::run_graph(tmp.path(), "bad.yaml", &bad, &[]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(text.contains("unknown param `radious`"), "{text}");
+}
+
+#[test]
+fn the_plugin_swaps_in_for_farneback_by_one_line() {
+    let b = built();
+    let lib = b.blockmatch.to_str().unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    // graphs/flow-plugin.yaml names the release build; point it at the test build.
+    let plugins = format!("plugins=[{lib}]");
+    let out = common::run(&[
+        "run",
+        "graphs/flow-plugin.yaml",
+        "--no-progress",
+        "--out",
+        run.to_str().unwrap(),
+        "--set",
+        &plugins,
+        "--set",
+        "video.params.frames=4",
+        "--set",
+        "video.params.size=[64,48]",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    assert_eq!(std::fs::read_dir(run.join("nodes/valid")).unwrap().count(), 3, "a validity mask per pair");
+    // The training graph takes it with --plugin and a one-line swap.
+    let out = common::run(&[
+        "validate",
+        "graphs/train.yaml",
+        "--plugin",
+        lib,
+        "--set",
+        "flow.op=flow.blockmatch",
+        "--set",
+        "flow.params={}",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+}
+
+#[test]
+fn refusals_are_clear() {
+    let b = built();
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: Vec<(String, &str)> = vec![
+        (graph(Path::new("no/such/libplugin.so"), "op: flow.farneback"), "cannot load plugin"),
+        (graph(&b.no_entry, "op: flow.farneback"), "is not a descry plugin: it exports no `descry_plugin_entry_v1`"),
+        (
+            graph(&b.wrong_abi, "op: flow.farneback"),
+            "speaks plugin ABI v999 (descry-plugin 9.9.9); this descry speaks v1",
+        ),
+    ];
+    for (yaml, want) in cases {
+        let out = common::run_graph(tmp.path(), "r.yaml", &yaml, &[]);
+        let text = common::text(&out);
+        assert_eq!(out.status.code(), Some(2), "{text}");
+        assert!(text.contains(want), "want `{want}`:\n{text}");
+        assert!(text.contains("r.yaml:2:"), "located at the `plugins:` entry:\n{text}");
+    }
+    // The same library twice: its operator names collide.
+    let twice = format!(
+        "version: 1\nplugins: [{0}, {0}]\nnodes:\n  video: {{op: source.render, params: {{size: [32, 24], frames: 2}}}}\n",
+        b.blockmatch.display()
+    );
+    let out = common::run_graph(tmp.path(), "twice.yaml", &twice, &[]);
+    let text = common::text(&out);
+    assert!(text.contains("operator `flow.blockmatch` from plugin") && text.contains("collides"), "{text}");
+}
+
+#[test]
+fn a_panicking_or_malformed_plugin_fails_its_node_only() {
+    let b = built();
+    let tmp = tempfile::tempdir().unwrap();
+    for (op, want) in [
+        ("test.panic", "plugin operator failed: operator panicked: deliberate panic in test.panic"),
+        ("test.garbage", "plugin operator bug: output `frames` holds 5 bytes for 4×4×3"),
+    ] {
+        let yaml = format!(
+            "version: 1\nplugins: [{}]\nnodes:\n  video: {{op: source.render, params: {{size: [32, 24], frames: 2}}}}\n  bad: {{op: {op}, in: {{frames: video.frames}}}}\n  fine: {{op: io.write_images, in: {{frames: video.frames}}}}\n",
+            b.misbehave.display()
+        );
+        let out = common::run_graph(tmp.path(), "p.yaml", &yaml, &[]);
+        let text = common::text(&out);
+        assert_eq!(out.status.code(), Some(1), "{text}");
+        assert!(text.contains(want), "want `{want}`:\n{text}");
+        let record = common::read_json(&tmp.path().join("p.yaml.run/run.json"));
+        let status =
+            |id: &str| record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == id).unwrap()["status"].clone();
+        assert_eq!(status("bad"), "failed");
+        assert_ne!(status("video"), "failed", "the process survived and the rest of the graph is reported");
+    }
+}

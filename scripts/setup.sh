@@ -10,7 +10,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # fontconfig + a TrueType font: text in the PNG charts (plotters).
-packages=(pkg-config clang libclang-dev libopencv-dev libopencv-contrib-dev libfontconfig1-dev fonts-dejavu-core)
+# python3 + numpy: the example out-of-process plugin (plugins/examples/python).
+packages=(pkg-config clang libclang-dev libopencv-dev libopencv-contrib-dev libfontconfig1-dev fonts-dejavu-core python3 python3-numpy)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -179,3 +179,96 @@ fn a_panicking_or_malformed_plugin_fails_its_node_only() {
         assert_ne!(status("video"), "failed", "the process survived and the rest of the graph is reported");
     }
 }
+
+/// An exec plugin whose `describe` is right and whose `run` misbehaves as `argv[1]` says.
+const MISBEHAVING_EXEC: &str = r#"
+import json, sys, time
+mode = sys.argv[1]
+req = json.loads(sys.stdin.readline())
+if req["request"] == "describe":
+    print(json.dumps({"protocol": 1, "operators": [{"name": "test.exec", "doc": "misbehaves",
+        "inputs": [{"name": "frames", "type": "frames", "doc": "frames"}],
+        "outputs": [{"name": "frames", "type": "frames", "doc": "frames"}]}]}))
+    sys.exit(0)
+sys.stdin.buffer.read()
+if mode == "exit":
+    sys.stderr.write("exec test: giving up\n")
+    sys.exit(3)
+if mode == "garbage":
+    print("hello, I am not JSON")
+if mode == "sleep":
+    time.sleep(60)
+if mode == "short":
+    print(json.dumps({"outputs": [[{"dtype": "uint8", "shape": [4, 4, 3], "index": 0}]]}))
+    sys.stdout.write("abc")
+if mode == "error":
+    print(json.dumps({"error": "no frames I like"}))
+"#;
+
+fn exec_graph(script: &Path, mode: &str, timeout: f64) -> String {
+    format!(
+        "version: 1\nplugins:\n  - {{exec: [python3, {}, {mode}], timeout: {timeout}}}\nnodes:\n  video: {{op: source.render, params: {{size: [32, 24], frames: 2}}}}\n  bad: {{op: test.exec, in: {{frames: video.frames}}}}\n",
+        script.display()
+    )
+}
+
+#[test]
+fn a_python_exec_plugin_computes_flow_in_a_graph() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    let out = common::run(&[
+        "run",
+        "graphs/flow-python.yaml",
+        "--no-progress",
+        "--out",
+        run.to_str().unwrap(),
+        "--set",
+        "video.params.frames=4",
+        "--set",
+        "video.params.size=[64,48]",
+    ]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    let record = common::read_json(&run.join("run.json"));
+    let flow = record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == "flow").unwrap();
+    assert_eq!(flow["outputs"]["flow"], "3 flow fields 64×48", "{flow}");
+    assert!(flow["provider"].as_str().unwrap().starts_with("exec python3"), "{flow}");
+    assert_eq!(flow["params"]["window"], 9);
+}
+
+#[test]
+fn exec_plugins_that_misbehave_fail_clearly_and_leave_no_process() {
+    let tmp = tempfile::tempdir().unwrap();
+    let script = tmp.path().join("misbehave.py");
+    std::fs::write(&script, MISBEHAVING_EXEC).unwrap();
+    for (mode, timeout, want) in [
+        ("exit", 60.0, "it exited (exit status: 3) before answering; its stderr ends:\n  exec test: giving up"),
+        ("garbage", 60.0, "it spoke out of protocol: expected one line of JSON, got `hello, I am not JSON`"),
+        ("short", 60.0, "announced 48 bytes of samples it did not send"),
+        ("error", 60.0, "exec plugin operator failed: no frames I like"),
+        ("sleep", 1.0, "did not answer within 1s; it was killed"),
+    ] {
+        let out = common::run_graph(tmp.path(), "e.yaml", &exec_graph(&script, mode, timeout), &[]);
+        let text = common::text(&out);
+        assert_eq!(out.status.code(), Some(1), "{mode}: {text}");
+        assert!(text.contains(want), "{mode}: want `{want}`:\n{text}");
+    }
+    #[cfg(target_os = "linux")]
+    {
+        let marker = script.to_string_lossy().into_owned();
+        let orphans: Vec<String> = std::fs::read_dir("/proc")
+            .unwrap()
+            .flatten()
+            .filter_map(|e| std::fs::read(e.path().join("cmdline")).ok())
+            .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
+            .filter(|c| c.contains(&marker))
+            .collect();
+        assert!(orphans.is_empty(), "plugin processes left behind: {orphans:?}");
+    }
+    // A command that does not start is refused when the graph is loaded, at its entry.
+    let yaml = "version: 1\nplugins:\n  - {exec: [no-such-program-for-descry]}\nnodes:\n  v: {op: source.render}\n";
+    let out = common::run_graph(tmp.path(), "n.yaml", yaml, &[]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(text.contains("cannot start `no-such-program-for-descry`") && text.contains("n.yaml:3:5"), "{text}");
+}

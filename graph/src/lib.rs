@@ -33,6 +33,6 @@ pub use operator::{Inputs, OpError, OpSpec, Operator, Outputs, PortSpec, TypedOp
 pub use params::{OpParams, ParamDoc, ParamIssue};
 pub use registry::Registry;
 pub use scheduler::{execute, NodeStatus, RunOptions, RunReport};
-pub use spec::{load, load_str, GraphSpec, LoadedGraph};
+pub use spec::{load, load_str, GraphSpec, LoadedGraph, PluginKind, PluginRef};
 pub use validate::{validate, Plan};
 pub use value::{FileList, PortValue, TypedValue, Value, ValueType};

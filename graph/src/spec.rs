@@ -36,13 +36,64 @@ pub struct GraphSpec {
     pub plugins: Vec<PluginRef>,
 }
 
-/// A plugin library named by a graph file.
+/// A plugin named by a graph file.
 #[derive(Clone, Debug)]
 pub struct PluginRef {
-    /// The library's path (relative paths resolved against the graph's folder).
-    pub path: PathBuf,
+    /// What to load.
+    pub kind: PluginKind,
     /// Where the graph names it.
     pub loc: Loc,
+}
+
+/// The two kinds of plugins.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PluginKind {
+    /// A native library (relative paths resolved against the graph's folder).
+    Native(PathBuf),
+    /// An out-of-process plugin: a command run in the graph's folder.
+    Exec {
+        /// Program and arguments.
+        argv: Vec<String>,
+        /// Seconds to wait for each answer.
+        timeout_s: f64,
+    },
+}
+
+/// Default seconds an exec plugin may take per answer.
+pub const EXEC_TIMEOUT_S: f64 = 120.0;
+
+fn parse_plugin(item: &YamlNode, dir: &Path, diags: &mut Diagnostics) -> Option<PluginRef> {
+    let help = "write a library path (`plugins: [libmy_op.so]`) or a command (`plugins: [{exec: [python3, my_op.py], timeout: 60}]`)";
+    if let Some(p) = item.as_str() {
+        return Some(PluginRef { kind: PluginKind::Native(dir.join(p)), loc: item.loc });
+    }
+    let Some(entries) = item.as_map() else {
+        diags.push(
+            Diagnostic::error(item.loc, format!("a plugin entry cannot be {}", item.value.kind())).with_help(help),
+        );
+        return None;
+    };
+    check_keys(entries.iter().map(|(k, _)| k), &["exec", "timeout"], "plugin keys", "key", diags);
+    let argv: Option<Vec<String>> = item
+        .get("exec")
+        .and_then(|e| e.as_seq())
+        .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_string).or_else(|| Some(scalar_text(x)))).collect());
+    let Some(argv) = argv.filter(|a| !a.is_empty()) else {
+        diags.push(Diagnostic::error(item.loc, "an exec plugin needs `exec: [program, args…]`").with_help(help));
+        return None;
+    };
+    let timeout_s = match item.get("timeout") {
+        None => EXEC_TIMEOUT_S,
+        Some(t) => match t.value {
+            Yaml::Int(i) if i > 0 => i as f64,
+            Yaml::Float(f) if f > 0.0 => f,
+            _ => {
+                diags.push(Diagnostic::error(t.loc, "`timeout` must be a positive number of seconds"));
+                EXEC_TIMEOUT_S
+            }
+        },
+    };
+    Some(PluginRef { kind: PluginKind::Exec { argv, timeout_s }, loc: item.loc })
 }
 
 /// One node: an operator instance with its wiring and params.
@@ -188,17 +239,7 @@ fn parse_spec(path: &Path, text: &str, overrides: &[String], diags: &mut Diagnos
     let mut plugins = Vec::new();
     if let Some(list) = doc.get("plugins") {
         match list.as_seq() {
-            Some(items) => {
-                for item in items {
-                    match item.as_str() {
-                        Some(p) => plugins.push(PluginRef { path: dir.join(p), loc: item.loc }),
-                        None => diags.push(Diagnostic::error(
-                            item.loc,
-                            format!("a plugin is the path of a library, found {}", item.value.kind()),
-                        )),
-                    }
-                }
-            }
+            Some(items) => plugins.extend(items.iter().filter_map(|item| parse_plugin(item, &dir, diags))),
             None => diags.push(
                 Diagnostic::error(list.loc, format!("`plugins` must be a list of paths, found {}", list.value.kind()))
                     .with_help("write `plugins: [path/to/libmy_plugin.so]` (relative to the graph file)"),

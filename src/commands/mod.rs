@@ -51,7 +51,14 @@ pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs) -> Result<Pl
     let mut loaded = descry_graph::load(&args.file, &args.set);
     if let Some(spec) = &loaded.spec {
         for p in &spec.plugins {
-            if let Err(e) = descry_operators::plugin::register(&mut registry, &p.path) {
+            let loaded_plugin = match &p.kind {
+                descry_graph::PluginKind::Native(path) => descry_operators::plugin::register(&mut registry, path),
+                descry_graph::PluginKind::Exec { argv, timeout_s } => {
+                    let cmd = descry_operators::plugin::exec::command(argv.clone(), *timeout_s, &spec.dir);
+                    descry_operators::plugin::register_exec(&mut registry, &cmd)
+                }
+            };
+            if let Err(e) = loaded_plugin {
                 loaded.diagnostics.push(
                     descry_graph::Diagnostic::error(p.loc, e.to_string())
                         .with_help("plugin paths are relative to the graph file; build the plugin with `cargo build --release -p <crate>`"),

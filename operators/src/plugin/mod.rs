@@ -1,6 +1,6 @@
-//! Native plugins: loading a `cdylib` built against `descry-plugin`, checking its
-//! descriptor, and turning each operator it provides into an [`Operator`] the registry
-//! holds like a built-in.
+//! Plugins: native libraries (a `cdylib` built against `descry-plugin`: loaded, its
+//! descriptor checked, each operator turned into an [`Operator`] the registry holds like a
+//! built-in) and out-of-process commands in any language ([`exec`]).
 //!
 //! Values cross the boundary as copies (descry → plugin buffers for the call; the
 //! plugin's result copied into descry's types and freed by the plugin at once), so no
@@ -8,6 +8,7 @@
 //! library is never unloaded while an operator or a running node of it exists.
 
 mod convert;
+pub mod exec;
 mod op;
 
 use std::ffi::CStr;
@@ -121,7 +122,16 @@ pub fn load(path: &Path) -> Result<Vec<Arc<dyn Operator>>, PluginError> {
 
 /// Loads the plugin at `path` and registers its operators; returns their names.
 pub fn register(registry: &mut Registry, path: &Path) -> Result<Vec<String>, PluginError> {
-    let ops = load(path)?;
+    register_all(registry, path, load(path)?)
+}
+
+/// Starts the exec plugin `cmd`, asks for its operators and registers them.
+pub fn register_exec(registry: &mut Registry, cmd: &exec::ExecCommand) -> Result<Vec<String>, PluginError> {
+    let ops = exec::load(cmd)?.into_iter().map(|o| Arc::new(o) as Arc<dyn Operator>).collect();
+    register_all(registry, Path::new(&cmd.argv.join(" ")), ops)
+}
+
+fn register_all(registry: &mut Registry, path: &Path, ops: Vec<Arc<dyn Operator>>) -> Result<Vec<String>, PluginError> {
     let names: Vec<String> = ops.iter().map(|o| o.spec().name.clone()).collect();
     // Check every name first, so a refused plugin registers nothing.
     let mut probe = registry.clone();

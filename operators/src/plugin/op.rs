@@ -19,7 +19,7 @@ pub struct PluginOperator {
     library: Arc<Library>,
 }
 
-fn port(v: &serde_json::Value, what: &str) -> Result<PortSpec, String> {
+pub(crate) fn port(v: &serde_json::Value, what: &str) -> Result<PortSpec, String> {
     let name = v["name"].as_str().ok_or_else(|| format!("a port of {what} has no name"))?;
     let ty_name = v["type"].as_str().ok_or_else(|| format!("port `{name}` of {what} has no type"))?;
     let ty: ValueType = value_type(ty_name).ok_or_else(|| {
@@ -34,16 +34,15 @@ fn port(v: &serde_json::Value, what: &str) -> Result<PortSpec, String> {
     Ok(p)
 }
 
-/// The operators of a manifest.
-pub(crate) fn from_manifest(text: &str, library: &Arc<Library>) -> Result<Vec<PluginOperator>, String> {
+/// The operator specs of a manifest (the native and the exec format are the same).
+pub(crate) fn specs_from_manifest(text: &str, provider: &str) -> Result<Vec<OpSpec>, String> {
     let m: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("manifest is not JSON: {e}"))?;
     let ops = m["operators"].as_array().ok_or("manifest has no `operators` list")?;
     if ops.is_empty() {
         return Err("the plugin provides no operators".into());
     }
     ops.iter()
-        .enumerate()
-        .map(|(index, o)| {
+        .map(|o| {
             let name = o["name"].as_str().ok_or("an operator has no name")?.to_string();
             let what = format!("`{name}`");
             let doc = o["doc"].as_str().unwrap_or_default().to_string();
@@ -74,21 +73,65 @@ pub(crate) fn from_manifest(text: &str, library: &Arc<Library>) -> Result<Vec<Pl
                 })
                 .transpose()?
                 .unwrap_or_default();
-            Ok(PluginOperator {
-                spec: OpSpec {
-                    name,
-                    version: o["version"].as_u64().unwrap_or(1) as u32,
-                    doc,
-                    inputs,
-                    outputs,
-                    params,
-                    provider: format!("plugin {}", library.path.display()),
-                },
-                index: index as u32,
-                library: library.clone(),
+            Ok(OpSpec {
+                name,
+                version: o["version"].as_u64().unwrap_or(1) as u32,
+                doc,
+                inputs,
+                outputs,
+                params,
+                provider: provider.to_string(),
             })
         })
         .collect()
+}
+
+/// The operators of a native library's manifest.
+pub(crate) fn from_manifest(text: &str, library: &Arc<Library>) -> Result<Vec<PluginOperator>, String> {
+    let provider = format!("plugin {}", library.path.display());
+    Ok(specs_from_manifest(text, &provider)?
+        .into_iter()
+        .enumerate()
+        .map(|(index, spec)| PluginOperator { spec, index: index as u32, library: library.clone() })
+        .collect())
+}
+
+/// Checks `params` against a plugin operator's declared params: unknown names and
+/// missing required ones are issues; defaults are filled in.
+pub(crate) fn complete_params(spec: &OpSpec, params: &serde_json::Value) -> Result<serde_json::Value, Vec<ParamIssue>> {
+    let empty = serde_json::Map::new();
+    let given = match params {
+        serde_json::Value::Null => &empty,
+        serde_json::Value::Object(m) => m,
+        _ => return Err(vec![ParamIssue::at("", "params must be a mapping")]),
+    };
+    let mut issues = Vec::new();
+    for key in given.keys() {
+        if !spec.params.iter().any(|p| &p.name == key) {
+            let known: Vec<&str> = spec.params.iter().map(|p| p.name.as_str()).collect();
+            issues.push(ParamIssue::at(
+                key,
+                format!("unknown param `{key}` (`{}` takes: {})", spec.name, known.join(", ")),
+            ));
+        }
+    }
+    let mut full = serde_json::Map::new();
+    for p in &spec.params {
+        match (given.get(&p.name), &p.default) {
+            (Some(v), _) => {
+                full.insert(p.name.clone(), v.clone());
+            }
+            (None, Some(d)) => {
+                full.insert(p.name.clone(), d.clone());
+            }
+            (None, None) => issues.push(ParamIssue::at(&p.name, format!("missing required param `{}`", p.name))),
+        }
+    }
+    if issues.is_empty() {
+        Ok(serde_json::Value::Object(full))
+    } else {
+        Err(issues)
+    }
 }
 
 impl Operator for PluginOperator {
@@ -97,38 +140,7 @@ impl Operator for PluginOperator {
     }
 
     fn bind(&self, params: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>> {
-        let empty = serde_json::Map::new();
-        let given = match params {
-            serde_json::Value::Null => &empty,
-            serde_json::Value::Object(m) => m,
-            _ => return Err(vec![ParamIssue::at("", "params must be a mapping")]),
-        };
-        let mut issues = Vec::new();
-        for key in given.keys() {
-            if !self.spec.params.iter().any(|p| &p.name == key) {
-                let known: Vec<&str> = self.spec.params.iter().map(|p| p.name.as_str()).collect();
-                issues.push(ParamIssue::at(
-                    key,
-                    format!("unknown param `{key}` (`{}` takes: {})", self.spec.name, known.join(", ")),
-                ));
-            }
-        }
-        let mut full = serde_json::Map::new();
-        for p in &self.spec.params {
-            match (given.get(&p.name), &p.default) {
-                (Some(v), _) => {
-                    full.insert(p.name.clone(), v.clone());
-                }
-                (None, Some(d)) => {
-                    full.insert(p.name.clone(), d.clone());
-                }
-                (None, None) => issues.push(ParamIssue::at(&p.name, format!("missing required param `{}`", p.name))),
-            }
-        }
-        if !issues.is_empty() {
-            return Err(issues);
-        }
-        let params = serde_json::Value::Object(full);
+        let params = complete_params(&self.spec, params)?;
         let text = CString::new(params.to_string()).map_err(|_| vec![ParamIssue::at("", "params contain a NUL")])?;
         Ok(Box::new(BoundPlugin {
             params,

@@ -11,6 +11,9 @@ use std::sync::OnceLock;
 
 struct Built {
     blockmatch: PathBuf,
+    colour: PathBuf,
+    shadow: PathBuf,
+    bad_port: PathBuf,
     misbehave: PathBuf,
     wrong_abi: PathBuf,
     no_entry: PathBuf,
@@ -48,6 +51,9 @@ fn built() -> &'static Built {
     static BUILT: OnceLock<Built> = OnceLock::new();
     BUILT.get_or_init(|| Built {
         blockmatch: build("descry-flow-blockmatch", "", "blockmatch"),
+        colour: build("descry-segment-colour", "", "colour"),
+        shadow: build("descry-plugin-misbehave", "shadow", "shadow"),
+        bad_port: build("descry-plugin-misbehave", "bad-port", "bad_port"),
         wrong_abi: build("descry-plugin-misbehave", "wrong-abi", "wrong_abi"),
         no_entry: build("descry-plugin-misbehave", "no-entry", "no_entry"),
         misbehave: build("descry-plugin-misbehave", "", "misbehave"),
@@ -113,6 +119,31 @@ fn the_plugin_swaps_in_for_farneback_by_one_line() {
     ]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     assert_eq!(std::fs::read_dir(run.join("nodes/valid")).unwrap().count(), 3, "a validity mask per pair");
+
+    // The segmenter example in graphs/segment-plugin.yaml, pointed at the test build.
+    let run = tmp.path().join("seg");
+    let plugins = format!("plugins=[{}]", b.colour.display());
+    let out = common::run(&[
+        "run",
+        "graphs/segment-plugin.yaml",
+        "--no-progress",
+        "--out",
+        run.to_str().unwrap(),
+        "--set",
+        &plugins,
+        "--set",
+        "video.params.frames=3",
+        "--set",
+        "video.params.size=[64,48]",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let record = common::read_json(&run.join("run.json"));
+    let seg = record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == "segment").unwrap();
+    let summary = seg["outputs"]["masks"].as_str().unwrap().to_string();
+    assert!(summary.starts_with("3 masks 64×48"), "{summary}");
+    // The rendered object covers a tenth of the frame or so; the mask should too.
+    let share: f64 = summary.rsplit(", ").next().unwrap().trim_end_matches("% set").parse().unwrap();
+    assert!((3.0..40.0).contains(&share), "{summary}");
     // The training graph takes it with --plugin and a one-line swap.
     let out = common::run(&[
         "validate",
@@ -137,6 +168,11 @@ fn refusals_are_clear() {
         (
             graph(&b.wrong_abi, "op: flow.farneback"),
             "speaks plugin ABI v999 (descry-plugin 9.9.9); this descry speaks v1",
+        ),
+        (graph(&b.shadow, "op: flow.farneback"), "operator `flow.farneback` from plugin"),
+        (
+            graph(&b.bad_port, "op: flow.farneback"),
+            "has an invalid descriptor: port `frames` of `test.badport` has type `point-cloud`",
         ),
     ];
     for (yaml, want) in cases {

@@ -29,8 +29,23 @@ impl Owned {
     }
 }
 
-fn raw(elem: u32, w: u32, h: u32, c: u32, index: usize, to: usize, data: *const u8, len: usize) -> RawBuffer {
-    RawBuffer { elem, width: w, height: h, channels: c, index: index as u64, index_to: to as u64, data, len }
+/// A buffer header for `bytes` of `elem` samples, `[width, height, channels]`, frames `from → to`.
+fn raw(elem: u32, [w, h, c]: [u32; 3], [from, to]: [usize; 2], bytes: &[u8]) -> RawBuffer {
+    RawBuffer {
+        elem,
+        width: w,
+        height: h,
+        channels: c,
+        index: from as u64,
+        index_to: to as u64,
+        data: bytes.as_ptr(),
+        len: bytes.len(),
+    }
+}
+
+fn f32_bytes(v: &[f32]) -> &[u8] {
+    // A float slice viewed as its bytes (same memory, 4 bytes per value).
+    unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u8, std::mem::size_of_val(v)) }
 }
 
 /// Lends the buffers of `value` (frames, masks, flow or descriptors).
@@ -40,14 +55,14 @@ pub fn to_buffers(value: &Value) -> Result<Owned, OpError> {
             .iter()
             .map(|f| {
                 let (w, h) = f.image.dimensions();
-                raw(ELEM_U8, w, h, 3, f.index, f.index, f.image.as_raw().as_ptr(), f.image.as_raw().len())
+                raw(ELEM_U8, [w, h, 3], [f.index, f.index], f.image.as_raw())
             })
             .collect()
     } else if let Some(s) = value.get::<MaskSeq>() {
         s.indices
             .iter()
             .zip(&s.masks)
-            .map(|(&i, m)| raw(ELEM_U8, m.width(), m.height(), 1, i, i, m.as_raw().as_ptr(), m.as_raw().len()))
+            .map(|(&i, m)| raw(ELEM_U8, [m.width(), m.height(), 1], [i, i], m.as_raw()))
             .collect()
     } else if let Some(s) = value.get::<FlowSeq>() {
         s.from
@@ -55,16 +70,14 @@ pub fn to_buffers(value: &Value) -> Result<Owned, OpError> {
             .zip(&s.to)
             .zip(&s.fields)
             .map(|((&a, &b), f)| {
-                raw(ELEM_F32, f.width, f.height, 2, a, b, f.data.as_ptr() as *const u8, f.data.len() * 4)
+                raw(ELEM_F32, [f.width, f.height, 2], [a, b], f32_bytes(&f.data))
             })
             .collect()
     } else if let Some(s) = value.get::<DescriptorSeq>() {
         s.indices
             .iter()
             .zip(&s.maps)
-            .map(|(&i, m)| {
-                raw(ELEM_F32, m.width, m.height, m.dim as u32, i, i, m.data.as_ptr() as *const u8, m.data.len() * 4)
-            })
+            .map(|(&i, m)| raw(ELEM_F32, [m.width, m.height, m.dim as u32], [i, i], f32_bytes(&m.data)))
             .collect()
     } else {
         return Err(OpError::failed(format!("{} values cannot be passed to plugins", value.value_type())));

@@ -9,6 +9,7 @@
 //! manifest (the native plugins' JSON format) as one line; `{"protocol": 1, "request":
 //! "run", "op", "params", "inputs": [[{dtype, shape, index, index_to}, …] per input port]}`
 //! + samples → `{"outputs": [[…] per output port]}` + samples, or `{"error": "…"}`.
+//!
 //! Every exchange has a timeout; a process that exits early, answers out of protocol or
 //! times out fails with what it printed on stderr, and is always killed and reaped.
 

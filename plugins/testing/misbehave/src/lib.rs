@@ -1,7 +1,8 @@
 //! A plugin that misbehaves on purpose, for descry's refusal tests: `test.panic` panics,
-//! `test.garbage` returns a buffer shorter than its size says, `test.shadow` takes the
-//! name of a built-in (`flow.farneback`) when loaded beside it. Features build variants
-//! with a wrong ABI version (`wrong-abi`) or without an entry point (`no-entry`).
+//! `test.garbage` returns a buffer shorter than its size says. Features build variants
+//! with a wrong ABI version (`wrong-abi`), without an entry point (`no-entry`), with an
+//! operator named like a built-in (`shadow`: `flow.farneback`) and with a port of a type
+//! plugins cannot exchange (`bad-port`).
 
 use descry_plugin::{Buffer, Op, Port};
 
@@ -47,8 +48,35 @@ impl Op for Garbage {
     }
 }
 
-#[cfg(not(any(feature = "wrong-abi", feature = "no-entry")))]
+/// A named operator with one port of the given type.
+pub struct Named(&'static str, &'static str);
+
+impl Op for Named {
+    fn name(&self) -> &str {
+        self.0
+    }
+    fn doc(&self) -> &str {
+        "A name or port type descry must refuse (test plugin)."
+    }
+    fn inputs(&self) -> Vec<Port> {
+        vec![Port::new("frames", self.1, "anything")]
+    }
+    fn outputs(&self) -> Vec<Port> {
+        vec![Port::new("frames", "frames", "never produced")]
+    }
+    fn run(&self, _: &serde_json::Value, _: &[Vec<Buffer>]) -> Result<Vec<Vec<Buffer>>, String> {
+        Err("never run".into())
+    }
+}
+
+#[cfg(not(any(feature = "wrong-abi", feature = "no-entry", feature = "shadow", feature = "bad-port")))]
 descry_plugin::export_plugin!(Panic, Garbage);
+
+#[cfg(all(feature = "shadow", not(feature = "no-entry")))]
+descry_plugin::export_plugin!(Named("flow.farneback", "frames"));
+
+#[cfg(all(feature = "bad-port", not(feature = "no-entry")))]
+descry_plugin::export_plugin!(Named("test.badport", "point-cloud"));
 
 #[cfg(all(feature = "wrong-abi", not(feature = "no-entry")))]
 mod wrong {

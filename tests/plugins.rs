@@ -198,7 +198,7 @@ fn a_panicking_or_malformed_plugin_fails_its_node_only() {
     let tmp = tempfile::tempdir().unwrap();
     for (op, want) in [
         ("test.panic", "plugin operator failed: operator panicked: deliberate panic in test.panic"),
-        ("test.garbage", "plugin operator bug: output `frames` holds 5 bytes for 4×4×3"),
+        ("test.garbage", "plugin operator bug: output `frames` holds 5 bytes with a row stride of 12 for 4×4×3"),
     ] {
         let yaml = format!(
             "version: 1\nplugins: [{}]\nnodes:\n  video: {{op: source.render, params: {{size: [32, 24], frames: 2}}}}\n  bad: {{op: {op}, in: {{frames: video.frames}}}}\n  fine: {{op: io.write_images, in: {{frames: video.frames}}}}\n",

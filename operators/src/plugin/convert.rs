@@ -31,6 +31,7 @@ impl Owned {
 
 /// A buffer header for `bytes` of `elem` samples, `[width, height, channels]`, frames `from → to`.
 fn raw(elem: u32, [w, h, c]: [u32; 3], [from, to]: [usize; 2], bytes: &[u8]) -> RawBuffer {
+    let size = if elem == ELEM_F32 { 4 } else { 1 };
     RawBuffer {
         elem,
         width: w,
@@ -39,6 +40,7 @@ fn raw(elem: u32, [w, h, c]: [u32; 3], [from, to]: [usize; 2], bytes: &[u8]) -> 
         index: from as u64,
         index_to: to as u64,
         data: bytes.as_ptr(),
+        stride: (w * c) as usize * size,
         len: bytes.len(),
     }
 }
@@ -69,9 +71,7 @@ pub fn to_buffers(value: &Value) -> Result<Owned, OpError> {
             .iter()
             .zip(&s.to)
             .zip(&s.fields)
-            .map(|((&a, &b), f)| {
-                raw(ELEM_F32, [f.width, f.height, 2], [a, b], f32_bytes(&f.data))
-            })
+            .map(|((&a, &b), f)| raw(ELEM_F32, [f.width, f.height, 2], [a, b], f32_bytes(&f.data)))
             .collect()
     } else if let Some(s) = value.get::<DescriptorSeq>() {
         s.indices
@@ -85,7 +85,7 @@ pub fn to_buffers(value: &Value) -> Result<Owned, OpError> {
     Ok(Owned { _value: Some(value.clone()), buffers })
 }
 
-/// Copies a checked buffer's samples.
+/// Copies a checked buffer's samples (gathering strided rows).
 ///
 /// # Safety
 /// `b.data` must point to `b.len` readable bytes (the plugin's result, not yet freed).
@@ -99,12 +99,7 @@ unsafe fn samples(b: &RawBuffer, port: &PortSpec, elem: u32, channels: Option<u3
             return Err(bad(format!("has {} channels (expected {c})", b.channels)));
         }
     }
-    let size = if elem == ELEM_F32 { 4 } else { 1 };
-    let n = b.width as usize * b.height as usize * b.channels as usize * size;
-    if b.len != n || (n > 0 && b.data.is_null()) {
-        return Err(bad(format!("holds {} bytes for {}×{}×{}", b.len, b.width, b.height, b.channels)));
-    }
-    Ok(if n == 0 { Vec::new() } else { std::slice::from_raw_parts(b.data, n).to_vec() })
+    b.contiguous().map_err(bad)
 }
 
 fn floats(bytes: Vec<u8>) -> Vec<f32> {

@@ -241,7 +241,7 @@ impl BoundOperator for BoundExec {
                         "dtype": dtype, "shape": [b.height, b.width, b.channels], "index": b.index, "index_to": b.index_to
                     }));
                     // The value owning these bytes is alive in `owned` while we copy them.
-                    payload.push(unsafe { std::slice::from_raw_parts(b.data, b.len) }.to_vec());
+                    payload.push(unsafe { b.contiguous() }.map_err(OpError::failed)?);
                 }
             }
             headers.push(serde_json::Value::Array(items));
@@ -283,6 +283,7 @@ impl BoundOperator for BoundExec {
                     index,
                     index_to: item["index_to"].as_u64().unwrap_or(index),
                     data: bytes.as_ptr(),
+                    stride: len / (h.max(1) as usize),
                     len,
                 });
             }

@@ -36,10 +36,60 @@ pub struct RawBuffer {
     pub index: u64,
     /// For flow: the frame the field points to; otherwise equal to `index`.
     pub index_to: u64,
-    /// The samples, `width * height * channels` of them, contiguous.
+    /// The first sample of the first row.
     pub data: *const u8,
-    /// Length of `data` in bytes.
+    /// Bytes from the start of one row to the start of the next (at least
+    /// `width * channels * element size`; equal to it when the rows are contiguous).
+    pub stride: usize,
+    /// Bytes readable from `data` (at least `stride * (height - 1)` + one row).
     pub len: usize,
+}
+
+impl RawBuffer {
+    /// Bytes of one sample.
+    pub fn elem_size(&self) -> usize {
+        if self.elem == ELEM_F32 {
+            4
+        } else {
+            1
+        }
+    }
+
+    /// Bytes of one row's samples.
+    pub fn row_bytes(&self) -> usize {
+        self.width as usize * self.channels as usize * self.elem_size()
+    }
+
+    /// The samples gathered row by row into a contiguous copy, after checking that the
+    /// element type is known and that `stride` and `len` cover every row.
+    ///
+    /// # Safety
+    /// `data` must point to `len` readable bytes.
+    pub unsafe fn contiguous(&self) -> Result<Vec<u8>, String> {
+        if self.elem != ELEM_U8 && self.elem != ELEM_F32 {
+            return Err(format!("element type {} is neither u8 ({ELEM_U8}) nor f32 ({ELEM_F32})", self.elem));
+        }
+        let (row, h) = (self.row_bytes(), self.height as usize);
+        if row == 0 || h == 0 {
+            return Ok(Vec::new());
+        }
+        let needed = self.stride.saturating_mul(h - 1).saturating_add(row);
+        if self.stride < row || self.len < needed || self.data.is_null() {
+            return Err(format!(
+                "holds {} bytes with a row stride of {} for {}×{}×{} (needs {needed}, stride ≥ {row})",
+                self.len, self.stride, self.width, self.height, self.channels
+            ));
+        }
+        let bytes = std::slice::from_raw_parts(self.data, self.len);
+        if self.stride == row {
+            return Ok(bytes[..row * h].to_vec());
+        }
+        let mut out = Vec::with_capacity(row * h);
+        for y in 0..h {
+            out.extend_from_slice(&bytes[y * self.stride..y * self.stride + row]);
+        }
+        Ok(out)
+    }
 }
 
 /// The buffers of one port.
@@ -81,4 +131,34 @@ pub struct RawPlugin {
     pub run: unsafe extern "C" fn(op: u32, params: *const c_char, inputs: *const RawList, n: usize) -> RawResult,
     /// Releases a result returned by `run`.
     pub free: unsafe extern "C" fn(result: RawResult),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn buffer(data: &[u8], width: u32, height: u32, stride: usize) -> RawBuffer {
+        RawBuffer {
+            elem: ELEM_U8,
+            width,
+            height,
+            channels: 1,
+            index: 0,
+            index_to: 0,
+            data: data.as_ptr(),
+            stride,
+            len: data.len(),
+        }
+    }
+
+    #[test]
+    fn strided_rows_are_gathered_and_short_buffers_refused() {
+        // Two rows of 3 samples, each padded to 4 bytes.
+        let data = [1, 2, 3, 99, 4, 5, 6];
+        assert_eq!(unsafe { buffer(&data, 3, 2, 4).contiguous() }.unwrap(), vec![1, 2, 3, 4, 5, 6]);
+        assert_eq!(unsafe { buffer(&data[..6], 3, 2, 3).contiguous() }.unwrap(), vec![1, 2, 3, 99, 4, 5]);
+        let e = unsafe { buffer(&data[..6], 3, 2, 4).contiguous() }.unwrap_err();
+        assert!(e.contains("needs 7"), "{e}");
+        assert!(unsafe { buffer(&data, 3, 2, 2).contiguous() }.is_err(), "a stride shorter than a row");
+    }
 }

@@ -3,7 +3,7 @@
 //! the rest makes writing an operator about as short as a built-in: implement [`Op`] and
 //! list the operators in [`export_plugin!`].
 //!
-//! ```ignore
+//! ```no_run
 //! struct Invert;
 //! impl descry_plugin::Op for Invert {
 //!     fn name(&self) -> &str { "frames.invert" }

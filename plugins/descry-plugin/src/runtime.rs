@@ -83,14 +83,11 @@ fn error_result(message: String) -> RawResult {
 /// # Safety
 /// `b.data` must point to `b.len` readable bytes.
 unsafe fn read_buffer(b: &RawBuffer) -> Result<Buffer, String> {
-    let n = b.width as usize * b.height as usize * b.channels as usize;
-    let bytes = if b.len == 0 { &[][..] } else { std::slice::from_raw_parts(b.data, b.len) };
-    let samples = match b.elem {
-        ELEM_U8 if bytes.len() == n => Samples::U8(bytes.to_vec()),
-        ELEM_F32 if bytes.len() == 4 * n => {
-            Samples::F32(bytes.chunks_exact(4).map(|c| f32::from_ne_bytes([c[0], c[1], c[2], c[3]])).collect())
-        }
-        e => return Err(format!("host buffer of element type {e} has {} bytes for {n} samples", bytes.len())),
+    let bytes = b.contiguous().map_err(|e| format!("host buffer {e}"))?;
+    let samples = if b.elem == ELEM_F32 {
+        Samples::F32(bytes.chunks_exact(4).map(|c| f32::from_ne_bytes([c[0], c[1], c[2], c[3]])).collect())
+    } else {
+        Samples::U8(bytes)
     };
     Ok(Buffer { width: b.width, height: b.height, channels: b.channels, index: b.index, index_to: b.index_to, samples })
 }
@@ -125,6 +122,7 @@ unsafe extern "C" fn run_op(op: u32, params: *const c_char, inputs: *const RawLi
                     index: b.index,
                     index_to: b.index_to,
                     data: ptr,
+                    stride: b.width as usize * b.channels as usize * if elem == ELEM_F32 { 4 } else { 1 },
                     len,
                 });
                 // Moving the Vec into `data` keeps its heap buffer (and `ptr`) in place.

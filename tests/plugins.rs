@@ -6,7 +6,6 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
 struct Built {
@@ -19,33 +18,7 @@ struct Built {
     no_entry: PathBuf,
 }
 
-fn ext() -> &'static str {
-    if cfg!(target_os = "macos") {
-        "dylib"
-    } else {
-        "so"
-    }
-}
-
-/// Builds a package (dev profile, the tests' target folder) and copies its library to
-/// `name` in a folder of its own, so variants of one package do not overwrite each other.
-fn build(package: &str, features: &str, name: &str) -> PathBuf {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut cmd = Command::new(cargo);
-    cmd.args(["build", "-p", package]).current_dir(common::repo());
-    if !features.is_empty() {
-        cmd.args(["--features", features]);
-    }
-    let out = cmd.output().unwrap();
-    assert!(out.status.success(), "building {package}: {}", String::from_utf8_lossy(&out.stderr));
-    let target = Path::new(env!("CARGO_BIN_EXE_descry")).parent().unwrap().to_path_buf();
-    let lib = target.join(format!("lib{}.{}", package.replace('-', "_"), ext()));
-    let dir = target.join("plugin-tests");
-    std::fs::create_dir_all(&dir).unwrap();
-    let copy = dir.join(format!("lib{name}.{}", ext()));
-    std::fs::copy(&lib, &copy).unwrap();
-    copy
-}
+use common::plugins::build;
 
 fn built() -> &'static Built {
     static BUILT: OnceLock<Built> = OnceLock::new();

@@ -103,7 +103,18 @@ fn every_shipped_graph_validates() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "yaml") {
             let rel = path.strip_prefix(common::repo()).unwrap();
-            let out = common::run(&["validate", rel.to_str().unwrap()]);
+            let text = std::fs::read_to_string(&path).unwrap();
+            let mut args = vec!["validate".to_string(), rel.to_str().unwrap().to_string()];
+            // Graphs of the example native plugins name the release build; validate them
+            // against a test build of the same plugin instead.
+            if let Some(line) = text.lines().find(|l| l.starts_with("plugins: [../target/release/lib")) {
+                let lib = line.trim_start_matches("plugins: [../target/release/lib").split('.').next().unwrap();
+                let built = common::plugins::build(&lib.replace('_', "-"), "", lib);
+                args.push("--set".into());
+                args.push(format!("plugins=[{}]", built.display()));
+            }
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            let out = common::run(&args);
             assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
             n += 1;
         }

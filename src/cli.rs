@@ -31,6 +31,8 @@ pub enum Command {
     },
     /// Render videos with exact ground truth into dataset folders (format v1).
     Render(RenderArgs),
+    /// Run the variants of a graph's `sweep:` section and tabulate them.
+    Sweep(SweepArgs),
     /// Turn a run directory into one self-contained HTML page (tables, figures, images).
     Report {
         /// The run directory (`descry run` prints it).
@@ -67,6 +69,32 @@ pub struct GraphArgs {
     /// Load the operators of a plugin library (repeatable; graphs may also list `plugins:`).
     #[arg(long = "plugin", value_name = "PATH")]
     pub plugins: Vec<PathBuf>,
+}
+
+/// Arguments of `descry sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The graph file with a `sweep:` section.
+    pub file: PathBuf,
+    /// Override a value of every variant (as in `descry run`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Load the operators of a plugin library (repeatable).
+    #[arg(long = "plugin", value_name = "PATH")]
+    pub plugins: Vec<PathBuf>,
+    /// Sweep directory, one run directory per variant inside (default: `runs/<graph>-sweep`);
+    /// running again continues where it stopped.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// List the variants (validated) and what is done already, run nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Worker threads of each run.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Do not draw progress bars.
+    #[arg(long)]
+    pub no_progress: bool,
 }
 
 /// Arguments of `descry run`.

@@ -23,6 +23,7 @@ pub mod seed;
 pub mod spec;
 pub mod store;
 pub mod suggest;
+pub mod sweep;
 pub mod validate;
 pub mod value;
 pub mod yaml;

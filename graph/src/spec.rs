@@ -14,7 +14,7 @@ use crate::yaml::{self, Yaml, YamlKey, YamlNode};
 /// The graph-file format version this build reads.
 pub const FORMAT_VERSION: i64 = 1;
 
-pub(crate) const GRAPH_KEYS: &[&str] = &["version", "name", "description", "seed", "vars", "plugins", "nodes"];
+pub(crate) const GRAPH_KEYS: &[&str] = &["version", "name", "description", "seed", "vars", "plugins", "sweep", "nodes"];
 const NODE_KEYS: &[&str] = &["op", "in", "params", "doc"];
 
 /// A graph file after overrides and variables were resolved and its shape was checked.
@@ -410,7 +410,7 @@ fn parse_input(port: &YamlKey, source: &YamlNode, diags: &mut Diagnostics) -> Op
     }
 }
 
-fn check_keys<'a>(
+pub(crate) fn check_keys<'a>(
     keys: impl Iterator<Item = &'a YamlKey>,
     allowed: &[&str],
     what: &str,

@@ -6,6 +6,7 @@ mod ops;
 mod render;
 mod report;
 mod run;
+mod sweep;
 
 use std::process::ExitCode;
 
@@ -30,6 +31,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Render(args) => render::render(&registry, args),
         Command::Bench { command } => bench::bench(&registry, command),
+        Command::Sweep(args) => sweep::sweep(&registry, args),
         Command::Report { run_dir, out } => {
             let path = report::report(&run_dir, out.as_deref())?;
             println!("report: {}", path.display());

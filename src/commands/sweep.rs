@@ -17,10 +17,13 @@ use descry_graph::{Diagnostics, Registry, Sources};
 use crate::cli::{GraphArgs, SweepArgs};
 use crate::{EXIT_FAILED, EXIT_INVALID};
 
+/// The run record (`run.json`) of a variant's run directory, if it has a readable one.
+fn record(dir: &Path) -> Option<serde_json::Value> {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).ok()?).ok()
+}
+
 fn status_of(dir: &Path) -> Option<String> {
-    let text = std::fs::read_to_string(dir.join("run.json")).ok()?;
-    let record: serde_json::Value = serde_json::from_str(&text).ok()?;
-    record["status"].as_str().map(str::to_string)
+    record(dir)?["status"].as_str().map(str::to_string)
 }
 
 /// The `fp_image_over_pairs` means of every node that wrote `metrics.json`, by node id.
@@ -39,12 +42,6 @@ fn metrics(dir: &Path) -> Vec<(String, f64)> {
     out
 }
 
-fn wall_s(dir: &Path) -> Option<f64> {
-    let text = std::fs::read_to_string(dir.join("run.json")).ok()?;
-    let record: serde_json::Value = serde_json::from_str(&text).ok()?;
-    record["wall_ms"].as_f64().map(|ms| ms / 1e3)
-}
-
 /// A variant's row: the variant, its run's status, wall seconds and evaluation metrics.
 type Row<'a> = (&'a Variant, String, Option<f64>, Vec<(String, f64)>);
 
@@ -56,7 +53,10 @@ fn results(out: &Path, variants: &[Variant]) -> anyhow::Result<()> {
         .iter()
         .map(|v| {
             let dir = out.join(v.dir_name());
-            (v, status_of(&dir).unwrap_or_else(|| "not run".into()), wall_s(&dir), metrics(&dir))
+            let rec = record(&dir);
+            let status = rec.as_ref().and_then(|r| r["status"].as_str()).unwrap_or("not run").to_string();
+            let wall = rec.as_ref().and_then(|r| r["wall_ms"].as_f64()).map(|ms| ms / 1e3);
+            (v, status, wall, metrics(&dir))
         })
         .collect();
     let mut columns: Vec<String> = Vec::new();

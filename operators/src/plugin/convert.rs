@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use descry_graph::{OpError, PortSpec, TypedValue, Value, ValueType};
-use descry_plugin::abi::{RawBuffer, RawList, ELEM_F32, ELEM_U8};
+use descry_plugin::abi::{elem_bytes, RawBuffer, RawList, ELEM_F32, ELEM_U8};
 use image::{GrayImage, RgbImage};
 
 use crate::types::{DescriptorMap, DescriptorSeq, FlowField, FlowSeq, Frame, FrameSeq, MaskSeq, SeqInfo};
@@ -31,7 +31,6 @@ impl Owned {
 
 /// A buffer header for `bytes` of `elem` samples, `[width, height, channels]`, frames `from → to`.
 fn raw(elem: u32, [w, h, c]: [u32; 3], [from, to]: [usize; 2], bytes: &[u8]) -> RawBuffer {
-    let size = if elem == ELEM_F32 { 4 } else { 1 };
     RawBuffer {
         elem,
         width: w,
@@ -40,7 +39,7 @@ fn raw(elem: u32, [w, h, c]: [u32; 3], [from, to]: [usize; 2], bytes: &[u8]) -> 
         index: from as u64,
         index_to: to as u64,
         data: bytes.as_ptr(),
-        stride: (w * c) as usize * size,
+        stride: (w * c) as usize * elem_bytes(elem),
         len: bytes.len(),
     }
 }

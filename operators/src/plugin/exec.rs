@@ -22,7 +22,7 @@ use std::time::Duration;
 use descry_graph::operator::{BoundOperator, OpSpec};
 use descry_graph::params::ParamIssue;
 use descry_graph::{Inputs, NodeContext, OpError, Operator, Outputs};
-use descry_plugin::abi::{RawBuffer, RawList, ELEM_F32, ELEM_U8};
+use descry_plugin::abi::{elem_bytes, RawBuffer, RawList, ELEM_F32, ELEM_U8};
 
 use super::convert::{from_buffers, to_buffers};
 use super::op::{complete_params, specs_from_manifest};
@@ -77,8 +77,7 @@ fn item_bytes(item: &serde_json::Value) -> Result<(u32, [u32; 3], usize), String
     let [h, w, c] = shape[..] else {
         return Err(format!("shape {} (expected [height, width, channels])", item["shape"]));
     };
-    let size = if elem == ELEM_F32 { 4 } else { 1 };
-    Ok((elem, [w as u32, h as u32, c as u32], (h * w * c) as usize * size))
+    Ok((elem, [w as u32, h as u32, c as u32], (h * w * c) as usize * elem_bytes(elem)))
 }
 
 fn wait_briefly(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
@@ -283,7 +282,7 @@ impl BoundOperator for BoundExec {
                     index,
                     index_to: item["index_to"].as_u64().unwrap_or(index),
                     data: bytes.as_ptr(),
-                    stride: len / (h.max(1) as usize),
+                    stride: (w * c) as usize * elem_bytes(elem),
                     len,
                 });
             }

@@ -19,7 +19,7 @@ pub struct PluginOperator {
     library: Arc<Library>,
 }
 
-pub(crate) fn port(v: &serde_json::Value, what: &str) -> Result<PortSpec, String> {
+fn port(v: &serde_json::Value, what: &str) -> Result<PortSpec, String> {
     let name = v["name"].as_str().ok_or_else(|| format!("a port of {what} has no name"))?;
     let ty_name = v["type"].as_str().ok_or_else(|| format!("port `{name}` of {what} has no type"))?;
     let ty: ValueType = value_type(ty_name).ok_or_else(|| {

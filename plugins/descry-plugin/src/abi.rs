@@ -20,6 +20,15 @@ pub const ELEM_U8: u32 = 1;
 /// Element type code of 32-bit float samples.
 pub const ELEM_F32: u32 = 2;
 
+/// Bytes of one sample of element type `elem` (f32: 4, u8 and anything else: 1).
+pub fn elem_bytes(elem: u32) -> usize {
+    if elem == ELEM_F32 {
+        4
+    } else {
+        1
+    }
+}
+
 /// One image-like buffer: `height` rows of `width` pixels of `channels` samples.
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
@@ -48,11 +57,7 @@ pub struct RawBuffer {
 impl RawBuffer {
     /// Bytes of one sample.
     pub fn elem_size(&self) -> usize {
-        if self.elem == ELEM_F32 {
-            4
-        } else {
-            1
-        }
+        elem_bytes(self.elem)
     }
 
     /// Bytes of one row's samples.

@@ -4,7 +4,7 @@ use std::ffi::{c_char, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::OnceLock;
 
-use crate::abi::{RawBuffer, RawList, RawPlugin, RawResult, ABI_VERSION, ELEM_F32, ELEM_U8};
+use crate::abi::{elem_bytes, RawBuffer, RawList, RawPlugin, RawResult, ABI_VERSION, ELEM_F32, ELEM_U8};
 use crate::{Buffer, Op, Samples};
 
 struct State {
@@ -122,7 +122,7 @@ unsafe extern "C" fn run_op(op: u32, params: *const c_char, inputs: *const RawLi
                     index: b.index,
                     index_to: b.index_to,
                     data: ptr,
-                    stride: b.width as usize * b.channels as usize * if elem == ELEM_F32 { 4 } else { 1 },
+                    stride: b.width as usize * b.channels as usize * elem_bytes(elem),
                     len,
                 });
                 // Moving the Vec into `data` keeps its heap buffer (and `ptr`) in place.

@@ -5,11 +5,12 @@
 //! ([`diag`]), typed values ([`value`]) and params ([`params`]), the operator contract
 //! ([`operator`]) and [`registry`], whole-graph validation into a DAG ([`validate`]), the
 //! parallel [`scheduler`] with its [`store`] and node [`context`], stable [`seed`]s, run
-//! directories ([`rundir`]) and graph [`export`].
+//! directories ([`rundir`]), the content-addressed node [`cache`] and graph [`export`].
 //!
 //! What must not: anything about vision or learning. Value types such as frames or flow
 //! fields are defined by the crates that own them; this crate knows types only by name.
 
+pub mod cache;
 pub mod context;
 pub mod diag;
 pub mod export;

@@ -249,6 +249,22 @@ pub trait Operator: Send + Sync {
     fn spec(&self) -> &OpSpec;
     /// Decodes and checks params; the issues carry paths into the params document.
     fn bind(&self, params: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>>;
+    /// May the node cache store and reuse this operator's outputs? True for deterministic
+    /// operators whose only side effects are files in their artifact folder (the cache
+    /// keeps a copy of that folder). Outputs also need codecs (see [`crate::cache`]).
+    fn cacheable(&self) -> bool {
+        true
+    }
+    /// Folders of the artifact folder the cache does not keep (state only a resumed run
+    /// reads, such as training checkpoints for `--resume`).
+    fn cache_excludes(&self) -> &[&'static str] {
+        &[]
+    }
+    /// What identifies the operator's code beyond name and version (plugins: a hash of
+    /// their library or script); part of the cache key.
+    fn fingerprint(&self) -> Option<String> {
+        None
+    }
 }
 
 /// A built-in operator with a typed params struct.
@@ -265,6 +281,10 @@ pub trait TypedOperator: Send + Sync + 'static {
     fn inputs() -> Vec<PortSpec>;
     /// Output ports.
     fn outputs() -> Vec<PortSpec>;
+    /// See [`Operator::cacheable`].
+    const CACHEABLE: bool = true;
+    /// See [`Operator::cache_excludes`].
+    const CACHE_EXCLUDES: &'static [&'static str] = &[];
     /// Checks of param values beyond their types (ranges, combinations).
     fn check(_params: &Self::Params) -> Vec<ParamIssue> {
         Vec::new()
@@ -315,6 +335,14 @@ impl<T: TypedOperator> Operator for Typed<T> {
             return Err(issues);
         }
         Ok(Box::new(BoundTyped::<T> { params: decoded }))
+    }
+
+    fn cacheable(&self) -> bool {
+        T::CACHEABLE
+    }
+
+    fn cache_excludes(&self) -> &[&'static str] {
+        T::CACHE_EXCLUDES
     }
 }
 

@@ -3,6 +3,7 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
+use crate::cache::{Codecs, ValueCodec};
 use crate::operator::{Operator, Typed, TypedOperator};
 
 /// Why an operator could not be registered.
@@ -23,10 +24,11 @@ pub enum RegistryError {
     BadName(String),
 }
 
-/// Operators by name.
+/// Operators by name, and the cache codecs of value types.
 #[derive(Clone, Default)]
 pub struct Registry {
     ops: BTreeMap<String, Arc<dyn Operator>>,
+    codecs: Codecs,
 }
 
 impl Registry {
@@ -55,6 +57,16 @@ impl Registry {
     /// Adds a typed built-in operator.
     pub fn register_typed<T: TypedOperator>(&mut self) -> Result<(), RegistryError> {
         self.register(Arc::new(Typed::<T>::new()))
+    }
+
+    /// Registers the cache codec of a value type (the last one registered for a type wins).
+    pub fn register_codec(&mut self, codec: Arc<dyn ValueCodec>) {
+        self.codecs.insert(codec.value_type().name, codec);
+    }
+
+    /// The codecs by type name.
+    pub fn codecs(&self) -> &Codecs {
+        &self.codecs
     }
 
     /// The operator called `name`.

@@ -15,6 +15,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::cache::{self, Cache, CachePlan, NodeAction, NodeOutputs};
 use crate::context::{NodeContext, ProgressHub};
 use crate::operator::{Inputs, OpError};
 use crate::seed;
@@ -34,6 +35,8 @@ pub struct RunOptions {
     /// Set from outside (Ctrl-C) to stop the run: nodes not started are cancelled, running
     /// ones stop at their next `check_cancelled` (and may save state to resume from).
     pub interrupt: Arc<AtomicBool>,
+    /// The node cache (`None`: every node runs and nothing is stored).
+    pub cache: Option<Arc<Cache>>,
     /// This run continues an interrupted one in the same run directory: nodes may pick up
     /// state they left in their artifact folders (see [`NodeContext::resuming`]).
     pub resume: bool,
@@ -48,6 +51,7 @@ impl RunOptions {
             progress: ProgressHub::hidden(),
             interrupt: Arc::new(AtomicBool::new(false)),
             resume: false,
+            cache: None,
         }
     }
 }
@@ -62,6 +66,20 @@ pub enum NodeStatus {
     Failed,
     /// Did not run (or stopped) because another node failed.
     Cancelled,
+}
+
+/// How a node used the cache.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CacheUse {
+    /// It ran and its outputs were stored.
+    Stored,
+    /// It ran; storing its outputs failed (the log says why).
+    Unstored,
+    /// Its outputs were loaded from the cache instead of running it.
+    Loaded,
+    /// It was cached and nothing that ran needed its outputs: neither run nor loaded.
+    Skipped,
 }
 
 /// What happened to one node.
@@ -93,6 +111,10 @@ pub struct NodeReport {
     pub error: Option<String>,
     /// The hint that came with the error.
     pub help: Option<String>,
+    /// How it used the cache (`None`: not cacheable, or caching off).
+    pub cache: Option<CacheUse>,
+    /// Its cache key (hex), when it has one.
+    pub cache_key: Option<String>,
 }
 
 /// What happened to a whole run.
@@ -104,12 +126,19 @@ pub struct RunReport {
     pub threads: usize,
     /// Total wall time in ms.
     pub wall_ms: f64,
+    /// Cache entries found corrupt (node id, reason); they were removed and recomputed.
+    pub cache_corrupt: Vec<(String, String)>,
 }
 
 impl RunReport {
     /// True when every node succeeded.
     pub fn succeeded(&self) -> bool {
         self.nodes.iter().all(|n| n.status == NodeStatus::Succeeded)
+    }
+
+    /// Nodes served from the cache (loaded or skipped).
+    pub fn cache_hits(&self) -> usize {
+        self.nodes.iter().filter(|n| matches!(n.cache, Some(CacheUse::Loaded | CacheUse::Skipped))).count()
     }
 
     /// The nodes that failed (not those cancelled because of them).
@@ -139,7 +168,19 @@ struct State<'p> {
     cancel: Arc<AtomicBool>,
     reports: Vec<Mutex<NodeReport>>,
     consumers: Vec<Vec<usize>>,
+    actions: Vec<NodeAction>,
     start: Instant,
+}
+
+impl State<'_> {
+    /// How many running nodes read output `port` of node `node`.
+    fn readers(&self, node: usize, port: usize) -> usize {
+        self.consumers[node]
+            .iter()
+            .filter(|&&c| self.actions[c].runs())
+            .map(|&c| self.plan.nodes[c].wires.iter().filter(|w| w.from == node && w.from_port == port).count())
+            .sum()
+    }
 }
 
 /// Runs `plan` to completion (or to its first failure) and reports on every node.
@@ -154,14 +195,28 @@ pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerErr
     let mut consumers = vec![Vec::new(); n];
     for (i, node) in plan.nodes.iter().enumerate() {
         for w in &node.wires {
-            consumers[w.from].push(i);
+            if !consumers[w.from].contains(&i) {
+                consumers[w.from].push(i);
+            }
         }
     }
+    let cache_plan = match &opts.cache {
+        Some(c) => cache::plan::plan(plan, c, &[]),
+        None => CachePlan::off(plan),
+    };
+    let pending = plan
+        .nodes
+        .iter()
+        .map(|p| {
+            let producers: std::collections::BTreeSet<usize> = p.wires.iter().map(|w| w.from).collect();
+            AtomicUsize::new(producers.len())
+        })
+        .collect();
     let state = State {
         plan,
         opts,
         store: ValueStore::new(),
-        pending: plan.nodes.iter().map(|p| AtomicUsize::new(p.wires.len())).collect(),
+        pending,
         cancel: opts.interrupt.clone(),
         reports: plan
             .nodes
@@ -182,23 +237,32 @@ pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerErr
                     outputs: BTreeMap::new(),
                     error: None,
                     help: None,
+                    cache: None,
+                    cache_key: None,
                 })
             })
             .collect(),
         consumers,
+        actions: cache_plan.actions,
         start: Instant::now(),
     };
     let state = &state;
     pool.scope(|s| {
         for i in 0..n {
-            if plan.nodes[i].wires.is_empty() {
+            // Cached nodes need no inputs: they start at once.
+            if plan.nodes[i].wires.is_empty() || !state.actions[i].runs() {
                 s.spawn(move |s| run_node(s, state, i));
             }
         }
     });
     let nodes =
         state.reports.iter().map(|m| m.lock().map(|r| r.clone()).unwrap_or_else(|e| e.into_inner().clone())).collect();
-    Ok(RunReport { nodes, threads, wall_ms: state.start.elapsed().as_secs_f64() * 1e3 })
+    Ok(RunReport {
+        nodes,
+        threads,
+        wall_ms: state.start.elapsed().as_secs_f64() * 1e3,
+        cache_corrupt: cache_plan.corrupt,
+    })
 }
 
 fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
@@ -210,6 +274,91 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
     let span = tracing::info_span!("node", id = %node.id, op = %spec.name);
     let _guard = span.enter();
     let started = state.start.elapsed().as_secs_f64() * 1e3;
+    let artifacts = state.opts.run_dir.join("nodes").join(&node.id);
+    let action = &state.actions[i];
+    let mut summaries = BTreeMap::new();
+    let result = match action {
+        NodeAction::Run | NodeAction::RunAndStore(_) => compute(state, i, &artifacts),
+        NodeAction::Load(_, entry) | NodeAction::Skip(_, entry) => {
+            let loaded = from_cache(state, i, entry, &artifacts, matches!(action, NodeAction::Load(..)));
+            summaries = entry.meta.outputs.iter().map(|(k, o)| (k.clone(), o.summary.clone())).collect();
+            loaded
+        }
+    };
+    let finished = state.start.elapsed().as_secs_f64() * 1e3;
+    if action.runs() {
+        for w in &node.wires {
+            state.store.release((w.from, w.from_port));
+        }
+    }
+    let mut report = state.reports[i].lock().unwrap_or_else(|e| e.into_inner());
+    report.started_ms = Some(started);
+    report.finished_ms = Some(finished);
+    report.wall_ms = Some(finished - started);
+    report.cache_key = action.key().map(|k| k.hex());
+    report.cache = match action {
+        NodeAction::Load(..) => Some(CacheUse::Loaded),
+        NodeAction::Skip(..) => Some(CacheUse::Skipped),
+        _ => None,
+    };
+    match result {
+        Ok(produced) => {
+            report.outputs = summaries;
+            for (p, value) in &produced {
+                let name = &spec.outputs[*p].name;
+                report.outputs.insert(name.clone(), value.summary());
+                tracing::debug!(output = %name, summary = %value.summary());
+                state.store.put((i, *p), value.clone(), state.readers(i, *p));
+            }
+            report.status = NodeStatus::Succeeded;
+            tracing::info!(wall_ms = format_args!("{:.1}", finished - started), cache = ?report.cache, "done");
+            drop(report);
+            for &c in &state.consumers[i] {
+                if state.actions[c].runs() && state.pending[c].fetch_sub(1, Ordering::SeqCst) == 1 {
+                    s.spawn(move |s| run_node(s, state, c));
+                }
+            }
+            if let (NodeAction::RunAndStore(key), Some(cache)) = (action, &state.opts.cache) {
+                let values = produced.iter().map(|(p, v)| (spec.outputs[*p].name.as_str(), v)).collect();
+                let outputs = NodeOutputs {
+                    op: (&spec.name, spec.version),
+                    node: (&node.id, &state.plan.spec.name),
+                    params: node.bound.params(),
+                    compute_ms: finished - started,
+                    values,
+                    artifacts: &artifacts,
+                    excludes: node.op.cache_excludes(),
+                };
+                let used = match cache.store(key, &outputs) {
+                    Ok(bytes) => {
+                        tracing::debug!(bytes, key = %key.hex(), "stored in the cache");
+                        CacheUse::Stored
+                    }
+                    Err(e) => {
+                        tracing::warn!("{e}; the node's outputs are not cached");
+                        CacheUse::Unstored
+                    }
+                };
+                state.reports[i].lock().unwrap_or_else(|e| e.into_inner()).cache = Some(used);
+            }
+        }
+        Err(OpError::Cancelled) => {
+            report.status = NodeStatus::Cancelled;
+        }
+        Err(e) => {
+            state.cancel.store(true, Ordering::SeqCst);
+            tracing::error!(error = %e, "failed");
+            report.status = NodeStatus::Failed;
+            report.help = e.help().map(str::to_string);
+            report.error = Some(e.to_string());
+        }
+    }
+}
+
+/// Runs the operator of node `i` and checks what it produced.
+fn compute(state: &State<'_>, i: usize, artifacts: &std::path::Path) -> Result<Vec<(usize, Value)>, OpError> {
+    let node = &state.plan.nodes[i];
+    let spec = node.op.spec();
     let seed = seed::node_seed(state.plan.spec.seed, &node.id);
     let mut slots: Vec<Vec<Value>> = vec![Vec::new(); spec.inputs.len()];
     for w in &node.wires {
@@ -220,7 +369,7 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
         &node.id,
         seed,
         &state.plan.spec.dir,
-        state.opts.run_dir.join("nodes").join(&node.id),
+        artifacts.to_path_buf(),
         &state.cancel,
         &state.opts.progress,
     )
@@ -237,69 +386,71 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
     let result = catch_unwind(AssertUnwindSafe(|| node.bound.run(&inputs, &ctx)))
         .unwrap_or_else(|panic| Err(OpError::failed(format!("operator panicked: {}", panic_message(&panic)))));
     drop(inputs);
-    let finished = state.start.elapsed().as_secs_f64() * 1e3;
-    let result = result.and_then(|mut outputs| {
-        let mut produced = Vec::new();
-        for (p, port) in spec.outputs.iter().enumerate() {
-            let value = match outputs.take(&port.name) {
-                Some(v) => v,
-                // Outputs nobody consumes may be skipped by the operator.
-                None if state.plan.consumers_of(i, p) == 0 => continue,
-                None => {
-                    return Err(OpError::failed(format!(
-                        "operator bug: `{}` did not produce output `{}`",
-                        spec.name, port.name
-                    )))
-                }
-            };
-            if value.value_type() != port.ty {
+    let mut outputs = result?;
+    let mut produced = Vec::new();
+    for (p, port) in spec.outputs.iter().enumerate() {
+        let value = match outputs.take(&port.name) {
+            Some(v) => v,
+            // Outputs nobody consumes may be skipped by the operator.
+            None if state.plan.consumers_of(i, p) == 0 => continue,
+            None => {
                 return Err(OpError::failed(format!(
-                    "operator bug: `{}` produced {} on output `{}`, declared {}",
-                    spec.name,
-                    value.value_type(),
-                    port.name,
-                    port.ty
-                )));
+                    "operator bug: `{}` did not produce output `{}`",
+                    spec.name, port.name
+                )))
+            }
+        };
+        if value.value_type() != port.ty {
+            return Err(OpError::failed(format!(
+                "operator bug: `{}` produced {} on output `{}`, declared {}",
+                spec.name,
+                value.value_type(),
+                port.name,
+                port.ty
+            )));
+        }
+        produced.push((p, value));
+    }
+    Ok(produced)
+}
+
+/// Serves node `i` from its cache entry: restores its artifact folder and, when `load`,
+/// reads the outputs running nodes consume.
+fn from_cache(
+    state: &State<'_>,
+    i: usize,
+    entry: &cache::Entry,
+    artifacts: &std::path::Path,
+    load: bool,
+) -> Result<Vec<(usize, Value)>, OpError> {
+    let Some(cache) = &state.opts.cache else { return Err(OpError::failed("scheduler bug: cache hit without a cache")) };
+    let spec = state.plan.nodes[i].op.spec();
+    let damaged = |e: cache::CacheError| {
+        let _ = cache.remove(entry);
+        OpError::with_help(
+            format!("{e}"),
+            "the entry was removed; run again to recompute the node (or pass --no-cache)",
+        )
+    };
+    cache.restore_artifacts(entry, artifacts).map_err(damaged)?;
+    let mut produced = Vec::new();
+    if load {
+        for (p, port) in spec.outputs.iter().enumerate() {
+            if state.readers(i, p) == 0 {
+                continue;
+            }
+            let value = cache.load(entry, &port.name).map_err(damaged)?;
+            if value.value_type() != port.ty {
+                return Err(damaged(cache::CacheError::Corrupt {
+                    dir: entry.dir.clone(),
+                    reason: format!("output `{}` holds {}, the operator declares {}", port.name, value.value_type(), port.ty),
+                }));
             }
             produced.push((p, value));
         }
-        Ok(produced)
-    });
-    for w in &node.wires {
-        state.store.release((w.from, w.from_port));
     }
-    let mut report = state.reports[i].lock().unwrap_or_else(|e| e.into_inner());
-    report.started_ms = Some(started);
-    report.finished_ms = Some(finished);
-    report.wall_ms = Some(finished - started);
-    match result {
-        Ok(produced) => {
-            for (p, value) in produced {
-                let name = &spec.outputs[p].name;
-                report.outputs.insert(name.clone(), value.summary());
-                tracing::debug!(output = %name, summary = %value.summary());
-                state.store.put((i, p), value, state.plan.consumers_of(i, p));
-            }
-            report.status = NodeStatus::Succeeded;
-            tracing::info!(wall_ms = format_args!("{:.1}", finished - started), "done");
-            drop(report);
-            for &c in &state.consumers[i] {
-                if state.pending[c].fetch_sub(1, Ordering::SeqCst) == 1 {
-                    s.spawn(move |s| run_node(s, state, c));
-                }
-            }
-        }
-        Err(OpError::Cancelled) => {
-            report.status = NodeStatus::Cancelled;
-        }
-        Err(e) => {
-            state.cancel.store(true, Ordering::SeqCst);
-            tracing::error!(error = %e, "failed");
-            report.status = NodeStatus::Failed;
-            report.help = e.help().map(str::to_string);
-            report.error = Some(e.to_string());
-        }
-    }
+    cache.touch(entry);
+    Ok(produced)
 }
 
 fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {

@@ -1,0 +1,244 @@
+//! Byte encodings of port values for the node cache.
+//!
+//! The framework knows value types only by name, so the crates that define a type also
+//! define how it is written ([`ValueCodec`]) and register the codec with the
+//! [`crate::Registry`]. A node is cacheable only when every output type has a codec.
+//! [`ByteWriter`] and [`ByteReader`] give codecs a small little-endian format with
+//! bounds-checked reads, so a truncated or garbled entry is an error, never a panic.
+
+use crate::value::{Value, ValueType};
+
+/// Writes and reads values of one port type.
+pub trait ValueCodec: Send + Sync {
+    /// The type this codec handles.
+    fn value_type(&self) -> ValueType;
+    /// Bumped whenever the encoding changes (entries written by another version are misses).
+    fn version(&self) -> u32;
+    /// Appends the value's bytes; `None` when the value is not of this codec's type.
+    fn encode(&self, value: &Value, out: &mut ByteWriter) -> Option<()>;
+    /// Reads a value written by [`ValueCodec::encode`].
+    fn decode(&self, input: &mut ByteReader<'_>) -> Result<Value, DecodeError>;
+}
+
+/// Why bytes could not be decoded.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+#[error("{0}")]
+pub struct DecodeError(pub String);
+
+/// A growing little-endian byte buffer.
+#[derive(Default)]
+pub struct ByteWriter {
+    buf: Vec<u8>,
+}
+
+impl ByteWriter {
+    /// An empty buffer.
+    pub fn new() -> Self {
+        ByteWriter::default()
+    }
+
+    /// The bytes written so far.
+    pub fn into_bytes(self) -> Vec<u8> {
+        self.buf
+    }
+
+    /// A `u8`.
+    pub fn u8(&mut self, v: u8) {
+        self.buf.push(v);
+    }
+
+    /// A `u32`.
+    pub fn u32(&mut self, v: u32) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// A `u64`.
+    pub fn u64(&mut self, v: u64) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// A `usize` (as `u64`).
+    pub fn usize(&mut self, v: usize) {
+        self.u64(v as u64);
+    }
+
+    /// An `f32`.
+    pub fn f32(&mut self, v: f32) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// An `f64`.
+    pub fn f64(&mut self, v: f64) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// A length-prefixed byte string.
+    pub fn bytes(&mut self, v: &[u8]) {
+        self.usize(v.len());
+        self.buf.extend_from_slice(v);
+    }
+
+    /// A length-prefixed UTF-8 string.
+    pub fn str(&mut self, v: &str) {
+        self.bytes(v.as_bytes());
+    }
+
+    /// A length-prefixed `f32` slice.
+    pub fn f32s(&mut self, v: &[f32]) {
+        self.usize(v.len());
+        self.buf.reserve(v.len() * 4);
+        for x in v {
+            self.buf.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+
+    /// A length-prefixed `usize` slice.
+    pub fn usizes(&mut self, v: &[usize]) {
+        self.usize(v.len());
+        for &x in v {
+            self.usize(x);
+        }
+    }
+}
+
+/// Bounds-checked reads from bytes written by a [`ByteWriter`].
+pub struct ByteReader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> ByteReader<'a> {
+    /// Reads from `buf`.
+    pub fn new(buf: &'a [u8]) -> Self {
+        ByteReader { buf, pos: 0 }
+    }
+
+    fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
+        let end = self.pos.checked_add(n).filter(|&e| e <= self.buf.len()).ok_or_else(|| {
+            DecodeError(format!("truncated: wanted {n} bytes at offset {} of {}", self.pos, self.buf.len()))
+        })?;
+        let s = &self.buf[self.pos..end];
+        self.pos = end;
+        Ok(s)
+    }
+
+    fn array<const N: usize>(&mut self) -> Result<[u8; N], DecodeError> {
+        let mut a = [0u8; N];
+        a.copy_from_slice(self.take(N)?);
+        Ok(a)
+    }
+
+    /// A `u8`.
+    pub fn u8(&mut self) -> Result<u8, DecodeError> {
+        Ok(self.take(1)?[0])
+    }
+
+    /// A `u32`.
+    pub fn u32(&mut self) -> Result<u32, DecodeError> {
+        Ok(u32::from_le_bytes(self.array()?))
+    }
+
+    /// A `u64`.
+    pub fn u64(&mut self) -> Result<u64, DecodeError> {
+        Ok(u64::from_le_bytes(self.array()?))
+    }
+
+    /// A `usize` written by [`ByteWriter::usize`].
+    pub fn usize(&mut self) -> Result<usize, DecodeError> {
+        let v = self.u64()?;
+        usize::try_from(v).map_err(|_| DecodeError(format!("length {v} does not fit this machine")))
+    }
+
+    /// A length that must fit in the bytes left, counting `unit` bytes per element.
+    fn len(&mut self, unit: usize) -> Result<usize, DecodeError> {
+        let n = self.usize()?;
+        let left = self.buf.len() - self.pos;
+        if n.checked_mul(unit).is_none_or(|b| b > left) {
+            return Err(DecodeError(format!("length {n} exceeds the {left} bytes left")));
+        }
+        Ok(n)
+    }
+
+    /// An `f32`.
+    pub fn f32(&mut self) -> Result<f32, DecodeError> {
+        Ok(f32::from_le_bytes(self.array()?))
+    }
+
+    /// An `f64`.
+    pub fn f64(&mut self) -> Result<f64, DecodeError> {
+        Ok(f64::from_le_bytes(self.array()?))
+    }
+
+    /// A length-prefixed byte string.
+    pub fn bytes(&mut self) -> Result<&'a [u8], DecodeError> {
+        let n = self.len(1)?;
+        self.take(n)
+    }
+
+    /// A length-prefixed UTF-8 string.
+    pub fn str(&mut self) -> Result<String, DecodeError> {
+        let b = self.bytes()?;
+        String::from_utf8(b.to_vec()).map_err(|_| DecodeError("a string is not UTF-8".into()))
+    }
+
+    /// A length-prefixed `f32` slice.
+    pub fn f32s(&mut self) -> Result<Vec<f32>, DecodeError> {
+        let n = self.len(4)?;
+        let b = self.take(n * 4)?;
+        Ok(b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+    }
+
+    /// A length-prefixed `usize` slice.
+    pub fn usizes(&mut self) -> Result<Vec<usize>, DecodeError> {
+        let n = self.len(8)?;
+        (0..n).map(|_| self.usize()).collect()
+    }
+
+    /// A count of items that each take at least `min_bytes` (guards allocations).
+    pub fn count(&mut self, min_bytes: usize) -> Result<usize, DecodeError> {
+        self.len(min_bytes.max(1))
+    }
+
+    /// Fails unless every byte was read.
+    pub fn finish(&self) -> Result<(), DecodeError> {
+        if self.pos == self.buf.len() {
+            Ok(())
+        } else {
+            Err(DecodeError(format!("{} bytes left over after the value", self.buf.len() - self.pos)))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips_and_refuses_truncation() {
+        let mut w = ByteWriter::new();
+        w.u32(7);
+        w.str("flow");
+        w.f32s(&[1.5, f32::NAN]);
+        w.usizes(&[3, 4]);
+        let bytes = w.into_bytes();
+        let mut r = ByteReader::new(&bytes);
+        assert_eq!(r.u32().unwrap(), 7);
+        assert_eq!(r.str().unwrap(), "flow");
+        let f = r.f32s().unwrap();
+        assert_eq!(f[0], 1.5);
+        assert!(f[1].is_nan());
+        assert_eq!(r.usizes().unwrap(), vec![3, 4]);
+        r.finish().unwrap();
+
+        let mut short = ByteReader::new(&bytes[..bytes.len() - 3]);
+        short.u32().unwrap();
+        short.str().unwrap();
+        short.f32s().unwrap();
+        assert!(short.usizes().is_err());
+        // A huge length prefix is refused before anything is allocated.
+        let mut w = ByteWriter::new();
+        w.u64(u64::MAX / 2);
+        let bytes = w.into_bytes();
+        assert!(ByteReader::new(&bytes).f32s().is_err());
+    }
+}

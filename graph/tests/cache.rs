@@ -1,0 +1,280 @@
+//! The node cache with test-only operators: keys change exactly when they should (param,
+//! operator version, input file, upstream change), hits load or skip instead of running,
+//! artifacts come back, a corrupted entry is detected and recomputed, gc removes entries.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+use descry_graph::cache::{self, ByteReader, ByteWriter, Cache, DecodeError, GcPolicy, ValueCodec};
+use descry_graph::operator::{BoundOperator, OpSpec};
+use descry_graph::params::ParamIssue;
+use descry_graph::scheduler::CacheUse;
+use descry_graph::{
+    execute, load_str, validate, Diagnostics, Inputs, NodeContext, OpError, Operator, Outputs, PortSpec, PortValue,
+    Registry, RunOptions, TypedValue, Value, ValueType,
+};
+
+struct Num(u64);
+
+impl PortValue for Num {
+    fn value_type(&self) -> ValueType {
+        Self::TYPE
+    }
+    fn summary(&self) -> String {
+        self.0.to_string()
+    }
+}
+
+impl TypedValue for Num {
+    const TYPE: ValueType = ValueType { name: "num", doc: "a test number" };
+}
+
+struct NumCodec;
+
+impl ValueCodec for NumCodec {
+    fn value_type(&self) -> ValueType {
+        Num::TYPE
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn encode(&self, value: &Value, out: &mut ByteWriter) -> Option<()> {
+        out.u64(value.get::<Num>()?.0);
+        Some(())
+    }
+    fn decode(&self, input: &mut ByteReader<'_>) -> Result<Value, DecodeError> {
+        Ok(Value::new(Num(input.u64()?)))
+    }
+}
+
+/// `c.src` (params `value`, optional `file`: adds the file's length), `c.add` (input `a`,
+/// param `add`; writes `note.txt` in its folder), `c.sink` (not cacheable).
+struct Toy {
+    spec: OpSpec,
+    runs: Arc<AtomicUsize>,
+    cacheable: bool,
+}
+
+struct Bound {
+    name: String,
+    params: serde_json::Value,
+    runs: Arc<AtomicUsize>,
+}
+
+impl Operator for Toy {
+    fn spec(&self) -> &OpSpec {
+        &self.spec
+    }
+    fn bind(&self, params: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>> {
+        Ok(Box::new(Bound { name: self.spec.name.clone(), params: params.clone(), runs: self.runs.clone() }))
+    }
+    fn cacheable(&self) -> bool {
+        self.cacheable
+    }
+}
+
+impl BoundOperator for Bound {
+    fn params(&self) -> serde_json::Value {
+        self.params.clone()
+    }
+    fn run(&self, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        self.runs.fetch_add(1, Ordering::SeqCst);
+        let p = |k: &str| self.params.get(k).and_then(|v| v.as_u64()).unwrap_or(0);
+        let v = match self.name.as_str() {
+            "c.src" => {
+                let extra = match self.params.get("file").and_then(|f| f.as_str()) {
+                    Some(f) => std::fs::read(ctx.resolve_path(Path::new(f))).map_err(|e| OpError::io("read", f, e))?.len(),
+                    None => 0,
+                };
+                p("value") + extra as u64
+            }
+            "c.add" => {
+                let v = inputs.get::<Num>("a")?.0 + p("add");
+                std::fs::write(ctx.artifact_dir()?.join("note.txt"), v.to_string()).unwrap();
+                v
+            }
+            _ => inputs.get::<Num>("a")?.0,
+        };
+        Ok(Outputs::new().with("out", Value::new(Num(v))))
+    }
+}
+
+struct World {
+    registry: Registry,
+    runs: Vec<Arc<AtomicUsize>>,
+    dir: tempfile::TempDir,
+}
+
+impl World {
+    fn new(src_version: u32) -> Self {
+        let mut registry = Registry::new();
+        let mut runs = Vec::new();
+        for (name, inputs, cacheable) in [("c.src", &[][..], true), ("c.add", &["a"][..], true), ("c.sink", &["a"][..], false)] {
+            let counter = Arc::new(AtomicUsize::new(0));
+            runs.push(counter.clone());
+            let spec = OpSpec {
+                name: name.into(),
+                version: if name == "c.src" { src_version } else { 1 },
+                doc: "test operator".into(),
+                inputs: inputs.iter().map(|n| PortSpec::new(n, Num::TYPE, "a number")).collect(),
+                outputs: vec![PortSpec::new("out", Num::TYPE, "a number")],
+                params: Vec::new(),
+                provider: "test".into(),
+            };
+            registry.register(Arc::new(Toy { spec, runs: counter, cacheable })).unwrap();
+        }
+        registry.register_codec(Arc::new(NumCodec));
+        World { registry, runs, dir: tempfile::tempdir().unwrap() }
+    }
+
+    fn cache(&self) -> Arc<Cache> {
+        Arc::new(Cache::new(self.dir.path().join("cache"), self.registry.codecs().clone()))
+    }
+
+    fn plan(&self, yaml: &str) -> descry_graph::Plan {
+        let graph = self.dir.path().join("g.yaml");
+        let loaded = load_str(&graph, yaml, &[]);
+        let mut diags: Diagnostics = loaded.diagnostics;
+        let plan = validate(loaded.spec.expect("graph parses"), &self.registry, &mut diags);
+        assert!(!diags.has_errors(), "{diags}");
+        plan.expect("graph validates")
+    }
+
+    fn keys(&self, yaml: &str) -> Vec<String> {
+        let plan = self.plan(yaml);
+        let cache = self.cache();
+        cache::plan::plan(&plan, &cache, &[]).actions.iter().map(|a| a.key().map(|k| k.hex()).unwrap_or_default()).collect()
+    }
+
+    /// Runs into run directory `name`; returns the report.
+    fn run(&self, yaml: &str, name: &str) -> descry_graph::RunReport {
+        let plan = self.plan(yaml);
+        let mut opts = RunOptions::new(2, self.dir.path().join(name));
+        opts.cache = Some(self.cache());
+        let report = execute(&plan, &opts).unwrap();
+        assert!(report.succeeded(), "{:?}", report.nodes);
+        report
+    }
+
+    fn counts(&self) -> Vec<usize> {
+        self.runs.iter().map(|r| r.load(Ordering::SeqCst)).collect()
+    }
+}
+
+fn graph(value: u64, add: u64, file: Option<&str>) -> String {
+    let file = file.map(|f| format!(", file: {f}")).unwrap_or_default();
+    format!(
+        "version: 1\nseed: 3\nnodes:\n  src: {{op: c.src, params: {{value: {value}{file}}}}}\n  add: {{op: c.add, in: {{a: src.out}}, params: {{add: {add}}}}}\n  sink: {{op: c.sink, in: {{a: add.out}}}}\n"
+    )
+}
+
+fn uses(report: &descry_graph::RunReport) -> Vec<Option<CacheUse>> {
+    report.nodes.iter().map(|n| n.cache).collect()
+}
+
+#[test]
+fn keys_change_exactly_when_they_should() {
+    let w = World::new(1);
+    let base = w.keys(&graph(1, 2, None));
+    assert_eq!(base.len(), 3);
+    assert!(base[0].len() == 64 && base[1].len() == 64, "cacheable nodes have keys: {base:?}");
+    assert!(base[2].is_empty(), "an uncacheable node has no key");
+    assert_eq!(base, w.keys(&graph(1, 2, None)), "keys are stable");
+    // A downstream param: upstream key unchanged, that node's key changes.
+    let down = w.keys(&graph(1, 5, None));
+    assert_eq!(down[0], base[0]);
+    assert_ne!(down[1], base[1]);
+    // An upstream param changes every key below it.
+    let up = w.keys(&graph(9, 2, None));
+    assert_ne!(up[0], base[0]);
+    assert_ne!(up[1], base[1]);
+    // The operator's version.
+    let w2 = World::new(2);
+    let bumped = w2.keys(&graph(1, 2, None));
+    assert_ne!(bumped[0], base[0]);
+    assert_ne!(bumped[1], base[1]);
+    // A file a param names: its content, not its name or timestamp.
+    std::fs::write(w.dir.path().join("input.txt"), "abc").unwrap();
+    let f1 = w.keys(&graph(1, 2, Some("input.txt")));
+    assert_ne!(f1[0], base[0]);
+    std::fs::write(w.dir.path().join("input.txt"), "abc").unwrap();
+    assert_eq!(f1, w.keys(&graph(1, 2, Some("input.txt"))), "rewriting the same bytes keeps the key");
+    std::fs::write(w.dir.path().join("input.txt"), "abd").unwrap();
+    let f2 = w.keys(&graph(1, 2, Some("input.txt")));
+    assert_ne!(f2[0], f1[0]);
+    assert_ne!(f2[1], f1[1]);
+}
+
+#[test]
+fn hits_load_or_skip_and_restore_artifacts() {
+    let w = World::new(1);
+    let g = graph(1, 2, None);
+    let first = w.run(&g, "r1");
+    assert_eq!(uses(&first), vec![Some(CacheUse::Stored), Some(CacheUse::Stored), None]);
+    assert_eq!(w.counts(), vec![1, 1, 1]);
+
+    // Nothing changed: `add` is loaded for the sink, `src` is not even loaded.
+    let second = w.run(&g, "r2");
+    assert_eq!(uses(&second), vec![Some(CacheUse::Skipped), Some(CacheUse::Loaded), None]);
+    assert_eq!(w.counts(), vec![1, 1, 2]);
+    assert_eq!(second.nodes[2].outputs["out"], "3");
+    assert_eq!(second.nodes[0].outputs["out"], "1", "a skipped node reports its stored summary");
+    let note = std::fs::read_to_string(w.dir.path().join("r2/nodes/add/note.txt")).unwrap();
+    assert_eq!(note, "3", "the node's artifacts are restored into the new run directory");
+    assert_eq!(second.cache_hits(), 2);
+
+    // A downstream change reruns only that node; src comes from the cache.
+    let third = w.run(&graph(1, 10, None), "r3");
+    assert_eq!(uses(&third), vec![Some(CacheUse::Loaded), Some(CacheUse::Stored), None]);
+    assert_eq!(w.counts(), vec![1, 2, 3]);
+    assert_eq!(third.nodes[2].outputs["out"], "11");
+}
+
+#[test]
+fn a_corrupted_entry_is_recomputed_never_used() {
+    let w = World::new(1);
+    let g = graph(4, 2, None);
+    w.run(&g, "r1");
+    let cache = w.cache();
+    let entries = cache.list().unwrap();
+    assert_eq!(entries.len(), 2);
+    let add = entries.iter().find(|e| e.meta.op == "c.add").unwrap();
+    // Same length, other bytes: only the checksum can tell.
+    let bin = add.dir.join("out.bin");
+    let mut bytes = std::fs::read(&bin).unwrap();
+    bytes[0] ^= 0xff;
+    std::fs::write(&bin, bytes).unwrap();
+
+    let again = w.run(&g, "r2");
+    assert_eq!(again.cache_corrupt.len(), 1, "{:?}", again.cache_corrupt);
+    assert_eq!(again.cache_corrupt[0].0, "add");
+    assert!(again.cache_corrupt[0].1.contains("checksum"), "{}", again.cache_corrupt[0].1);
+    assert_eq!(uses(&again), vec![Some(CacheUse::Loaded), Some(CacheUse::Stored), None]);
+    assert_eq!(again.nodes[2].outputs["out"], "6", "the recomputed value, not the corrupt one");
+    assert_eq!(w.counts(), vec![1, 2, 2]);
+    // The entry was rewritten whole.
+    let third = w.run(&g, "r3");
+    assert!(third.cache_corrupt.is_empty());
+    assert_eq!(uses(&third)[1], Some(CacheUse::Loaded));
+
+    // A garbled entry.json is a miss, and gc removes it.
+    let add = cache.list().unwrap().into_iter().find(|e| e.meta.op == "c.add").unwrap();
+    std::fs::write(add.dir.join("entry.json"), "{not json").unwrap();
+    let fourth = w.run(&g, "r4");
+    assert_eq!(uses(&fourth)[1], Some(CacheUse::Stored));
+}
+
+#[test]
+fn gc_removes_by_size_and_all() {
+    let w = World::new(1);
+    w.run(&graph(1, 2, None), "r1");
+    w.run(&graph(1, 3, None), "r2");
+    let cache = w.cache();
+    assert_eq!(cache.list().unwrap().len(), 3);
+    let report = cache.gc(&GcPolicy { max_bytes: Some(18), ..Default::default() }).unwrap();
+    assert_eq!((report.removed, report.kept), (1, 2), "8 bytes per value, 1 per note: 26 in all, one entry goes");
+    let report = cache.gc(&GcPolicy { all: true, ..Default::default() }).unwrap();
+    assert_eq!((report.removed, report.kept), (2, 0));
+    assert!(cache.list().unwrap().is_empty());
+}

@@ -47,6 +47,15 @@ pub enum Command {
         #[command(subcommand)]
         command: BenchCommand,
     },
+    /// Inspect and clean the node cache.
+    Cache {
+        /// What to do.
+        #[command(subcommand)]
+        command: CacheCommand,
+        /// Cache folder (default: `$DESCRY_CACHE_DIR`, else the user's cache folder).
+        #[arg(long, value_name = "DIR", global = true)]
+        cache_dir: Option<PathBuf>,
+    },
     /// List and describe operators.
     Ops {
         /// What to show.
@@ -69,6 +78,72 @@ pub struct GraphArgs {
     /// Load the operators of a plugin library (repeatable; graphs may also list `plugins:`).
     #[arg(long = "plugin", value_name = "PATH")]
     pub plugins: Vec<PathBuf>,
+}
+
+/// How a run uses the node cache.
+#[derive(Debug, Args, Clone, Default)]
+pub struct CacheArgs {
+    /// Run every node and store nothing (the cache is neither read nor written).
+    #[arg(long)]
+    pub no_cache: bool,
+    /// Cache folder (default: `$DESCRY_CACHE_DIR`, else the user's cache folder).
+    #[arg(long, value_name = "DIR")]
+    pub cache_dir: Option<PathBuf>,
+}
+
+/// `descry cache` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum CacheCommand {
+    /// List the entries, most recently used first, with their size and operator.
+    Ls,
+    /// Remove entries: unused for longer than `--older-than`, then the least recently
+    /// used until the cache fits `--max-size`; or `--all`.
+    Gc {
+        /// Age limit since last use, e.g. `30d`, `12h`, `90m` (default 30d; `none` keeps all ages).
+        #[arg(long, default_value = "30d", value_parser = parse_age)]
+        older_than: Option<std::time::Duration>,
+        /// Size limit, e.g. `20G`, `500M` (default 20G; `none` for no limit).
+        #[arg(long, default_value = "20G", value_parser = parse_bytes)]
+        max_size: Option<u64>,
+        /// Remove every entry.
+        #[arg(long)]
+        all: bool,
+    },
+}
+
+/// Parses `30d`, `12h`, `90m`, `45s` or `none`.
+fn parse_age(s: &str) -> Result<Option<std::time::Duration>, String> {
+    if s == "none" {
+        return Ok(None);
+    }
+    let (num, unit) = s.split_at(s.find(|c: char| !c.is_ascii_digit() && c != '.').unwrap_or(s.len()));
+    let n: f64 = num.parse().map_err(|_| format!("`{s}` is not an age like 30d, 12h, 90m or none"))?;
+    let secs = match unit {
+        "d" => 86400.0,
+        "h" => 3600.0,
+        "m" => 60.0,
+        "s" | "" => 1.0,
+        _ => return Err(format!("unknown unit `{unit}` in `{s}`: use d, h, m or s")),
+    };
+    Ok(Some(std::time::Duration::from_secs_f64(n * secs)))
+}
+
+/// Parses `20G`, `500M`, `64K`, a byte count, or `none`.
+fn parse_bytes(s: &str) -> Result<Option<u64>, String> {
+    if s == "none" {
+        return Ok(None);
+    }
+    let (num, unit) = s.split_at(s.find(|c: char| !c.is_ascii_digit() && c != '.').unwrap_or(s.len()));
+    let n: f64 = num.parse().map_err(|_| format!("`{s}` is not a size like 20G, 500M or none"))?;
+    let mult = match unit.trim_end_matches(['B', 'b', 'i']) {
+        "" => 1.0,
+        "K" | "k" => 1024.0,
+        "M" | "m" => 1024.0 * 1024.0,
+        "G" | "g" => 1024.0 * 1024.0 * 1024.0,
+        "T" | "t" => 1024.0f64.powi(4),
+        _ => return Err(format!("unknown unit `{unit}` in `{s}`: use K, M, G or T")),
+    };
+    Ok(Some((n * mult) as u64))
 }
 
 /// Arguments of `descry sweep`.
@@ -95,6 +170,12 @@ pub struct SweepArgs {
     /// Do not draw progress bars.
     #[arg(long)]
     pub no_progress: bool,
+    /// Variants run at the same time (each with `--threads` workers, default cores / jobs).
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Node cache use (shared by all variants: unchanged upstream nodes are computed once).
+    #[command(flatten)]
+    pub cache: CacheArgs,
 }
 
 /// Arguments of `descry run`.
@@ -127,6 +208,9 @@ pub struct RunArgs {
     /// Do not draw progress bars.
     #[arg(long)]
     pub no_progress: bool,
+    /// Node cache use.
+    #[command(flatten)]
+    pub cache: CacheArgs,
 }
 
 /// Output format of `descry graph`.
@@ -264,5 +348,22 @@ fn parse_encoder(s: &str) -> Result<descry_operators::learn::fcn::Encoder, Strin
         "resnet34" => Ok(descry_operators::learn::fcn::Encoder::Resnet34),
         "mobilenetv2" => Ok(descry_operators::learn::fcn::Encoder::Mobilenetv2),
         _ => Err(format!("unknown encoder `{s}` (resnet18, resnet34, mobilenetv2)")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ages_and_sizes_parse() {
+        assert_eq!(parse_age("30d").unwrap(), Some(std::time::Duration::from_secs(30 * 86400)));
+        assert_eq!(parse_age("90m").unwrap(), Some(std::time::Duration::from_secs(5400)));
+        assert_eq!(parse_age("none").unwrap(), None);
+        assert!(parse_age("3w").unwrap_err().contains("unknown unit"));
+        assert_eq!(parse_bytes("20G").unwrap(), Some(20 << 30));
+        assert_eq!(parse_bytes("500MiB").unwrap(), Some(500 << 20));
+        assert_eq!(parse_bytes("123").unwrap(), Some(123));
+        assert!(parse_bytes("lots").is_err());
     }
 }

@@ -423,7 +423,9 @@ fn from_cache(
     artifacts: &std::path::Path,
     load: bool,
 ) -> Result<Vec<(usize, Value)>, OpError> {
-    let Some(cache) = &state.opts.cache else { return Err(OpError::failed("scheduler bug: cache hit without a cache")) };
+    let Some(cache) = &state.opts.cache else {
+        return Err(OpError::failed("scheduler bug: cache hit without a cache"));
+    };
     let spec = state.plan.nodes[i].op.spec();
     let damaged = |e: cache::CacheError| {
         let _ = cache.remove(entry);
@@ -443,7 +445,12 @@ fn from_cache(
             if value.value_type() != port.ty {
                 return Err(damaged(cache::CacheError::Corrupt {
                     dir: entry.dir.clone(),
-                    reason: format!("output `{}` holds {}, the operator declares {}", port.name, value.value_type(), port.ty),
+                    reason: format!(
+                        "output `{}` holds {}, the operator declares {}",
+                        port.name,
+                        value.value_type(),
+                        port.ty
+                    ),
                 }));
             }
             produced.push((p, value));

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
-use descry_graph::cache::{self, ByteReader, ByteWriter, Cache, DecodeError, GcPolicy, ValueCodec};
+use descry_graph::cache::{self, ByteReader, ByteWriter, Cache, CodecError, GcPolicy, ValueCodec};
 use descry_graph::operator::{BoundOperator, OpSpec};
 use descry_graph::params::ParamIssue;
 use descry_graph::scheduler::CacheUse;
@@ -39,11 +39,11 @@ impl ValueCodec for NumCodec {
     fn version(&self) -> u32 {
         1
     }
-    fn encode(&self, value: &Value, out: &mut ByteWriter) -> Option<()> {
-        out.u64(value.get::<Num>()?.0);
-        Some(())
+    fn encode(&self, value: &Value, out: &mut ByteWriter) -> Result<(), CodecError> {
+        out.u64(value.get::<Num>().ok_or_else(|| CodecError("not a num".into()))?.0);
+        Ok(())
     }
-    fn decode(&self, input: &mut ByteReader<'_>) -> Result<Value, DecodeError> {
+    fn decode(&self, input: &mut ByteReader<'_>) -> Result<Value, CodecError> {
         Ok(Value::new(Num(input.u64()?)))
     }
 }
@@ -84,7 +84,9 @@ impl BoundOperator for Bound {
         let v = match self.name.as_str() {
             "c.src" => {
                 let extra = match self.params.get("file").and_then(|f| f.as_str()) {
-                    Some(f) => std::fs::read(ctx.resolve_path(Path::new(f))).map_err(|e| OpError::io("read", f, e))?.len(),
+                    Some(f) => {
+                        std::fs::read(ctx.resolve_path(Path::new(f))).map_err(|e| OpError::io("read", f, e))?.len()
+                    }
                     None => 0,
                 };
                 p("value") + extra as u64
@@ -110,7 +112,9 @@ impl World {
     fn new(src_version: u32) -> Self {
         let mut registry = Registry::new();
         let mut runs = Vec::new();
-        for (name, inputs, cacheable) in [("c.src", &[][..], true), ("c.add", &["a"][..], true), ("c.sink", &["a"][..], false)] {
+        for (name, inputs, cacheable) in
+            [("c.src", &[][..], true), ("c.add", &["a"][..], true), ("c.sink", &["a"][..], false)]
+        {
             let counter = Arc::new(AtomicUsize::new(0));
             runs.push(counter.clone());
             let spec = OpSpec {
@@ -144,7 +148,11 @@ impl World {
     fn keys(&self, yaml: &str) -> Vec<String> {
         let plan = self.plan(yaml);
         let cache = self.cache();
-        cache::plan::plan(&plan, &cache, &[]).actions.iter().map(|a| a.key().map(|k| k.hex()).unwrap_or_default()).collect()
+        cache::plan::plan(&plan, &cache, &[])
+            .actions
+            .iter()
+            .map(|a| a.key().map(|k| k.hex()).unwrap_or_default())
+            .collect()
     }
 
     /// Runs into run directory `name`; returns the report.

@@ -6,6 +6,7 @@
 //! Nothing here knows about the command line.
 
 pub mod baseline;
+pub mod codec;
 pub mod cv;
 pub mod dataset;
 pub mod eval;
@@ -29,8 +30,9 @@ pub mod types;
 
 use descry_graph::registry::{Registry, RegistryError};
 
-/// Registers every built-in operator into `registry`.
+/// Registers every built-in operator, and the cache codecs of the value types, into `registry`.
 pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
+    codec::register_codecs(registry);
     registry.register_typed::<source::images::SourceImages>()?;
     registry.register_typed::<source::render::SourceRender>()?;
     registry.register_typed::<source::dataset::SourceDataset>()?;

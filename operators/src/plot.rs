@@ -1,4 +1,5 @@
-//! PNG charts (plotters, bitmap backend): line charts for loss curves and metric curves.
+//! PNG charts (plotters, bitmap backend): line charts for loss curves and metric curves, bar
+//! charts comparing the variants of a sweep.
 //! Charts are drawn into memory and written atomically.
 
 use std::path::Path;
@@ -46,11 +47,7 @@ impl LineChart {
                 path.display()
             )
         })?;
-        let img = image::RgbImage::from_raw(width, height, rgb).ok_or("chart buffer has the wrong size")?;
-        let mut bytes = Vec::new();
-        img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-            .map_err(|e| format!("cannot encode `{}`: {e}", path.display()))?;
-        write_atomic(path, &bytes).map_err(|e| format!("cannot write `{}`: {e}", path.display()))
+        encode_png(path, width, height, rgb)
     }
 
     /// The chart as packed RGB pixels.
@@ -104,6 +101,107 @@ impl LineChart {
     }
 }
 
+/// One bar: a label, a value and an optional ± spread (drawn as a whisker).
+#[derive(Clone, Debug)]
+pub struct Bar {
+    /// Label beside the bar.
+    pub label: String,
+    /// Length of the bar.
+    pub value: f64,
+    /// Half-length of the whisker (e.g. a standard deviation).
+    pub spread: Option<f64>,
+}
+
+/// Horizontal bars, first bar on top (a sweep's variants, best first).
+#[derive(Clone, Debug)]
+pub struct BarChart {
+    /// Caption above the chart.
+    pub title: String,
+    /// Label of the value axis.
+    pub x_label: String,
+    /// The bars.
+    pub bars: Vec<Bar>,
+}
+
+fn encode_png(path: &Path, width: u32, height: u32, rgb: Vec<u8>) -> Result<(), String> {
+    let img = image::RgbImage::from_raw(width, height, rgb).ok_or("chart buffer has the wrong size")?;
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| format!("cannot encode `{}`: {e}", path.display()))?;
+    write_atomic(path, &bytes).map_err(|e| format!("cannot write `{}`: {e}", path.display()))
+}
+
+impl BarChart {
+    /// Draws the chart `width` wide (height from the number of bars) and writes it as PNG.
+    pub fn write_png(&self, path: &Path, width: u32) -> Result<(), String> {
+        let height = 90 + 34 * self.bars.len().max(1) as u32;
+        let rgb = self.render(width, height).map_err(|e| {
+            format!(
+                "cannot draw chart `{}`: {e} (text needs a TrueType font, e.g. Debian's fonts-dejavu-core)",
+                path.display()
+            )
+        })?;
+        encode_png(path, width, height, rgb)
+    }
+
+    /// The chart as packed RGB pixels.
+    pub fn render(&self, width: u32, height: u32) -> Result<Vec<u8>, Box<dyn std::error::Error>> {
+        let mut buf = vec![255u8; (width * height * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+            root.fill(&WHITE)?;
+            let n = self.bars.len().max(1);
+            let top = self
+                .bars
+                .iter()
+                .map(|b| b.value + b.spread.unwrap_or(0.0))
+                .filter(|v| v.is_finite())
+                .fold(0.0f64, f64::max)
+                .max(1e-9)
+                * 1.1;
+            let label_w = self.bars.iter().map(|b| b.label.chars().count()).max().unwrap_or(4) as u32 * 8 + 16;
+            let labels: Vec<String> = self.bars.iter().map(|b| b.label.clone()).collect();
+            let mut chart = ChartBuilder::on(&root)
+                .caption(&self.title, ("sans-serif", 20))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(label_w.min(width / 2))
+                .build_cartesian_2d(0.0..top, 0.0..n as f64)?;
+            chart
+                .configure_mesh()
+                .x_desc(&self.x_label)
+                .disable_y_mesh()
+                .y_labels(n * 2 + 1)
+                .y_label_formatter(&|y| {
+                    // Labels sit at bar centres (k + 0.5 from the top).
+                    let k = n as f64 - y - 0.5;
+                    if (k - k.round()).abs() < 1e-6 && k >= 0.0 {
+                        labels.get(k.round() as usize).cloned().unwrap_or_default()
+                    } else {
+                        String::new()
+                    }
+                })
+                .draw()?;
+            for (k, b) in self.bars.iter().enumerate() {
+                if !b.value.is_finite() {
+                    continue;
+                }
+                let y1 = n as f64 - k as f64 - 0.15;
+                let y0 = y1 - 0.7;
+                let color = PALETTE[k % PALETTE.len()];
+                chart.draw_series(std::iter::once(Rectangle::new([(0.0, y0), (b.value, y1)], color.filled())))?;
+                if let Some(s) = b.spread.filter(|s| s.is_finite() && *s > 0.0) {
+                    let y = (y0 + y1) / 2.0;
+                    let whisker = vec![((b.value - s).max(0.0), y), (b.value + s, y)];
+                    chart.draw_series(std::iter::once(PathElement::new(whisker, BLACK.stroke_width(2))))?;
+                }
+            }
+            root.present()?;
+        }
+        Ok(buf)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -126,5 +224,25 @@ mod tests {
         assert_eq!(img.dimensions(), (320, 200));
         let blue = img.pixels().filter(|p| p.0 == [31, 119, 180]).count();
         assert!(blue > 50, "the first curve is drawn in its colour ({blue} pixels)");
+    }
+
+    #[test]
+    fn draws_bars_with_whiskers() {
+        let dir = tempfile::tempdir().unwrap();
+        let chart = BarChart {
+            title: "sweep".into(),
+            x_label: "false positives (%)".into(),
+            bars: vec![
+                Bar { label: "v000 flow.tvl1".into(), value: 2.0, spread: Some(0.5) },
+                Bar { label: "v001 flow.dis".into(), value: 4.0, spread: None },
+            ],
+        };
+        let path = dir.path().join("b.png");
+        chart.write_png(&path, 480).unwrap();
+        let img = image::open(&path).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (480, 90 + 2 * 34));
+        let first = img.pixels().filter(|p| p.0 == [31, 119, 180]).count();
+        let second = img.pixels().filter(|p| p.0 == [255, 127, 14]).count();
+        assert!(second > first && first > 100, "bar areas follow the values ({first}, {second})");
     }
 }

@@ -1,6 +1,7 @@
 //! One module per subcommand; this one dispatches and holds the shared graph loading.
 
 mod bench;
+mod cache;
 mod graph;
 mod ops;
 mod render;
@@ -32,6 +33,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Render(args) => render::render(&registry, args),
         Command::Bench { command } => bench::bench(&registry, command),
         Command::Sweep(args) => sweep::sweep(&registry, args),
+        Command::Cache { command, cache_dir } => cache::cache(&registry, command, cache_dir),
         Command::Report { run_dir, out } => {
             let path = report::report(&run_dir, out.as_deref())?;
             println!("report: {}", path.display());

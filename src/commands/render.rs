@@ -100,6 +100,8 @@ pub fn render(registry: &Registry, args: RenderArgs) -> anyhow::Result<ExitCode>
             threads: args.threads,
             log: "info".into(),
             no_progress: args.no_progress,
+            // The dataset folder is the product; a second copy in the cache would only cost disk.
+            cache: crate::cli::CacheArgs { no_cache: true, cache_dir: None },
         },
     )
 }

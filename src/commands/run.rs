@@ -8,7 +8,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::Context;
 use descry_graph::rundir::RunDir;
-use descry_graph::scheduler::NodeStatus;
+use descry_graph::scheduler::{CacheUse, NodeStatus};
 use descry_graph::{ProgressHub, Registry, RunOptions, RunReport};
 use serde_json::json;
 
@@ -59,6 +59,9 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         "started_unix": started_unix,
         "resumed": resumed,
     });
+    let cache = super::cache::open(registry, &args.cache);
+    let mut header = header;
+    header["cache"] = json!(cache.as_ref().map(|c| c.root().to_path_buf()));
     write_record(&run_dir, &header, "running", None)?;
     tracing::info!(graph = %plan.spec.name, nodes = plan.nodes.len(), threads, dir = %run_dir.root().display(), "run started");
 
@@ -68,6 +71,7 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         progress,
         interrupt: interrupt.clone(),
         resume: args.resume.is_some(),
+        cache,
     };
     let report = descry_graph::execute(&plan, &opts)?;
     let interrupted = interrupt.load(Ordering::SeqCst) && report.failures().next().is_none();
@@ -176,6 +180,8 @@ fn write_record(
     if let Some(r) = report {
         record["wall_ms"] = json!(r.wall_ms);
         record["nodes"] = serde_json::to_value(&r.nodes)?;
+        record["cache_hits"] = json!(r.cache_hits());
+        record["cache_corrupt"] = json!(r.cache_corrupt);
     }
     dir.write("run.json", serde_json::to_string_pretty(&record)?.as_bytes())?;
     Ok(())
@@ -184,7 +190,7 @@ fn write_record(
 fn print_summary(report: &RunReport) {
     let w = report.nodes.iter().map(|n| n.id.len()).max().unwrap_or(4).max(4);
     let o = report.nodes.iter().map(|n| n.op.len()).max().unwrap_or(2).max(2);
-    println!("{:w$}  {:o$}  {:9}  {:>9}  outputs", "node", "op", "status", "wall");
+    println!("{:w$}  {:o$}  {:9}  {:>9}  {:7}  outputs", "node", "op", "status", "wall", "cache");
     for n in &report.nodes {
         let status = match n.status {
             NodeStatus::Succeeded => "ok",
@@ -193,7 +199,23 @@ fn print_summary(report: &RunReport) {
         };
         let wall = n.wall_ms.map(|ms| format!("{ms:.1} ms")).unwrap_or_else(|| "-".into());
         let outputs: Vec<String> = n.outputs.iter().map(|(k, v)| format!("{k}: {v}")).collect();
-        println!("{:w$}  {:o$}  {status:9}  {wall:>9}  {}", n.id, n.op, outputs.join("; "));
+        let cache = match n.cache {
+            Some(CacheUse::Stored) => "stored",
+            Some(CacheUse::Unstored) => "unstored",
+            Some(CacheUse::Loaded) => "loaded",
+            Some(CacheUse::Skipped) => "skipped",
+            None => "-",
+        };
+        println!("{:w$}  {:o$}  {status:9}  {wall:>9}  {cache:7}  {}", n.id, n.op, outputs.join("; "));
     }
-    println!("total {:.1} ms on {} thread(s)", report.wall_ms, report.threads);
+    for (node, reason) in &report.cache_corrupt {
+        println!("cache: the entry of `{node}` was corrupt ({reason}); recomputed");
+    }
+    println!(
+        "total {:.1} ms on {} thread(s); {} of {} nodes from the cache",
+        report.wall_ms,
+        report.threads,
+        report.cache_hits(),
+        report.nodes.len()
+    );
 }

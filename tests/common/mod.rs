@@ -8,9 +8,19 @@ pub mod plugins;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// The `descry` binary built by cargo for these tests.
+/// The `descry` binary built by cargo for these tests, with the node cache off (tests of
+/// the cache give it a folder of their own with [`descry_cached`]).
 pub fn descry() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_descry"))
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_descry"));
+    cmd.env("DESCRY_NO_CACHE", "1");
+    cmd
+}
+
+/// The `descry` binary with its node cache in `cache` (through `DESCRY_CACHE_DIR`).
+pub fn descry_cached(cache: &Path) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_descry"));
+    cmd.env_remove("DESCRY_NO_CACHE").env("DESCRY_CACHE_DIR", cache);
+    cmd
 }
 
 /// Runs `descry` with `args` from the repository root.

@@ -14,16 +14,17 @@ pub trait ValueCodec: Send + Sync {
     fn value_type(&self) -> ValueType;
     /// Bumped whenever the encoding changes (entries written by another version are misses).
     fn version(&self) -> u32;
-    /// Appends the value's bytes; `None` when the value is not of this codec's type.
-    fn encode(&self, value: &Value, out: &mut ByteWriter) -> Option<()>;
+    /// Appends the value's bytes (an error when the value is not of this codec's type, or
+    /// cannot be written).
+    fn encode(&self, value: &Value, out: &mut ByteWriter) -> Result<(), CodecError>;
     /// Reads a value written by [`ValueCodec::encode`].
-    fn decode(&self, input: &mut ByteReader<'_>) -> Result<Value, DecodeError>;
+    fn decode(&self, input: &mut ByteReader<'_>) -> Result<Value, CodecError>;
 }
 
-/// Why bytes could not be decoded.
+/// Why a value could not be encoded or bytes decoded.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
 #[error("{0}")]
-pub struct DecodeError(pub String);
+pub struct CodecError(pub String);
 
 /// A growing little-endian byte buffer.
 #[derive(Default)]
@@ -113,98 +114,98 @@ impl<'a> ByteReader<'a> {
         ByteReader { buf, pos: 0 }
     }
 
-    fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], CodecError> {
         let end = self.pos.checked_add(n).filter(|&e| e <= self.buf.len()).ok_or_else(|| {
-            DecodeError(format!("truncated: wanted {n} bytes at offset {} of {}", self.pos, self.buf.len()))
+            CodecError(format!("truncated: wanted {n} bytes at offset {} of {}", self.pos, self.buf.len()))
         })?;
         let s = &self.buf[self.pos..end];
         self.pos = end;
         Ok(s)
     }
 
-    fn array<const N: usize>(&mut self) -> Result<[u8; N], DecodeError> {
+    fn array<const N: usize>(&mut self) -> Result<[u8; N], CodecError> {
         let mut a = [0u8; N];
         a.copy_from_slice(self.take(N)?);
         Ok(a)
     }
 
     /// A `u8`.
-    pub fn u8(&mut self) -> Result<u8, DecodeError> {
+    pub fn u8(&mut self) -> Result<u8, CodecError> {
         Ok(self.take(1)?[0])
     }
 
     /// A `u32`.
-    pub fn u32(&mut self) -> Result<u32, DecodeError> {
+    pub fn u32(&mut self) -> Result<u32, CodecError> {
         Ok(u32::from_le_bytes(self.array()?))
     }
 
     /// A `u64`.
-    pub fn u64(&mut self) -> Result<u64, DecodeError> {
+    pub fn u64(&mut self) -> Result<u64, CodecError> {
         Ok(u64::from_le_bytes(self.array()?))
     }
 
     /// A `usize` written by [`ByteWriter::usize`].
-    pub fn usize(&mut self) -> Result<usize, DecodeError> {
+    pub fn usize(&mut self) -> Result<usize, CodecError> {
         let v = self.u64()?;
-        usize::try_from(v).map_err(|_| DecodeError(format!("length {v} does not fit this machine")))
+        usize::try_from(v).map_err(|_| CodecError(format!("length {v} does not fit this machine")))
     }
 
     /// A length that must fit in the bytes left, counting `unit` bytes per element.
-    fn len(&mut self, unit: usize) -> Result<usize, DecodeError> {
+    fn len(&mut self, unit: usize) -> Result<usize, CodecError> {
         let n = self.usize()?;
         let left = self.buf.len() - self.pos;
         if n.checked_mul(unit).is_none_or(|b| b > left) {
-            return Err(DecodeError(format!("length {n} exceeds the {left} bytes left")));
+            return Err(CodecError(format!("length {n} exceeds the {left} bytes left")));
         }
         Ok(n)
     }
 
     /// An `f32`.
-    pub fn f32(&mut self) -> Result<f32, DecodeError> {
+    pub fn f32(&mut self) -> Result<f32, CodecError> {
         Ok(f32::from_le_bytes(self.array()?))
     }
 
     /// An `f64`.
-    pub fn f64(&mut self) -> Result<f64, DecodeError> {
+    pub fn f64(&mut self) -> Result<f64, CodecError> {
         Ok(f64::from_le_bytes(self.array()?))
     }
 
     /// A length-prefixed byte string.
-    pub fn bytes(&mut self) -> Result<&'a [u8], DecodeError> {
+    pub fn bytes(&mut self) -> Result<&'a [u8], CodecError> {
         let n = self.len(1)?;
         self.take(n)
     }
 
     /// A length-prefixed UTF-8 string.
-    pub fn str(&mut self) -> Result<String, DecodeError> {
+    pub fn str(&mut self) -> Result<String, CodecError> {
         let b = self.bytes()?;
-        String::from_utf8(b.to_vec()).map_err(|_| DecodeError("a string is not UTF-8".into()))
+        String::from_utf8(b.to_vec()).map_err(|_| CodecError("a string is not UTF-8".into()))
     }
 
     /// A length-prefixed `f32` slice.
-    pub fn f32s(&mut self) -> Result<Vec<f32>, DecodeError> {
+    pub fn f32s(&mut self) -> Result<Vec<f32>, CodecError> {
         let n = self.len(4)?;
         let b = self.take(n * 4)?;
         Ok(b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
     }
 
     /// A length-prefixed `usize` slice.
-    pub fn usizes(&mut self) -> Result<Vec<usize>, DecodeError> {
+    pub fn usizes(&mut self) -> Result<Vec<usize>, CodecError> {
         let n = self.len(8)?;
         (0..n).map(|_| self.usize()).collect()
     }
 
     /// A count of items that each take at least `min_bytes` (guards allocations).
-    pub fn count(&mut self, min_bytes: usize) -> Result<usize, DecodeError> {
+    pub fn count(&mut self, min_bytes: usize) -> Result<usize, CodecError> {
         self.len(min_bytes.max(1))
     }
 
     /// Fails unless every byte was read.
-    pub fn finish(&self) -> Result<(), DecodeError> {
+    pub fn finish(&self) -> Result<(), CodecError> {
         if self.pos == self.buf.len() {
             Ok(())
         } else {
-            Err(DecodeError(format!("{} bytes left over after the value", self.buf.len() - self.pos)))
+            Err(CodecError(format!("{} bytes left over after the value", self.buf.len() - self.pos)))
         }
     }
 }

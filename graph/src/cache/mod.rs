@@ -24,7 +24,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use serde::{Deserialize, Serialize};
 
-pub use codec::{ByteReader, ByteWriter, DecodeError, ValueCodec};
+pub use codec::{ByteReader, ByteWriter, CodecError, ValueCodec};
 pub use key::CacheKey;
 pub use plan::{CachePlan, NodeAction};
 
@@ -52,6 +52,14 @@ pub enum CacheError {
         /// The entry's folder.
         dir: PathBuf,
         /// What is wrong.
+        reason: String,
+    },
+    /// A value could not be encoded.
+    #[error("cache: cannot encode a `{ty}` value: {reason}")]
+    Encode {
+        /// Port type.
+        ty: String,
+        /// Why.
         reason: String,
     },
     /// A value has no codec (the node is not cacheable).
@@ -134,7 +142,8 @@ pub struct Entry {
 impl Entry {
     /// Total bytes of outputs and artifacts.
     pub fn bytes(&self) -> u64 {
-        self.meta.outputs.values().map(|o| o.bytes).sum::<u64>() + self.meta.artifacts.iter().map(|a| a.bytes).sum::<u64>()
+        self.meta.outputs.values().map(|o| o.bytes).sum::<u64>()
+            + self.meta.artifacts.iter().map(|a| a.bytes).sum::<u64>()
     }
 
     /// When it was last used (stored or hit).
@@ -258,7 +267,9 @@ impl Cache {
     fn check_codec(&self, out: &StoredOutput) -> Result<(), String> {
         match self.codecs.get(out.ty.as_str()) {
             Some(c) if c.version() == out.codec_version => Ok(()),
-            Some(c) => Err(format!("written by {} codec v{}, this build has v{}", out.ty, out.codec_version, c.version())),
+            Some(c) => {
+                Err(format!("written by {} codec v{}, this build has v{}", out.ty, out.codec_version, c.version()))
+            }
             None => Err(format!("no codec for `{}` in this build", out.ty)),
         }
     }
@@ -358,7 +369,7 @@ impl Cache {
             let ty = value.value_type().name;
             let codec = self.codecs.get(ty).ok_or_else(|| CacheError::NoCodec(ty.to_string()))?;
             let mut w = ByteWriter::new();
-            codec.encode(value, &mut w).ok_or_else(|| CacheError::NoCodec(ty.to_string()))?;
+            codec.encode(value, &mut w).map_err(|e| CacheError::Encode { ty: ty.to_string(), reason: e.0 })?;
             let bytes = w.into_bytes();
             let file = format!("{port}.bin");
             let path = tmp.join(&file);
@@ -457,9 +468,10 @@ impl Cache {
         let tmp = self.tmp_dir();
         if let Ok(dir) = std::fs::read_dir(&tmp) {
             for e in dir.flatten() {
-                let stale = e.metadata().and_then(|m| m.modified()).is_ok_and(|t| {
-                    now.duration_since(t).unwrap_or_default() > Duration::from_secs(3600) || policy.all
-                });
+                let stale = e
+                    .metadata()
+                    .and_then(|m| m.modified())
+                    .is_ok_and(|t| now.duration_since(t).unwrap_or_default() > Duration::from_secs(3600) || policy.all);
                 if stale {
                     let _ = std::fs::remove_dir_all(e.path());
                 }

@@ -68,10 +68,7 @@ pub fn cacheable(plan: &Plan, cache: &Cache, i: usize) -> bool {
 /// Output ports of node `i` that some node of the plan reads.
 pub fn consumed_ports(plan: &Plan, i: usize) -> Vec<&str> {
     let spec = plan.nodes[i].op.spec();
-    (0..spec.outputs.len())
-        .filter(|&p| plan.consumers_of(i, p) > 0)
-        .map(|p| spec.outputs[p].name.as_str())
-        .collect()
+    (0..spec.outputs.len()).filter(|&p| plan.consumers_of(i, p) > 0).map(|p| spec.outputs[p].name.as_str()).collect()
 }
 
 /// Plans the run of `plan` against `cache`. `assume_stored` holds keys that count as

@@ -62,8 +62,35 @@ pub struct Fcn {
     head: Conv2d,
 }
 
+/// Touches every parameter, so lazily initialised ones draw their values now.
+struct Materialize;
+
+impl burn::module::ModuleVisitor for Materialize {
+    fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
+        let _ = param.val();
+    }
+}
+
+/// The backend's random generator is one per process (`flex` keeps a single seeded
+/// generator): seeding it and drawing a network's initial weights must not interleave with
+/// another node doing the same, or the weights would depend on timing.
+static INIT_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 impl Fcn {
-    /// A randomly initialised network with `dim` output channels.
+    /// A randomly initialised network drawn from `seed` — the same weights for the same
+    /// seed whatever else runs at the time. burn initialises parameters lazily, on first
+    /// use; this draws them all at once, under a lock, right after seeding.
+    pub fn seeded(encoder: Encoder, dim: usize, device: &Device, seed: u64) -> Self {
+        let _guard = INIT_RNG.lock().unwrap_or_else(|e| e.into_inner());
+        device.seed(seed);
+        let net = Fcn::new(encoder, dim, device);
+        net.visit(&mut Materialize);
+        net
+    }
+
+    /// A network with `dim` output channels whose parameters are drawn lazily from the
+    /// backend's generator on first use (for networks whose weights are loaded next; use
+    /// [`Fcn::seeded`] for random initialisation).
     pub fn new(encoder: Encoder, dim: usize, device: &Device) -> Self {
         let (resnet, mobilenet) = match encoder {
             Encoder::Resnet18 => (Some(ResNet::new([2, 2, 2, 2], device)), None),

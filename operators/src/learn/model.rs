@@ -3,7 +3,9 @@
 use std::sync::Mutex;
 
 use burn::prelude::*;
-use descry_graph::value::{PortValue, TypedValue, ValueType};
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use descry_graph::cache::{ByteReader, ByteWriter, CodecError, ValueCodec};
+use descry_graph::value::{PortValue, TypedValue, Value, ValueType};
 use serde::{Deserialize, Serialize};
 
 use super::fcn::{images_to_tensor, Encoder, Fcn};
@@ -72,4 +74,72 @@ impl PortValue for DescriptorModel {
 
 impl TypedValue for DescriptorModel {
     const TYPE: ValueType = ValueType { name: "model", doc: "a dense descriptor network (architecture and weights)" };
+}
+
+/// Cache codec of [`DescriptorModel`]: architecture, training steps and the weights as
+/// SafeTensors bytes (decoded onto `flex`; nodes move the network to their own device).
+pub struct ModelCodec;
+
+impl ValueCodec for ModelCodec {
+    fn value_type(&self) -> ValueType {
+        DescriptorModel::TYPE
+    }
+
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn encode(&self, value: &Value, out: &mut ByteWriter) -> Result<(), CodecError> {
+        let model = value.get::<DescriptorModel>().ok_or_else(|| CodecError("not a model".into()))?;
+        let net = model.net.lock().unwrap_or_else(|e| e.into_inner());
+        let mut store = SafetensorsStore::from_bytes(None).clear_metadata().metadata("producer", "descry (burn 0.22)");
+        net.save_into(&mut store).map_err(|e| CodecError(format!("cannot serialise the network: {e}")))?;
+        let bytes = store.get_bytes().map_err(|e| CodecError(format!("cannot serialise the network: {e}")))?;
+        out.str(&serde_json::to_string(&model.arch).map_err(|e| CodecError(e.to_string()))?);
+        out.usize(model.steps);
+        out.bytes(&bytes);
+        Ok(())
+    }
+
+    fn decode(&self, input: &mut ByteReader<'_>) -> Result<Value, CodecError> {
+        let arch: Architecture =
+            serde_json::from_str(&input.str()?).map_err(|e| CodecError(format!("architecture: {e}")))?;
+        let steps = input.usize()?;
+        let bytes = input.bytes()?.to_vec();
+        let device = Device::flex();
+        let mut net = Fcn::new(arch.encoder, arch.dim, &device);
+        let mut store = SafetensorsStore::from_bytes(Some(bytes)).allow_partial(false).validate(true);
+        let applied = net.load_from(&mut store).map_err(|e| CodecError(format!("weights: {e}")))?;
+        if !applied.missing.is_empty() || !applied.errors.is_empty() || !applied.unused.is_empty() {
+            return Err(CodecError(format!("the weights do not fit a {:?} network", arch.encoder)));
+        }
+        Ok(Value::new(DescriptorModel { arch, net: Mutex::new(net.valid()), steps }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::fcn::Encoder;
+
+    #[test]
+    fn the_cache_codec_keeps_weights_and_batchnorm_state() {
+        let device = Device::flex();
+        device.seed(5);
+        let arch = Architecture { encoder: Encoder::Resnet18, dim: 3 };
+        let model =
+            DescriptorModel { arch, net: Mutex::new(Fcn::new(arch.encoder, arch.dim, &device).valid()), steps: 7 };
+        let value = Value::new(model);
+        let mut w = ByteWriter::new();
+        ModelCodec.encode(&value, &mut w).unwrap();
+        let bytes = w.into_bytes();
+        let back = ModelCodec.decode(&mut ByteReader::new(&bytes)).unwrap();
+        let (a, b) = (value.get::<DescriptorModel>().unwrap(), back.get::<DescriptorModel>().unwrap());
+        assert_eq!((b.arch, b.steps), (arch, 7));
+        let img = image::RgbImage::from_fn(32, 32, |x, y| image::Rgb([x as u8 * 8, y as u8 * 8, 90]));
+        let da = a.describe(&[&img], 1, &device).unwrap();
+        let db = b.describe(&[&img], 1, &device).unwrap();
+        assert_eq!(da, db, "the decoded network computes the same descriptors");
+        assert!(ModelCodec.decode(&mut ByteReader::new(&bytes[..bytes.len() / 2])).is_err());
+    }
 }

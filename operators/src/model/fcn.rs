@@ -63,7 +63,6 @@ impl TypedOperator for ModelFcn {
 
     fn run(p: &FcnParams, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let device = Device::flex();
-        device.seed(ctx.seed);
         let arch = Architecture { encoder: p.encoder, dim: p.dim };
         let net = match &p.weights {
             Some(w) => {
@@ -75,7 +74,7 @@ impl TypedOperator for ModelFcn {
                 net
             }
             None => {
-                let mut net = Fcn::new(p.encoder, p.dim, &device);
+                let mut net = Fcn::seeded(p.encoder, p.dim, &device, ctx.seed);
                 match &p.pretrained {
                     Some(w) => {
                         let path = ctx.resolve_path(w);

@@ -189,18 +189,41 @@ pub fn load(cmd: &ExecCommand) -> Result<Vec<ExecOperator>, PluginError> {
     }
     let specs = specs_from_manifest(&answer.header.to_string(), &format!("exec {}", cmd.shown()))
         .map_err(|reason| PluginError::Descriptor { path, reason })?;
-    Ok(specs.into_iter().map(|spec| ExecOperator { spec, cmd: cmd.clone() }).collect())
+    let fingerprint = fingerprint(cmd);
+    Ok(specs
+        .into_iter()
+        .map(|spec| ExecOperator { spec, cmd: cmd.clone(), fingerprint: fingerprint.clone() })
+        .collect())
+}
+
+/// The command line, with the content of every argument that names a file (the script):
+/// an edited script gets new cache keys.
+fn fingerprint(cmd: &ExecCommand) -> String {
+    let mut parts = Vec::new();
+    for arg in &cmd.argv {
+        let path = cmd.dir.join(arg);
+        match path.is_file().then(|| descry_graph::cache::key::file_sha256(&path)) {
+            Some(Ok(digest)) => parts.push(format!("{arg}={digest}")),
+            _ => parts.push(arg.clone()),
+        }
+    }
+    parts.join(" ")
 }
 
 /// An operator served by an exec plugin.
 pub struct ExecOperator {
     spec: OpSpec,
     cmd: ExecCommand,
+    fingerprint: String,
 }
 
 impl Operator for ExecOperator {
     fn spec(&self) -> &OpSpec {
         &self.spec
+    }
+
+    fn fingerprint(&self) -> Option<String> {
+        Some(self.fingerprint.clone())
     }
 
     fn bind(&self, params: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>> {

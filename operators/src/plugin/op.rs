@@ -17,6 +17,7 @@ pub struct PluginOperator {
     spec: OpSpec,
     index: u32,
     library: Arc<Library>,
+    fingerprint: String,
 }
 
 fn port(v: &serde_json::Value, what: &str) -> Result<PortSpec, String> {
@@ -89,10 +90,18 @@ pub(crate) fn specs_from_manifest(text: &str, provider: &str) -> Result<Vec<OpSp
 /// The operators of a native library's manifest.
 pub(crate) fn from_manifest(text: &str, library: &Arc<Library>) -> Result<Vec<PluginOperator>, String> {
     let provider = format!("plugin {}", library.path.display());
+    // The library's content identifies its code in cache keys (a rebuilt plugin is a new one).
+    let fingerprint = descry_graph::cache::key::file_sha256(&library.path)
+        .map_err(|e| format!("cannot read `{}`: {e}", library.path.display()))?;
     Ok(specs_from_manifest(text, &provider)?
         .into_iter()
         .enumerate()
-        .map(|(index, spec)| PluginOperator { spec, index: index as u32, library: library.clone() })
+        .map(|(index, spec)| PluginOperator {
+            spec,
+            index: index as u32,
+            library: library.clone(),
+            fingerprint: fingerprint.clone(),
+        })
         .collect())
 }
 
@@ -137,6 +146,10 @@ pub(crate) fn complete_params(spec: &OpSpec, params: &serde_json::Value) -> Resu
 impl Operator for PluginOperator {
     fn spec(&self) -> &OpSpec {
         &self.spec
+    }
+
+    fn fingerprint(&self) -> Option<String> {
+        Some(self.fingerprint.clone())
     }
 
     fn bind(&self, params: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>> {

@@ -120,6 +120,8 @@ impl TypedOperator for Train {
     type Params = TrainParams;
     const NAME: &'static str = "train.fit";
     const VERSION: u32 = 1;
+    // The resume state (network + optimiser moments) only serves `--resume` of this run.
+    const CACHE_EXCLUDES: &'static [&'static str] = &["resume"];
     const DOC: &'static str = "Trains the network on the sampled pairs: per step a batch of pairs (order shuffled per \
         epoch from the node's seed), both images through the network, the loss at the samples, backward, and an \
         Adam/AdamW step (optional cosine schedule and gradient-norm clipping). A non-finite loss stops training with \
@@ -190,8 +192,9 @@ impl TypedOperator for Train {
                 s.image_b.height()
             )));
         }
+        // Training draws no random numbers from the backend (the order of pairs comes from the
+        // node's seed; the network arrives initialised), so the backend's generator is not seeded here.
         let device = p.backend.device().map_err(OpError::failed)?.autodiff();
-        device.seed(ctx.seed);
         let artifacts = ctx.artifact_dir()?.to_path_buf();
         let state_dir = state::dir(&artifacts);
         let fingerprint = format!("{p:?}; {:?}; {} pairs of {w}×{h}", model.arch, usable.len());

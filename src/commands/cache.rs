@@ -1,0 +1,102 @@
+//! `descry cache ls|gc`, and opening the node cache for `run` and `sweep`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::SystemTime;
+
+use descry_graph::cache::{Cache, GcPolicy};
+use descry_graph::Registry;
+
+use crate::cli::{CacheArgs, CacheCommand};
+
+/// The cache a run uses, or `None` with `--no-cache` (or `DESCRY_NO_CACHE=1` in the
+/// environment, which the end-to-end tests set so they never share a cache).
+pub fn open(registry: &Registry, args: &CacheArgs) -> Option<Arc<Cache>> {
+    let off_by_env = std::env::var("DESCRY_NO_CACHE").is_ok_and(|v| !v.is_empty() && v != "0");
+    (!args.no_cache && !off_by_env)
+        .then(|| Arc::new(Cache::new(root(args.cache_dir.clone()), registry.codecs().clone())))
+}
+
+fn root(dir: Option<PathBuf>) -> PathBuf {
+    dir.unwrap_or_else(Cache::default_root)
+}
+
+/// Human size: `1.5 MiB`.
+pub fn size(bytes: u64) -> String {
+    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut v = bytes as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u + 1 < UNITS.len() {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{bytes} B")
+    } else {
+        format!("{v:.1} {}", UNITS[u])
+    }
+}
+
+fn age(t: SystemTime) -> String {
+    let s = SystemTime::now().duration_since(t).map(|d| d.as_secs()).unwrap_or(0);
+    match s {
+        0..=119 => format!("{s}s"),
+        120..=7199 => format!("{}m", s / 60),
+        7200..=172_799 => format!("{}h", s / 3600),
+        _ => format!("{}d", s / 86400),
+    }
+}
+
+/// Runs `descry cache …`.
+pub fn cache(registry: &Registry, command: CacheCommand, dir: Option<PathBuf>) -> anyhow::Result<ExitCode> {
+    let cache = Cache::new(root(dir), registry.codecs().clone());
+    match command {
+        CacheCommand::Ls => {
+            let entries = cache.list()?;
+            println!(
+                "cache {}: {} entries, {}",
+                cache.root().display(),
+                entries.len(),
+                size(entries.iter().map(|e| e.bytes()).sum())
+            );
+            if entries.is_empty() {
+                return Ok(ExitCode::SUCCESS);
+            }
+            let op_w = entries.iter().map(|e| e.meta.op.len()).max().unwrap_or(2).max(2);
+            println!(
+                "{:12}  {:op_w$}  {:>10}  {:>6}  {:>9}  node (graph), outputs",
+                "key", "op", "size", "used", "saves"
+            );
+            for e in &entries {
+                let m = &e.meta;
+                let outputs: Vec<&str> = m.outputs.keys().map(String::as_str).collect();
+                let what = if m.format == 0 {
+                    "unreadable entry (gc removes it)".to_string()
+                } else {
+                    format!("{} ({}), {}", m.node, m.graph, outputs.join(", "))
+                };
+                println!(
+                    "{:12}  {:op_w$}  {:>10}  {:>6}  {:>9}  {what}",
+                    &m.key[..12],
+                    m.op,
+                    size(e.bytes()),
+                    age(e.last_used()),
+                    format!("{:.1} s", m.compute_ms / 1e3),
+                );
+            }
+        }
+        CacheCommand::Gc { older_than, max_size, all } => {
+            let report = cache.gc(&GcPolicy { older_than, max_bytes: max_size, all })?;
+            println!(
+                "cache {}: removed {} entries ({}), kept {} ({})",
+                cache.root().display(),
+                report.removed,
+                size(report.freed),
+                report.kept,
+                size(report.kept_bytes)
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,218 @@
+//! `descry sweep FILE`: the variants of a graph's `sweep:` section, validated before any
+//! runs, then run as `descry run` child processes (`--jobs` at a time) into one folder each
+//! under the sweep directory (resumable: finished variants are skipped, interrupted ones
+//! resumed), sharing the node cache so unchanged upstream nodes are computed once, and a
+//! results table comparing them ([`results`]).
+
+mod results;
+
+use std::path::Path;
+use std::process::{Command, ExitCode};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+use anyhow::Context;
+use descry_graph::cache::plan::plan as cache_plan;
+use descry_graph::cache::{Cache, CacheKey, NodeAction};
+use descry_graph::rundir::write_atomic;
+use descry_graph::sweep::{expand, Variant};
+use descry_graph::{Diagnostics, Plan, Registry, Sources};
+
+use crate::cli::{GraphArgs, SweepArgs};
+use crate::{EXIT_FAILED, EXIT_INVALID};
+
+fn status_of(dir: &Path) -> Option<String> {
+    results::record(dir)?["status"].as_str().map(str::to_string)
+}
+
+/// What each variant of a dry run would take from the cache: nodes cached now, and nodes
+/// an earlier variant of this sweep will store.
+fn print_reuse(cache: &Cache, variants: &[Variant], plans: &[Plan], out: &Path) {
+    let mut will_store: Vec<(CacheKey, String)> = Vec::new();
+    for (v, plan) in variants.iter().zip(plans) {
+        let state = status_of(&out.join(v.dir_name())).unwrap_or_else(|| "to run".into());
+        println!("  {}  {:<12} {}", v.dir_name(), state, v.overrides.join(" "));
+        let assumed: Vec<CacheKey> = will_store.iter().map(|(k, _)| *k).collect();
+        let actions = cache_plan(plan, cache, &assumed).actions;
+        let (mut cached, mut earlier, mut runs) = (Vec::new(), Vec::new(), Vec::new());
+        for (node, action) in plan.nodes.iter().zip(&actions) {
+            match action {
+                NodeAction::Load(..) | NodeAction::Skip(..) => {
+                    match will_store.iter().find(|(k, _)| Some(k) == action.key()) {
+                        Some((_, from)) => earlier.push(format!("{} ({from})", node.id)),
+                        None => cached.push(node.id.clone()),
+                    }
+                }
+                NodeAction::RunAndStore(key) => {
+                    runs.push(node.id.clone());
+                    will_store.push((*key, v.dir_name()));
+                }
+                NodeAction::Run => runs.push(node.id.clone()),
+            }
+        }
+        let list = |xs: &[String]| if xs.is_empty() { "-".to_string() } else { xs.join(", ") };
+        println!("        cached: {}", list(&cached));
+        if !earlier.is_empty() {
+            println!("        from earlier variants: {}", list(&earlier));
+        }
+        println!("        runs: {}", list(&runs));
+    }
+}
+
+/// The `descry run` command line of variant `v` (None when it finished before).
+fn child(exe: &Path, args: &SweepArgs, v: &Variant, dir: &Path, threads: Option<usize>) -> Option<Command> {
+    let mut cmd = Command::new(exe);
+    cmd.arg("run");
+    match status_of(dir).as_deref() {
+        Some("succeeded") => {
+            println!("{}: done before, skipped", v.dir_name());
+            return None;
+        }
+        Some("interrupted") => {
+            println!("{}: resuming", v.dir_name());
+            cmd.arg("--resume").arg(dir);
+        }
+        _ => {
+            println!("{}: {}", v.dir_name(), v.overrides.join(" "));
+            cmd.arg(&args.file).arg("--out").arg(dir).arg("--overwrite");
+        }
+    }
+    for s in args.set.iter().chain(&v.overrides) {
+        cmd.arg("--set").arg(s);
+    }
+    for p in &args.plugins {
+        cmd.arg("--plugin").arg(p);
+    }
+    if let Some(t) = threads {
+        cmd.arg("--threads").arg(t.to_string());
+    }
+    // Several children drawing bars at once would garble the terminal.
+    if args.no_progress || args.jobs > 1 {
+        cmd.arg("--no-progress");
+    }
+    if args.cache.no_cache {
+        cmd.arg("--no-cache");
+    }
+    if let Some(dir) = &args.cache.cache_dir {
+        cmd.arg("--cache-dir").arg(dir);
+    }
+    Some(cmd)
+}
+
+/// Runs `descry sweep`.
+pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
+    if args.jobs == 0 {
+        anyhow::bail!("--jobs must be at least 1");
+    }
+    let text = std::fs::read_to_string(&args.file)
+        .with_context(|| format!("cannot read the graph file `{}`", args.file.display()))?;
+    let mut diags = Diagnostics::default();
+    let variants = expand(&text, &mut diags);
+    if diags.has_errors() {
+        eprint!("{}", Sources::new(&args.file, text.clone(), Vec::new()).render_all(&diags));
+        return Ok(ExitCode::from(EXIT_INVALID));
+    }
+    // Every variant is validated before anything runs.
+    let mut invalid = 0;
+    let mut plans = Vec::new();
+    for v in &variants {
+        let graph = GraphArgs {
+            file: args.file.clone(),
+            set: args.set.iter().cloned().chain(v.overrides.iter().cloned()).collect(),
+            plugins: args.plugins.clone(),
+        };
+        match super::load_plan(registry, &graph) {
+            Ok(plan) => plans.push(plan),
+            Err(_) => {
+                eprintln!("variant {} ({}) is invalid (see above)", v.dir_name(), v.overrides.join(" "));
+                invalid += 1;
+            }
+        }
+    }
+    if invalid > 0 {
+        eprintln!("error: {invalid} of {} variants are invalid; nothing was run", variants.len());
+        return Ok(ExitCode::from(EXIT_INVALID));
+    }
+    let stem = args.file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "graph".into());
+    let out = args.out.clone().unwrap_or_else(|| Path::new("runs").join(format!("{stem}-sweep")));
+    if args.dry_run {
+        println!("{} variants of {} (runs would go to {}):", variants.len(), args.file.display(), out.display());
+        match super::cache::open(registry, &args.cache) {
+            Some(cache) => print_reuse(&cache, &variants, &plans, &out),
+            None => {
+                for v in &variants {
+                    let state = status_of(&out.join(v.dir_name())).unwrap_or_else(|| "to run".into());
+                    println!("  {}  {:<12} {}", v.dir_name(), state, v.overrides.join(" "));
+                }
+            }
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    drop(plans);
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create the sweep directory `{}`", out.display()))?;
+    let listing = serde_json::json!({
+        "graph_file": args.file,
+        "overrides": args.set,
+        "variants": variants.iter().map(|v| serde_json::json!({"dir": v.dir_name(), "overrides": v.overrides})).collect::<Vec<_>>(),
+    });
+    write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&listing)?.as_bytes())
+        .context("cannot write sweep.json")?;
+    // The children get Ctrl-C themselves (same terminal); the sweep waits for them to save.
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = interrupted.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    let exe = std::env::current_exe().context("cannot find the descry executable")?;
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let threads = args.threads.or_else(|| (args.jobs > 1).then(|| (cores / args.jobs).max(1)));
+    let next = Mutex::new(0usize);
+    let failed = Mutex::new(Vec::<String>::new());
+    let stopped = AtomicBool::new(false);
+    let spawn_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    std::thread::scope(|s| {
+        for _ in 0..args.jobs.min(variants.len().max(1)) {
+            s.spawn(|| loop {
+                if stopped.load(Ordering::SeqCst) || interrupted.load(Ordering::SeqCst) {
+                    return;
+                }
+                let i = {
+                    let mut n = next.lock().unwrap_or_else(|e| e.into_inner());
+                    let i = *n;
+                    *n += 1;
+                    i
+                };
+                let Some(v) = variants.get(i) else { return };
+                let dir = out.join(v.dir_name());
+                let Some(mut cmd) = child(&exe, &args, v, &dir, threads) else { continue };
+                match cmd.status() {
+                    Ok(status) if status.code() == Some(130) => stopped.store(true, Ordering::SeqCst),
+                    Ok(status) if !status.success() => {
+                        eprintln!("{}: failed (its run directory says why); going on", v.dir_name());
+                        failed.lock().unwrap_or_else(|e| e.into_inner()).push(v.dir_name());
+                    }
+                    Ok(_) => {}
+                    Err(e) => {
+                        *spawn_error.lock().unwrap_or_else(|e| e.into_inner()) =
+                            Some(anyhow::Error::new(e).context("cannot start `descry run`"));
+                        stopped.store(true, Ordering::SeqCst);
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = spawn_error.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        return Err(e);
+    }
+    results::write(&out, &variants)?;
+    if interrupted.load(Ordering::SeqCst) || stopped.load(Ordering::SeqCst) {
+        eprintln!("interrupted; continue with: descry sweep {} --out {}", args.file.display(), out.display());
+        return Ok(ExitCode::from(130));
+    }
+    let failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
+    println!(
+        "sweep: {} variants, {} failed; table: {}",
+        variants.len(),
+        failed.len(),
+        out.join("results.md").display()
+    );
+    Ok(if failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILED) })
+}

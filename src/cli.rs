@@ -101,20 +101,24 @@ pub enum CacheCommand {
     Gc {
         /// Age limit since last use, e.g. `30d`, `12h`, `90m` (default 30d; `none` keeps all ages).
         #[arg(long, default_value = "30d", value_parser = parse_age)]
-        older_than: Option<std::time::Duration>,
+        older_than: Limit<std::time::Duration>,
         /// Size limit, e.g. `20G`, `500M` (default 20G; `none` for no limit).
         #[arg(long, default_value = "20G", value_parser = parse_bytes)]
-        max_size: Option<u64>,
+        max_size: Limit<u64>,
         /// Remove every entry.
         #[arg(long)]
         all: bool,
     },
 }
 
+/// A limit, or `none`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limit<T>(pub Option<T>);
+
 /// Parses `30d`, `12h`, `90m`, `45s` or `none`.
-fn parse_age(s: &str) -> Result<Option<std::time::Duration>, String> {
+fn parse_age(s: &str) -> Result<Limit<std::time::Duration>, String> {
     if s == "none" {
-        return Ok(None);
+        return Ok(Limit(None));
     }
     let (num, unit) = s.split_at(s.find(|c: char| !c.is_ascii_digit() && c != '.').unwrap_or(s.len()));
     let n: f64 = num.parse().map_err(|_| format!("`{s}` is not an age like 30d, 12h, 90m or none"))?;
@@ -125,13 +129,13 @@ fn parse_age(s: &str) -> Result<Option<std::time::Duration>, String> {
         "s" | "" => 1.0,
         _ => return Err(format!("unknown unit `{unit}` in `{s}`: use d, h, m or s")),
     };
-    Ok(Some(std::time::Duration::from_secs_f64(n * secs)))
+    Ok(Limit(Some(std::time::Duration::from_secs_f64(n * secs))))
 }
 
 /// Parses `20G`, `500M`, `64K`, a byte count, or `none`.
-fn parse_bytes(s: &str) -> Result<Option<u64>, String> {
+fn parse_bytes(s: &str) -> Result<Limit<u64>, String> {
     if s == "none" {
-        return Ok(None);
+        return Ok(Limit(None));
     }
     let (num, unit) = s.split_at(s.find(|c: char| !c.is_ascii_digit() && c != '.').unwrap_or(s.len()));
     let n: f64 = num.parse().map_err(|_| format!("`{s}` is not a size like 20G, 500M or none"))?;
@@ -143,7 +147,7 @@ fn parse_bytes(s: &str) -> Result<Option<u64>, String> {
         "T" | "t" => 1024.0f64.powi(4),
         _ => return Err(format!("unknown unit `{unit}` in `{s}`: use K, M, G or T")),
     };
-    Ok(Some((n * mult) as u64))
+    Ok(Limit(Some((n * mult) as u64)))
 }
 
 /// Arguments of `descry sweep`.
@@ -357,13 +361,13 @@ mod tests {
 
     #[test]
     fn ages_and_sizes_parse() {
-        assert_eq!(parse_age("30d").unwrap(), Some(std::time::Duration::from_secs(30 * 86400)));
-        assert_eq!(parse_age("90m").unwrap(), Some(std::time::Duration::from_secs(5400)));
-        assert_eq!(parse_age("none").unwrap(), None);
+        assert_eq!(parse_age("30d").unwrap().0, Some(std::time::Duration::from_secs(30 * 86400)));
+        assert_eq!(parse_age("90m").unwrap().0, Some(std::time::Duration::from_secs(5400)));
+        assert_eq!(parse_age("none").unwrap().0, None);
         assert!(parse_age("3w").unwrap_err().contains("unknown unit"));
-        assert_eq!(parse_bytes("20G").unwrap(), Some(20 << 30));
-        assert_eq!(parse_bytes("500MiB").unwrap(), Some(500 << 20));
-        assert_eq!(parse_bytes("123").unwrap(), Some(123));
+        assert_eq!(parse_bytes("20G").unwrap().0, Some(20 << 30));
+        assert_eq!(parse_bytes("500MiB").unwrap().0, Some(500 << 20));
+        assert_eq!(parse_bytes("123").unwrap().0, Some(123));
         assert!(parse_bytes("lots").is_err());
     }
 }

@@ -30,11 +30,17 @@ fn a_sweep_runs_every_variant_once_and_tabulates_them() {
     assert_eq!(record["seed"], 2);
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines[0], "variant,sift.params.size,seed,status,wall_s,eval");
+    assert_eq!(lines[0], "variant,sift.params.size,seed,status,wall_s,cached,eval");
     assert_eq!(lines.len(), 5, "{csv}");
     let fp: Vec<f64> = lines[1..].iter().map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
     assert!(fp.windows(2).all(|w| w[0] <= w[1]), "sorted by the metric: {csv}");
-    assert!(std::fs::read_to_string(out.join("results.md")).unwrap().contains("| variant | sift.params.size | seed |"));
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("| variant | sift.params.size | seed |"), "{md}");
+    // Seeds repeat each setting: a table of mean ± std over them, and the chart of those.
+    assert!(md.contains("## Over seeds") && md.contains("| sift.params.size | seeds | eval (mean ± std) |"), "{md}");
+    assert!(md.contains("| 2 | 2/2 |") && md.contains("| 6 | 2/2 |"), "{md}");
+    let png = image::open(out.join("results.png")).unwrap();
+    assert_eq!(png.width(), 900);
 
     // Running again skips what is done; a variant without a finished run is run again.
     std::fs::remove_file(out.join("v002/run.json")).unwrap();
@@ -66,4 +72,74 @@ fn an_invalid_variant_stops_the_sweep_before_anything_runs() {
         text.contains("bad.yaml:6:10") && text.contains("sweep values of `seeds` must be a non-empty list"),
         "{text}"
     );
+}
+
+/// A sweep stopped with Ctrl-C (SIGINT to its process group, as a terminal sends it) while
+/// a variant trains: the variant saves its state, and the next `descry sweep` resumes it
+/// (and runs the rest) to exactly what a straight run of that variant gives.
+#[test]
+fn an_interrupted_sweep_resumes_where_it_stopped() {
+    use std::os::unix::process::CommandExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(common::repo().join("graphs/train.yaml")).unwrap();
+    let graph = tmp.path().join("train-sweep.yaml");
+    std::fs::write(&graph, format!("{base}\nsweep:\n  grid:\n    train.params.lr: [1.0e-4, 2.0e-4]\n")).unwrap();
+    let sets = [
+        "vars.size=[64,48]",
+        "video.params.frames=6",
+        "fcn.params.encoder=resnet18",
+        "fcn.params.dim=8",
+        "train.params.epochs=3",
+        "sample.params.matches=300",
+        "sample.params.non_matches=10",
+    ];
+    let out = tmp.path().join("sweep");
+    let args = |cmd: &str| {
+        let mut a: Vec<String> = vec![cmd.into(), graph.display().to_string(), "--no-progress".into()];
+        for s in sets {
+            a.extend(["--set".into(), s.into()]);
+        }
+        a
+    };
+    let mut sweep = args("sweep");
+    sweep.extend(["--out".into(), out.display().to_string()]);
+    let child = common::descry()
+        .args(&sweep)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    let first = out.join("v000/nodes/train/checkpoints/epoch-000.safetensors");
+    let t0 = std::time::Instant::now();
+    while !first.exists() {
+        assert!(t0.elapsed().as_secs() < 600, "no checkpoint appeared");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let group = format!("-{}", child.id());
+    assert!(std::process::Command::new("kill").args(["-INT", "--", &group]).status().unwrap().success());
+    let stopped = child.wait_with_output().unwrap();
+    let text = common::text(&stopped);
+    assert_eq!(stopped.status.code(), Some(130), "{text}");
+    assert!(text.contains("interrupted; continue with: descry sweep"), "{text}");
+    assert_eq!(common::read_json(&out.join("v000/run.json"))["status"], "interrupted");
+    assert!(!out.join("v001/run.json").exists(), "the second variant never started");
+
+    let again = common::descry().args(&sweep).output().unwrap();
+    let text = common::text(&again);
+    assert_eq!(again.status.code(), Some(0), "{text}");
+    assert!(text.contains("v000: resuming"), "{text}");
+    for v in ["v000", "v001"] {
+        assert_eq!(common::read_json(&out.join(v).join("run.json"))["status"], "succeeded", "{v}");
+    }
+
+    let straight = tmp.path().join("straight");
+    let mut run = args("run");
+    run.extend(["--set".into(), "train.params.lr=1.0e-4".into(), "--out".into(), straight.display().to_string()]);
+    let o = common::descry().args(&run).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", common::text(&o));
+    let read = |root: &std::path::Path, f: &str| std::fs::read(root.join(f)).unwrap();
+    for f in ["nodes/train/loss.csv", "nodes/train/checkpoints/epoch-002.safetensors"] {
+        assert!(read(&straight, f) == read(&out.join("v000"), f), "{f}: the resumed variant differs from a straight run");
+    }
 }

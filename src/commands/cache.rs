@@ -87,7 +87,7 @@ pub fn cache(registry: &Registry, command: CacheCommand, dir: Option<PathBuf>) -
             }
         }
         CacheCommand::Gc { older_than, max_size, all } => {
-            let report = cache.gc(&GcPolicy { older_than, max_bytes: max_size, all })?;
+            let report = cache.gc(&GcPolicy { older_than: older_than.0, max_bytes: max_size.0, all })?;
             println!(
                 "cache {}: removed {} entries ({}), kept {} ({})",
                 cache.root().display(),

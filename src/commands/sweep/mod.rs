@@ -70,7 +70,7 @@ fn child(exe: &Path, args: &SweepArgs, v: &Variant, dir: &Path, threads: Option<
         }
         Some("interrupted") => {
             println!("{}: resuming", v.dir_name());
-            cmd.arg("--resume").arg(dir);
+            cmd.arg(&args.file).arg("--resume").arg(dir);
         }
         _ => {
             println!("{}: {}", v.dir_name(), v.overrides.join(" "));

@@ -4,15 +4,22 @@
 # results.md / results.csv comparing the variants' held-out false-positive percentile.
 #   descry sweep graphs/ablation-flow.yaml --dry-run     # list the variants
 #   descry sweep graphs/ablation-flow.yaml               # run them (a few minutes on 2 cores)
+# The fourth variant is an operator plugin: dense Lucas–Kanade in NumPy
+# (plugins/examples/python/flow_lk.py, needs python3 and numpy: scripts/setup.sh installs them).
+# Variants share the node cache: the renders and ground truth are computed once, and running
+# the sweep again with a downstream change (say --set eval.params.queries=500) reruns only
+# what that change touches.
 # `descry run graphs/ablation-flow.yaml` runs it once, as written (Farnebäck).
 version: 1
 name: ablation-flow
 seed: 4
 vars:
   size: [96, 72]
+plugins:
+  - {exec: [python3, ../plugins/examples/python/flow_lk.py], timeout: 300}
 sweep:
   grid:
-    flow.op: [flow.farneback, flow.dis, flow.tvl1]
+    flow.op: [flow.farneback, flow.dis, flow.tvl1, flow.lk_numpy]
 nodes:
   video:
     op: source.render

@@ -133,7 +133,7 @@ fn parse_age(s: &str) -> Result<Limit<std::time::Duration>, String> {
 }
 
 /// Parses `20G`, `500M`, `64K`, a byte count, or `none`.
-fn parse_bytes(s: &str) -> Result<Limit<u64>, String> {
+pub fn parse_bytes(s: &str) -> Result<Limit<u64>, String> {
     if s == "none" {
         return Ok(Limit(None));
     }
@@ -302,6 +302,16 @@ fn parse_size(s: &str) -> Result<[u32; 2], String> {
 /// Benchmarks.
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
+    /// The node cache: a 3-variant flow sweep (render → flow → sample → train → describe →
+    /// eval) cold, then again with a downstream param changed; prints both times and the ratio.
+    Cache {
+        /// Training epochs per variant.
+        #[arg(long, default_value_t = 4)]
+        epochs: usize,
+        /// Frame size WIDTHxHEIGHT.
+        #[arg(long, default_value = "96x72", value_parser = parse_size)]
+        size: [u32; 2],
+    },
     /// Rendering speed (frames/s with full ground truth) per object, size and thread count.
     Render {
         /// Frames rendered per measurement.

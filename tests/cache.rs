@@ -90,7 +90,9 @@ fn a_corrupted_entry_is_recomputed_with_the_same_results() {
         .unwrap()
         .flat_map(|shard| std::fs::read_dir(shard.unwrap().path()).unwrap())
         .map(|e| e.unwrap().path())
-        .find(|dir| std::fs::read_to_string(dir.join("entry.json")).unwrap().contains("\"op\": \"baseline.dense_sift\""))
+        .find(|dir| {
+            std::fs::read_to_string(dir.join("entry.json")).unwrap().contains("\"op\": \"baseline.dense_sift\"")
+        })
         .expect("SIFT's entry");
     let bin = entry.join("descriptors.bin");
     let mut bytes = std::fs::read(&bin).unwrap();

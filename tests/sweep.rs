@@ -140,6 +140,9 @@ fn an_interrupted_sweep_resumes_where_it_stopped() {
     assert_eq!(o.status.code(), Some(0), "{}", common::text(&o));
     let read = |root: &std::path::Path, f: &str| std::fs::read(root.join(f)).unwrap();
     for f in ["nodes/train/loss.csv", "nodes/train/checkpoints/epoch-002.safetensors"] {
-        assert!(read(&straight, f) == read(&out.join("v000"), f), "{f}: the resumed variant differs from a straight run");
+        assert!(
+            read(&straight, f) == read(&out.join("v000"), f),
+            "{f}: the resumed variant differs from a straight run"
+        );
     }
 }

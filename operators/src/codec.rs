@@ -412,8 +412,8 @@ mod tests {
         assert_eq!(back.frames[2].image.as_raw(), frames.frames[2].image.as_raw());
         assert_eq!(back.info, frames.info);
 
-        let masks =
-            MaskSeq { indices: vec![4, 5], masks: vec![Arc::new(GrayImage::from_pixel(3, 2, image::Luma([255]))); 2] };
+        let mask = || Arc::new(GrayImage::from_pixel(3, 2, image::Luma([255])));
+        let masks = MaskSeq { indices: vec![4, 5], masks: vec![mask(), mask()] };
         round_trip(&registry, Value::new(masks));
 
         let map = CoordMap { width: 2, height: 1, data: vec![1.0, 2.0, 3.0, f32::NAN, f32::NAN, f32::NAN] };

@@ -10,12 +10,14 @@ use descry_graph::Registry;
 
 use crate::cli::BenchCommand;
 
+mod cache;
 mod train;
 
 /// Runs a benchmark and prints its table.
 pub fn bench(registry: &Registry, command: BenchCommand) -> anyhow::Result<ExitCode> {
     match command {
         BenchCommand::Render { frames } => render(frames.max(2)),
+        BenchCommand::Cache { epochs, size } => cache::run(epochs.max(1), size)?,
         BenchCommand::Flow { frames, onnx_model } => flow(registry, frames.max(3), onnx_model.as_deref())?,
         BenchCommand::Train { sizes, encoder, steps, warmup, torch_script, python, backends } => {
             let sizes = sizes.iter().map(|&[w, h]| (w as usize, h as usize)).collect();

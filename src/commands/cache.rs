@@ -18,6 +18,29 @@ pub fn open(registry: &Registry, args: &CacheArgs) -> Option<Arc<Cache>> {
         .then(|| Arc::new(Cache::new(root(args.cache_dir.clone()), registry.codecs().clone())))
 }
 
+/// Keeps the cache within its size limit after a run: `DESCRY_CACHE_MAX_SIZE` (e.g. `50G`,
+/// `none`; default 20G), least recently used entries first.
+pub fn trim(cache: &Cache) {
+    let limit = match std::env::var("DESCRY_CACHE_MAX_SIZE") {
+        Ok(v) if !v.is_empty() => match crate::cli::parse_bytes(&v) {
+            Ok(l) => l.0,
+            Err(e) => {
+                tracing::warn!("DESCRY_CACHE_MAX_SIZE: {e}; using 20G");
+                Some(20 << 30)
+            }
+        },
+        _ => Some(20 << 30),
+    };
+    let Some(max_bytes) = limit else { return };
+    match cache.gc(&GcPolicy { max_bytes: Some(max_bytes), ..Default::default() }) {
+        Ok(r) if r.removed > 0 => {
+            tracing::info!(removed = r.removed, freed = %size(r.freed), "cache trimmed to {}", size(max_bytes))
+        }
+        Ok(_) => {}
+        Err(e) => tracing::warn!("cannot trim the cache: {e}"),
+    }
+}
+
 fn root(dir: Option<PathBuf>) -> PathBuf {
     dir.unwrap_or_else(Cache::default_root)
 }

@@ -73,7 +73,11 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         resume: args.resume.is_some(),
         cache,
     };
+    let cache = opts.cache.clone();
     let report = descry_graph::execute(&plan, &opts)?;
+    if let Some(cache) = &cache {
+        super::cache::trim(cache);
+    }
     let interrupted = interrupt.load(Ordering::SeqCst) && report.failures().next().is_none();
     let status = match (report.succeeded(), interrupted) {
         (true, _) => "succeeded",

@@ -5,7 +5,8 @@
 //! Layout under the cache root:
 //! `entries/<k[0..2]>/<key>/entry.json` (operator, params, one record per output port with
 //! its type, codec version, size and SHA-256), `<port>.bin` per output, and `artifacts/`
-//! (a copy of the node's folder in the run directory, restored on a hit). An entry is
+//! (the files of the node's folder in the run directory, hard-linked where the file system
+//! allows, else copied; restored the same way on a hit). An entry is
 //! built in `tmp/` and renamed into place, so readers see whole entries or none. A hit is
 //! verified against its checksums before use; a corrupt entry is removed and recomputed.
 //! The modification time of `entry.json` records the last use (for `gc`).
@@ -303,7 +304,7 @@ impl Cache {
                 std::fs::create_dir_all(parent).map_err(io("create", parent))?;
             }
             let from = entry.dir.join("artifacts").join(&a.path);
-            std::fs::copy(&from, &to).map_err(io("copy", &from))?;
+            link_or_copy(&from, &to)?;
         }
         Ok(())
     }
@@ -534,12 +535,26 @@ fn copy_tree(
             if let Some(parent) = dst.parent() {
                 std::fs::create_dir_all(parent).map_err(io("create", parent))?;
             }
-            let bytes = std::fs::copy(&src, &dst).map_err(io("copy", &src))?;
+            let bytes = link_or_copy(&src, &dst)?;
             let sha256 = key::file_sha256(&dst).map_err(io("read", &dst))?;
             out.push(StoredArtifact { path: child.to_string_lossy().replace('\\', "/"), bytes, sha256 });
         }
     }
     Ok(())
+}
+
+/// Hard-links `from` to `to` (replacing `to`), or copies where links are impossible (another
+/// file system); returns the size. Artifacts can be large (checkpoints), and a link costs
+/// no space while the run directory keeps them. A linked file edited in place changes the
+/// entry too — its checksum then fails and the entry is recomputed, never used.
+fn link_or_copy(from: &Path, to: &Path) -> Result<u64, CacheError> {
+    if to.exists() {
+        std::fs::remove_file(to).map_err(io("replace", to))?;
+    }
+    if std::fs::hard_link(from, to).is_err() {
+        std::fs::copy(from, to).map_err(io("copy", from))?;
+    }
+    std::fs::metadata(to).map(|m| m.len()).map_err(io("read", to))
 }
 
 fn unique_suffix() -> String {

@@ -33,6 +33,9 @@ fn metrics(dir: &Path) -> Vec<(String, f64)> {
     out
 }
 
+/// The values of a variant other than its seed.
+type Setting = Vec<(String, String)>;
+
 /// One variant's outcome.
 struct Row<'a> {
     variant: &'a Variant,
@@ -49,7 +52,7 @@ impl Row<'_> {
     }
 
     /// The variant's values other than the seed: its setting.
-    fn setting(&self) -> Vec<(String, String)> {
+    fn setting(&self) -> Setting {
         self.variant.values.iter().filter(|(k, _)| k != "seed").cloned().collect()
     }
 }
@@ -136,7 +139,7 @@ pub fn write(out: &Path, variants: &[Variant]) -> anyhow::Result<()> {
 
     // Over seeds: one row per setting, mean ± std of each metric over its finished seeds.
     let seeded = keys.iter().any(|k| k == "seed");
-    let mut groups: Vec<(Vec<(String, String)>, Vec<usize>)> = Vec::new();
+    let mut groups: Vec<(Setting, Vec<usize>)> = Vec::new();
     for (i, r) in rows.iter().enumerate() {
         let s = r.setting();
         match groups.iter_mut().find(|(g, _)| *g == s) {

@@ -158,6 +158,10 @@ pub struct SweepArgs {
     /// Override a value of every variant (as in `descry run`).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Vary a value over a list, like a `grid:` entry (repeatable; combined with the
+    /// graph's `sweep:` section, if any): `--sweep 'flow.op=[flow.farneback, flow.dis]'`.
+    #[arg(long = "sweep", value_name = "KEY=[V1, V2]")]
+    pub sweep: Vec<String>,
     /// Load the operators of a plugin library (repeatable).
     #[arg(long = "plugin", value_name = "PATH")]
     pub plugins: Vec<PathBuf>,

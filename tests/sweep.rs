@@ -146,3 +146,24 @@ fn an_interrupted_sweep_resumes_where_it_stopped() {
         );
     }
 }
+
+#[test]
+fn sweep_axes_from_the_command_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let graph = tmp.path().join("plain.yaml");
+    // The sweep section removed: the command line alone makes the variants.
+    std::fs::write(&graph, SWEEP.replace("sweep:\n  grid:\n    sift.params.size: [2, 6]\n  seeds: [1, 2]\n", ""))
+        .unwrap();
+    let g = graph.to_str().unwrap();
+    let dry = common::run(&["sweep", g, "--sweep", "sift.params.size=[2, 4, 8]", "--dry-run"]);
+    let text = common::text(&dry);
+    assert_eq!(dry.status.code(), Some(0), "{text}");
+    assert!(text.contains("3 variants") && text.contains("v002  to run       sift.params.size=8"), "{text}");
+    let bad = common::run(&["sweep", g, "--sweep", "sift.params.size=3", "--dry-run"]);
+    let text = common::text(&bad);
+    assert_eq!(bad.status.code(), Some(2), "{text}");
+    assert!(
+        text.contains("--sweep sift.params.size=3: error: sweep values of `sift.params.size` must be a non-empty list"),
+        "{text}"
+    );
+}

@@ -98,12 +98,20 @@ pub struct Sources {
     pub text: String,
     /// The `--set KEY=VALUE` arguments, in order.
     pub overrides: Vec<String>,
+    /// The flag the overrides came with, for messages (`--set`, or `--sweep`).
+    pub flag: &'static str,
 }
 
 impl Sources {
     /// Sources for a graph file's text and its overrides.
     pub fn new(path: impl AsRef<Path>, text: impl Into<String>, overrides: Vec<String>) -> Self {
-        Sources { path: path.as_ref().to_path_buf(), text: text.into(), overrides }
+        Sources { path: path.as_ref().to_path_buf(), text: text.into(), overrides, flag: "--set" }
+    }
+
+    /// The same sources, naming their overrides' flag `flag` in messages.
+    pub fn with_flag(mut self, flag: &'static str) -> Self {
+        self.flag = flag;
+        self
     }
 
     /// Renders one diagnostic as `file:line:col: error: message`, a snippet and a hint.
@@ -129,7 +137,7 @@ impl Sources {
             }
             Some(Loc { origin: Origin::Override(i), .. }) => {
                 let arg = self.overrides.get(i).map(String::as_str).unwrap_or("?");
-                out.push_str(&format!("--set {arg}: {kind}: {}\n", d.message));
+                out.push_str(&format!("{} {arg}: {kind}: {}\n", self.flag, d.message));
             }
             _ => out.push_str(&format!("{}: {kind}: {}\n", self.path.display(), d.message)),
         }

@@ -60,6 +60,32 @@ fn list(node: &YamlNode, key: &str, diags: &mut Diagnostics) -> Option<Vec<Strin
 /// The variants of the graph text's `sweep:` section (one variant without overrides when
 /// there is none). Problems are reported with their line:column.
 pub fn expand(text: &str, diags: &mut Diagnostics) -> Vec<Variant> {
+    expand_with(text, &[], diags)
+}
+
+/// A `--sweep KEY=[v1, v2]` argument as an axis; problems located at the argument.
+fn cli_axis(i: usize, arg: &str, diags: &mut Diagnostics) -> Option<Axis> {
+    let Some((key, value)) = arg.split_once('=') else {
+        diags.push(
+            Diagnostic::error(crate::diag::Loc::override_arg(i), format!("`{arg}` is not KEY=[values]"))
+                .with_help("write e.g. --sweep 'flow.op=[flow.farneback, flow.dis]'"),
+        );
+        return None;
+    };
+    let node = match yaml::parse(value, Origin::Override(i)) {
+        Ok(n) => n,
+        Err(d) => {
+            diags.push(d);
+            return None;
+        }
+    };
+    let values = list(&node, key.trim(), diags)?;
+    Some(Axis { keys: vec![key.trim().to_string()], values: values.into_iter().map(|x| vec![x]).collect() })
+}
+
+/// Like [`expand`], with grid axes from the command line (`cli_grid[i]` = `KEY=[v1, v2]`,
+/// located as override `i`) varying after the file's `grid` and `zip`, before `seeds`.
+pub fn expand_with(text: &str, cli_grid: &[String], diags: &mut Diagnostics) -> Vec<Variant> {
     let doc = match yaml::parse(text, Origin::File) {
         Ok(d) => d,
         Err(d) => {
@@ -67,8 +93,11 @@ pub fn expand(text: &str, diags: &mut Diagnostics) -> Vec<Variant> {
             return Vec::new();
         }
     };
-    let Some(sweep) = doc.get("sweep") else {
-        return vec![Variant { index: 0, overrides: Vec::new(), values: Vec::new() }];
+    let empty = YamlNode::new(yaml::Yaml::Map(Vec::new()), crate::diag::Loc::file(1, 1));
+    let sweep = match doc.get("sweep") {
+        Some(s) => s,
+        None if cli_grid.is_empty() => return vec![Variant { index: 0, overrides: Vec::new(), values: Vec::new() }],
+        None => &empty,
     };
     let Some(entries) = sweep.as_map() else {
         diags.push(Diagnostic::error(sweep.loc, "`sweep` must be a mapping with `grid`, `zip` and/or `seeds`"));
@@ -114,6 +143,11 @@ pub fn expand(text: &str, diags: &mut Diagnostics) -> Vec<Variant> {
                     values: (0..n).map(|i| lists.iter().map(|(_, l)| l[i].clone()).collect()).collect(),
                 });
             }
+        }
+    }
+    for (i, arg) in cli_grid.iter().enumerate() {
+        if let Some(axis) = cli_axis(i, arg, diags) {
+            axes.push(axis);
         }
     }
     if let Some(seeds) = sweep.get("seeds") {
@@ -179,5 +213,24 @@ mod tests {
         assert!(s.contains("zipped lists differ in length: `a` 2, `b` 1"), "{s}");
         assert!(s.contains("sweep values of `seeds` must be a non-empty list"), "{s}");
         assert!(s.contains("repeat"), "{s}");
+    }
+
+    #[test]
+    fn command_line_axes_multiply_the_file_sweep() {
+        let text = "version: 1\nsweep:\n  grid:\n    a.op: [x.a, x.b]\n  seeds: [1, 2]\nnodes: {}\n";
+        let mut d = Diagnostics::default();
+        let v = expand_with(text, &["b.params.m=[1, 2, 3]".into()], &mut d);
+        assert!(!d.has_errors());
+        assert_eq!(v.len(), 12);
+        assert_eq!(v[1].overrides, vec!["a.op=\"x.a\"", "b.params.m=1", "seed=2"]);
+        // Without a sweep section, the command line alone makes the variants.
+        let v = expand_with("version: 1\nnodes: {}\n", &["b.params.m=[4, 5]".into()], &mut d);
+        assert_eq!(
+            v.iter().map(|v| v.overrides.clone()).collect::<Vec<_>>(),
+            vec![vec!["b.params.m=4"], vec!["b.params.m=5"]]
+        );
+        let mut d = Diagnostics::default();
+        expand_with("version: 1\nnodes: {}\n", &["b.params.m=3".into(), "nokey".into()], &mut d);
+        assert_eq!(d.error_count(), 2, "a scalar and a missing `=` are both refused");
     }
 }

@@ -15,7 +15,7 @@ use anyhow::Context;
 use descry_graph::cache::plan::plan as cache_plan;
 use descry_graph::cache::{Cache, CacheKey, NodeAction};
 use descry_graph::rundir::write_atomic;
-use descry_graph::sweep::{expand, Variant};
+use descry_graph::sweep::{expand_with, Variant};
 use descry_graph::{Diagnostics, Plan, Registry, Sources};
 
 use crate::cli::{GraphArgs, SweepArgs};
@@ -107,9 +107,12 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     let text = std::fs::read_to_string(&args.file)
         .with_context(|| format!("cannot read the graph file `{}`", args.file.display()))?;
     let mut diags = Diagnostics::default();
-    let variants = expand(&text, &mut diags);
+    let variants = expand_with(&text, &args.sweep, &mut diags);
     if diags.has_errors() {
-        eprint!("{}", Sources::new(&args.file, text.clone(), Vec::new()).render_all(&diags));
+        eprint!(
+            "{}",
+            Sources::new(&args.file, text.clone(), args.sweep.clone()).with_flag("--sweep").render_all(&diags)
+        );
         return Ok(ExitCode::from(EXIT_INVALID));
     }
     // Every variant is validated before anything runs.
@@ -153,6 +156,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     let listing = serde_json::json!({
         "graph_file": args.file,
         "overrides": args.set,
+        "sweep": args.sweep,
         "variants": variants.iter().map(|v| serde_json::json!({"dir": v.dir_name(), "overrides": v.overrides})).collect::<Vec<_>>(),
     });
     write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&listing)?.as_bytes())

@@ -15,7 +15,23 @@ pub const EXIT_INVALID: u8 = 2;
 /// Exit code for a run in which a node failed, or any other runtime error.
 pub const EXIT_FAILED: u8 = 1;
 
+/// Output piped into a command that stops reading early (`descry cache ls | head`) ends
+/// descry quietly, as it does other command-line tools, instead of a panic in `println!`
+/// (Rust ignores SIGPIPE by default; this restores the default action).
+#[cfg(unix)]
+fn quiet_broken_pipe() {
+    // SAFETY: called first thing in `main`, before any other thread exists; setting a
+    // signal's disposition to its default has no other effect.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn quiet_broken_pipe() {}
+
 fn main() -> ExitCode {
+    quiet_broken_pipe();
     let cli = cli::Cli::parse();
     match commands::dispatch(cli) {
         Ok(code) => code,

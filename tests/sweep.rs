@@ -41,6 +41,12 @@ fn a_sweep_runs_every_variant_once_and_tabulates_them() {
     assert!(md.contains("| 2 | 2/2 |") && md.contains("| 6 | 2/2 |"), "{md}");
     let png = image::open(out.join("results.png")).unwrap();
     assert_eq!(png.width(), 900);
+    // `descry report` on the sweep directory: the tables, the chart and the variants.
+    let report = common::run(&["report", o]);
+    assert_eq!(report.status.code(), Some(0), "{}", common::text(&report));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("descry sweep") && html.contains("Over seeds") && html.contains("data:image/png;base64,"));
+    assert!(html.contains("<td>v003</td><td><code>sift.params.size=6 seed=2</code></td><td>succeeded</td>"), "{html}");
 
     // Running again skips what is done; a variant without a finished run is run again.
     std::fs::remove_file(out.join("v002/run.json")).unwrap();

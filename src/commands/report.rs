@@ -62,6 +62,54 @@ fn media(out: &mut String, run: &Path, path: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Builds the page of a sweep directory: its results tables and chart, and per variant its
+/// overrides and status.
+pub fn sweep_page(dir: &Path) -> anyhow::Result<String> {
+    let listing_path = dir.join("sweep.json");
+    let listing: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(&listing_path).with_context(|| format!("cannot read `{}`", listing_path.display()))?,
+    )
+    .with_context(|| format!("`{}` is not valid JSON", listing_path.display()))?;
+    let graph = listing["graph_file"].as_str().unwrap_or("?");
+    let mut out = String::new();
+    let _ = write!(
+        out,
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>descry sweep — {0}</title><style>{STYLE}</style></head><body>\n\
+         <h1>descry sweep: <code>{0}</code></h1>\n",
+        escape(graph)
+    );
+    match std::fs::read_to_string(dir.join("results.md")) {
+        Ok(md) => out.push_str(&to_html(&md)),
+        Err(_) => out.push_str("<p>No results.md yet: run <code>descry sweep</code> on the graph.</p>\n"),
+    }
+    let chart = dir.join("results.png");
+    if chart.is_file() {
+        media(&mut out, dir, &chart)?;
+    }
+    out.push_str("<h2>Variants</h2>\n<table><tr><th>variant</th><th>overrides</th><th>status</th><th class=\"num\">wall (s)</th><th>report</th></tr>\n");
+    for v in listing["variants"].as_array().into_iter().flatten() {
+        let name = v["dir"].as_str().unwrap_or("?");
+        let overrides: Vec<&str> = v["overrides"].as_array().into_iter().flatten().filter_map(|o| o.as_str()).collect();
+        let record: serde_json::Value = std::fs::read_to_string(dir.join(name).join("run.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default();
+        let status = record["status"].as_str().unwrap_or("not run");
+        let wall = record["wall_ms"].as_f64().map_or(String::new(), |ms| format!("{:.1}", ms / 1e3));
+        let class = if status == "failed" { " class=\"failed\"" } else { "" };
+        let _ = writeln!(
+            out,
+            "<tr><td>{0}</td><td><code>{1}</code></td><td{class}>{2}</td><td class=\"num\">{wall}</td><td><code>descry report {3}</code></td></tr>",
+            escape(name),
+            escape(&overrides.join(" ")),
+            escape(status),
+            escape(&dir.join(name).display().to_string()),
+        );
+    }
+    out.push_str("</table>\n</body></html>\n");
+    Ok(out)
+}
+
 /// Builds the page of run directory `run`.
 pub fn page(run: &Path) -> anyhow::Result<String> {
     let record_path = run.join("run.json");
@@ -165,7 +213,7 @@ pub fn report(run: &Path, out: Option<&Path>) -> anyhow::Result<PathBuf> {
     if !run.is_dir() {
         bail!("`{}` is not a folder; give a run directory written by `descry run`", run.display());
     }
-    let html = page(run)?;
+    let html = if run.join("sweep.json").is_file() { sweep_page(run)? } else { page(run)? };
     let path = out.map_or_else(|| run.join("report.html"), Path::to_path_buf);
     write_atomic(&path, html.as_bytes()).with_context(|| format!("cannot write `{}`", path.display()))?;
     Ok(path)

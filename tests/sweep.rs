@@ -55,6 +55,21 @@ fn a_sweep_runs_every_variant_once_and_tabulates_them() {
     assert_eq!(again.status.code(), Some(0), "{text}");
     assert_eq!(text.matches("done before, skipped").count(), 3, "{text}");
     assert_eq!(common::read_json(&out.join("v002/run.json"))["status"], "succeeded");
+
+    // Two variants at a time: the same table (order, values).
+    let parallel = tmp.path().join("parallel");
+    let run = common::run(&["sweep", g, "--out", parallel.to_str().unwrap(), "--jobs", "2"]);
+    assert_eq!(run.status.code(), Some(0), "{}", common::text(&run));
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    assert_eq!(common::read_json(&parallel.join("v001/run.json"))["threads"], (cores / 2).max(1), "cores / jobs each");
+    let metrics = |csv: &str| -> Vec<(String, String)> {
+        csv.lines()
+            .skip(1)
+            .map(|l| (l.split(',').next().unwrap().into(), l.rsplit(',').next().unwrap().into()))
+            .collect()
+    };
+    let again = std::fs::read_to_string(parallel.join("results.csv")).unwrap();
+    assert_eq!(metrics(&again), metrics(&std::fs::read_to_string(out.join("results.csv")).unwrap()));
 }
 
 #[test]

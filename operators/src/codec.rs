@@ -1,6 +1,6 @@
 //! Cache codecs of the vision value types (see `descry_graph::cache`): frames, masks,
-//! coordinate maps, flow, ground-truth matches, training samples, descriptor images and
-//! keypoints. Each writes its pixels raw (little-endian) with the sizes first, and decoding
+//! coordinate maps, flow, ground-truth matches, training samples, descriptor images,
+//! keypoints and loss settings (the `model` codec lives with the model). Each writes its pixels raw (little-endian) with the sizes first, and decoding
 //! checks every size against the bytes present, so a damaged entry is an error.
 
 use std::sync::Arc;
@@ -10,6 +10,7 @@ use descry_graph::registry::Registry;
 use descry_graph::value::{TypedValue, Value, ValueType};
 use image::{GrayImage, RgbImage};
 
+use crate::loss::contrastive::LossValue;
 use crate::types::{
     CoordMap, CoordSeq, DescriptorMap, DescriptorSeq, FlowField, FlowSeq, Frame, FrameSeq, Keypoint, KeypointSeq,
     MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, SampleSet, SampleStats, SeqInfo, Split,
@@ -60,6 +61,7 @@ pub fn register_codecs(registry: &mut Registry) {
     registry.register_codec(codec(put_descriptors, get_descriptors));
     registry.register_codec(codec(put_keypoints, get_keypoints));
     registry.register_codec(Arc::new(crate::learn::model::ModelCodec));
+    registry.register_codec(codec(put_loss, get_loss));
 }
 
 fn bad(what: &str) -> CodecError {
@@ -377,6 +379,14 @@ fn get_keypoints(r: &mut ByteReader<'_>) -> Result<KeypointSeq> {
     Ok(KeypointSeq { indices, size, frames })
 }
 
+fn put_loss(v: &LossValue, w: &mut ByteWriter) {
+    w.str(&serde_json::to_string(&v.0).unwrap_or_default());
+}
+
+fn get_loss(r: &mut ByteReader<'_>) -> Result<LossValue> {
+    serde_json::from_str(&r.str()?).map(LossValue).map_err(|e| CodecError(format!("loss settings: {e}")))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -463,6 +473,10 @@ mod tests {
         let back =
             round_trip(&registry, Value::new(DescriptorSeq { indices: vec![7], maps: vec![Arc::new(desc.clone())] }));
         assert_eq!(*back.get::<DescriptorSeq>().unwrap().maps[0], desc);
+
+        let loss = crate::learn::loss::ContrastiveLoss { margin: 0.25, hard_negatives: true, non_match_weight: 2.0 };
+        let back = round_trip(&registry, Value::new(LossValue(loss)));
+        assert_eq!(back.get::<LossValue>().unwrap().0, loss);
 
         let kp = Keypoint { x: 1.5, y: 2.5, size: 3.0, angle: 90.0, response: 0.1, descriptor: vec![0.5; 4] };
         let kps = KeypointSeq { indices: vec![0], size: (8, 6), frames: vec![Arc::new(vec![kp.clone()])] };

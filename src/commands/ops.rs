@@ -24,14 +24,33 @@ pub fn ops(registry: &Registry, command: OpsCommand) -> anyhow::Result<ExitCode>
                     .unwrap_or_else(|| "see `descry ops list`".into());
                 anyhow::bail!("unknown operator `{name}`; {help}");
             };
+            let cached = caching(registry, op.as_ref());
             if json {
-                println!("{}", serde_json::to_string_pretty(&describe_json(op.spec()))?);
+                let mut j = describe_json(op.spec());
+                j["cached"] = serde_json::json!(cached.is_none());
+                println!("{}", serde_json::to_string_pretty(&j)?);
             } else {
                 print!("{}", describe_text(op.spec()));
+                match cached {
+                    None => println!(
+                        "\ncache: outputs are stored in the node cache and reused when nothing they depend on changed"
+                    ),
+                    Some(why) => println!("\ncache: never cached ({why})"),
+                }
             }
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// `None` when the node cache keeps the operator's outputs, else why not.
+fn caching(registry: &descry_graph::Registry, op: &dyn descry_graph::Operator) -> Option<String> {
+    if !op.cacheable() {
+        return Some("the operator has side effects outside its artifact folder".into());
+    }
+    let missing: Vec<&str> =
+        op.spec().outputs.iter().filter(|o| !registry.codecs().contains_key(o.ty.name)).map(|o| o.ty.name).collect();
+    (!missing.is_empty()).then(|| format!("outputs of type {} are not cached", missing.join(", ")))
 }
 
 fn describe_text(spec: &OpSpec) -> String {

@@ -76,16 +76,29 @@ impl burn::module::ModuleVisitor for Materialize {
 /// another node doing the same, or the weights would depend on timing.
 static INIT_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// Runs `draw` with the backend's generator seeded by `seed`, holding the lock that keeps
+/// other nodes from seeding or drawing at the same time.
+pub fn with_seeded_rng<T>(device: &Device, seed: u64, draw: impl FnOnce() -> T) -> T {
+    let _guard = INIT_RNG.lock().unwrap_or_else(|e| e.into_inner());
+    device.seed(seed);
+    draw()
+}
+
+/// Draws every lazily initialised parameter of `module` now.
+pub fn materialize<M: Module>(module: &M) {
+    module.visit(&mut Materialize);
+}
+
 impl Fcn {
     /// A randomly initialised network drawn from `seed` — the same weights for the same
     /// seed whatever else runs at the time. burn initialises parameters lazily, on first
     /// use; this draws them all at once, under a lock, right after seeding.
     pub fn seeded(encoder: Encoder, dim: usize, device: &Device, seed: u64) -> Self {
-        let _guard = INIT_RNG.lock().unwrap_or_else(|e| e.into_inner());
-        device.seed(seed);
-        let net = Fcn::new(encoder, dim, device);
-        net.visit(&mut Materialize);
-        net
+        with_seeded_rng(device, seed, || {
+            let net = Fcn::new(encoder, dim, device);
+            materialize(&net);
+            net
+        })
     }
 
     /// A network with `dim` output channels whose parameters are drawn lazily from the

@@ -1,10 +1,12 @@
 //! Learning on burn 0.22 (backend `flex` by default): the fully convolutional descriptor
-//! network ([`fcn`]), the pixelwise contrastive loss ([`loss`]), Adam/AdamW with a fused CPU
+//! network ([`fcn`]), a DeepLab-v3+-style object segmenter ([`deeplab`]), the pixelwise
+//! contrastive loss ([`loss`]), Adam/AdamW with a fused CPU
 //! update ([`adam`]), checkpoints and the `model` value.
 
 pub mod adam;
 pub mod backend;
 pub mod checkpoint;
+pub mod deeplab;
 pub mod fcn;
 pub mod layers;
 pub mod loss;

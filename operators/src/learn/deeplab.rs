@@ -1,0 +1,183 @@
+//! A DeepLab-v3+-style segmenter of the dominant object: a ResNet-18 encoder, atrous
+//! spatial pyramid pooling (ASPP: a 1×1 branch, three dilated 3×3 branches and image-level
+//! pooling) on the stride-16 features, and the v3+ decoder (ASPP output up-sampled to
+//! stride 4, fused with the stride-4 features, up-sampled to the input size). One output
+//! channel: the logit of "object" per pixel, for any input size.
+
+use burn::module::Module;
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+use burn::tensor::module::interpolate;
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions, PadMode};
+
+use super::layers::ConvBn;
+use super::resnet::{ResNet, FEATURES};
+
+/// Inputs are padded to a multiple of this (the encoder's deepest stride).
+pub const STRIDE: usize = 32;
+/// Dilation rates of the ASPP's 3×3 branches (at stride 16).
+pub const RATES: [usize; 3] = [2, 4, 6];
+/// Channels of the ASPP branches and of the decoder.
+const WIDTH: usize = 96;
+/// Channels the stride-4 features are reduced to before fusion (as in DeepLab-v3+).
+const LOW: usize = 32;
+
+/// A dilated convolution + batch norm ("same" padding).
+#[derive(Module, Debug)]
+struct AtrousBn {
+    conv: Conv2d,
+    bn: BatchNorm,
+}
+
+impl AtrousBn {
+    fn new(cin: usize, cout: usize, k: usize, dilation: usize, device: &Device) -> Self {
+        let p = dilation * (k / 2);
+        AtrousBn {
+            conv: Conv2dConfig::new([cin, cout], [k, k])
+                .with_dilation([dilation, dilation])
+                .with_padding(PaddingConfig2d::Explicit(p, p, p, p))
+                .with_bias(false)
+                .init(device),
+            bn: BatchNormConfig::new(cout).init(device),
+        }
+    }
+
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        relu(self.bn.forward(self.conv.forward(x)))
+    }
+}
+
+/// Atrous spatial pyramid pooling.
+#[derive(Module, Debug)]
+struct Aspp {
+    branches: Vec<AtrousBn>,
+    pool: AtrousBn,
+    project: AtrousBn,
+}
+
+impl Aspp {
+    fn new(cin: usize, device: &Device) -> Self {
+        let mut branches = vec![AtrousBn::new(cin, WIDTH, 1, 1, device)];
+        branches.extend(RATES.iter().map(|&r| AtrousBn::new(cin, WIDTH, 3, r, device)));
+        Aspp {
+            branches,
+            pool: AtrousBn::new(cin, WIDTH, 1, 1, device),
+            project: AtrousBn::new(WIDTH * (RATES.len() + 2), WIDTH, 1, 1, device),
+        }
+    }
+
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let [n, _, h, w] = x.dims();
+        let mut parts: Vec<Tensor<4>> = self.branches.iter().map(|b| b.forward(x.clone())).collect();
+        // Image-level features: global average, 1×1 convolution, broadcast back.
+        let pooled = self.pool.forward(x.mean_dim(2).mean_dim(3));
+        parts.push(pooled.expand([n, WIDTH, h, w]));
+        self.project.forward(Tensor::cat(parts, 1))
+    }
+}
+
+fn resize(x: Tensor<4>, size: [usize; 2]) -> Tensor<4> {
+    interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size(size))
+}
+
+/// The segmenter.
+#[derive(Module, Debug)]
+pub struct DeepLab {
+    encoder: ResNet,
+    aspp: Aspp,
+    low: ConvBn,
+    fuse: Vec<AtrousBn>,
+    head: Conv2d,
+}
+
+impl DeepLab {
+    /// A network with lazily initialised parameters (weights loaded next, or drawn by
+    /// [`DeepLab::seeded`]).
+    pub fn new(device: &Device) -> Self {
+        DeepLab {
+            encoder: ResNet::new([2, 2, 2, 2], device),
+            aspp: Aspp::new(FEATURES[3], device),
+            low: ConvBn::new(FEATURES[1], LOW, 1, 1, device),
+            fuse: vec![AtrousBn::new(WIDTH + LOW, WIDTH, 3, 1, device), AtrousBn::new(WIDTH, WIDTH, 3, 1, device)],
+            head: Conv2dConfig::new([WIDTH, 1], [1, 1]).init(device),
+        }
+    }
+
+    /// A randomly initialised network drawn from `seed` (see [`super::fcn::Fcn::seeded`]
+    /// for why the draw happens at once, under the lock).
+    pub fn seeded(device: &Device, seed: u64) -> Self {
+        super::fcn::with_seeded_rng(device, seed, || {
+            let net = DeepLab::new(device);
+            super::fcn::materialize(&net);
+            net
+        })
+    }
+
+    /// Object logits `[N, 1, H, W]` of images `[N, 3, H, W]` (any H, W).
+    pub fn forward(&self, images: Tensor<4>) -> Tensor<4> {
+        let [n, _, h, w] = images.dims();
+        let (ph, pw) = (h.div_ceil(STRIDE) * STRIDE, w.div_ceil(STRIDE) * STRIDE);
+        let x = if (ph, pw) != (h, w) { images.pad((0, pw - w, 0, ph - h), PadMode::Edge) } else { images };
+        let [_, s4, _, s16, _] = self.encoder.forward(x);
+        let [_, _, h4, w4] = s4.dims();
+        let context = resize(self.aspp.forward(s16), [h4, w4]);
+        let low = relu(self.low.forward(s4));
+        let mut y = Tensor::cat(vec![context, low], 1);
+        for f in &self.fuse {
+            y = f.forward(y);
+        }
+        let logits = resize(self.head.forward(y), [ph, pw]);
+        logits.slice([0..n, 0..1, 0..h, 0..w])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::adam::{Decay, FusedAdam};
+    use crate::learn::fcn::images_to_tensor;
+    use burn::optim::{GradientsParams, ModuleOptimizer};
+
+    /// Binary cross-entropy with logits, averaged over pixels.
+    fn bce(logits: Tensor<4>, target: Tensor<4>) -> Tensor<1> {
+        // max(x, 0) − x·t + log(1 + e^(−|x|)), the numerically stable form.
+        let stable = logits.clone().clamp_min(0.0) - logits.clone() * target + (logits.abs().neg().exp() + 1.0).log();
+        stable.mean()
+    }
+
+    #[test]
+    fn any_size_in_one_logit_out_and_training_fits_a_mask() {
+        let device = Device::flex();
+        let net = DeepLab::seeded(&device, 3);
+        let img = image::RgbImage::from_fn(45, 37, |x, y| {
+            let inside = (x as i32 - 22).pow(2) + (y as i32 - 18).pow(2) < 100;
+            if inside {
+                image::Rgb([220, 40, 40])
+            } else {
+                image::Rgb([(x * 5) as u8, 90, (y * 6) as u8])
+            }
+        });
+        let x = images_to_tensor(&[&img], &device);
+        assert_eq!(net.forward(x.clone()).dims(), [1, 1, 37, 45], "output the size of the input");
+        let same = DeepLab::seeded(&device, 3).forward(x.clone()).into_data().try_into_vec::<f32>().unwrap();
+        let again = net.forward(x.clone()).into_data().try_into_vec::<f32>().unwrap();
+        assert_eq!(same, again, "the same seed, the same network");
+
+        let mask: Vec<f32> = img.pixels().map(|p| if p.0[0] == 220 { 1.0 } else { 0.0 }).collect();
+        let ad = device.autodiff();
+        let target = Tensor::<1>::from_floats(mask.as_slice(), &ad).reshape([1, 1, 37, 45]);
+        let x = x.to_device(&ad);
+        let mut net = net.fork(&ad).train();
+        let mut optim = ModuleOptimizer::from(FusedAdam::new(Decay::None));
+        let first = bce(net.forward(x.clone()), target.clone()).into_scalar::<f32>();
+        for _ in 0..15 {
+            let loss = bce(net.forward(x.clone()), target.clone());
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = optim.step(1e-3, net, grads);
+        }
+        let last = bce(net.forward(x), target).into_scalar::<f32>();
+        assert!(last < 0.5 * first, "fifteen Adam steps fit one mask: loss {first} → {last}");
+    }
+}

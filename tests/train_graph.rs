@@ -198,3 +198,53 @@ fn a_missing_backend_is_refused_at_validation() {
     let out = common::run(&["run", "graphs/train.yaml", "--set", "train.params.backend=cuda", "--no-progress"]);
     assert_eq!(out.status.code(), Some(2), "{}", common::text(&out));
 }
+
+/// `train.deeplab` on tiny renders raises the held-out IoU from the untrained start; its
+/// checkpoint plugs into `segment.deeplab` in another graph; a missing or foreign
+/// checkpoint is refused with a clear message.
+#[test]
+fn the_deeplab_segmenter_trains_and_plugs_in() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("train");
+    let o = common::descry()
+        .args(["run", "graphs/train-deeplab.yaml", "--no-progress", "--out", out.to_str().unwrap()])
+        .args(["--set", "vars.size=[64,48]", "--set", "vars.frames=8", "--set", "train.params.epochs=3"])
+        .current_dir(common::repo())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", common::text(&o));
+    let iou = common::read_json(&out.join("nodes/train/iou.json"));
+    let (before, after) = (iou["untrained_mean_iou"].as_f64().unwrap(), iou["trained_mean_iou"].as_f64().unwrap());
+    assert!(after > before + 0.15, "training raises the held-out IoU: {before:.3} → {after:.3}");
+    let csv = std::fs::read_to_string(out.join("nodes/train/loss.csv")).unwrap();
+    assert!(csv.starts_with("epoch,step,loss\n") && csv.lines().count() > 5, "{csv}");
+
+    let weights = out.join("nodes/train/segmenter.safetensors");
+    let graph = |w: &std::path::Path| {
+        format!(
+            "version: 1\nnodes:\n  video: {{op: source.render, params: {{object: figure, background: office, size: [64, 48], frames: 4, seed: 99}}}}\n  segment: {{op: segment.deeplab, in: {{frames: video.frames, truth: video.masks}}, params: {{weights: {}}}}}\n  write: {{op: io.write_masks, in: {{masks: segment.masks}}}}\n",
+            w.display()
+        )
+    };
+    let o = common::run_graph(tmp.path(), "use.yaml", &graph(&weights), &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", common::text(&o));
+    let iou = common::read_json(&tmp.path().join("use.yaml.run/nodes/segment/iou.json"));
+    assert!(iou["mean_iou"].as_f64().unwrap() > 0.2, "{iou}");
+
+    let o = common::run_graph(tmp.path(), "missing.yaml", &graph(&tmp.path().join("nope.safetensors")), &[]);
+    let text = common::text(&o);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(text.contains("node `segment` (segment.deeplab) failed") && text.contains("does not exist"), "{text}");
+    // A descriptor network's checkpoint is not a segmenter.
+    let foreign = tmp.path().join("fcn.safetensors");
+    let fcn = descry_operators::learn::fcn::Fcn::new(
+        descry_operators::learn::fcn::Encoder::Resnet18,
+        3,
+        &burn::prelude::Device::flex(),
+    );
+    descry_operators::learn::checkpoint::save(&fcn, &foreign).unwrap();
+    let o = common::run_graph(tmp.path(), "foreign.yaml", &graph(&foreign), &[]);
+    let text = common::text(&o);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(text.contains("does not fit the DeepLab segmenter"), "{text}");
+}

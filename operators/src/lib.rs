@@ -51,6 +51,8 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<segment::truth::SegmentTruth>()?;
     registry.register_typed::<segment::motion::SegmentMotion>()?;
     registry.register_typed::<segment::onnx::SegmentOnnx>()?;
+    registry.register_typed::<segment::deeplab::SegmentDeeplab>()?;
+    registry.register_typed::<train::deeplab::TrainDeeplab>()?;
     registry.register_typed::<sample::pairs::SamplePairs>()?;
     registry.register_typed::<model::fcn::ModelFcn>()?;
     registry.register_typed::<loss::contrastive::LossContrastive>()?;

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use burn::module::Module;
 use burn::prelude::*;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 
@@ -11,6 +12,11 @@ use super::model::Architecture;
 
 /// Writes the network's weights to `path` (temporary file + rename).
 pub fn save(net: &Fcn, path: &Path) -> Result<(), String> {
+    save_module(net, path)
+}
+
+/// Writes any module's weights to `path` as SafeTensors (temporary file + rename).
+pub fn save_module<M: Module>(net: &M, path: &Path) -> Result<(), String> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
     }
@@ -23,15 +29,19 @@ pub fn save(net: &Fcn, path: &Path) -> Result<(), String> {
     std::fs::rename(&tmp, path).map_err(|e| format!("cannot move checkpoint into `{}`: {e}", path.display()))
 }
 
-/// A network of architecture `arch` with the weights of checkpoint `path`.
-pub fn load(arch: Architecture, path: &Path, device: &Device) -> Result<Fcn, String> {
+/// Loads checkpoint `path` into `net`, refusing a file that is missing, unreadable, or
+/// does not fit exactly (`what` names the network in messages).
+pub fn load_module<M: Module>(net: &mut M, path: &Path, what: &str) -> Result<(), String> {
     if !path.is_file() {
         return Err(format!("checkpoint `{}` does not exist", path.display()));
     }
-    let mut net = Fcn::new(arch.encoder, arch.dim, device);
     let mut store = SafetensorsStore::from_file(path).allow_partial(false).validate(true);
-    let result = net.load_from(&mut store).map_err(|e| {
-        format!("cannot read checkpoint `{}` (corrupt, or not a SafeTensors file): {e}", path.display())
+    let result = net.load_from(&mut store).map_err(|e| match e {
+        // A readable file whose tensors have other shapes: another network's checkpoint.
+        burn::store::SafetensorsStoreError::ValidationFailed(m) => {
+            format!("checkpoint `{}` does not fit {what}: {m}", path.display())
+        }
+        other => format!("cannot read checkpoint `{}` (corrupt, or not a SafeTensors file): {other}", path.display()),
     })?;
     if !result.missing.is_empty() || !result.errors.is_empty() || !result.unused.is_empty() {
         let first = result
@@ -42,15 +52,20 @@ pub fn load(arch: Architecture, path: &Path, device: &Device) -> Result<Fcn, Str
             .or_else(|| result.unused.first().map(|u| format!("unexpected `{u}`")))
             .unwrap_or_default();
         return Err(format!(
-            "checkpoint `{}` does not fit a {:?} network with {} channels: {} missing, {} mismatched, {} unexpected tensors (first: {first})",
+            "checkpoint `{}` does not fit {what}: {} missing, {} mismatched, {} unexpected tensors (first: {first})",
             path.display(),
-            arch.encoder,
-            arch.dim,
             result.missing.len(),
             result.errors.len(),
             result.unused.len()
         ));
     }
+    Ok(())
+}
+
+/// A network of architecture `arch` with the weights of checkpoint `path`.
+pub fn load(arch: Architecture, path: &Path, device: &Device) -> Result<Fcn, String> {
+    let mut net = Fcn::new(arch.encoder, arch.dim, device);
+    load_module(&mut net, path, &format!("a {:?} network with {} channels", arch.encoder, arch.dim))?;
     Ok(net)
 }
 

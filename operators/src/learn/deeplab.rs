@@ -133,19 +133,54 @@ impl DeepLab {
     }
 }
 
+/// Training loss: binary cross-entropy on the logits (numerically stable form) plus the
+/// soft Dice loss, which keeps a small object from being drowned by its background.
+pub fn segmentation_loss(logits: Tensor<4>, target: Tensor<4>) -> Tensor<1> {
+    let bce = (logits.clone().clamp_min(0.0) - logits.clone() * target.clone()
+        + (logits.clone().abs().neg().exp() + 1.0).log())
+    .mean();
+    let p = burn::tensor::activation::sigmoid(logits);
+    let inter = (p.clone() * target.clone()).sum();
+    let dice = (inter * 2.0 + 1.0) / (p.sum() + target.sum() + 1.0);
+    bce + dice.neg() + 1.0
+}
+
+/// Masks (255 = object) as a `[N, 1, H, W]` tensor of 0/1.
+pub fn masks_to_tensor(masks: &[&image::GrayImage], device: &Device) -> Tensor<4> {
+    let (w, h) = masks.first().map(|m| m.dimensions()).unwrap_or((0, 0));
+    let data: Vec<f32> = masks.iter().flat_map(|m| m.pixels().map(|p| if p.0[0] > 127 { 1.0 } else { 0.0 })).collect();
+    Tensor::<1>::from_floats(data.as_slice(), device).reshape([masks.len(), 1, h as usize, w as usize])
+}
+
+/// Masks of `images` (all of one size): 255 where the object probability exceeds `threshold`.
+pub fn predict(
+    net: &DeepLab,
+    images: &[&image::RgbImage],
+    threshold: f32,
+    device: &Device,
+) -> Result<Vec<image::GrayImage>, String> {
+    let Some(first) = images.first() else { return Ok(Vec::new()) };
+    let (w, h) = first.dimensions();
+    let logits = net.forward(super::fcn::images_to_tensor(images, device));
+    let p = burn::tensor::activation::sigmoid(logits)
+        .into_data()
+        .try_into_vec::<f32>()
+        .map_err(|e| format!("cannot read the segmenter's output as float32: {e:?}"))?;
+    let plane = (w * h) as usize;
+    Ok((0..images.len())
+        .map(|k| {
+            let bytes = p[k * plane..(k + 1) * plane].iter().map(|&v| if v > threshold { 255 } else { 0 }).collect();
+            image::GrayImage::from_raw(w, h, bytes).unwrap_or_else(|| image::GrayImage::new(w, h))
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::learn::adam::{Decay, FusedAdam};
     use crate::learn::fcn::images_to_tensor;
     use burn::optim::{GradientsParams, ModuleOptimizer};
-
-    /// Binary cross-entropy with logits, averaged over pixels.
-    fn bce(logits: Tensor<4>, target: Tensor<4>) -> Tensor<1> {
-        // max(x, 0) − x·t + log(1 + e^(−|x|)), the numerically stable form.
-        let stable = logits.clone().clamp_min(0.0) - logits.clone() * target + (logits.abs().neg().exp() + 1.0).log();
-        stable.mean()
-    }
 
     #[test]
     fn any_size_in_one_logit_out_and_training_fits_a_mask() {
@@ -171,13 +206,13 @@ mod tests {
         let x = x.to_device(&ad);
         let mut net = net.fork(&ad).train();
         let mut optim = ModuleOptimizer::from(FusedAdam::new(Decay::None));
-        let first = bce(net.forward(x.clone()), target.clone()).into_scalar::<f32>();
+        let first = segmentation_loss(net.forward(x.clone()), target.clone()).into_scalar::<f32>();
         for _ in 0..15 {
-            let loss = bce(net.forward(x.clone()), target.clone());
+            let loss = segmentation_loss(net.forward(x.clone()), target.clone());
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             net = optim.step(1e-3, net, grads);
         }
-        let last = bce(net.forward(x), target).into_scalar::<f32>();
+        let last = segmentation_loss(net.forward(x), target).into_scalar::<f32>();
         assert!(last < 0.5 * first, "fifteen Adam steps fit one mask: loss {first} → {last}");
     }
 }

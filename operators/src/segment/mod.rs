@@ -3,6 +3,7 @@
 //! segmenter reports its mean IoU against it (log and `iou.json` in its folder). Shared
 //! here: the ports, IoU, and the clean-up (morphology, largest component, hole filling).
 
+pub mod deeplab;
 pub mod motion;
 pub mod onnx;
 pub mod truth;

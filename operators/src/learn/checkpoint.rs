@@ -77,9 +77,8 @@ mod tests {
     #[test]
     fn save_load_round_trip_and_clear_errors() {
         let device = Device::flex();
-        device.seed(3);
         let arch = Architecture { encoder: Encoder::Resnet18, dim: 3 };
-        let net = Fcn::new(arch.encoder, arch.dim, &device);
+        let net = Fcn::seeded(arch.encoder, arch.dim, &device, 3);
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("ck/epoch-000.safetensors");
         save(&net, &path).unwrap();

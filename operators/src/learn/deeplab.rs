@@ -93,9 +93,14 @@ pub struct DeepLab {
 }
 
 impl DeepLab {
-    /// A network with lazily initialised parameters (weights loaded next, or drawn by
-    /// [`DeepLab::seeded`]).
+    /// A network drawn from seed 0, for networks whose weights are loaded next (see
+    /// [`super::fcn::Fcn::new`] for why nothing is left to lazy initialisation).
     pub fn new(device: &Device) -> Self {
+        DeepLab::seeded(device, 0)
+    }
+
+    /// The network with lazily initialised parameters (only under the seeded lock).
+    fn lazy(device: &Device) -> Self {
         DeepLab {
             encoder: ResNet::new([2, 2, 2, 2], device),
             aspp: Aspp::new(FEATURES[3], device),
@@ -109,7 +114,7 @@ impl DeepLab {
     /// for why the draw happens at once, under the lock).
     pub fn seeded(device: &Device, seed: u64) -> Self {
         super::fcn::with_seeded_rng(device, seed, || {
-            let net = DeepLab::new(device);
+            let net = DeepLab::lazy(device);
             super::fcn::materialize(&net);
             net
         })

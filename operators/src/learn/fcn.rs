@@ -95,16 +95,22 @@ impl Fcn {
     /// use; this draws them all at once, under a lock, right after seeding.
     pub fn seeded(encoder: Encoder, dim: usize, device: &Device, seed: u64) -> Self {
         with_seeded_rng(device, seed, || {
-            let net = Fcn::new(encoder, dim, device);
+            let net = Fcn::lazy(encoder, dim, device);
             materialize(&net);
             net
         })
     }
 
-    /// A network with `dim` output channels whose parameters are drawn lazily from the
-    /// backend's generator on first use (for networks whose weights are loaded next; use
-    /// [`Fcn::seeded`] for random initialisation).
+    /// A network drawn from seed 0, for networks whose weights are loaded next. (No
+    /// network is left to burn's lazy initialisation: that would draw from the backend's
+    /// shared generator at some later moment, outside the lock, and perturb whichever
+    /// node is drawing then.)
     pub fn new(encoder: Encoder, dim: usize, device: &Device) -> Self {
+        Fcn::seeded(encoder, dim, device, 0)
+    }
+
+    /// The network with lazily initialised parameters (only under [`with_seeded_rng`]).
+    fn lazy(encoder: Encoder, dim: usize, device: &Device) -> Self {
         let (resnet, mobilenet) = match encoder {
             Encoder::Resnet18 => (Some(ResNet::new([2, 2, 2, 2], device)), None),
             Encoder::Resnet34 => (Some(ResNet::new([3, 4, 6, 3], device)), None),

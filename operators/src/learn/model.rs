@@ -125,10 +125,12 @@ mod tests {
     #[test]
     fn the_cache_codec_keeps_weights_and_batchnorm_state() {
         let device = Device::flex();
-        device.seed(5);
         let arch = Architecture { encoder: Encoder::Resnet18, dim: 3 };
-        let model =
-            DescriptorModel { arch, net: Mutex::new(Fcn::new(arch.encoder, arch.dim, &device).valid()), steps: 7 };
+        let model = DescriptorModel {
+            arch,
+            net: Mutex::new(Fcn::seeded(arch.encoder, arch.dim, &device, 5).valid()),
+            steps: 7,
+        };
         let value = Value::new(model);
         let mut w = ByteWriter::new();
         ModelCodec.encode(&value, &mut w).unwrap();

@@ -221,8 +221,7 @@ mod tests {
             (Encoder::Mobilenetv2, Layout::Classic),
             (Encoder::Mobilenetv2, Layout::Torchvision),
         ] {
-            device.seed(1);
-            let source = Fcn::new(encoder, 4, &device);
+            let source = Fcn::seeded(encoder, 4, &device, 1);
             let path = dir.path().join(format!("{}-{layout:?}.safetensors", encoder.name()));
             save_encoder(&source, encoder, layout, &path).unwrap();
             let keys = SafetensorsStore::from_file(&path).keys().unwrap();
@@ -234,8 +233,7 @@ mod tests {
             assert!(!keys.iter().any(|k| k.starts_with("decoder") || k.contains("gamma")), "{keys:?}");
             // A second network with another decoder and encoder: after the import, the same
             // descriptors once its decoder is the source's too.
-            device.seed(2);
-            let mut target = Fcn::new(encoder, 4, &device);
+            let mut target = Fcn::seeded(encoder, 4, &device, 2);
             let imported = load_encoder(&mut target, encoder, &path).unwrap();
             assert_eq!((imported.tensors, imported.ignored), (keys.len(), 0), "{encoder:?} {layout:?}");
             if encoder == Encoder::Mobilenetv2 {

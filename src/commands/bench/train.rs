@@ -80,8 +80,7 @@ struct Parts {
 /// Median and minimum ms of one training step of the FCN at `w`×`h`, and its parts.
 fn burn_step(device: &Device, encoder: Encoder, w: usize, h: usize, steps: usize, warmup: usize) -> (f64, f64, Parts) {
     let device = device.clone().autodiff();
-    device.seed(0);
-    let mut net = Fcn::new(encoder, 16, &device).train();
+    let mut net = Fcn::seeded(encoder, 16, &device, 0).train();
     let mut optimizer = ModuleOptimizer::from(FusedAdam::new(Decay::None));
     let x = Tensor::<4>::random([2, 3, h, w], Distribution::Normal(0.0, 1.0), &device);
     let loss = ContrastiveLoss::default();

@@ -41,12 +41,7 @@ const PALETTE: [RGBColor; 6] = [
 impl LineChart {
     /// Draws the chart `width`×`height` and writes it to `path` as PNG.
     pub fn write_png(&self, path: &Path, width: u32, height: u32) -> Result<(), String> {
-        let rgb = self.render(width, height).map_err(|e| {
-            format!(
-                "cannot draw chart `{}`: {e} (text needs a TrueType font, e.g. Debian's fonts-dejavu-core)",
-                path.display()
-            )
-        })?;
+        let rgb = self.render(width, height).map_err(|e| draw_error(path, e.as_ref()))?;
         encode_png(path, width, height, rgb)
     }
 
@@ -123,6 +118,10 @@ pub struct BarChart {
     pub bars: Vec<Bar>,
 }
 
+fn draw_error(path: &Path, e: &dyn std::error::Error) -> String {
+    format!("cannot draw chart `{}`: {e} (text needs a TrueType font, e.g. Debian's fonts-dejavu-core)", path.display())
+}
+
 fn encode_png(path: &Path, width: u32, height: u32, rgb: Vec<u8>) -> Result<(), String> {
     let img = image::RgbImage::from_raw(width, height, rgb).ok_or("chart buffer has the wrong size")?;
     let mut bytes = Vec::new();
@@ -135,12 +134,7 @@ impl BarChart {
     /// Draws the chart `width` wide (height from the number of bars) and writes it as PNG.
     pub fn write_png(&self, path: &Path, width: u32) -> Result<(), String> {
         let height = 90 + 34 * self.bars.len().max(1) as u32;
-        let rgb = self.render(width, height).map_err(|e| {
-            format!(
-                "cannot draw chart `{}`: {e} (text needs a TrueType font, e.g. Debian's fonts-dejavu-core)",
-                path.display()
-            )
-        })?;
+        let rgb = self.render(width, height).map_err(|e| draw_error(path, e.as_ref()))?;
         encode_png(path, width, height, rgb)
     }
 

@@ -119,7 +119,7 @@ pub fn plan(plan: &Plan, cache: &Cache, assume_stored: &[CacheKey]) -> CachePlan
                         }
                     },
                     // Assumed stored (dry run): report as a hit without an entry.
-                    None => NodeAction::Skip(key, Box::new(placeholder(&key))),
+                    None => NodeAction::Skip(key, Box::new(assumed(&key))),
                 }
             }
             (Some(key), None) => NodeAction::RunAndStore(key),
@@ -129,6 +129,7 @@ pub fn plan(plan: &Plan, cache: &Cache, assume_stored: &[CacheKey]) -> CachePlan
     CachePlan { actions, corrupt }
 }
 
-fn placeholder(key: &CacheKey) -> Entry {
+/// The stand-in entry of a key a dry run assumes an earlier variant will store.
+fn assumed(key: &CacheKey) -> Entry {
     Entry { dir: Default::default(), meta: super::broken_meta(key) }
 }

@@ -1,0 +1,173 @@
+//! A FlowNetS-style optical-flow network, small enough for the CPU: the two frames stacked
+//! (6 channels) through a strided encoder to stride 16, then FlowNet's refinement — a
+//! flow prediction at strides 16, 8 and 4, each up-sampled and concatenated with the
+//! encoder's features of the next finer stride and the transposed-convolution features —
+//! and the stride-4 flow resized to the input. Every prediction is in full-resolution
+//! pixels (dx, dy), so coarse ones are compared with the ground truth averaged over
+//! blocks, and resizing a prediction needs no rescaling. Any input size.
+
+use burn::module::Module;
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::pool::AvgPool2dConfig;
+use burn::nn::PaddingConfig2d;
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+use burn::tensor::module::interpolate;
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions, PadMode};
+
+use super::layers::{ConvBn, UpBlock};
+
+/// Inputs are padded to a multiple of this (the encoder's deepest stride).
+pub const STRIDE: usize = 16;
+/// Loss weight of the predictions at strides 1 (resized), 4, 8 and 16.
+pub const SCALE_WEIGHTS: [f32; 4] = [1.0, 0.5, 0.25, 0.125];
+
+/// The network.
+#[derive(Module, Debug)]
+pub struct FlowNet {
+    encoder: Vec<ConvBn>,
+    predict: Vec<Conv2d>,
+    up: Vec<UpBlock>,
+}
+
+/// Channels after each encoder convolution, with its kernel and stride.
+const ENCODER: [(usize, usize, usize); 6] = [(32, 7, 2), (64, 5, 2), (96, 3, 2), (96, 3, 1), (128, 3, 2), (128, 3, 1)];
+
+fn predictor(cin: usize, device: &Device) -> Conv2d {
+    Conv2dConfig::new([cin, 2], [3, 3]).with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1)).init(device)
+}
+
+fn resize(x: Tensor<4>, size: [usize; 2]) -> Tensor<4> {
+    interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size(size))
+}
+
+/// Predictions of one pair batch, finest first: at the input size, and at strides 4, 8, 16.
+pub struct FlowPyramid {
+    /// `[N, 2, H, W]` … `[N, 2, H/16, W/16]` (padded sizes for the coarse ones).
+    pub levels: [Tensor<4>; 4],
+}
+
+impl FlowNet {
+    /// A network drawn from seed 0, for weights loaded next (see [`super::fcn::Fcn::new`]).
+    pub fn new(device: &Device) -> Self {
+        FlowNet::seeded(device, 0)
+    }
+
+    /// A randomly initialised network drawn from `seed`, at once, under the seeded lock.
+    pub fn seeded(device: &Device, seed: u64) -> Self {
+        super::fcn::with_seeded_rng(device, seed, || {
+            let net = FlowNet::lazy(device);
+            super::fcn::materialize(&net);
+            net
+        })
+    }
+
+    fn lazy(device: &Device) -> Self {
+        let mut cin = 6;
+        let encoder = ENCODER
+            .iter()
+            .map(|&(cout, k, s)| {
+                let c = ConvBn::new(cin, cout, k, s, device);
+                cin = cout;
+                c
+            })
+            .collect();
+        // Stride 16: 128 features. Stride 8: 64 (up) + 96 (encoder) + 2 (flow). Stride 4:
+        // 32 (up) + 64 (encoder) + 2 (flow).
+        FlowNet {
+            encoder,
+            predict: vec![predictor(128, device), predictor(64 + 96 + 2, device), predictor(32 + 64 + 2, device)],
+            up: vec![UpBlock::new(128, 64, 2, device), UpBlock::new(64 + 96 + 2, 32, 2, device)],
+        }
+    }
+
+    /// Flow from `a` to `b` (`[N, 3, H, W]` each, normalised like the descriptor network's
+    /// input), at every level.
+    pub fn forward(&self, a: Tensor<4>, b: Tensor<4>) -> FlowPyramid {
+        let [n, _, h, w] = a.dims();
+        let (ph, pw) = (h.div_ceil(STRIDE) * STRIDE, w.div_ceil(STRIDE) * STRIDE);
+        let pad = |x: Tensor<4>| if (ph, pw) != (h, w) { x.pad((0, pw - w, 0, ph - h), PadMode::Edge) } else { x };
+        let mut x = Tensor::cat(vec![pad(a), pad(b)], 1);
+        let mut feats = Vec::with_capacity(ENCODER.len());
+        for conv in &self.encoder {
+            x = relu(conv.forward(x));
+            feats.push(x.clone());
+        }
+        // feats: [s2, s4, s8, s8, s16, s16].
+        let (s4, s8, s16) = (feats[1].clone(), feats[3].clone(), feats[5].clone());
+        let f16 = self.predict[0].forward(s16.clone());
+        let [_, _, h8, w8] = s8.dims();
+        let y8 = Tensor::cat(vec![self.up[0].forward(s16), s8, resize(f16.clone(), [h8, w8])], 1);
+        let f8 = self.predict[1].forward(y8.clone());
+        let [_, _, h4, w4] = s4.dims();
+        let y4 = Tensor::cat(vec![self.up[1].forward(y8), s4, resize(f8.clone(), [h4, w4])], 1);
+        let f4 = self.predict[2].forward(y4);
+        let full = resize(f4.clone(), [ph, pw]).slice([0..n, 0..2, 0..h, 0..w]);
+        FlowPyramid { levels: [full, f4, f8, f16] }
+    }
+}
+
+/// Multi-scale endpoint-error loss: the mean EPE of the full-size prediction over valid
+/// pixels (`valid` `[N, 1, H, W]`, 1 = valid), plus [`SCALE_WEIGHTS`] × the mean EPE of each
+/// coarse prediction against the ground truth averaged over its blocks. Returns the loss
+/// and, separately, the full-size EPE.
+pub fn multiscale_epe(pred: &FlowPyramid, truth: Tensor<4>, valid: Tensor<4>) -> (Tensor<1>, Tensor<1>) {
+    let epe = |p: Tensor<4>, t: Tensor<4>| (p - t).powf_scalar(2.0).sum_dim(1).add_scalar(1e-8).sqrt();
+    let [_, _, h, w] = truth.dims();
+    let count = valid.clone().sum().add_scalar(1.0);
+    let full = (epe(pred.levels[0].clone(), truth.clone()) * valid).sum() / count;
+    let mut loss = full.clone().mul_scalar(SCALE_WEIGHTS[0]);
+    for (k, &stride) in [4usize, 8, 16].iter().enumerate() {
+        let level = pred.levels[k + 1].clone();
+        let [_, _, lh, lw] = level.dims();
+        // Ground truth padded like the input, then averaged over stride × stride blocks.
+        let (ph, pw) = (lh * stride, lw * stride);
+        let t = truth.clone().pad((0, pw.saturating_sub(w), 0, ph.saturating_sub(h)), PadMode::Edge);
+        let pooled = AvgPool2dConfig::new([stride, stride]).with_strides([stride, stride]).init().forward(t);
+        loss = loss + epe(level, pooled).mean().mul_scalar(SCALE_WEIGHTS[k + 1]);
+    }
+    (loss, full)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::adam::{Decay, FusedAdam};
+    use crate::learn::fcn::images_to_tensor;
+    use burn::optim::{GradientsParams, ModuleOptimizer};
+
+    #[test]
+    fn predicts_every_level_and_learns_a_shift() {
+        let device = Device::flex();
+        let texture = |dx: i32, dy: i32| {
+            image::RgbImage::from_fn(40, 30, move |x, y| {
+                let (u, v) = (x as i32 - dx, y as i32 - dy);
+                let s = ((u * 37 + v * 91) ^ (u * v)).rem_euclid(251) as u8;
+                image::Rgb([s, s.wrapping_mul(3), 255 - s])
+            })
+        };
+        // B is A moved by (+2, −1) px: the flow A → B is (2, −1) everywhere.
+        let (a, b) = (texture(0, 0), texture(2, -1));
+        let net = FlowNet::seeded(&device, 4);
+        let p = net.forward(images_to_tensor(&[&a], &device), images_to_tensor(&[&b], &device));
+        let dims: Vec<[usize; 4]> = p.levels.iter().map(|l| l.dims()).collect();
+        assert_eq!(dims, vec![[1, 2, 30, 40], [1, 2, 8, 12], [1, 2, 4, 6], [1, 2, 2, 3]]);
+
+        let ad = device.autodiff();
+        let (ta, tb) = (images_to_tensor(&[&a], &ad), images_to_tensor(&[&b], &ad));
+        let flow: Vec<f32> = (0..30 * 40).map(|_| 2.0).chain((0..30 * 40).map(|_| -1.0)).collect();
+        let truth = Tensor::<1>::from_floats(flow.as_slice(), &ad).reshape([1, 2, 30, 40]);
+        let valid = Tensor::<4>::ones([1, 1, 30, 40], &ad);
+        let mut net = net.fork(&ad).train();
+        let mut optim = ModuleOptimizer::from(FusedAdam::new(Decay::None));
+        let first =
+            multiscale_epe(&net.forward(ta.clone(), tb.clone()), truth.clone(), valid.clone()).1.into_scalar::<f32>();
+        for _ in 0..25 {
+            let (loss, _) = multiscale_epe(&net.forward(ta.clone(), tb.clone()), truth.clone(), valid.clone());
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = optim.step(1e-3, net, grads);
+        }
+        let last = multiscale_epe(&net.forward(ta, tb), truth, valid).1.into_scalar::<f32>();
+        assert!(last < 0.5 * first, "25 Adam steps fit one shift: EPE {first} → {last} px");
+    }
+}

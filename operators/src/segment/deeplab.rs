@@ -74,12 +74,7 @@ impl TypedOperator for SegmentDeeplab {
             )
         })?;
         let net = net.valid();
-        let cleanup = Cleanup {
-            open_radius: 0,
-            close_radius: 0,
-            largest_component: p.largest_component,
-            fill_holes: p.fill_holes,
-        };
+        let cleanup = Cleanup::components(p.largest_component, p.fill_holes);
         let bar = ctx.progress(frames.len(), "segmenting");
         let mut masks = Vec::with_capacity(frames.len());
         for chunk in frames.frames.chunks(p.batch) {

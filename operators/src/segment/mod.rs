@@ -87,6 +87,13 @@ pub struct Cleanup {
     pub fill_holes: bool,
 }
 
+impl Cleanup {
+    /// No morphology: only the largest component and/or hole filling (for network masks).
+    pub fn components(largest_component: bool, fill_holes: bool) -> Self {
+        Cleanup { open_radius: 0, close_radius: 0, largest_component, fill_holes }
+    }
+}
+
 /// Opening, closing, largest component and hole filling of a binary mask (OpenCV).
 pub fn clean(mask: &GrayImage, c: &Cleanup) -> Result<GrayImage, OpError> {
     let (w, h) = mask.dimensions();

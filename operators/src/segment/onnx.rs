@@ -86,12 +86,7 @@ impl TypedOperator for SegmentOnnx {
                 "is it a valid ONNX file?",
             )
         })?;
-        let cleanup = Cleanup {
-            open_radius: 0,
-            close_radius: 0,
-            largest_component: p.largest_component,
-            fill_holes: p.fill_holes,
-        };
+        let cleanup = Cleanup::components(p.largest_component, p.fill_holes);
         let bar = ctx.progress(frames.len(), "segmenting");
         let mut masks = Vec::with_capacity(frames.len());
         // One network, frames in order: an OpenCV Net is not shareable between threads.

@@ -172,9 +172,7 @@ impl TypedOperator for TrainDeeplab {
         let mut step = 0usize;
         for epoch in 0..p.epochs {
             let mut order: Vec<usize> = (0..train.len()).collect();
-            for i in (1..order.len()).rev() {
-                order.swap(i, rng.below(i + 1));
-            }
+            rng.shuffle(&mut order);
             for batch in order.chunks(p.batch) {
                 ctx.check_cancelled()?;
                 let pairs: Vec<(RgbImage, GrayImage)> = batch.iter().map(|&i| augment(train[i], p, &mut rng)).collect();

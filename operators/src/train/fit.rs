@@ -230,9 +230,7 @@ impl TypedOperator for Train {
         let mut rng = Rng::new(ctx.seed);
         for epoch in 0..p.epochs {
             let mut order = usable.clone();
-            for i in (1..order.len()).rev() {
-                order.swap(i, rng.below(i + 1));
-            }
+            rng.shuffle(&mut order);
             if progress.done || epoch < progress.epoch {
                 continue;
             }

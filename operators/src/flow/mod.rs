@@ -7,6 +7,7 @@
 pub mod deepflow;
 pub mod dis;
 pub mod farneback;
+pub mod flownet;
 pub mod tvl1;
 
 use std::sync::Arc;

@@ -107,26 +107,47 @@ impl FlowNet {
     }
 }
 
-/// Multi-scale endpoint-error loss: the mean EPE of the full-size prediction over valid
-/// pixels (`valid` `[N, 1, H, W]`, 1 = valid), plus [`SCALE_WEIGHTS`] × the mean EPE of each
-/// coarse prediction against the ground truth averaged over its blocks. Returns the loss
-/// and, separately, the full-size EPE.
-pub fn multiscale_epe(pred: &FlowPyramid, truth: Tensor<4>, valid: Tensor<4>) -> (Tensor<1>, Tensor<1>) {
+/// Multi-scale endpoint-error loss with per-pixel weights (`weight` `[N, 1, H, W]`, e.g. 1
+/// on the object, less on the background, 0 where the flow is invalid): the weighted mean
+/// EPE of the full-size prediction, plus [`SCALE_WEIGHTS`] × the weighted mean EPE of each
+/// coarse prediction against the ground truth (and the weights) averaged over its blocks.
+/// Returns the loss and, separately, the full-size weighted mean EPE.
+pub fn multiscale_epe(pred: &FlowPyramid, truth: Tensor<4>, weight: Tensor<4>) -> (Tensor<1>, Tensor<1>) {
     let epe = |p: Tensor<4>, t: Tensor<4>| (p - t).powf_scalar(2.0).sum_dim(1).add_scalar(1e-8).sqrt();
+    let weighted = |e: Tensor<4>, w: Tensor<4>| (e * w.clone()).sum() / w.sum().add_scalar(1e-6);
     let [_, _, h, w] = truth.dims();
-    let count = valid.clone().sum().add_scalar(1.0);
-    let full = (epe(pred.levels[0].clone(), truth.clone()) * valid).sum() / count;
+    let full = weighted(epe(pred.levels[0].clone(), truth.clone()), weight.clone());
     let mut loss = full.clone().mul_scalar(SCALE_WEIGHTS[0]);
     for (k, &stride) in [4usize, 8, 16].iter().enumerate() {
         let level = pred.levels[k + 1].clone();
         let [_, _, lh, lw] = level.dims();
-        // Ground truth padded like the input, then averaged over stride × stride blocks.
+        // Ground truth and weights padded like the input, then averaged over stride × stride blocks.
         let (ph, pw) = (lh * stride, lw * stride);
-        let t = truth.clone().pad((0, pw.saturating_sub(w), 0, ph.saturating_sub(h)), PadMode::Edge);
-        let pooled = AvgPool2dConfig::new([stride, stride]).with_strides([stride, stride]).init().forward(t);
-        loss = loss + epe(level, pooled).mean().mul_scalar(SCALE_WEIGHTS[k + 1]);
+        let pool = |x: Tensor<4>, mode: PadMode| {
+            let x = x.pad((0, pw.saturating_sub(w), 0, ph.saturating_sub(h)), mode);
+            AvgPool2dConfig::new([stride, stride]).with_strides([stride, stride]).init().forward(x)
+        };
+        let (t, wt) = (pool(truth.clone(), PadMode::Edge), pool(weight.clone(), PadMode::Constant(0.0)));
+        loss = loss + weighted(epe(level, t), wt).mul_scalar(SCALE_WEIGHTS[k + 1]);
     }
     (loss, full)
+}
+
+/// Grey frames (one byte per pixel, `w`×`h` each) as the network's `[N, 3, H, W]` input:
+/// the grey value in all three channels, normalised like the descriptor network's input.
+/// The network sees grey frames, as the classical flow operators do.
+pub fn grays_to_tensor(grays: &[&[u8]], w: usize, h: usize, device: &Device) -> Tensor<4> {
+    let plane = w * h;
+    let mut data = vec![0.0f32; grays.len() * 3 * plane];
+    for (n, g) in grays.iter().enumerate() {
+        for (i, &v) in g.iter().take(plane).enumerate() {
+            let x = (f32::from(v) / 255.0 - 0.45) / 0.225;
+            for c in 0..3 {
+                data[(n * 3 + c) * plane + i] = x;
+            }
+        }
+    }
+    Tensor::<1>::from_floats(data.as_slice(), device).reshape([grays.len(), 3, h, w])
 }
 
 #[cfg(test)]

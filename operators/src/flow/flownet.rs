@@ -1,0 +1,76 @@
+//! `flow.flownet`: optical flow from the FlowNetS-style network `train.flownet` trained
+//! (checkpoint in the `weights` param), with the options every flow operator has.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use burn::prelude::*;
+use descry_graph::{Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator};
+use opencv::core::{Mat, Scalar, Vec2f, CV_32FC2};
+use opencv::prelude::*;
+
+use crate::cv::MatRef;
+use crate::learn::flownet::{grays_to_tensor, FlowNet};
+
+crate::flow_params! {
+    /// Params of `flow.flownet`.
+    pub struct FlowNetParams {
+        /// The checkpoint `train.flownet` wrote (`nodes/<id>/flownet.safetensors`), relative to the graph file.
+        weights: PathBuf,
+    }
+}
+
+/// Learned flow.
+pub struct FlowFlowNet;
+
+impl TypedOperator for FlowFlowNet {
+    type Params = FlowNetParams;
+    const NAME: &'static str = "flow.flownet";
+    const VERSION: u32 = 1;
+    const DOC: &'static str =
+        "Dense optical flow from descry's FlowNetS-style network (stacked grey frames, stride-16 \
+        encoder, refinement at strides 16/8/4) trained by `train.flownet` on rendered pairs with exact flow; any frame \
+        size; the forward–backward check and masking work as for every flow operator.";
+
+    fn inputs() -> Vec<PortSpec> {
+        super::inputs()
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        super::outputs()
+    }
+
+    fn check(p: &FlowNetParams) -> Vec<ParamIssue> {
+        super::check_common(&p.common())
+    }
+
+    fn run(p: &FlowNetParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let device = Device::flex();
+        let mut net = FlowNet::new(&device);
+        let path = ctx.resolve_path(&p.weights);
+        crate::learn::checkpoint::load_module(&mut net, &path, "the FlowNet flow network").map_err(|e| {
+            OpError::with_help(
+                e,
+                "give the flownet.safetensors a `train.flownet` node wrote (graphs/train-flownet.yaml)",
+            )
+        })?;
+        // One network; pairs take turns (burn modules are used from one thread at a time).
+        let net = Mutex::new(net.valid());
+        let method = |a: &MatRef, b: &MatRef| -> opencv::Result<Mat> {
+            let (w, h) = (a.cols(), a.rows());
+            let x = grays_to_tensor(&[a.data_bytes()?], w as usize, h as usize, &device);
+            let y = grays_to_tensor(&[b.data_bytes()?], w as usize, h as usize, &device);
+            let flow = net.lock().unwrap_or_else(|e| e.into_inner()).forward(x, y).levels[0].clone();
+            let data = flow.into_data().try_into_vec::<f32>().map_err(|e| {
+                opencv::Error::new(opencv::core::StsError, format!("cannot read the network's flow: {e:?}"))
+            })?;
+            let plane = (w * h) as usize;
+            let mut out = Mat::new_rows_cols_with_default(h, w, CV_32FC2, Scalar::all(0.0))?;
+            for (i, v) in out.data_typed_mut::<Vec2f>()?.iter_mut().enumerate() {
+                *v = Vec2f::from([data[i], data[plane + i]]);
+            }
+            Ok(out)
+        };
+        super::run(&p.common(), inputs, ctx, &method)
+    }
+}

@@ -62,6 +62,7 @@ pub fn register_codecs(registry: &mut Registry) {
     registry.register_codec(codec(put_keypoints, get_keypoints));
     registry.register_codec(Arc::new(crate::learn::model::ModelCodec));
     registry.register_codec(codec(put_loss, get_loss));
+    registry.register_codec(Arc::new(crate::learn::weights::WeightsCodec));
 }
 
 fn bad(what: &str) -> CodecError {

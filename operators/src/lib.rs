@@ -62,6 +62,7 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<model::describe::ModelDescribe>()?;
     registry.register_typed::<io::write_descriptors::WriteDescriptors>()?;
     registry.register_typed::<eval::correspondence::EvalCorrespondence>()?;
+    registry.register_typed::<eval::flow::EvalFlow>()?;
     registry.register_typed::<baseline::dense_sift::DenseSift>()?;
     registry.register_typed::<baseline::sift_keypoints::SiftKeypoints>()?;
     registry.register_typed::<baseline::sift_match::SiftMatch>()?;

@@ -1,22 +1,24 @@
 //! `flow.flownet`: optical flow from the FlowNetS-style network `train.flownet` trained
-//! (checkpoint in the `weights` param), with the options every flow operator has.
+//! (its `weights` output wired to the `weights` input, or its checkpoint named by the
+//! `weights` param), with the options every flow operator has.
 
 use std::path::PathBuf;
 use std::sync::Mutex;
 
 use burn::prelude::*;
-use descry_graph::{Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator};
+use descry_graph::{Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue};
 use opencv::core::{Mat, Scalar, Vec2f, CV_32FC2};
 use opencv::prelude::*;
 
 use crate::cv::MatRef;
 use crate::learn::flownet::{grays_to_tensor, FlowNet};
+use crate::learn::weights::{NetWeights, WeightsSource};
 
 crate::flow_params! {
     /// Params of `flow.flownet`.
     pub struct FlowNetParams {
-        /// The checkpoint `train.flownet` wrote (`nodes/<id>/flownet.safetensors`), relative to the graph file.
-        weights: PathBuf,
+        /// The checkpoint `train.flownet` wrote (`nodes/<id>/flownet.safetensors`), relative to the graph file; instead, wire its `weights` output to the `weights` input.
+        weights: Option<PathBuf> = None,
     }
 }
 
@@ -28,12 +30,20 @@ impl TypedOperator for FlowFlowNet {
     const NAME: &'static str = "flow.flownet";
     const VERSION: u32 = 1;
     const DOC: &'static str =
-        "Dense optical flow from descry's FlowNetS-style network (stacked grey frames, stride-16 \
-        encoder, refinement at strides 16/8/4) trained by `train.flownet` on rendered pairs with exact flow; any frame \
-        size; the forward–backward check and masking work as for every flow operator.";
+        "Dense optical flow from descry's FlowNetC-style network (siamese features of the grey \
+        frames, a correlation layer over ±16 px, a strided encoder, refinement at strides 16/8/4) trained by \
+        `train.flownet` on rendered pairs with exact flow: its `weights` output wired to `weights`, or the checkpoint \
+        it wrote in the `weights` param. Any frame size; the forward–backward check and masking work as for every \
+        flow operator.";
 
     fn inputs() -> Vec<PortSpec> {
-        super::inputs()
+        let mut ports = super::inputs();
+        ports.push(PortSpec::optional(
+            "weights",
+            NetWeights::TYPE,
+            "the trained network from a `train.flownet` node (instead of the `weights` param)",
+        ));
+        ports
     }
 
     fn outputs() -> Vec<PortSpec> {
@@ -47,13 +57,15 @@ impl TypedOperator for FlowFlowNet {
     fn run(p: &FlowNetParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let device = Device::flex();
         let mut net = FlowNet::new(&device);
-        let path = ctx.resolve_path(&p.weights);
-        crate::learn::checkpoint::load_module(&mut net, &path, "the FlowNet flow network").map_err(|e| {
-            OpError::with_help(
-                e,
-                "give the flownet.safetensors a `train.flownet` node wrote (graphs/train-flownet.yaml)",
-            )
-        })?;
+        let file = p.weights.as_ref().map(|f| ctx.resolve_path(f));
+        WeightsSource {
+            wired: inputs.optional::<NetWeights>("weights")?,
+            file: file.as_deref(),
+            network: "flownet",
+            trainer: "train.flownet",
+            what: "the FlowNet flow network",
+        }
+        .load_into(&mut net)?;
         // One network; pairs take turns (burn modules are used from one thread at a time).
         let net = Mutex::new(net.valid());
         let method = |a: &MatRef, b: &MatRef| -> opencv::Result<Mat> {

@@ -35,13 +35,29 @@ pub fn load_module<M: Module>(net: &mut M, path: &Path, what: &str) -> Result<()
     if !path.is_file() {
         return Err(format!("checkpoint `{}` does not exist", path.display()));
     }
-    let mut store = SafetensorsStore::from_file(path).allow_partial(false).validate(true);
+    let store = SafetensorsStore::from_file(path);
+    apply(net, store, &format!("checkpoint `{}`", path.display()), what)
+}
+
+/// The network's weights as SafeTensors bytes (the same bytes [`save_module`] writes).
+pub fn module_bytes<M: Module>(net: &M) -> Result<Vec<u8>, String> {
+    let mut store = SafetensorsStore::from_bytes(None).clear_metadata().metadata("producer", "descry (burn 0.22)");
+    net.save_into(&mut store).map_err(|e| format!("cannot serialise the network: {e}"))?;
+    store.get_bytes().map_err(|e| format!("cannot serialise the network: {e}"))
+}
+
+/// Loads SafeTensors `bytes` (named `source` in messages, e.g. "the weights from node
+/// `train`") into `net`, with the checks of [`load_module`].
+pub fn load_module_bytes<M: Module>(net: &mut M, bytes: Vec<u8>, source: &str, what: &str) -> Result<(), String> {
+    apply(net, SafetensorsStore::from_bytes(Some(bytes)), source, what)
+}
+
+fn apply<M: Module>(net: &mut M, store: SafetensorsStore, source: &str, what: &str) -> Result<(), String> {
+    let mut store = store.allow_partial(false).validate(true);
     let result = net.load_from(&mut store).map_err(|e| match e {
-        // A readable file whose tensors have other shapes: another network's checkpoint.
-        burn::store::SafetensorsStoreError::ValidationFailed(m) => {
-            format!("checkpoint `{}` does not fit {what}: {m}", path.display())
-        }
-        other => format!("cannot read checkpoint `{}` (corrupt, or not a SafeTensors file): {other}", path.display()),
+        // Readable tensors of other shapes: another network's weights.
+        burn::store::SafetensorsStoreError::ValidationFailed(m) => format!("{source} does not fit {what}: {m}"),
+        other => format!("cannot read {source} (corrupt, or not SafeTensors): {other}"),
     })?;
     if !result.missing.is_empty() || !result.errors.is_empty() || !result.unused.is_empty() {
         let first = result
@@ -52,8 +68,7 @@ pub fn load_module<M: Module>(net: &mut M, path: &Path, what: &str) -> Result<()
             .or_else(|| result.unused.first().map(|u| format!("unexpected `{u}`")))
             .unwrap_or_default();
         return Err(format!(
-            "checkpoint `{}` does not fit {what}: {} missing, {} mismatched, {} unexpected tensors (first: {first})",
-            path.display(),
+            "{source} does not fit {what}: {} missing, {} mismatched, {} unexpected tensors (first: {first})",
             result.missing.len(),
             result.errors.len(),
             result.unused.len()

@@ -1,8 +1,9 @@
 //! Learning on burn 0.22 (backend `flex` by default): the fully convolutional descriptor
 //! network ([`fcn`]), a DeepLab-v3+-style object segmenter ([`deeplab`]), a
-//! FlowNetS-style flow network with its multi-scale endpoint-error loss ([`flownet`]), the pixelwise
+//! FlowNetC-style flow network with its multi-scale endpoint-error loss ([`flownet`]), the pixelwise
 //! contrastive loss ([`loss`]), Adam/AdamW with a fused CPU
-//! update ([`adam`]), checkpoints and the `model` value.
+//! update ([`adam`]), checkpoints, the `model` value, and the `weights` value that carries the
+//! flow network and the segmenter from their training nodes to their operators ([`weights`]).
 
 pub mod adam;
 pub mod backend;
@@ -16,3 +17,4 @@ pub mod mobilenet;
 pub mod model;
 pub mod pretrained;
 pub mod resnet;
+pub mod weights;

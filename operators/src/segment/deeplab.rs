@@ -1,20 +1,22 @@
 //! `segment.deeplab`: the dominant object's mask from a DeepLab-style network that
-//! `train.deeplab` trained (its checkpoint is the `weights` param).
+//! `train.deeplab` trained: its `weights` output wired to the `weights` input, or the
+//! checkpoint it wrote named by the `weights` param.
 
 use std::path::PathBuf;
 
 use burn::prelude::*;
-use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator};
+use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue};
 
 use super::Cleanup;
 use crate::learn::deeplab::{predict, DeepLab};
+use crate::learn::weights::{NetWeights, WeightsSource};
 use crate::types::{FrameSeq, MaskSeq};
 
 op_params! {
     /// Params of `segment.deeplab`.
     pub struct DeeplabParams {
-        /// The checkpoint `train.deeplab` wrote (`nodes/<id>/segmenter.safetensors`), relative to the graph file.
-        weights: PathBuf,
+        /// The checkpoint `train.deeplab` wrote (`nodes/<id>/segmenter.safetensors`), relative to the graph file; instead, wire its `weights` output to the `weights` input.
+        weights: Option<PathBuf> = None,
         /// Object where the predicted probability exceeds this.
         threshold: f32 = 0.5,
         /// Frames per forward pass.
@@ -39,7 +41,13 @@ impl TypedOperator for SegmentDeeplab {
         thresholded, reduced to the largest component with holes filled. Any frame size.";
 
     fn inputs() -> Vec<PortSpec> {
-        super::inputs()
+        let mut ports = super::inputs();
+        ports.push(PortSpec::optional(
+            "weights",
+            NetWeights::TYPE,
+            "the trained network from a `train.deeplab` node (instead of the `weights` param)",
+        ));
+        ports
     }
 
     fn outputs() -> Vec<PortSpec> {
@@ -66,13 +74,15 @@ impl TypedOperator for SegmentDeeplab {
         }
         let device = Device::flex();
         let mut net = DeepLab::new(&device);
-        let path = ctx.resolve_path(&p.weights);
-        crate::learn::checkpoint::load_module(&mut net, &path, "the DeepLab segmenter").map_err(|e| {
-            OpError::with_help(
-                e,
-                "give the segmenter.safetensors a `train.deeplab` node wrote (graphs/train-deeplab.yaml)",
-            )
-        })?;
+        let file = p.weights.as_ref().map(|f| ctx.resolve_path(f));
+        WeightsSource {
+            wired: inputs.optional::<NetWeights>("weights")?,
+            file: file.as_deref(),
+            network: "deeplab",
+            trainer: "train.deeplab",
+            what: "the DeepLab segmenter",
+        }
+        .load_into(&mut net)?;
         let net = net.valid();
         let cleanup = Cleanup::components(p.largest_component, p.fill_holes);
         let bar = ctx.progress(frames.len(), "segmenting");

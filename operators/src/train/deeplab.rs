@@ -6,10 +6,11 @@
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use descry_graph::{
-    op_params, FileList, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
 };
 use image::{GrayImage, RgbImage};
 
+use crate::learn::weights::NetWeights;
 use crate::learn::adam::{Decay, FusedAdam};
 use crate::learn::deeplab::{masks_to_tensor, predict, segmentation_loss, DeepLab};
 use crate::learn::fcn::images_to_tensor;
@@ -118,7 +119,7 @@ impl TypedOperator for TrainDeeplab {
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::optional("checkpoint", FileList::TYPE, "the written segmenter.safetensors")]
+        vec![PortSpec::optional("weights", NetWeights::TYPE, "the trained network (also written as segmenter.safetensors)")]
     }
 
     fn check(p: &TrainDeeplabParams) -> Vec<ParamIssue> {
@@ -215,6 +216,6 @@ impl TypedOperator for TrainDeeplab {
         }
         let path = dir.join("segmenter.safetensors");
         crate::learn::checkpoint::save_module(&trained, &path).map_err(OpError::failed)?;
-        Ok(Outputs::new().with("checkpoint", Value::new(FileList { paths: vec![path] })))
+        Ok(Outputs::new().with("weights", Value::new(NetWeights::of(&trained, "deeplab")?)))
     }
 }

@@ -6,13 +6,15 @@
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use descry_graph::{
-    op_params, FileList, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
 };
 use image::GrayImage;
 
+use crate::learn::weights::NetWeights;
 use crate::learn::adam::{Decay, FusedAdam};
 use crate::learn::flownet::{grays_to_tensor, multiscale_epe, FlowNet};
 use crate::rng::Rng;
+use crate::train::fit::Schedule;
 use crate::types::{FlowField, FlowSeq, FrameSeq, MaskSeq};
 
 op_params! {
@@ -24,6 +26,8 @@ op_params! {
         batch: usize = 4,
         /// Adam learning rate.
         lr: f64 = 1.0e-3,
+        /// Learning-rate schedule: constant or cosine (decay to 0 over all steps).
+        schedule: Schedule = Schedule::Cosine,
         /// Probability of flipping a pair horizontally (images, flow and validity together).
         flip: f32 = 0.5,
         /// Random brightness change per pair, gains from [1 − x, 1 + x] (the same for both frames, plus a fifth of it independently).
@@ -67,7 +71,7 @@ fn pairs(v: &Videos<'_>, port: &str) -> Result<Vec<Pair>, OpError> {
         ));
     }
     let mut out = Vec::new();
-    for (k, (((f, fl), v), m)) in v.frames.iter().zip(&v.flows).zip(&v.valids).zip(&v.masks).enumerate() {
+    for (k, (((f, fl), va), m)) in v.frames.iter().zip(&v.flows).zip(&v.valids).zip(&v.masks).enumerate() {
         let find = |index: usize| {
             f.frames.iter().find(|fr| fr.index == index).ok_or_else(|| {
                 OpError::failed(format!("sequence {k}: the flow names frame {index}, which the frames lack"))
@@ -76,7 +80,7 @@ fn pairs(v: &Videos<'_>, port: &str) -> Result<Vec<Pair>, OpError> {
         for (i, field) in fl.fields.iter().enumerate() {
             let (a, b) = (find(fl.from[i])?, find(fl.to[i])?);
             if (field.width, field.height) != a.image.dimensions()
-                || v.masks.get(i).map(|m| m.dimensions()) != Some(a.image.dimensions())
+                || va.masks.get(i).map(|m| m.dimensions()) != Some(a.image.dimensions())
             {
                 return Err(OpError::failed(format!(
                     "sequence {k}: pair {i}'s flow or validity differs in size from its frames"
@@ -90,7 +94,7 @@ fn pairs(v: &Videos<'_>, port: &str) -> Result<Vec<Pair>, OpError> {
                 a: crate::cv::gray(&a.image)?,
                 b: crate::cv::gray(&b.image)?,
                 flow: field.as_ref().clone(),
-                valid: v.masks[i].as_ref().clone(),
+                valid: va.masks[i].as_ref().clone(),
                 object,
             });
         }
@@ -195,7 +199,7 @@ impl TypedOperator for TrainFlowNet {
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::optional("checkpoint", FileList::TYPE, "the written flownet.safetensors")]
+        vec![PortSpec::optional("weights", NetWeights::TYPE, "the trained network (also written as flownet.safetensors)")]
     }
 
     fn check(p: &TrainFlowNetParams) -> Vec<ParamIssue> {
@@ -262,14 +266,13 @@ impl TypedOperator for TrainFlowNet {
         let mut net = net.fork(&device).train();
         let mut optimizer = ModuleOptimizer::from(FusedAdam::new(Decay::None));
         let mut rng = Rng::new(ctx.seed);
-        let bar = ctx.progress(train.len().div_ceil(p.batch) * p.epochs, "training the flow network");
+        let total = train.len().div_ceil(p.batch) * p.epochs;
+        let bar = ctx.progress(total, "training the flow network");
         let mut csv = String::from("epoch,step,loss,epe\n");
         let mut step = 0usize;
         for epoch in 0..p.epochs {
             let mut order: Vec<usize> = (0..train.len()).collect();
-            for i in (1..order.len()).rev() {
-                order.swap(i, rng.below(i + 1));
-            }
+            rng.shuffle(&mut order);
             for batch in order.chunks(p.batch) {
                 ctx.check_cancelled()?;
                 let items: Vec<Pair> = batch.iter().map(|&i| augment(&train[i], p, &mut rng)).collect();
@@ -282,8 +285,12 @@ impl TypedOperator for TrainFlowNet {
                         "lower `lr`, or check the ground-truth flow",
                     ));
                 }
+                let lr = match p.schedule {
+                    Schedule::Constant => p.lr,
+                    Schedule::Cosine => p.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()),
+                };
                 let grads = GradientsParams::from_grads(loss.backward(), &net);
-                net = optimizer.step(p.lr, net, grads);
+                net = optimizer.step(lr, net, grads);
                 csv.push_str(&format!("{epoch},{step},{value:.6},{epe:.6}\n"));
                 step += 1;
                 bar.set_message(format!("epoch {epoch} EPE {epe:.3} px"));
@@ -310,6 +317,6 @@ impl TypedOperator for TrainFlowNet {
         }
         let path = dir.join("flownet.safetensors");
         crate::learn::checkpoint::save_module(&trained, &path).map_err(OpError::failed)?;
-        Ok(Outputs::new().with("checkpoint", Value::new(FileList { paths: vec![path] })))
+        Ok(Outputs::new().with("weights", Value::new(NetWeights::of(&trained, "flownet")?)))
     }
 }

@@ -1,6 +1,8 @@
 //! The sweep's results: `results.md`, `results.csv` and `results.png` from the variants'
 //! run directories. One row per variant (the values that vary, status, wall time, nodes
-//! served from the cache, each evaluation's mean false-positive percentile over the image),
+//! served from the cache, each evaluation's headline: the mean false-positive percentile
+//! over the image of a correspondence evaluation, the mean object endpoint error of a flow
+//! evaluation),
 //! sorted by the first evaluation; when the sweep repeats seeds, a second table gives each
 //! setting's mean ± standard deviation over its seeds, and the chart shows those.
 
@@ -17,7 +19,12 @@ pub fn record(dir: &Path) -> Option<serde_json::Value> {
     serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).ok()?).ok()
 }
 
-/// The `fp_image_over_pairs` means of every node that wrote `metrics.json`, by node id.
+/// Column suffix of flow evaluations (their headline is an endpoint error, not a percentile).
+const EPE: &str = " (EPE px)";
+
+/// The headline of every node that wrote `metrics.json`, by node id: the mean over pairs of
+/// `fp_image_over_pairs` (eval.correspondence) or of `epe_object_over_pairs`, else
+/// `epe_valid_over_pairs` (eval.flow; the column is named `<id> (EPE px)`).
 fn metrics(dir: &Path) -> Vec<(String, f64)> {
     let mut out = Vec::new();
     let Ok(nodes) = std::fs::read_dir(dir.join("nodes")) else { return out };
@@ -26,8 +33,13 @@ fn metrics(dir: &Path) -> Vec<(String, f64)> {
     for node in nodes {
         let Ok(text) = std::fs::read_to_string(node.join("metrics.json")) else { continue };
         let Ok(m) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
+        let id = node.file_name().unwrap_or_default().to_string_lossy().into_owned();
         if let Some(v) = m["fp_image_over_pairs"]["mean"].as_f64() {
-            out.push((node.file_name().unwrap_or_default().to_string_lossy().into_owned(), v));
+            out.push((id, v));
+        } else if let Some(v) =
+            m["epe_object_over_pairs"]["mean"].as_f64().or_else(|| m["epe_valid_over_pairs"]["mean"].as_f64())
+        {
+            out.push((format!("{id}{EPE}"), v));
         }
     }
     out
@@ -114,7 +126,8 @@ pub fn write(out: &Path, variants: &[Variant]) -> anyhow::Result<()> {
         variants.first().map(|v| v.values.iter().map(|(k, _)| k.clone()).collect()).unwrap_or_default();
 
     let mut md = String::from(
-        "# Sweep results\n\nFalse-positive percentile (%, over the image, mean over pairs) of each evaluation node; \
+        "# Sweep results\n\nFalse-positive percentile (%, over the image, mean over pairs) of each correspondence \
+         evaluation; for flow evaluations (`(EPE px)`) the endpoint error on the object (px, mean over pairs); \
          sorted by the first. `cached` counts the nodes served from the node cache.\n\n",
     );
     let mut csv = String::new();
@@ -204,11 +217,12 @@ pub fn write(out: &Path, variants: &[Variant]) -> anyhow::Result<()> {
         }
     }
     if let (Some(m), false) = (&main, bars.is_empty()) {
-        let chart = BarChart {
-            title: format!("{m}: false positives (%, lower is better)"),
-            x_label: "false-positive percentile (%)".into(),
-            bars,
+        let (what, axis) = if m.ends_with(EPE) {
+            ("endpoint error (px", "endpoint error on the object (px)")
+        } else {
+            ("false positives (%", "false-positive percentile (%)")
         };
+        let chart = BarChart { title: format!("{m}: {what}, lower is better)"), x_label: axis.into(), bars };
         match chart.write_png(&out.join("results.png"), 900) {
             Ok(()) => md.push_str("\nChart: `results.png`.\n"),
             Err(e) => tracing::warn!("{e}"),
@@ -229,5 +243,26 @@ mod tests {
         let (m, s) = mean_std(&[1.0, 3.0]);
         assert_eq!(m, 2.0);
         assert!((s - 2f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn headlines_of_correspondence_and_flow_evaluations() {
+        let dir = tempfile::tempdir().unwrap();
+        let put = |node: &str, json: &str| {
+            std::fs::create_dir_all(dir.path().join("nodes").join(node)).unwrap();
+            std::fs::write(dir.path().join("nodes").join(node).join("metrics.json"), json).unwrap();
+        };
+        put("eval", r#"{"fp_image_over_pairs": {"mean": 4.5, "std": 1.0}}"#);
+        put("flow_eval", r#"{"epe_object_over_pairs": {"mean": 0.75, "std": 0.1}, "epe_valid_over_pairs": {"mean": 0.2}}"#);
+        put("flow_eval_no_masks", r#"{"epe_object_over_pairs": null, "epe_valid_over_pairs": {"mean": 0.3}}"#);
+        put("other", r#"{"something": 1}"#);
+        assert_eq!(
+            metrics(dir.path()),
+            vec![
+                ("eval".to_string(), 4.5),
+                ("flow_eval (EPE px)".to_string(), 0.75),
+                ("flow_eval_no_masks (EPE px)".to_string(), 0.3)
+            ]
+        );
     }
 }

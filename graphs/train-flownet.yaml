@@ -1,7 +1,9 @@
 # Trains descry's own FlowNetC-style flow network on rendered frame pairs with exact flow —
-# two objects in front of two backgrounds, random trajectories at three speeds, strongly
-# varying light — and compares it with the classical flow operators on a held-out video
-# whose object (figure), background (clutter) and trajectory were never trained on.
+# twelve short videos of the drill and the sphere, each with its own texture (the render
+# seed draws it), in front of the office and plain backgrounds, at three rotation speeds
+# under strongly varying light — and compares it with the classical flow operators on a
+# held-out video whose object (figure), background (clutter), texture and trajectory were
+# never trained on.
 #   descry run graphs/train-flownet.yaml --out runs/flownet
 # Each eval_* node's metrics.json has the endpoint error (px) over valid pixels and on the
 # object; the train node's epe.json has the held-out object EPE before and after training.
@@ -14,22 +16,28 @@ name: train-flownet
 seed: 6
 vars:
   size: [128, 96]
-  frames: 24
+  frames: 12
 nodes:
-  drill_office_a:  {op: source.render, params: {object: drill,  background: office, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 8.0,  translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 21}}
-  drill_office_b:  {op: source.render, params: {object: drill,  background: office, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 4.0,  translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 27}}
-  drill_plain:     {op: source.render, params: {object: drill,  background: plain,  size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 12.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 22}}
-  sphere_office:   {op: source.render, params: {object: sphere, background: office, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 12.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 25}}
-  sphere_plain_a:  {op: source.render, params: {object: sphere, background: plain,  size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 8.0,  translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 26}}
-  sphere_plain_b:  {op: source.render, params: {object: sphere, background: plain,  size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 4.0,  translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 28}}
-  held_out:        {op: source.render, params: {object: figure, background: clutter, size: "${vars.size}", frames: 16, rotation_speed: 8.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 98}}
+  drill_office_0: {op: source.render, params: {object: drill, background: office, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 4.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 21}}
+  drill_office_1: {op: source.render, params: {object: drill, background: office, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 8.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 22}}
+  drill_office_2: {op: source.render, params: {object: drill, background: office, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 12.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 23}}
+  drill_plain_0: {op: source.render, params: {object: drill, background: plain, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 4.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 24}}
+  drill_plain_1: {op: source.render, params: {object: drill, background: plain, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 8.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 25}}
+  drill_plain_2: {op: source.render, params: {object: drill, background: plain, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 12.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 26}}
+  sphere_office_0: {op: source.render, params: {object: sphere, background: office, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 4.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 27}}
+  sphere_office_1: {op: source.render, params: {object: sphere, background: office, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 8.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 28}}
+  sphere_office_2: {op: source.render, params: {object: sphere, background: office, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 12.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 29}}
+  sphere_plain_0: {op: source.render, params: {object: sphere, background: plain, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 4.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 30}}
+  sphere_plain_1: {op: source.render, params: {object: sphere, background: plain, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 8.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 31}}
+  sphere_plain_2: {op: source.render, params: {object: sphere, background: plain, size: "${vars.size}", frames: "${vars.frames}", rotation_speed: 12.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 32}}
+  held_out: {op: source.render, params: {object: figure, background: clutter, size: "${vars.size}", frames: 16, rotation_speed: 8.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 98}}
   train:
     op: train.flownet
     in:
-      frames: [drill_office_a.frames, drill_office_b.frames, drill_plain.frames, sphere_office.frames, sphere_plain_a.frames, sphere_plain_b.frames]
-      flow: [drill_office_a.flow, drill_office_b.flow, drill_plain.flow, sphere_office.flow, sphere_plain_a.flow, sphere_plain_b.flow]
-      valid: [drill_office_a.valid, drill_office_b.valid, drill_plain.valid, sphere_office.valid, sphere_plain_a.valid, sphere_plain_b.valid]
-      masks: [drill_office_a.masks, drill_office_b.masks, drill_plain.masks, sphere_office.masks, sphere_plain_a.masks, sphere_plain_b.masks]
+      frames: [drill_office_0.frames, drill_office_1.frames, drill_office_2.frames, drill_plain_0.frames, drill_plain_1.frames, drill_plain_2.frames, sphere_office_0.frames, sphere_office_1.frames, sphere_office_2.frames, sphere_plain_0.frames, sphere_plain_1.frames, sphere_plain_2.frames]
+      flow: [drill_office_0.flow, drill_office_1.flow, drill_office_2.flow, drill_plain_0.flow, drill_plain_1.flow, drill_plain_2.flow, sphere_office_0.flow, sphere_office_1.flow, sphere_office_2.flow, sphere_plain_0.flow, sphere_plain_1.flow, sphere_plain_2.flow]
+      valid: [drill_office_0.valid, drill_office_1.valid, drill_office_2.valid, drill_plain_0.valid, drill_plain_1.valid, drill_plain_2.valid, sphere_office_0.valid, sphere_office_1.valid, sphere_office_2.valid, sphere_plain_0.valid, sphere_plain_1.valid, sphere_plain_2.valid]
+      masks: [drill_office_0.masks, drill_office_1.masks, drill_office_2.masks, drill_plain_0.masks, drill_plain_1.masks, drill_plain_2.masks, sphere_office_0.masks, sphere_office_1.masks, sphere_office_2.masks, sphere_plain_0.masks, sphere_plain_1.masks, sphere_plain_2.masks]
       test_frames: held_out.frames
       test_flow: held_out.flow
       test_valid: held_out.valid

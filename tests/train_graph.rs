@@ -248,3 +248,76 @@ fn the_deeplab_segmenter_trains_and_plugs_in() {
     assert_eq!(o.status.code(), Some(1), "{text}");
     assert!(text.contains("does not fit the DeepLab segmenter"), "{text}");
 }
+
+/// `train.flownet` on tiny renders lowers the held-out endpoint error from the untrained
+/// start; its `weights` output drives `flow.flownet` in the same graph (scored by
+/// `eval.flow`), its checkpoint file drives it in another graph; a missing or foreign
+/// checkpoint, no weights at all, and frames too small are refused with clear messages.
+#[test]
+fn the_flow_network_trains_and_plugs_in() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("train");
+    let o = common::descry()
+        .args(["run", "graphs/train-flownet.yaml", "--no-progress", "--out", out.to_str().unwrap()])
+        .args(["--set", "vars.size=[96,72]", "--set", "vars.frames=8", "--set", "train.params.epochs=4"])
+        .args(["--set", "held_out.params.frames=6"])
+        .current_dir(common::repo())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", common::text(&o));
+    let epe = common::read_json(&out.join("nodes/train/epe.json"));
+    let (before, after) = (epe["untrained_epe"].as_f64().unwrap(), epe["trained_epe"].as_f64().unwrap());
+    assert!(after < 0.9 * before, "training lowers the held-out EPE: {before:.3} → {after:.3} px");
+    let csv = std::fs::read_to_string(out.join("nodes/train/loss.csv")).unwrap();
+    assert!(csv.starts_with("epoch,step,loss,epe\n") && csv.lines().count() > 5, "{csv}");
+    // The in-graph flow.flownet (wired weights) is scored like the classical flows.
+    let m = common::read_json(&out.join("nodes/eval_flownet/metrics.json"));
+    let trained = m["epe_object_over_pairs"]["mean"].as_f64().unwrap();
+    assert!((trained - after).abs() < 0.01, "eval.flow {trained:.3} vs train.flownet's own {after:.3}");
+    for node in ["eval_farneback", "eval_dis", "eval_tvl1"] {
+        let m = common::read_json(&out.join(format!("nodes/{node}/metrics.json")));
+        let zero = m["pooled_object"]["zero_flow_epe"].as_f64().unwrap();
+        let epe = m["epe_object_over_pairs"]["mean"].as_f64().unwrap();
+        assert!(epe.is_finite() && epe < zero, "{node}: EPE {epe:.3} px vs zero flow {zero:.3} px");
+    }
+
+    let weights = out.join("nodes/train/flownet.safetensors");
+    let graph = |params: &str| {
+        format!(
+            "version: 1\nnodes:\n  video: {{op: source.render, params: {{object: figure, background: office, size: [64, 48], frames: 3, seed: 99}}}}\n  flow: {{op: flow.flownet, in: {{frames: video.frames}}, params: {params}}}\n  eval: {{op: eval.flow, in: {{flow: flow.flow, truth: video.flow, valid: video.valid}}}}\n"
+        )
+    };
+    let o = common::run_graph(tmp.path(), "use.yaml", &graph(&format!("{{weights: {}}}", weights.display())), &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", common::text(&o));
+    let m = common::read_json(&tmp.path().join("use.yaml.run/nodes/eval/metrics.json"));
+    assert!(m["epe_valid_over_pairs"]["mean"].as_f64().unwrap().is_finite(), "{m}");
+
+    let refused = |name: &str, params: String, expect: &[&str]| {
+        let o = common::run_graph(tmp.path(), name, &graph(&params), &[]);
+        let text = common::text(&o);
+        assert_eq!(o.status.code(), Some(1), "{text}");
+        assert!(text.contains("node `flow` (flow.flownet) failed"), "{text}");
+        for e in expect {
+            assert!(text.contains(e), "{name}: expected `{e}` in {text}");
+        }
+    };
+    refused(
+        "missing.yaml",
+        format!("{{weights: {}}}", tmp.path().join("nope.safetensors").display()),
+        &["does not exist"],
+    );
+    refused("none.yaml", "{}".into(), &["no weights for the FlowNet flow network", "train.flownet"]);
+    let foreign = tmp.path().join("fcn.safetensors");
+    let fcn = descry_operators::learn::fcn::Fcn::new(
+        descry_operators::learn::fcn::Encoder::Resnet18,
+        3,
+        &burn::prelude::Device::flex(),
+    );
+    descry_operators::learn::checkpoint::save(&fcn, &foreign).unwrap();
+    refused("foreign.yaml", format!("{{weights: {}}}", foreign.display()), &["does not fit the FlowNet flow network"]);
+    let tiny = graph(&format!("{{weights: {}}}", weights.display())).replace("size: [64, 48]", "size: [12, 12]");
+    let o = common::run_graph(tmp.path(), "tiny.yaml", &tiny, &[]);
+    let text = common::text(&o);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(text.contains("12×12 are too small for the flow network"), "{text}");
+}

@@ -6,7 +6,9 @@
 use std::collections::{BTreeMap, HashMap};
 
 use descry_graph::rundir::write_atomic;
-use descry_graph::{op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value};
+use descry_graph::{
+    op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value,
+};
 use image::GrayImage;
 use serde::Serialize;
 
@@ -323,7 +325,15 @@ mod tests {
         assert!((v.within_1px - 4.0 / 7.0).abs() < 1e-9 && v.within_3px == 1.0 && v.outliers == 0.0);
         assert!((o.zero_flow_epe - 5.0).abs() < 1e-9);
         // A 10-px miss is an outlier; a non-finite estimate too (two pixels each).
-        let far = field(4, 2, |x, _| if x == 0 { [13.0, 4.0] } else if x == 1 { [f32::NAN, 0.0] } else { [3.0, 4.0] });
+        let far = field(4, 2, |x, _| {
+            if x == 0 {
+                [13.0, 4.0]
+            } else if x == 1 {
+                [f32::NAN, 0.0]
+            } else {
+                [3.0, 4.0]
+            }
+        });
         let (v, _) = compare(&far, &truth, &valid, None);
         assert!((v.unwrap().outliers - 4.0 / 7.0).abs() < 1e-9);
     }

@@ -13,6 +13,7 @@ use opencv::prelude::*;
 use crate::cv::MatRef;
 use crate::learn::flownet::{grays_to_tensor, FlowNet};
 use crate::learn::weights::{NetWeights, WeightsSource};
+use crate::types::FrameSeq;
 
 crate::flow_params! {
     /// Params of `flow.flownet`.
@@ -29,8 +30,7 @@ impl TypedOperator for FlowFlowNet {
     type Params = FlowNetParams;
     const NAME: &'static str = "flow.flownet";
     const VERSION: u32 = 1;
-    const DOC: &'static str =
-        "Dense optical flow from descry's FlowNetC-style network (siamese features of the grey \
+    const DOC: &'static str = "Dense optical flow from descry's FlowNetC-style network (siamese features of the grey \
         frames, a correlation layer over ±16 px, a strided encoder, refinement at strides 16/8/4) trained by \
         `train.flownet` on rendered pairs with exact flow: its `weights` output wired to `weights`, or the checkpoint \
         it wrote in the `weights` param. Any frame size; the forward–backward check and masking work as for every \
@@ -55,6 +55,13 @@ impl TypedOperator for FlowFlowNet {
     }
 
     fn run(p: &FlowNetParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let (w, h) = inputs.get::<FrameSeq>("frames")?.size();
+        if w < 16 || h < 16 {
+            return Err(OpError::with_help(
+                format!("frames of {w}×{h} are too small for the flow network (at least 16×16)"),
+                "render or resize the frames larger (frames.resize), or use a classical flow operator",
+            ));
+        }
         let device = Device::flex();
         let mut net = FlowNet::new(&device);
         let file = p.weights.as_ref().map(|f| ctx.resolve_path(f));

@@ -5,7 +5,7 @@
 //! pixels; the cost volume and A's own features continue through a strided encoder to
 //! stride 16, then FlowNet's refinement — a flow prediction at strides 16, 8, 4 and 2, each
 //! up-sampled and concatenated with the features of the next finer stride and the
-//! transposed-convolution features; at stride 2 a second, finer cost volume (±8 px) gives
+//! transposed-convolution features; at stride 2 a second, finer cost volume (±6 px) gives
 //! the sub-pixel detail — and the stride-2 flow resized to the input. Every
 //! prediction is in full-resolution pixels (dx, dy), so coarse ones are compared with the
 //! ground truth averaged over blocks, and resizing a prediction needs no rescaling. Any
@@ -30,8 +30,12 @@ pub const LEVEL_STRIDES: [usize; 4] = [2, 4, 8, 16];
 pub const SCALE_WEIGHTS: [f32; 5] = [1.0, 0.5, 0.25, 0.125, 0.0625];
 /// Largest displacement the correlation layer compares, in stride-4 cells.
 pub const MAX_DISPLACEMENT: usize = 4;
+/// Largest displacement of the fine (stride-2) correlation, in cells.
+pub const FINE_DISPLACEMENT: usize = 3;
 /// Channels of the cost volume: one per displacement.
 const CORRELATIONS: usize = (2 * MAX_DISPLACEMENT + 1) * (2 * MAX_DISPLACEMENT + 1);
+/// Channels of the fine cost volume.
+const FINE_CORRELATIONS: usize = (2 * FINE_DISPLACEMENT + 1) * (2 * FINE_DISPLACEMENT + 1);
 
 /// The network.
 #[derive(Module, Debug)]
@@ -40,7 +44,8 @@ pub struct FlowNet {
     features: Vec<ConvBn>,
     /// 1×1 convolution of A's stride-4 features, concatenated with the cost volume.
     redirect: ConvBn,
-    /// The same for A's stride-2 features, concatenated with the fine cost volume.
+    /// 1×1 convolution of both frames' stride-2 features to the few channels the fine
+    /// correlation compares (A's also join the fine cost volume).
     redirect_fine: ConvBn,
     /// Strided encoder on cost volume + redirected features (strides 8, 8, 16, 16).
     encoder: Vec<ConvBn>,
@@ -114,7 +119,7 @@ impl FlowNet {
                 })
                 .collect()
         };
-        let (s2, s4) = (CORRELATIONS + REDIRECT_FINE, CORRELATIONS + REDIRECT);
+        let (s2, s4) = (FINE_CORRELATIONS + REDIRECT_FINE, CORRELATIONS + REDIRECT);
         let (s8, s16) = (ENCODER[1].0, ENCODER[3].0);
         // Stride 8: 64 (up) + encoder + 2 (flow). Stride 4: 32 (up) + cost volume and
         // redirected features + 2 (flow). Stride 2: 16 (up) + fine cost volume and
@@ -147,8 +152,9 @@ impl FlowNet {
         // Both frames in one batch through the shared layers.
         let both = relu(self.features[0].forward(Tensor::cat(vec![pad(a), pad(b)], 0)));
         let x = relu(self.features[1].forward(both.clone()));
-        let [_, c2, h2, w2] = both.dims();
-        let (fa2, fb2) = (both.clone().slice([0..n, 0..c2, 0..h2, 0..w2]), both.slice([n..2 * n, 0..c2, 0..h2, 0..w2]));
+        let thin = relu(self.redirect_fine.forward(both));
+        let [_, c2, h2, w2] = thin.dims();
+        let (fa2, fb2) = (thin.clone().slice([0..n, 0..c2, 0..h2, 0..w2]), thin.slice([n..2 * n, 0..c2, 0..h2, 0..w2]));
         let [_, c, h4, w4] = x.dims();
         let fa = x.clone().slice([0..n, 0..c, 0..h4, 0..w4]);
         let fb = x.slice([n..2 * n, 0..c, 0..h4, 0..w4]);
@@ -168,8 +174,8 @@ impl FlowNet {
         let f8 = self.predict[1].forward(y8.clone());
         let y4 = Tensor::cat(vec![self.up[1].forward(y8), s4, resize(f8.clone(), [h4, w4])], 1);
         let f4 = self.predict[2].forward(y4.clone());
-        let fine = leaky_relu(correlation(fa2.clone(), fb2, MAX_DISPLACEMENT), 0.1);
-        let s2 = Tensor::cat(vec![fine, relu(self.redirect_fine.forward(fa2))], 1);
+        let fine = leaky_relu(correlation(fa2.clone(), fb2, FINE_DISPLACEMENT), 0.1);
+        let s2 = Tensor::cat(vec![fine, fa2], 1);
         let y2 = Tensor::cat(vec![self.up[2].forward(y4), s2, resize(f4.clone(), [h2, w2])], 1);
         let f2 = self.predict[3].forward(y2);
         let full = resize(f2.clone(), [ph, pw]).slice([0..n, 0..2, 0..h, 0..w]);
@@ -234,7 +240,10 @@ mod tests {
         let a_at = |ch: usize, x: usize, y: usize| ((x * 7 + y * 13 + ch * 5) % 17) as f32 / 17.0 - 0.5;
         let b_at = |ch: usize, x: usize, y: usize| ((x * 3 + y * 11 + ch * 2) % 19) as f32 / 19.0 - 0.4;
         let grid = |f: &dyn Fn(usize, usize, usize) -> f32| -> Vec<f32> {
-            (0..c).flat_map(|ch| (0..h).flat_map(move |y| (0..w).map(move |x| (ch, x, y)))).map(|(ch, x, y)| f(ch, x, y)).collect()
+            (0..c)
+                .flat_map(|ch| (0..h).flat_map(move |y| (0..w).map(move |x| (ch, x, y))))
+                .map(|(ch, x, y)| f(ch, x, y))
+                .collect()
         };
         let a = Tensor::<1>::from_floats(grid(&a_at).as_slice(), &device).reshape([1, c, h, w]);
         let b = Tensor::<1>::from_floats(grid(&b_at).as_slice(), &device).reshape([1, c, h, w]);
@@ -252,7 +261,11 @@ mod tests {
                     0.0
                 };
                 let got = data[(dy * k + dx) * h * w + y * w + x];
-                assert!((got - expect).abs() < 1e-6, "cell ({x}, {y}), displacement channel {}: {got} vs {expect}", dy * k + dx);
+                assert!(
+                    (got - expect).abs() < 1e-6,
+                    "cell ({x}, {y}), displacement channel {}: {got} vs {expect}",
+                    dy * k + dx
+                );
             }
         }
     }

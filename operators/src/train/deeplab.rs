@@ -10,10 +10,10 @@ use descry_graph::{
 };
 use image::{GrayImage, RgbImage};
 
-use crate::learn::weights::NetWeights;
 use crate::learn::adam::{Decay, FusedAdam};
 use crate::learn::deeplab::{masks_to_tensor, predict, segmentation_loss, DeepLab};
 use crate::learn::fcn::images_to_tensor;
+use crate::learn::weights::NetWeights;
 use crate::rng::Rng;
 use crate::segment::iou;
 use crate::types::{FrameSeq, MaskSeq};
@@ -119,7 +119,11 @@ impl TypedOperator for TrainDeeplab {
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::optional("weights", NetWeights::TYPE, "the trained network (also written as segmenter.safetensors)")]
+        vec![PortSpec::optional(
+            "weights",
+            NetWeights::TYPE,
+            "the trained network (also written as segmenter.safetensors)",
+        )]
     }
 
     fn check(p: &TrainDeeplabParams) -> Vec<ParamIssue> {

@@ -10,9 +10,9 @@ use descry_graph::{
 };
 use image::GrayImage;
 
-use crate::learn::weights::NetWeights;
 use crate::learn::adam::{Decay, FusedAdam};
 use crate::learn::flownet::{grays_to_tensor, multiscale_epe, FlowNet};
+use crate::learn::weights::NetWeights;
 use crate::rng::Rng;
 use crate::train::fit::Schedule;
 use crate::types::{FlowField, FlowSeq, FrameSeq, MaskSeq};
@@ -161,14 +161,18 @@ fn tensors(batch: &[Pair], background: f32, device: &Device) -> [Tensor<4>; 4] {
     ]
 }
 
-/// Mean endpoint error (px) of the network on the valid object pixels of `set`.
+/// Endpoint error (px) of the network on the valid object pixels of each pair of `set`,
+/// averaged over the pairs that have such pixels (as `eval.flow` averages).
 fn mean_epe(net: &FlowNet, set: &[Pair], device: &Device) -> f64 {
-    let mut total = 0.0;
-    for chunk in set.chunks(4) {
-        let [a, b, flow, valid] = tensors(chunk, 0.0, device);
-        total += f64::from(multiscale_epe(&net.forward(a, b), flow, valid).1.into_scalar::<f32>()) * chunk.len() as f64;
+    let (mut total, mut n) = (0.0, 0usize);
+    for pair in set {
+        let [a, b, flow, valid] = tensors(std::slice::from_ref(pair), 0.0, device);
+        if valid.clone().sum().into_scalar::<f32>() > 0.0 {
+            total += f64::from(multiscale_epe(&net.forward(a, b), flow, valid).1.into_scalar::<f32>());
+            n += 1;
+        }
     }
-    total / set.len().max(1) as f64
+    total / n.max(1) as f64
 }
 
 impl TypedOperator for TrainFlowNet {
@@ -199,7 +203,11 @@ impl TypedOperator for TrainFlowNet {
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::optional("weights", NetWeights::TYPE, "the trained network (also written as flownet.safetensors)")]
+        vec![PortSpec::optional(
+            "weights",
+            NetWeights::TYPE,
+            "the trained network (also written as flownet.safetensors)",
+        )]
     }
 
     fn check(p: &TrainFlowNetParams) -> Vec<ParamIssue> {

@@ -253,7 +253,10 @@ mod tests {
             std::fs::write(dir.path().join("nodes").join(node).join("metrics.json"), json).unwrap();
         };
         put("eval", r#"{"fp_image_over_pairs": {"mean": 4.5, "std": 1.0}}"#);
-        put("flow_eval", r#"{"epe_object_over_pairs": {"mean": 0.75, "std": 0.1}, "epe_valid_over_pairs": {"mean": 0.2}}"#);
+        put(
+            "flow_eval",
+            r#"{"epe_object_over_pairs": {"mean": 0.75, "std": 0.1}, "epe_valid_over_pairs": {"mean": 0.2}}"#,
+        );
         put("flow_eval_no_masks", r#"{"epe_object_over_pairs": null, "epe_valid_over_pairs": {"mean": 0.3}}"#);
         put("other", r#"{"something": 1}"#);
         assert_eq!(

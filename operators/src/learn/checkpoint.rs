@@ -57,6 +57,11 @@ fn apply<M: Module>(net: &mut M, store: SafetensorsStore, source: &str, what: &s
     let result = net.load_from(&mut store).map_err(|e| match e {
         // Readable tensors of other shapes: another network's weights.
         burn::store::SafetensorsStoreError::ValidationFailed(m) => format!("{source} does not fit {what}: {m}"),
+        // Readable, but without this network's tensors: another network's weights.
+        burn::store::SafetensorsStoreError::TensorNotFound(name) => {
+            let name = if name.is_empty() { "its tensors".to_string() } else { format!("tensor `{name}`") };
+            format!("{source} does not fit {what}: {name} not found (another network's weights?)")
+        }
         other => format!("cannot read {source} (corrupt, or not SafeTensors): {other}"),
     })?;
     if !result.missing.is_empty() || !result.errors.is_empty() || !result.unused.is_empty() {

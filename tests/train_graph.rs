@@ -247,6 +247,16 @@ fn the_deeplab_segmenter_trains_and_plugs_in() {
     let text = common::text(&o);
     assert_eq!(o.status.code(), Some(1), "{text}");
     assert!(text.contains("does not fit the DeepLab segmenter"), "{text}");
+    // A segmenter with another encoder loads too: the checkpoint says which.
+    let mobile = tmp.path().join("mobile.safetensors");
+    let net = descry_operators::learn::deeplab::DeepLab::seeded(
+        descry_operators::learn::fcn::Encoder::Mobilenetv2,
+        &burn::prelude::Device::flex(),
+        3,
+    );
+    descry_operators::learn::checkpoint::save_module(&net, &mobile).unwrap();
+    let o = common::run_graph(tmp.path(), "mobile.yaml", &graph(&mobile), &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", common::text(&o));
 }
 
 /// `train.flownet` on tiny renders lowers the endpoint error from the untrained start —

@@ -1,4 +1,6 @@
-//! A DeepLab-v3+-style segmenter of the dominant object: a ResNet-18 encoder, atrous
+//! A DeepLab-v3+-style segmenter of the dominant object: a ResNet-18/34 or MobileNetV2
+//! encoder (the descriptor network's, so ImageNet weights in PyTorch layout import the
+//! same way — [`super::pretrained::load_encoder`]), atrous
 //! spatial pyramid pooling (ASPP: a 1×1 branch, three dilated 3×3 branches and image-level
 //! pooling) on the stride-16 features, and the v3+ decoder (ASPP output up-sampled to
 //! stride 4, fused with the stride-4 features, up-sampled to the input size). One output
@@ -12,8 +14,10 @@ use burn::tensor::activation::relu;
 use burn::tensor::module::interpolate;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions, PadMode};
 
+use super::fcn::Encoder;
 use super::layers::ConvBn;
-use super::resnet::{ResNet, FEATURES};
+use super::mobilenet::MobileNetV2;
+use super::resnet::ResNet;
 
 /// Inputs are padded to a multiple of this (the encoder's deepest stride).
 pub const STRIDE: usize = 32;
@@ -85,7 +89,8 @@ fn resize(x: Tensor<4>, size: [usize; 2]) -> Tensor<4> {
 /// The segmenter.
 #[derive(Module, Debug)]
 pub struct DeepLab {
-    encoder: ResNet,
+    resnet: Option<ResNet>,
+    mobilenet: Option<MobileNetV2>,
     aspp: Aspp,
     low: ConvBn,
     fuse: Vec<AtrousBn>,
@@ -95,16 +100,23 @@ pub struct DeepLab {
 impl DeepLab {
     /// A network drawn from seed 0, for networks whose weights are loaded next (see
     /// [`super::fcn::Fcn::new`] for why nothing is left to lazy initialisation).
-    pub fn new(device: &Device) -> Self {
-        DeepLab::seeded(device, 0)
+    pub fn new(encoder: Encoder, device: &Device) -> Self {
+        DeepLab::seeded(encoder, device, 0)
     }
 
     /// The network with lazily initialised parameters (only under the seeded lock).
-    fn lazy(device: &Device) -> Self {
+    fn lazy(encoder: Encoder, device: &Device) -> Self {
+        let (resnet, mobilenet) = match encoder {
+            Encoder::Resnet18 => (Some(ResNet::new([2, 2, 2, 2], device)), None),
+            Encoder::Resnet34 => (Some(ResNet::new([3, 4, 6, 3], device)), None),
+            Encoder::Mobilenetv2 => (None, Some(MobileNetV2::new(device))),
+        };
+        let f = encoder.features();
         DeepLab {
-            encoder: ResNet::new([2, 2, 2, 2], device),
-            aspp: Aspp::new(FEATURES[3], device),
-            low: ConvBn::new(FEATURES[1], LOW, 1, 1, device),
+            resnet,
+            mobilenet,
+            aspp: Aspp::new(f[3], device),
+            low: ConvBn::new(f[1], LOW, 1, 1, device),
             fuse: vec![AtrousBn::new(WIDTH + LOW, WIDTH, 3, 1, device), AtrousBn::new(WIDTH, WIDTH, 3, 1, device)],
             head: Conv2dConfig::new([WIDTH, 1], [1, 1]).init(device),
         }
@@ -112,9 +124,9 @@ impl DeepLab {
 
     /// A randomly initialised network drawn from `seed` (see [`super::fcn::Fcn::seeded`]
     /// for why the draw happens at once, under the lock).
-    pub fn seeded(device: &Device, seed: u64) -> Self {
+    pub fn seeded(encoder: Encoder, device: &Device, seed: u64) -> Self {
         super::fcn::with_seeded_rng(device, seed, || {
-            let net = DeepLab::lazy(device);
+            let net = DeepLab::lazy(encoder, device);
             super::fcn::materialize(&net);
             net
         })
@@ -125,7 +137,12 @@ impl DeepLab {
         let [n, _, h, w] = images.dims();
         let (ph, pw) = (h.div_ceil(STRIDE) * STRIDE, w.div_ceil(STRIDE) * STRIDE);
         let x = if (ph, pw) != (h, w) { images.pad((0, pw - w, 0, ph - h), PadMode::Edge) } else { images };
-        let [_, s4, _, s16, _] = self.encoder.forward(x);
+        let features = match (&self.resnet, &self.mobilenet) {
+            (Some(r), _) => r.forward(x),
+            (None, Some(m)) => m.forward(x),
+            (None, None) => unreachable!("DeepLab::lazy always sets an encoder"),
+        };
+        let [_, s4, _, s16, _] = features;
         let [_, _, h4, w4] = s4.dims();
         let context = resize(self.aspp.forward(s16), [h4, w4]);
         let low = relu(self.low.forward(s4));
@@ -188,9 +205,35 @@ mod tests {
     use burn::optim::{GradientsParams, ModuleOptimizer};
 
     #[test]
+    fn a_pretrained_encoder_imports_into_the_segmenter() {
+        use crate::learn::pretrained::{load_encoder, save_encoder, Layout};
+        let device = Device::flex();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("mobilenet_v2.safetensors");
+        // A descriptor network's MobileNetV2 encoder in torchvision layout stands in for ImageNet weights.
+        let source = crate::learn::fcn::Fcn::seeded(Encoder::Mobilenetv2, 3, &device, 8);
+        save_encoder(&source, Encoder::Mobilenetv2, Layout::Torchvision, &path).unwrap();
+        let mut net = DeepLab::seeded(Encoder::Mobilenetv2, &device, 1);
+        let img = image::RgbImage::from_fn(32, 32, |x, y| image::Rgb([x as u8 * 7, y as u8 * 5, 90]));
+        let x = || crate::learn::fcn::images_to_tensor(&[&img], &device);
+        let encode = |n: &DeepLab| n.mobilenet.as_ref().unwrap().forward(x())[3].clone().into_data();
+        let before = encode(&net);
+        let imported = load_encoder(&mut net, Encoder::Mobilenetv2, &path).unwrap();
+        assert!(imported.tensors > 100, "{imported:?}");
+        let after = encode(&net);
+        assert_ne!(before, after, "the encoder changed");
+        let mut copy = DeepLab::seeded(Encoder::Mobilenetv2, &device, 2);
+        load_encoder(&mut copy, Encoder::Mobilenetv2, &path).unwrap();
+        assert_eq!(encode(&copy), after, "the imported encoder is the file's, whatever the seed");
+        // A ResNet segmenter is refused the MobileNetV2 file.
+        let mut resnet = DeepLab::seeded(Encoder::Resnet18, &device, 1);
+        assert!(load_encoder(&mut resnet, Encoder::Resnet18, &path).is_err());
+    }
+
+    #[test]
     fn any_size_in_one_logit_out_and_training_fits_a_mask() {
         let device = Device::flex();
-        let net = DeepLab::seeded(&device, 3);
+        let net = DeepLab::seeded(Encoder::Resnet18, &device, 3);
         let img = image::RgbImage::from_fn(45, 37, |x, y| {
             let inside = (x as i32 - 22).pow(2) + (y as i32 - 18).pow(2) < 100;
             if inside {
@@ -201,7 +244,11 @@ mod tests {
         });
         let x = images_to_tensor(&[&img], &device);
         assert_eq!(net.forward(x.clone()).dims(), [1, 1, 37, 45], "output the size of the input");
-        let same = DeepLab::seeded(&device, 3).forward(x.clone()).into_data().try_into_vec::<f32>().unwrap();
+        let same = DeepLab::seeded(Encoder::Resnet18, &device, 3)
+            .forward(x.clone())
+            .into_data()
+            .try_into_vec::<f32>()
+            .unwrap();
         let again = net.forward(x.clone()).into_data().try_into_vec::<f32>().unwrap();
         assert_eq!(same, again, "the same seed, the same network");
 

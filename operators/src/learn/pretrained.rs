@@ -8,12 +8,13 @@
 
 use std::path::Path;
 
+use burn::module::Module;
 use burn::store::{
     BurnToPyTorchAdapter, KeyRemapper, ModuleSnapshot, ModuleStore, PyTorchToBurnAdapter, PytorchStore,
     SafetensorsStore,
 };
 
-use super::fcn::{Encoder, Fcn};
+use super::fcn::Encoder;
 
 /// How a MobileNetV2 file names its blocks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -136,8 +137,10 @@ fn detect_layout(keys: &[String]) -> Layout {
     }
 }
 
-/// Loads the encoder of `net` (of architecture `encoder`) from the PyTorch-layout weights in `path`.
-pub fn load_encoder(net: &mut Fcn, encoder: Encoder, path: &Path) -> Result<Imported, String> {
+/// Loads the encoder of `net` (of architecture `encoder`: a descriptor network or a
+/// segmenter, whose encoder fields are named `resnet`/`mobilenet`) from the PyTorch-layout
+/// weights in `path`.
+pub fn load_encoder<M: Module>(net: &mut M, encoder: Encoder, path: &Path) -> Result<Imported, String> {
     if !path.is_file() {
         return Err(format!("pretrained weights `{}` do not exist", path.display()));
     }
@@ -189,7 +192,7 @@ pub fn load_encoder(net: &mut Fcn, encoder: Encoder, path: &Path) -> Result<Impo
 
 /// Writes the encoder of `net` with PyTorch names (`layout`) as SafeTensors — the inverse of
 /// [`load_encoder`], for tests and for sharing an encoder with PyTorch code.
-pub fn save_encoder(net: &Fcn, encoder: Encoder, layout: Layout, path: &Path) -> Result<(), String> {
+pub fn save_encoder<M: Module>(net: &M, encoder: Encoder, layout: Layout, path: &Path) -> Result<(), String> {
     let prefix = encoder_prefix(encoder);
     let mut store = SafetensorsStore::from_file(path)
         .overwrite(true)
@@ -202,7 +205,7 @@ pub fn save_encoder(net: &Fcn, encoder: Encoder, layout: Layout, path: &Path) ->
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::fcn::images_to_tensor;
+    use crate::learn::fcn::{images_to_tensor, Fcn};
     use burn::prelude::*;
 
     fn descriptors(net: &Fcn) -> Vec<f32> {

@@ -9,6 +9,7 @@ use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue,
 
 use super::Cleanup;
 use crate::learn::deeplab::{predict, DeepLab};
+use crate::learn::fcn::Encoder;
 use crate::learn::weights::{NetWeights, WeightsSource};
 use crate::types::{FrameSeq, MaskSeq};
 
@@ -36,7 +37,7 @@ impl TypedOperator for SegmentDeeplab {
     const NAME: &'static str = "segment.deeplab";
     const VERSION: u32 = 1;
     const DOC: &'static str =
-        "Segments the dominant object with a DeepLab-v3+-style network (ResNet-18 encoder, atrous \
+        "Segments the dominant object with a DeepLab-v3+-style network (ResNet-18/34 or MobileNetV2 encoder, atrous \
         spatial pyramid pooling, v3+ decoder) trained by `train.deeplab`: per frame the object probability, \
         thresholded, reduced to the largest component with holes filled. Any frame size.";
 
@@ -73,16 +74,23 @@ impl TypedOperator for SegmentDeeplab {
             return Err(OpError::failed(format!("frames of {w}×{h} are too small to segment (at least 8×8)")));
         }
         let device = Device::flex();
-        let mut net = DeepLab::new(&device);
         let file = p.weights.as_ref().map(|f| ctx.resolve_path(f));
-        WeightsSource {
+        let source = WeightsSource {
             wired: inputs.optional::<NetWeights>("weights")?,
             file: file.as_deref(),
             network: "deeplab",
             trainer: "train.deeplab",
             what: "the DeepLab segmenter",
+        };
+        // The checkpoint says which encoder it was trained with: the first that fits.
+        let mut net = DeepLab::new(Encoder::Resnet18, &device);
+        if let Err(first) = source.load_into(&mut net) {
+            let fits = [Encoder::Mobilenetv2, Encoder::Resnet34].into_iter().find_map(|e| {
+                let mut other = DeepLab::new(e, &device);
+                source.load_into(&mut other).ok().map(|()| other)
+            });
+            net = fits.ok_or(first)?;
         }
-        .load_into(&mut net)?;
         let net = net.valid();
         let cleanup = Cleanup::components(p.largest_component, p.fill_holes);
         let bar = ctx.progress(frames.len(), "segmenting");

@@ -3,6 +3,8 @@
 //! writes the checkpoint `segment.deeplab` loads, the loss log, and the held-out IoU
 //! before and after training.
 
+use std::path::PathBuf;
+
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use descry_graph::{
@@ -12,7 +14,7 @@ use image::{GrayImage, RgbImage};
 
 use crate::learn::adam::{Decay, FusedAdam};
 use crate::learn::deeplab::{masks_to_tensor, predict, segmentation_loss, DeepLab};
-use crate::learn::fcn::images_to_tensor;
+use crate::learn::fcn::{images_to_tensor, Encoder};
 use crate::learn::weights::NetWeights;
 use crate::rng::Rng;
 use crate::segment::iou;
@@ -31,6 +33,10 @@ op_params! {
         flip: f32 = 0.5,
         /// Random brightness and contrast change per frame: gains drawn from [1 − x, 1 + x].
         photometric: f32 = 0.3,
+        /// Encoder: resnet18, resnet34 or mobilenetv2.
+        encoder: Encoder = Encoder::Resnet18,
+        /// ImageNet encoder weights in PyTorch layout (`.pth`/`.pt`/`.safetensors`, relative to the graph file; scripts/fetch-weights.sh fetches MobileNetV2's); without it the encoder starts from random weights.
+        pretrained: Option<PathBuf> = None,
     }
 }
 
@@ -104,8 +110,9 @@ impl TypedOperator for TrainDeeplab {
     const VERSION: u32 = 1;
     const DOC: &'static str = "Trains a DeepLab-v3+-style segmenter of the dominant object (see `segment.deeplab`) \
         on frames with exact masks — any number of videos, e.g. several rendered objects and backgrounds — with \
-        binary cross-entropy + soft Dice, Adam, and random flips and brightness/contrast changes. Writes \
-        segmenter.safetensors (atomically; `segment.deeplab`'s `weights`), loss.csv, and iou.json with the \
+        binary cross-entropy + soft Dice, Adam, and random flips and brightness/contrast changes; the encoder \
+        (ResNet-18/34, MobileNetV2) may start from ImageNet weights in PyTorch layout (`pretrained`). Writes \
+        segmenter.safetensors (atomically) and outputs the network as `weights` (for `segment.deeplab`), loss.csv, and iou.json with the \
         held-out mean IoU before and after training when `test_frames`/`test_masks` are wired. A non-finite loss \
         stops training with the epoch and step named.";
 
@@ -162,7 +169,19 @@ impl TypedOperator for TrainDeeplab {
             ));
         }
         let flex = Device::flex();
-        let net = DeepLab::seeded(&flex, ctx.seed);
+        let mut net = DeepLab::seeded(p.encoder, &flex, ctx.seed);
+        match &p.pretrained {
+            Some(w) => {
+                let path = ctx.resolve_path(w);
+                let imported = crate::learn::pretrained::load_encoder(&mut net, p.encoder, &path).map_err(|e| {
+                    OpError::with_help(e, "give encoder weights of the same `encoder` in PyTorch layout (scripts/fetch-weights.sh fetches MobileNetV2's)")
+                })?;
+                tracing::info!(weights = %path.display(), tensors = imported.tensors, "pretrained encoder loaded; ASPP and decoder randomly initialised");
+            }
+            None => {
+                tracing::info!(encoder = p.encoder.name(), "segmenter randomly initialised (no pretrained weights)")
+            }
+        }
         let before = match &test {
             Some(t) => Some(mean_iou(&net, t, &flex)?),
             None => None,

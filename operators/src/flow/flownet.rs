@@ -1,4 +1,4 @@
-//! `flow.flownet`: optical flow from the FlowNetS-style network `train.flownet` trained
+//! `flow.flownet`: optical flow from the FlowNetC-style network `train.flownet` trained
 //! (its `weights` output wired to the `weights` input, or its checkpoint named by the
 //! `weights` param), with the options every flow operator has.
 

@@ -1,4 +1,4 @@
-//! `train.flownet`: trains the FlowNetS-style network on frame pairs with exact flow (any
+//! `train.flownet`: trains the FlowNetC-style network on frame pairs with exact flow (any
 //! number of rendered videos, list ports), with flips and brightness changes; writes the
 //! checkpoint `flow.flownet` loads, the loss log, and the held-out endpoint error before and
 //! after training.
@@ -179,11 +179,14 @@ impl TypedOperator for TrainFlowNet {
     type Params = TrainFlowNetParams;
     const NAME: &'static str = "train.flownet";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "Trains the FlowNetS-style network of `flow.flownet` on frame pairs with exact flow — any \
+    const DOC: &'static str =
+        "Trains the FlowNetC-style network of `flow.flownet` on frame pairs with exact flow — any \
         number of videos, e.g. several rendered objects, backgrounds and motions — with the multi-scale endpoint-error \
-        loss over valid pixels (the object weighted above the background), Adam, random flips and brightness changes. Writes flownet.safetensors (atomically; \
-        `flow.flownet`'s `weights`), loss.csv, and epe.json with the held-out endpoint error on the object before and after \
-        training when the test inputs are wired. A non-finite loss stops training with the epoch and step named.";
+        loss over valid pixels (the object weighted above the background), Adam (cosine schedule by default), random \
+        flips and brightness changes. Outputs the network as `weights` (wire it to `flow.flownet`'s `weights` input) \
+        and writes flownet.safetensors (atomically; for `flow.flownet`'s `weights` param in other graphs), loss.csv, \
+        and epe.json with the held-out endpoint error on the object before and after training when the test inputs \
+        are wired. A non-finite loss stops training with the epoch and step named.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![

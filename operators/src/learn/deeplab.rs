@@ -106,11 +106,7 @@ impl DeepLab {
 
     /// The network with lazily initialised parameters (only under the seeded lock).
     fn lazy(encoder: Encoder, device: &Device) -> Self {
-        let (resnet, mobilenet) = match encoder {
-            Encoder::Resnet18 => (Some(ResNet::new([2, 2, 2, 2], device)), None),
-            Encoder::Resnet34 => (Some(ResNet::new([3, 4, 6, 3], device)), None),
-            Encoder::Mobilenetv2 => (None, Some(MobileNetV2::new(device))),
-        };
+        let (resnet, mobilenet) = super::fcn::build_encoder(encoder, device);
         let f = encoder.features();
         DeepLab {
             resnet,
@@ -137,12 +133,7 @@ impl DeepLab {
         let [n, _, h, w] = images.dims();
         let (ph, pw) = (h.div_ceil(STRIDE) * STRIDE, w.div_ceil(STRIDE) * STRIDE);
         let x = if (ph, pw) != (h, w) { images.pad((0, pw - w, 0, ph - h), PadMode::Edge) } else { images };
-        let features = match (&self.resnet, &self.mobilenet) {
-            (Some(r), _) => r.forward(x),
-            (None, Some(m)) => m.forward(x),
-            (None, None) => unreachable!("DeepLab::lazy always sets an encoder"),
-        };
-        let [_, s4, _, s16, _] = features;
+        let [_, s4, _, s16, _] = super::fcn::encode(&self.resnet, &self.mobilenet, x);
         let [_, _, h4, w4] = s4.dims();
         let context = resize(self.aspp.forward(s16), [h4, w4]);
         let low = relu(self.low.forward(s4));

@@ -62,6 +62,26 @@ pub struct Fcn {
     head: Conv2d,
 }
 
+/// The encoder of architecture `encoder` (lazily initialised), as the pair of optional
+/// fields the descriptor network and the segmenter hold (their names are what
+/// [`super::pretrained::load_encoder`] maps PyTorch names onto).
+pub(crate) fn build_encoder(encoder: Encoder, device: &Device) -> (Option<ResNet>, Option<MobileNetV2>) {
+    match encoder {
+        Encoder::Resnet18 => (Some(ResNet::new([2, 2, 2, 2], device)), None),
+        Encoder::Resnet34 => (Some(ResNet::new([3, 4, 6, 3], device)), None),
+        Encoder::Mobilenetv2 => (None, Some(MobileNetV2::new(device))),
+    }
+}
+
+/// Features at strides 2…32 of whichever encoder [`build_encoder`] set.
+pub(crate) fn encode(resnet: &Option<ResNet>, mobilenet: &Option<MobileNetV2>, x: Tensor<4>) -> [Tensor<4>; 5] {
+    match (resnet, mobilenet) {
+        (Some(r), _) => r.forward(x),
+        (None, Some(m)) => m.forward(x),
+        (None, None) => unreachable!("build_encoder always sets one encoder"),
+    }
+}
+
 /// Touches every parameter, so lazily initialised ones draw their values now.
 struct Materialize;
 
@@ -111,11 +131,7 @@ impl Fcn {
 
     /// The network with lazily initialised parameters (only under [`with_seeded_rng`]).
     fn lazy(encoder: Encoder, dim: usize, device: &Device) -> Self {
-        let (resnet, mobilenet) = match encoder {
-            Encoder::Resnet18 => (Some(ResNet::new([2, 2, 2, 2], device)), None),
-            Encoder::Resnet34 => (Some(ResNet::new([3, 4, 6, 3], device)), None),
-            Encoder::Mobilenetv2 => (None, Some(MobileNetV2::new(device))),
-        };
+        let (resnet, mobilenet) = build_encoder(encoder, device);
         let f = encoder.features();
         // Four ×2 steps back to stride 2 (each followed by a skip), one to full size, one at it.
         let steps =
@@ -133,12 +149,7 @@ impl Fcn {
         let [n, _, h, w] = images.dims();
         let (ph, pw) = (h.div_ceil(STRIDE) * STRIDE, w.div_ceil(STRIDE) * STRIDE);
         let x = if (ph, pw) != (h, w) { images.pad((0, pw - w, 0, ph - h), PadMode::Edge) } else { images };
-        let features = match (&self.resnet, &self.mobilenet) {
-            (Some(r), _) => r.forward(x),
-            (None, Some(m)) => m.forward(x),
-            (None, None) => unreachable!("Fcn::new always sets an encoder"),
-        };
-        let [s2, s4, s8, s16, s32] = features;
+        let [s2, s4, s8, s16, s32] = encode(&self.resnet, &self.mobilenet, x);
         let skips = [s16, s8, s4, s2];
         let mut y = s32;
         for (i, up) in self.decoder.iter().enumerate() {

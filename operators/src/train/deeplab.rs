@@ -134,19 +134,7 @@ impl TypedOperator for TrainDeeplab {
     }
 
     fn check(p: &TrainDeeplabParams) -> Vec<ParamIssue> {
-        let mut issues = Vec::new();
-        if p.epochs == 0 {
-            issues.push(ParamIssue::at("epochs", "train for at least one epoch"));
-        }
-        if p.batch == 0 {
-            issues.push(ParamIssue::at("batch", "give at least one frame per batch"));
-        }
-        if !(p.lr.is_finite() && p.lr > 0.0) {
-            issues.push(ParamIssue::at("lr", "the learning rate must be positive"));
-        }
-        if !(0.0..=1.0).contains(&p.flip) {
-            issues.push(ParamIssue::at("flip", "a probability, 0 to 1"));
-        }
+        let mut issues = super::check_basics(p.epochs, p.batch, p.lr, p.flip, "frame");
         if !(0.0..1.0).contains(&p.photometric) {
             issues.push(ParamIssue::at("photometric", "a gain range from 0 up to (not including) 1"));
         }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 
 use burn::prelude::*;
-use descry_graph::{Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue};
+use descry_graph::{Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator};
 use opencv::core::{Mat, Scalar, Vec2f, CV_32FC2};
 use opencv::prelude::*;
 
@@ -38,11 +38,7 @@ impl TypedOperator for FlowFlowNet {
 
     fn inputs() -> Vec<PortSpec> {
         let mut ports = super::inputs();
-        ports.push(PortSpec::optional(
-            "weights",
-            NetWeights::TYPE,
-            "the trained network from a `train.flownet` node (instead of the `weights` param)",
-        ));
+        ports.push(NetWeights::input("train.flownet"));
         ports
     }
 

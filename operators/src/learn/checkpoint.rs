@@ -17,16 +17,13 @@ pub fn save(net: &Fcn, path: &Path) -> Result<(), String> {
 
 /// Writes any module's weights to `path` as SafeTensors (temporary file + rename).
 pub fn save_module<M: Module>(net: &M, path: &Path) -> Result<(), String> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
-    }
-    let tmp = path.with_extension(format!("tmp-{}.safetensors", std::process::id()));
-    // One metadata entry only: the format keeps metadata in a hash map, and several entries
-    // would be written in a different order each time (same weights, different bytes).
-    let mut store =
-        SafetensorsStore::from_file(&tmp).overwrite(true).clear_metadata().metadata("producer", "descry (burn 0.22)");
-    net.save_into(&mut store).map_err(|e| format!("cannot write checkpoint `{}`: {e}", path.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("cannot move checkpoint into `{}`: {e}", path.display()))
+    write_bytes(&module_bytes(net)?, path)
+}
+
+/// Writes SafeTensors bytes from [`module_bytes`] to `path` (temporary file + rename).
+pub fn write_bytes(bytes: &[u8], path: &Path) -> Result<(), String> {
+    descry_graph::rundir::write_atomic(path, bytes)
+        .map_err(|e| format!("cannot write checkpoint `{}`: {e}", path.display()))
 }
 
 /// Loads checkpoint `path` into `net`, refusing a file that is missing, unreadable, or
@@ -39,8 +36,10 @@ pub fn load_module<M: Module>(net: &mut M, path: &Path, what: &str) -> Result<()
     apply(net, store, &format!("checkpoint `{}`", path.display()), what)
 }
 
-/// The network's weights as SafeTensors bytes (the same bytes [`save_module`] writes).
+/// The network's weights as SafeTensors bytes (the bytes [`save_module`] writes).
 pub fn module_bytes<M: Module>(net: &M) -> Result<Vec<u8>, String> {
+    // One metadata entry only: the format keeps metadata in a hash map, and several entries
+    // would be written in a different order each time (same weights, different bytes).
     let mut store = SafetensorsStore::from_bytes(None).clear_metadata().metadata("producer", "descry (burn 0.22)");
     net.save_into(&mut store).map_err(|e| format!("cannot serialise the network: {e}"))?;
     store.get_bytes().map_err(|e| format!("cannot serialise the network: {e}"))

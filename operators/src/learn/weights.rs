@@ -37,6 +37,15 @@ impl TypedValue for NetWeights {
 }
 
 impl NetWeights {
+    /// The optional `weights` input of an operator whose network node `trainer` trains.
+    pub fn input(trainer: &str) -> descry_graph::PortSpec {
+        descry_graph::PortSpec::optional(
+            "weights",
+            NetWeights::TYPE,
+            &format!("the trained network from a `{trainer}` node (instead of the `weights` param)"),
+        )
+    }
+
     /// The weights of `net`, named `network`.
     pub fn of<M: Module>(net: &M, network: &str) -> Result<NetWeights, OpError> {
         let bytes = checkpoint::module_bytes(net).map_err(OpError::failed)?;

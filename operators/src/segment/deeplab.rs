@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use burn::prelude::*;
-use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue};
+use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator};
 
 use super::Cleanup;
 use crate::learn::deeplab::{predict, DeepLab};
@@ -43,11 +43,7 @@ impl TypedOperator for SegmentDeeplab {
 
     fn inputs() -> Vec<PortSpec> {
         let mut ports = super::inputs();
-        ports.push(PortSpec::optional(
-            "weights",
-            NetWeights::TYPE,
-            "the trained network from a `train.deeplab` node (instead of the `weights` param)",
-        ));
+        ports.push(NetWeights::input("train.deeplab"));
         ports
     }
 

@@ -7,9 +7,7 @@ use std::path::PathBuf;
 
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use descry_graph::{
-    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
-};
+use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue};
 use image::{GrayImage, RgbImage};
 
 use crate::learn::adam::{Decay, FusedAdam};
@@ -208,25 +206,21 @@ impl TypedOperator for TrainDeeplab {
         }
         bar.finish_and_clear();
         let trained = net.valid();
-        let dir = ctx.artifact_dir()?.to_path_buf();
-        let write = |name: &str, bytes: &[u8]| {
-            let path = dir.join(name);
-            descry_graph::rundir::write_atomic(&path, bytes).map_err(|e| OpError::io("write", &path, e))
+        let report = match (&test, before) {
+            (Some(t), Some(before)) => {
+                let after = mean_iou(&trained, t, &flex)?;
+                tracing::info!(
+                    untrained = format_args!("{before:.4}"),
+                    trained = format_args!("{after:.4}"),
+                    "held-out mean IoU"
+                );
+                Some((
+                    "iou.json",
+                    serde_json::json!({"untrained_mean_iou": before, "trained_mean_iou": after, "test_frames": t.len()}),
+                ))
+            }
+            _ => None,
         };
-        write("loss.csv", csv.as_bytes())?;
-        if let (Some(t), Some(before)) = (&test, before) {
-            let after = mean_iou(&trained, t, &flex)?;
-            tracing::info!(
-                untrained = format_args!("{before:.4}"),
-                trained = format_args!("{after:.4}"),
-                "held-out mean IoU"
-            );
-            let json =
-                serde_json::json!({"untrained_mean_iou": before, "trained_mean_iou": after, "test_frames": t.len()});
-            write("iou.json", json.to_string().as_bytes())?;
-        }
-        let path = dir.join("segmenter.safetensors");
-        crate::learn::checkpoint::save_module(&trained, &path).map_err(OpError::failed)?;
-        Ok(Outputs::new().with("weights", Value::new(NetWeights::of(&trained, "deeplab")?)))
+        super::finish(ctx, &trained, &csv, report, "segmenter.safetensors", "deeplab")
     }
 }

@@ -45,6 +45,16 @@ pub enum Schedule {
     Cosine,
 }
 
+impl Schedule {
+    /// The learning rate at `step` of `total` steps, starting from `lr`.
+    pub fn rate(self, lr: f64, step: usize, total: usize) -> f64 {
+        match self {
+            Schedule::Constant => lr,
+            Schedule::Cosine => lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total.max(1) as f64).cos()),
+        }
+    }
+}
+
 op_params! {
     /// Params of `train.fit`.
     pub struct TrainParams {
@@ -265,12 +275,7 @@ impl TypedOperator for Train {
                         "lower `lr`, set `grad_clip`, or check those frames' samples",
                     ));
                 }
-                let lr = match p.schedule {
-                    Schedule::Constant => p.lr,
-                    Schedule::Cosine => {
-                        p.lr * 0.5 * (1.0 + (std::f64::consts::PI * progress.step as f64 / total as f64).cos())
-                    }
-                };
+                let lr = p.schedule.rate(p.lr, progress.step, total);
                 let grads = GradientsParams::from_grads(terms.total.backward(), &net);
                 net = optimizer.step(lr, net, grads);
                 let (m, n) = (terms.matches.into_scalar::<f32>(), terms.non_matches.into_scalar::<f32>());

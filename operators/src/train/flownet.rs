@@ -5,9 +5,7 @@
 
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use descry_graph::{
-    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
-};
+use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue};
 use image::GrayImage;
 
 use crate::learn::adam::{Decay, FusedAdam};
@@ -284,10 +282,7 @@ impl TypedOperator for TrainFlowNet {
                         "lower `lr`, or check the ground-truth flow",
                     ));
                 }
-                let lr = match p.schedule {
-                    Schedule::Constant => p.lr,
-                    Schedule::Cosine => p.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()),
-                };
+                let lr = p.schedule.rate(p.lr, step, total);
                 let grads = GradientsParams::from_grads(loss.backward(), &net);
                 net = optimizer.step(lr, net, grads);
                 csv.push_str(&format!("{epoch},{step},{value:.6},{epe:.6}\n"));
@@ -298,24 +293,21 @@ impl TypedOperator for TrainFlowNet {
         }
         bar.finish_and_clear();
         let trained = net.valid();
-        let dir = ctx.artifact_dir()?.to_path_buf();
-        let write = |name: &str, bytes: &[u8]| {
-            let path = dir.join(name);
-            descry_graph::rundir::write_atomic(&path, bytes).map_err(|e| OpError::io("write", &path, e))
+        let report = match (&test, before) {
+            (Some(t), Some(before)) => {
+                let after = mean_epe(&trained, t, &flex);
+                tracing::info!(
+                    untrained = format_args!("{before:.3}"),
+                    trained = format_args!("{after:.3}"),
+                    "held-out endpoint error (px)"
+                );
+                Some((
+                    "epe.json",
+                    serde_json::json!({"untrained_epe": before, "trained_epe": after, "test_pairs": t.len()}),
+                ))
+            }
+            _ => None,
         };
-        write("loss.csv", csv.as_bytes())?;
-        if let (Some(t), Some(before)) = (&test, before) {
-            let after = mean_epe(&trained, t, &flex);
-            tracing::info!(
-                untrained = format_args!("{before:.3}"),
-                trained = format_args!("{after:.3}"),
-                "held-out endpoint error (px)"
-            );
-            let json = serde_json::json!({"untrained_epe": before, "trained_epe": after, "test_pairs": t.len()});
-            write("epe.json", json.to_string().as_bytes())?;
-        }
-        let path = dir.join("flownet.safetensors");
-        crate::learn::checkpoint::save_module(&trained, &path).map_err(OpError::failed)?;
-        Ok(Outputs::new().with("weights", Value::new(NetWeights::of(&trained, "flownet")?)))
+        super::finish(ctx, &trained, &csv, report, "flownet.safetensors", "flownet")
     }
 }

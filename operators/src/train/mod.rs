@@ -26,3 +26,31 @@ pub fn check_basics(epochs: usize, batch: usize, lr: f64, flip: f32, item: &str)
     }
     issues
 }
+
+/// The end of `train.deeplab` and `train.flownet`: writes `loss.csv`, the held-out report
+/// (`(file name, JSON)`, when there is one) and the checkpoint `file` into the node's
+/// folder, each atomically, and returns the network as the node's `weights` output (the
+/// checkpoint's bytes, serialised once).
+pub fn finish<M: burn::module::Module>(
+    ctx: &descry_graph::NodeContext,
+    net: &M,
+    csv: &str,
+    report: Option<(&str, serde_json::Value)>,
+    file: &str,
+    network: &str,
+) -> Result<descry_graph::Outputs, descry_graph::OpError> {
+    use descry_graph::OpError;
+    let dir = ctx.artifact_dir()?.to_path_buf();
+    let write = |name: &str, bytes: &[u8]| {
+        let path = dir.join(name);
+        descry_graph::rundir::write_atomic(&path, bytes).map_err(|e| OpError::io("write", &path, e))
+    };
+    write("loss.csv", csv.as_bytes())?;
+    if let Some((name, json)) = report {
+        write(name, json.to_string().as_bytes())?;
+    }
+    let bytes = crate::learn::checkpoint::module_bytes(net).map_err(OpError::failed)?;
+    crate::learn::checkpoint::write_bytes(&bytes, &dir.join(file)).map_err(OpError::failed)?;
+    let weights = crate::learn::weights::NetWeights { network: network.to_string(), bytes: std::sync::Arc::new(bytes) };
+    Ok(descry_graph::Outputs::new().with("weights", descry_graph::Value::new(weights)))
+}

@@ -11,6 +11,7 @@ use descry_graph::Registry;
 use crate::cli::BenchCommand;
 
 mod cache;
+mod conv;
 mod train;
 
 /// Runs a benchmark and prints its table.

@@ -49,7 +49,7 @@ impl AtrousBn {
     }
 
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        relu(self.bn.forward(self.conv.forward(x)))
+        relu(self.bn.forward(super::conv::conv2d(&self.conv, x)))
     }
 }
 
@@ -141,7 +141,7 @@ impl DeepLab {
         for f in &self.fuse {
             y = f.forward(y);
         }
-        let logits = resize(self.head.forward(y), [ph, pw]);
+        let logits = resize(super::conv::conv2d(&self.head, y), [ph, pw]);
         logits.slice([0..n, 0..1, 0..h, 0..w])
     }
 }

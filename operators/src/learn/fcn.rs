@@ -158,7 +158,7 @@ impl Fcn {
                 y = y + skip.clone();
             }
         }
-        let out = self.head.forward(y);
+        let out = super::conv::conv2d(&self.head, y);
         let dim = out.dims()[1];
         let out = out.slice([0..n, 0..dim, 0..h, 0..w]);
         let norm = out.clone().powf_scalar(2.0).sum_dim(1).sqrt().clamp_min(1e-8);

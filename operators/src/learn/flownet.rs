@@ -168,16 +168,16 @@ impl FlowNet {
         }
         // feats: [s8, s8, s16, s16].
         let (s8, s16) = (feats[1].clone(), feats[3].clone());
-        let f16 = self.predict[0].forward(s16.clone());
+        let f16 = super::conv::conv2d(&self.predict[0], s16.clone());
         let [_, _, h8, w8] = s8.dims();
         let y8 = Tensor::cat(vec![self.up[0].forward(s16), s8, resize(f16.clone(), [h8, w8])], 1);
-        let f8 = self.predict[1].forward(y8.clone());
+        let f8 = super::conv::conv2d(&self.predict[1], y8.clone());
         let y4 = Tensor::cat(vec![self.up[1].forward(y8), s4, resize(f8.clone(), [h4, w4])], 1);
-        let f4 = self.predict[2].forward(y4.clone());
+        let f4 = super::conv::conv2d(&self.predict[2], y4.clone());
         let fine = leaky_relu(correlation(fa2.clone(), fb2, FINE_DISPLACEMENT), 0.1);
         let s2 = Tensor::cat(vec![fine, fa2], 1);
         let y2 = Tensor::cat(vec![self.up[2].forward(y4), s2, resize(f4.clone(), [h2, w2])], 1);
-        let f2 = self.predict[3].forward(y2);
+        let f2 = super::conv::conv2d(&self.predict[3], y2);
         let full = resize(f2.clone(), [ph, pw]).slice([0..n, 0..2, 0..h, 0..w]);
         FlowPyramid { levels: [full, f2, f4, f8, f16] }
     }

@@ -2,15 +2,17 @@
 //! network ([`fcn`]), a DeepLab-v3+-style object segmenter ([`deeplab`]), a
 //! FlowNetC-style flow network with its multi-scale endpoint-error loss ([`flownet`]), the pixelwise
 //! contrastive loss ([`loss`]), Adam/AdamW with a fused CPU
-//! update ([`adam`]), checkpoints, the `model` value, and the `weights` value that carries the
+//! update ([`adam`]), convolutions that are fast on `flex` ([`conv`] over [`im2col`]), checkpoints, the `model` value, and the `weights` value that carries the
 //! flow network and the segmenter from their training nodes to their operators ([`weights`]).
 
 pub mod adam;
 pub mod backend;
 pub mod checkpoint;
+pub mod conv;
 pub mod deeplab;
 pub mod fcn;
 pub mod flownet;
+pub mod im2col;
 pub mod layers;
 pub mod loss;
 pub mod mobilenet;

@@ -25,7 +25,8 @@ pub struct ModelDescribe;
 impl TypedOperator for ModelDescribe {
     type Params = DescribeParams;
     const NAME: &'static str = "model.describe";
-    const VERSION: u32 = 1;
+    // 2: convolutions through learn::conv (different summation order).
+    const VERSION: u32 = 2;
     const DOC: &'static str = "Runs a descriptor network (inference mode: batch norm uses its running statistics) on \
         every frame, `batch` frames per forward pass, giving one H×W×D descriptor image per frame.";
 

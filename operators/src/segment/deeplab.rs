@@ -35,7 +35,8 @@ pub struct SegmentDeeplab;
 impl TypedOperator for SegmentDeeplab {
     type Params = DeeplabParams;
     const NAME: &'static str = "segment.deeplab";
-    const VERSION: u32 = 1;
+    // 2: convolutions through learn::conv (different summation order).
+    const VERSION: u32 = 2;
     const DOC: &'static str =
         "Segments the dominant object with a DeepLab-v3+-style network (ResNet-18/34 or MobileNetV2 encoder, atrous \
         spatial pyramid pooling, v3+ decoder) trained by `train.deeplab`: per frame the object probability, \

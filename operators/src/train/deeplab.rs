@@ -105,7 +105,8 @@ fn augment(e: Example<'_>, p: &TrainDeeplabParams, rng: &mut Rng) -> (RgbImage, 
 impl TypedOperator for TrainDeeplab {
     type Params = TrainDeeplabParams;
     const NAME: &'static str = "train.deeplab";
-    const VERSION: u32 = 1;
+    // 2: convolutions through learn::conv (different summation order).
+    const VERSION: u32 = 2;
     const DOC: &'static str = "Trains a DeepLab-v3+-style segmenter of the dominant object (see `segment.deeplab`) \
         on frames with exact masks — any number of videos, e.g. several rendered objects and backgrounds — with \
         binary cross-entropy + soft Dice, Adam, and random flips and brightness/contrast changes; the encoder \

@@ -1,7 +1,7 @@
 //! `descry bench train`: milliseconds per training step (forward + backward + Adam) and peak
 //! memory of the descriptor FCN at several sizes, next to the PyTorch reference workload
 //! measured in the same run; the contrastive loss's share of a step; and the speed of
-//! `sample.pairs`.
+//! `sample.pairs`; on `flex`, descry's convolution products against burn's.
 //!
 //! The workload follows the PyTorch reference script: a batch of 2 images (one frame pair),
 //! 2000 matches and 8000 non-matches at indices from the same LCG, margin 0.5, Adam with
@@ -239,6 +239,9 @@ pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
     }
     if b.torch_script.is_none() {
         println!("  (no PyTorch reference: pass --torch-script PATH to the reference script)");
+    }
+    if b.backends.contains(&Backend::Flex) {
+        super::conv::print_products();
     }
     sampler(registry)
 }

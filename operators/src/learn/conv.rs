@@ -213,6 +213,9 @@ impl FastConv for Flex {
     }
 }
 
+/// libtorch keeps burn's rules: there burn's weight gradient (a convolution with an
+/// image-sized kernel) runs on oneDNN, and libtorch's own im2col backward
+/// (`_slow_conv2d_backward`) measured no faster.
 #[cfg(feature = "tch")]
 impl FastConv for burn::backend::LibTorch {}
 
@@ -362,49 +365,59 @@ mod tests {
         (gx, gw)
     }
 
-    /// The fast rule gives burn's own gradients, for strides, paddings, dilations, odd
-    /// sizes and a 1×1 kernel.
+    /// Every backend this build has, with autodiff.
+    fn devices() -> Vec<Device> {
+        crate::learn::backend::Backend::available()
+            .into_iter()
+            .map(|b| b.device().expect("an available backend has a device").autodiff())
+            .collect()
+    }
+
+    /// The rules here give burn's own gradients, for strides, paddings, dilations, odd
+    /// sizes and a 1×1 kernel, on every backend.
     #[test]
     fn conv2d_gradients_match_burns() {
-        let device = Device::flex().autodiff();
-        for &(cin, cout, k, stride, pad, dil, h, w) in &[
-            (3, 8, 7, 2, 3, 1, 21, 17),
-            (5, 6, 3, 1, 1, 1, 9, 12),
-            (4, 7, 3, 2, 1, 2, 13, 10),
-            (6, 5, 1, 2, 0, 1, 8, 9),
-            (2, 3, 3, 1, 0, 1, 5, 4),
-        ] {
-            let conv = Conv2dConfig::new([cin, cout], [k, k])
-                .with_stride([stride, stride])
-                .with_dilation([dil, dil])
-                .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
-                .init(&device);
-            crate::learn::fcn::materialize(&conv);
-            let x = Tensor::<4>::random([2, cin, h, w], Distribution::Normal(0.0, 1.0), &device);
-            let (gx0, gw0) = grads_of(|x| conv.forward(x), &x, &conv.weight.val());
-            let (gx1, gw1) = grads_of(|x| conv2d(&conv, x), &x, &conv.weight.val());
-            let what = format!("conv {cin}→{cout} k{k} s{stride} p{pad} d{dil} {h}×{w}");
-            close(&gx1, &gx0, &format!("{what} input"));
-            close(&gw1, &gw0, &format!("{what} weight"));
+        for device in devices() {
+            for &(cin, cout, k, stride, pad, dil, h, w) in &[
+                (3, 8, 7, 2, 3, 1, 21, 17),
+                (5, 6, 3, 1, 1, 1, 9, 12),
+                (4, 7, 3, 2, 1, 2, 13, 10),
+                (6, 5, 1, 2, 0, 1, 8, 9),
+                (2, 3, 3, 1, 0, 1, 5, 4),
+            ] {
+                let conv = Conv2dConfig::new([cin, cout], [k, k])
+                    .with_stride([stride, stride])
+                    .with_dilation([dil, dil])
+                    .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
+                    .init(&device);
+                crate::learn::fcn::materialize(&conv);
+                let x = Tensor::<4>::random([2, cin, h, w], Distribution::Normal(0.0, 1.0), &device);
+                let (gx0, gw0) = grads_of(|x| conv.forward(x), &x, &conv.weight.val());
+                let (gx1, gw1) = grads_of(|x| conv2d(&conv, x), &x, &conv.weight.val());
+                let what = format!("{device:?} conv {cin}→{cout} k{k} s{stride} p{pad} d{dil} {h}×{w}");
+                close(&gx1, &gx0, &format!("{what} input"));
+                close(&gw1, &gw0, &format!("{what} weight"));
+            }
         }
     }
 
     #[test]
     fn conv_transpose2d_gradients_match_burns() {
-        let device = Device::flex().autodiff();
-        for &(cin, cout, stride, out_pad, h, w) in &[(8, 4, 2, 1, 5, 7), (4, 6, 1, 0, 6, 5), (3, 2, 2, 0, 4, 3)] {
-            let up = ConvTranspose2dConfig::new([cin, cout], [3, 3])
-                .with_stride([stride, stride])
-                .with_padding([1, 1])
-                .with_padding_out([out_pad, out_pad])
-                .init(&device);
-            crate::learn::fcn::materialize(&up);
-            let x = Tensor::<4>::random([2, cin, h, w], Distribution::Normal(0.0, 1.0), &device);
-            let (gx0, gw0) = grads_of(|x| up.forward(x), &x, &up.weight.val());
-            let (gx1, gw1) = grads_of(|x| conv_transpose2d(&up, x), &x, &up.weight.val());
-            let what = format!("transposed {cin}→{cout} s{stride} {h}×{w}");
-            close(&gx1, &gx0, &format!("{what} input"));
-            close(&gw1, &gw0, &format!("{what} weight"));
+        for device in devices() {
+            for &(cin, cout, stride, out_pad, h, w) in &[(8, 4, 2, 1, 5, 7), (4, 6, 1, 0, 6, 5), (3, 2, 2, 0, 4, 3)] {
+                let up = ConvTranspose2dConfig::new([cin, cout], [3, 3])
+                    .with_stride([stride, stride])
+                    .with_padding([1, 1])
+                    .with_padding_out([out_pad, out_pad])
+                    .init(&device);
+                crate::learn::fcn::materialize(&up);
+                let x = Tensor::<4>::random([2, cin, h, w], Distribution::Normal(0.0, 1.0), &device);
+                let (gx0, gw0) = grads_of(|x| up.forward(x), &x, &up.weight.val());
+                let (gx1, gw1) = grads_of(|x| conv_transpose2d(&up, x), &x, &up.weight.val());
+                let what = format!("{device:?} transposed {cin}→{cout} s{stride} {h}×{w}");
+                close(&gx1, &gx0, &format!("{what} input"));
+                close(&gw1, &gw0, &format!("{what} weight"));
+            }
         }
     }
 

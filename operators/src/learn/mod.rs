@@ -8,6 +8,8 @@
 pub mod adam;
 pub mod backend;
 pub mod checkpoint;
+// burn 0.22 marks its libtorch backend deprecated; `conv` names it in the `tch` build.
+#[cfg_attr(feature = "tch", allow(deprecated))]
 pub mod conv;
 pub mod deeplab;
 pub mod fcn;

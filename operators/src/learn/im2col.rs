@@ -9,9 +9,11 @@
 //! - [`weight_grad`]: `dW[co, (ci, kh, kw)] += dY[co, P] · colᵀ`.
 //!
 //! A 1×1, stride-1, unpadded convolution skips im2col (the input is its own matrix).
-//! Every output element is summed in one fixed order (tiles in sequence; `gemm` splits only
-//! the output between threads; col2im runs one thread per input channel), so results do not
-//! depend on the thread count.
+//! Batch items run in parallel, each with single-threaded products (small layers leave a
+//! threaded `gemm` idle on one core); a single item threads `gemm` instead. Every output
+//! element is summed in one fixed order (tiles in sequence; `gemm` splits only the output
+//! between threads; col2im runs one thread per input channel; the weight gradient adds the
+//! items' partial sums in item order), so results do not depend on the thread count.
 
 use rayon::prelude::*;
 
@@ -61,6 +63,7 @@ fn matmul(
     [lhs_rs, lhs_cs]: [usize; 2],
     rhs: &[f32],
     [rhs_rs, rhs_cs]: [usize; 2],
+    threads: gemm::Parallelism,
 ) {
     if m == 0 || n == 0 {
         return;
@@ -93,7 +96,7 @@ fn matmul(
             false,
             false,
             false,
-            gemm::Parallelism::Rayon(0),
+            threads,
         );
     }
 }
@@ -179,6 +182,19 @@ pub fn output_size([h, w]: [usize; 2], pad_end: [usize; 2], g: &Geometry) -> [us
     [size(h, 0), size(w, 1)]
 }
 
+/// Runs `item(b, out_b)` for every batch item `b` and its `len` floats of `out`: items in
+/// parallel with single-threaded products when there are several (small layers leave
+/// `gemm`'s own threads idle), else one item with `gemm` threaded. Items write disjoint
+/// outputs, so the results do not depend on the schedule.
+fn per_item(out: &mut [f32], len: usize, item: impl Fn(usize, &mut [f32], gemm::Parallelism) + Sync) {
+    let n = out.len() / len.max(1);
+    if n > 1 && rayon::current_num_threads() > 1 {
+        out.par_chunks_mut(len).enumerate().for_each(|(b, o)| item(b, o, gemm::Parallelism::None));
+    } else {
+        out.chunks_mut(len.max(1)).enumerate().for_each(|(b, o)| item(b, o, gemm::Parallelism::Rayon(0)));
+    }
+}
+
 /// The convolution `[n, co, oh, ow]` of `x` (`[n, ci, h, w]`) with `weight`
 /// (`[co, ci, kh, kw]`).
 pub fn forward(
@@ -195,25 +211,20 @@ pub fn forward(
     if p == 0 || co == 0 {
         return y;
     }
-    if g.is_pointwise() {
-        for b in 0..n {
-            let dst = &mut y[b * co * p..][..co * p];
-            matmul([co, p, ci], dst, p, false, weight, [ci, 1], &x[b * ci * p..], [p, 1]);
-        }
-        return y;
-    }
     let rows = g.tile_rows(ci, [oh, ow]);
-    let mut col = vec![0.0f32; col_len * rows * ow];
-    for b in 0..n {
+    per_item(&mut y, co * p, |b, yb, threads| {
         let xb = &x[b * ci * h * w..][..ci * h * w];
+        if g.is_pointwise() {
+            return matmul([co, p, ci], yb, p, false, weight, [ci, 1], xb, [p, 1], threads);
+        }
+        let mut col = vec![0.0f32; col_len * rows * ow];
         for r0 in (0..oh).step_by(rows) {
             let r1 = (r0 + rows).min(oh);
             let t = (r1 - r0) * ow;
             im2col(&mut col, xb, [ci, h, w], [r0, r1], ow, g);
-            let dst = &mut y[b * co * p + r0 * ow..];
-            matmul([co, t, col_len], dst, p, false, weight, [col_len, 1], &col, [t, 1]);
+            matmul([co, t, col_len], &mut yb[r0 * ow..], p, false, weight, [col_len, 1], &col, [t, 1], threads);
         }
-    }
+    });
     y
 }
 
@@ -232,28 +243,25 @@ pub fn input_grad(
     if p == 0 || ci == 0 {
         return dx;
     }
-    if g.is_pointwise() && [h, w] == [oh, ow] {
-        for b in 0..n {
-            let dst = &mut dx[b * ci * p..][..ci * p];
-            matmul([ci, p, co], dst, p, false, weight, [1, ci], &dy[b * co * p..], [p, 1]);
+    if !(g.is_pointwise() && [h, w] == [oh, ow]) {
+        if let Some((flipped, fg)) = as_forward(weight, [co, ci], g) {
+            return forward(dy, [n, co, oh, ow], &flipped, ci, [h, w], &fg);
         }
-        return dx;
-    }
-    if let Some((flipped, fg)) = as_forward(weight, [co, ci], g) {
-        return forward(dy, [n, co, oh, ow], &flipped, ci, [h, w], &fg);
     }
     let rows = g.tile_rows(ci, [oh, ow]);
-    let mut dcol = vec![0.0f32; col_len * rows * ow];
-    for b in 0..n {
-        let dxb = &mut dx[b * ci * h * w..][..ci * h * w];
+    per_item(&mut dx, ci * h * w, |b, dxb, threads| {
+        let dyb = &dy[b * co * p..][..co * p];
+        if g.is_pointwise() && [h, w] == [oh, ow] {
+            return matmul([ci, p, co], dxb, p, false, weight, [1, ci], dyb, [p, 1], threads);
+        }
+        let mut dcol = vec![0.0f32; col_len * rows * ow];
         for r0 in (0..oh).step_by(rows) {
             let r1 = (r0 + rows).min(oh);
             let t = (r1 - r0) * ow;
-            let dyb = &dy[b * co * p + r0 * ow..];
-            matmul([col_len, t, co], &mut dcol, t, false, weight, [1, col_len], dyb, [p, 1]);
+            matmul([col_len, t, co], &mut dcol, t, false, weight, [1, col_len], &dyb[r0 * ow..], [p, 1], threads);
             col2im(dxb, &dcol, [h, w], [r0, r1], ow, g);
         }
-    }
+    });
     dx
 }
 
@@ -281,7 +289,8 @@ fn as_forward(weight: &[f32], [co, ci]: [usize; 2], g: &Geometry) -> Option<(Vec
 }
 
 /// The gradient `[co, ci, kh, kw]` of a convolution's weight given its input `x`
-/// (`[n, ci, h, w]`) and output gradient `dy` (`[n, co, oh, ow]`).
+/// (`[n, ci, h, w]`) and output gradient `dy` (`[n, co, oh, ow]`): one partial sum per
+/// batch item (in parallel), added in item order.
 pub fn weight_grad(
     x: &[f32],
     [n, ci, h, w]: [usize; 4],
@@ -292,31 +301,32 @@ pub fn weight_grad(
     assert_eq!(n, ny, "weight_grad: input and output gradient batch sizes differ");
     let col_len = ci * g.taps();
     let p = oh * ow;
-    let mut dw = vec![0.0f32; co * col_len];
-    if p == 0 || co == 0 || col_len == 0 {
-        return dw;
-    }
-    if g.is_pointwise() && [h, w] == [oh, ow] {
-        for b in 0..n {
-            matmul([co, ci, p], &mut dw, ci, b > 0, &dy[b * co * p..], [p, 1], &x[b * ci * p..], [1, p]);
-        }
-        return dw;
+    let len = co * col_len;
+    let mut partial = vec![0.0f32; n * len];
+    if p == 0 || len == 0 {
+        return vec![0.0; len];
     }
     let rows = g.tile_rows(ci, [oh, ow]);
-    let mut col = vec![0.0f32; col_len * rows * ow];
-    let mut first = true;
-    for b in 0..n {
+    per_item(&mut partial, len, |b, dw, threads| {
         let xb = &x[b * ci * h * w..][..ci * h * w];
+        let dyb = &dy[b * co * p..][..co * p];
+        if g.is_pointwise() && [h, w] == [oh, ow] {
+            return matmul([co, ci, p], dw, ci, false, dyb, [p, 1], xb, [1, p], threads);
+        }
+        let mut col = vec![0.0f32; col_len * rows * ow];
         for r0 in (0..oh).step_by(rows) {
             let r1 = (r0 + rows).min(oh);
             let t = (r1 - r0) * ow;
             im2col(&mut col, xb, [ci, h, w], [r0, r1], ow, g);
-            let dyb = &dy[b * co * p + r0 * ow..];
-            matmul([co, col_len, t], &mut dw, col_len, !first, dyb, [p, 1], &col, [1, t]);
-            first = false;
+            matmul([co, col_len, t], dw, col_len, r0 > 0, &dyb[r0 * ow..], [p, 1], &col, [1, t], threads);
         }
+    });
+    let (first, rest) = partial.split_at_mut(len);
+    for item in rest.chunks(len) {
+        first.iter_mut().zip(item).for_each(|(a, b)| *a += b);
     }
-    dw
+    partial.truncate(len);
+    partial
 }
 
 #[cfg(test)]

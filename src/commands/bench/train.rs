@@ -142,8 +142,18 @@ fn loss_step(w: usize, h: usize, steps: usize) -> f64 {
     median(times)
 }
 
-/// The reference's median ms and peak memory (MiB) at `w`×`h`, or why it did not run.
-fn torch_step(b: &TrainBench, script: &Path, w: usize, h: usize, threads: usize) -> Result<(f64, f64), String> {
+/// The reference's step time at `w`×`h`, or why it did not run.
+struct TorchStep {
+    /// Median ms per step.
+    median: f64,
+    /// Fastest step, ms.
+    min: f64,
+    /// Peak memory, MiB.
+    peak: f64,
+}
+
+/// Runs the reference at `w`×`h`.
+fn torch_step(b: &TrainBench, script: &Path, w: usize, h: usize, threads: usize) -> Result<TorchStep, String> {
     let depth = match b.encoder {
         Encoder::Resnet18 => "18",
         Encoder::Resnet34 => "34",
@@ -168,13 +178,14 @@ fn torch_step(b: &TrainBench, script: &Path, w: usize, h: usize, threads: usize)
     let stdout = String::from_utf8_lossy(&out.stdout);
     let line = stdout.lines().rev().find(|l| l.starts_with('{')).ok_or("the reference printed no JSON line")?;
     let v: serde_json::Value = serde_json::from_str(line).map_err(|e| format!("unreadable reference output: {e}"))?;
-    let ms = v["median_ms"].as_f64().ok_or("the reference printed no median_ms")?;
+    let median = v["median_ms"].as_f64().ok_or("the reference printed no median_ms")?;
+    let min = v["min_ms"].as_f64().unwrap_or(median);
     let peak = stderr
         .lines()
         .find_map(|l| l.strip_prefix("peak_kib ").and_then(|k| k.trim().parse::<f64>().ok()))
         .map(|k| k / 1024.0)
         .unwrap_or(f64::NAN);
-    Ok((ms, peak))
+    Ok(TorchStep { median, min, peak })
 }
 
 /// Runs the benchmark and prints its tables.
@@ -187,14 +198,26 @@ pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
     );
     println!("  (descry pads inputs to a multiple of 32: 240 rows run as 256, 120 as 128)");
     println!(
-        "  {:>9}  {:>7}  {:>10}  {:>9}  {:>10}  {:>13}  {:>11}  {:>10}",
-        "size", "backend", "ms/step", "min ms", "peak", "torch ms/step", "torch peak", "vs torch"
+        "  (vs torch: ratio of medians; min: ratio of the fastest steps, less moved by other load on the machine)"
+    );
+    println!(
+        "  {:>9}  {:>7}  {:>10}  {:>9}  {:>10}  {:>13}  {:>12}  {:>11}  {:>10}  {:>8}",
+        "size",
+        "backend",
+        "ms/step",
+        "min ms",
+        "peak",
+        "torch ms/step",
+        "torch min ms",
+        "torch peak",
+        "vs torch",
+        "min"
     );
     for &(w, h) in &b.sizes {
         let torch = b.torch_script.as_deref().map(|s| torch_step(b, s, w, h, threads));
-        let (tms, tpeak) = match &torch {
-            Some(Ok((t, p))) => (format!("{t:.1}"), format!("{p:.0} MiB")),
-            _ => ("-".into(), "-".into()),
+        let (tms, tmin, tpeak) = match &torch {
+            Some(Ok(t)) => (format!("{:.1}", t.median), format!("{:.1}", t.min), format!("{:.0} MiB", t.peak)),
+            _ => ("-".into(), "-".into(), "-".into()),
         };
         let mut flex_ms = None;
         for &backend in &b.backends {
@@ -211,12 +234,12 @@ pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
                 flex_ms = Some(ms);
             }
             let peak = peak_memory_mib().map(|m| format!("{m:.0} MiB")).unwrap_or_else(|| "-".into());
-            let ratio = match &torch {
-                Some(Ok((t, _))) => format!("{:.2}×", ms / t),
-                _ => "-".into(),
+            let (ratio, min_ratio) = match &torch {
+                Some(Ok(t)) => (format!("{:.2}×", ms / t.median), format!("{:.2}×", min / t.min)),
+                _ => ("-".into(), "-".into()),
             };
             println!(
-                "  {:>9}  {:>7}  {ms:>10.1}  {min:>9.1}  {peak:>10}  {tms:>13}  {tpeak:>11}  {ratio:>10}",
+                "  {:>9}  {:>7}  {ms:>10.1}  {min:>9.1}  {peak:>10}  {tms:>13}  {tmin:>12}  {tpeak:>11}  {ratio:>10}  {min_ratio:>8}",
                 format!("{w}×{h}"),
                 backend.name()
             );

@@ -274,17 +274,16 @@ fn as_forward(weight: &[f32], [co, ci]: [usize; 2], g: &Geometry) -> Option<(Vec
         return None;
     }
     let [kh, kw] = g.kernel;
+    // In the flipped weight's order, so writes are sequential (a 512×512 layer has 2.4 M
+    // entries); each (c, o) reads one kernel's contiguous taps.
+    let taps = kh * kw;
     let mut flipped = vec![0.0f32; weight.len()];
-    for o in 0..co {
-        for c in 0..ci {
-            for ki in 0..kh {
-                for kj in 0..kw {
-                    flipped[((c * co + o) * kh + kh - 1 - ki) * kw + kw - 1 - kj] =
-                        weight[((o * ci + c) * kh + ki) * kw + kj];
-                }
-            }
+    flipped.par_chunks_mut(co * taps).enumerate().for_each(|(c, dst)| {
+        for (o, kernel) in dst.chunks_mut(taps).enumerate() {
+            let src = &weight[(o * ci + c) * taps..][..taps];
+            kernel.iter_mut().zip(src.iter().rev()).for_each(|(d, s)| *d = *s);
         }
-    }
+    });
     Some((flipped, Geometry { pad: [span(0) - g.pad[0], span(1) - g.pad[1]], ..*g }))
 }
 

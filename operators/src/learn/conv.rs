@@ -22,6 +22,7 @@ use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::autodiff::NodeId;
 use burn::backend::flex::FlexTensor;
+use burn::backend::ops::conv::{calculate_conv_output_size_asymmetric, calculate_conv_transpose_output_size};
 use burn::backend::ops::{ConvOptions, ConvTransposeOptions, ModuleOps};
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{backend_extension, Autodiff, Backend, Dispatch, Flex};
@@ -110,14 +111,22 @@ fn conv_geometry(weight: &FlexTensor, stride: [usize; 2], pad: [usize; 2], dilat
     Geometry { kernel: [k[2], k[3]], stride, pad, dilation }
 }
 
-/// The input size `[h, w]` of the convolution a transposed convolution is the adjoint of:
-/// the transposed convolution's output size.
-fn transposed_output(x: [usize; 4], g: &Geometry, padding_out: [usize; 2]) -> [usize; 2] {
-    let size = |d: usize| {
-        ((x[2 + d].max(1) - 1) * g.stride[d] + g.dilation[d] * (g.kernel[d] - 1) + padding_out[d] + 1)
-            .saturating_sub(2 * g.pad[d])
+/// Output size of the convolution of an `h`×`w` input (padding `pad_end` after), by
+/// burn's formula.
+fn conv_output([h, w]: [usize; 2], g: &Geometry, pad_end: [usize; 2]) -> [usize; 2] {
+    let size = |d: usize, n: usize| {
+        calculate_conv_output_size_asymmetric(g.kernel[d], g.stride[d], (g.pad[d], pad_end[d]), g.dilation[d], n)
     };
-    [size(0), size(1)]
+    [size(0, h), size(1, w)]
+}
+
+/// Output size of the transposed convolution of an `h`×`w` input, by burn's formula: the
+/// input size of the convolution it is the adjoint of.
+fn transposed_output([h, w]: [usize; 2], g: &Geometry, padding_out: [usize; 2]) -> [usize; 2] {
+    let size = |d: usize, n: usize| {
+        calculate_conv_transpose_output_size(g.kernel[d], g.stride[d], g.pad[d], padding_out[d], g.dilation[d], n)
+    };
+    [size(0, h), size(1, w)]
 }
 
 impl FastConv for Flex {
@@ -128,7 +137,7 @@ impl FastConv for Flex {
         let g = conv_geometry(&weight, options.stride, options.padding_begin(), options.dilation);
         let (x, weight) = (x.to_contiguous(), weight.to_contiguous());
         let (xs, co) = (dims(&x), dims(&weight)[0]);
-        let out = im2col::output_size([xs[2], xs[3]], options.padding_end(), &g);
+        let out = conv_output([xs[2], xs[3]], &g, options.padding_end());
         let y = im2col::forward(x.storage::<f32>(), xs, weight.storage::<f32>(), co, out, &g);
         flex_tensor(y, [xs[0], co, out[0], out[1]])
     }
@@ -142,7 +151,7 @@ impl FastConv for Flex {
         let g = conv_geometry(&weight, options.stride, options.padding, options.dilation);
         let (x, weight) = (x.to_contiguous(), weight.to_contiguous());
         let (xs, cout) = (dims(&x), dims(&weight)[1]);
-        let [h, w] = transposed_output(xs, &g, options.padding_out);
+        let [h, w] = transposed_output([xs[2], xs[3]], &g, options.padding_out);
         let y = im2col::input_grad(x.storage::<f32>(), xs, weight.storage::<f32>(), [cout, h, w], &g);
         flex_tensor(y, [xs[0], cout, h, w])
     }
@@ -191,7 +200,7 @@ impl FastConv for Flex {
         let g = conv_geometry(&weight, options.stride, options.padding, options.dilation);
         let (weight, dy) = (weight.to_contiguous(), output_grad.to_contiguous());
         let (ys, cin) = (dims(&dy), dims(&weight)[0]);
-        let out = im2col::output_size([ys[2], ys[3]], options.padding, &g);
+        let out = conv_output([ys[2], ys[3]], &g, options.padding);
         let dx = im2col::forward(dy.storage::<f32>(), ys, weight.storage::<f32>(), cin, out, &g);
         flex_tensor(dx, [ys[0], cin, out[0], out[1]])
     }

@@ -173,15 +173,6 @@ fn col2im(dx: &mut [f32], dcol: &[f32], [h, w]: [usize; 2], [r0, r1]: [usize; 2]
     });
 }
 
-/// Output size of the convolution of an `h`×`w` input (padding `pad_end` after).
-pub fn output_size([h, w]: [usize; 2], pad_end: [usize; 2], g: &Geometry) -> [usize; 2] {
-    let size = |n: usize, d: usize| {
-        let span = g.dilation[d] * (g.kernel[d] - 1) + 1;
-        (n + g.pad[d] + pad_end[d]).checked_sub(span).map_or(0, |v| v / g.stride[d] + 1)
-    };
-    [size(h, 0), size(w, 1)]
-}
-
 /// Runs `item(b, out_b)` for every batch item `b` and its `len` floats of `out`: items in
 /// parallel with single-threaded products when there are several (small layers leave
 /// `gemm`'s own threads idle), else one item with `gemm` threaded. Items write disjoint
@@ -331,6 +322,16 @@ pub fn weight_grad(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Output size of the convolution of an `h`×`w` input (padding `pad_end` after; 0 when
+    /// the kernel does not fit).
+    fn output_size([h, w]: [usize; 2], pad_end: [usize; 2], g: &Geometry) -> [usize; 2] {
+        let size = |n: usize, d: usize| {
+            let span = g.dilation[d] * (g.kernel[d] - 1) + 1;
+            (n + g.pad[d] + pad_end[d]).checked_sub(span).map_or(0, |v| v / g.stride[d] + 1)
+        };
+        [size(h, 0), size(w, 1)]
+    }
 
     /// Direct convolution, the definition.
     fn direct(x: &[f32], [n, ci, h, w]: [usize; 4], weight: &[f32], co: usize, g: &Geometry) -> (Vec<f32>, [usize; 2]) {

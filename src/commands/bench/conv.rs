@@ -21,8 +21,7 @@ fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
         out = f();
         ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    ms.sort_by(f64::total_cmp);
-    (ms[ms.len() / 2], out)
+    (super::train::median(ms), out)
 }
 
 fn random(shape: [usize; 4], device: &Device) -> FlexTensor {

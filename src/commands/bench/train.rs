@@ -51,7 +51,8 @@ fn lcg_indices(n: usize, modulo: usize, seed: u64) -> Vec<i64> {
         .collect()
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// The median of `v` (the upper one of an even count).
+pub(super) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }

@@ -12,6 +12,7 @@ use crate::cli::BenchCommand;
 
 mod cache;
 mod conv;
+mod norm;
 mod train;
 
 /// Runs a benchmark and prints its table.

@@ -49,7 +49,7 @@ impl AtrousBn {
     }
 
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        relu(self.bn.forward(super::conv::conv2d(&self.conv, x)))
+        relu(super::norm::batch_norm(&self.bn, super::conv::conv2d(&self.conv, x)))
     }
 }
 

@@ -36,7 +36,7 @@ impl ConvBn {
 
     /// Convolution then batch norm.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        self.bn.forward(super::conv::conv2d(&self.conv, x))
+        super::norm::batch_norm(&self.bn, super::conv::conv2d(&self.conv, x))
     }
 }
 
@@ -68,6 +68,6 @@ impl UpBlock {
 
     /// Up-sample, normalise, ReLU.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        relu(self.bn.forward(super::conv::conv_transpose2d(&self.up, x)))
+        relu(super::norm::batch_norm(&self.bn, super::conv::conv_transpose2d(&self.up, x)))
     }
 }

@@ -2,7 +2,8 @@
 //! network ([`fcn`]), a DeepLab-v3+-style object segmenter ([`deeplab`]), a
 //! FlowNetC-style flow network with its multi-scale endpoint-error loss ([`flownet`]), the pixelwise
 //! contrastive loss ([`loss`]), Adam/AdamW with a fused CPU
-//! update ([`adam`]), convolutions that are fast on `flex` ([`conv`] over [`im2col`]), checkpoints, the `model` value, and the `weights` value that carries the
+//! update ([`adam`]), convolutions and batch norms that are fast on `flex` ([`conv`] over [`im2col`],
+//! [`norm`]), checkpoints, the `model` value, and the `weights` value that carries the
 //! flow network and the segmenter from their training nodes to their operators ([`weights`]).
 
 pub mod adam;
@@ -19,6 +20,9 @@ pub mod layers;
 pub mod loss;
 pub mod mobilenet;
 pub mod model;
+// Same as `conv`.
+#[cfg_attr(feature = "tch", allow(deprecated))]
+pub mod norm;
 pub mod pretrained;
 pub mod resnet;
 pub mod weights;

@@ -129,8 +129,9 @@ pub struct Train;
 impl TypedOperator for Train {
     type Params = TrainParams;
     const NAME: &'static str = "train.fit";
-    // 2: convolutions through learn::conv (different summation order).
-    const VERSION: u32 = 2;
+    // 2: convolutions through learn::conv; 3: batch norms through learn::norm (different
+    // summation orders).
+    const VERSION: u32 = 3;
     // The resume state (network + optimiser moments) only serves `--resume` of this run.
     const CACHE_EXCLUDES: &'static [&'static str] = &["resume"];
     const DOC: &'static str = "Trains the network on the sampled pairs: per step a batch of pairs (order shuffled per \

@@ -13,7 +13,7 @@ use burn::tensor::Distribution;
 use descry_operators::learn::conv::FastConv;
 
 /// Median ms of `f` over `reps` runs, and its last result.
-fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+pub(super) fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     let mut out = f();
     let mut ms = Vec::with_capacity(reps);
     for _ in 0..reps {
@@ -24,7 +24,8 @@ fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     (super::train::median(ms), out)
 }
 
-fn random(shape: [usize; 4], device: &Device) -> FlexTensor {
+/// A `flex` tensor of `shape` with standard normal values.
+pub(super) fn random(shape: [usize; 4], device: &Device) -> FlexTensor {
     FlexTensor::from_data(Tensor::<4>::random(shape, Distribution::Normal(0.0, 1.0), device).into_data())
 }
 

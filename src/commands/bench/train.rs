@@ -266,6 +266,7 @@ pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
     }
     if b.backends.contains(&Backend::Flex) {
         super::conv::print_products();
+        super::norm::print_batch_norm();
     }
     sampler(registry)
 }

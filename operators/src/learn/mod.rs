@@ -17,6 +17,9 @@ pub mod fcn;
 pub mod flownet;
 pub mod im2col;
 pub mod layers;
+#[cfg(feature = "tch")]
+#[allow(deprecated)]
+pub mod libtorch;
 pub mod loss;
 pub mod mobilenet;
 pub mod model;

@@ -231,9 +231,22 @@ impl FastBatchNorm for Flex {
     }
 }
 
-/// libtorch keeps burn's composition of tensor operations (each multi-threaded there).
+/// libtorch uses its own fused kernel for the forward ([`super::libtorch`]) and keeps
+/// burn's gradient.
 #[cfg(feature = "tch")]
-impl FastBatchNorm for burn::backend::LibTorch {}
+impl FastBatchNorm for burn::backend::LibTorch {
+    fn batch_norm_train_fused(
+        x: FloatTensor<Self>,
+        gamma: FloatTensor<Self>,
+        beta: FloatTensor<Self>,
+        epsilon: f64,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
+        super::libtorch::batch_norm_train(&x, &gamma, &beta, epsilon).unwrap_or_else(|| {
+            let r = Self::batch_norm_train(x, gamma, beta, epsilon);
+            (r.output, r.mean, r.variance)
+        })
+    }
+}
 
 /// The autodiff rule of [`FastBatchNorm::batch_norm_train_fused`].
 #[derive(Debug)]

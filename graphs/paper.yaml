@@ -2,8 +2,9 @@
 # descriptor network from Farnebäck flow (train halves of the videos only), describe, and
 # compare with dense SIFT against exact ground truth. Writes results.md, results.json and
 # figures/ into the run directory (`descry report RUN_DIR` makes one HTML page of it).
-#   descry run graphs/paper.yaml                                   (≈ 12 min on 2 CPU cores)
-#   descry run graphs/paper.yaml --set vars.size=[640,480] --set vars.frames=120   (paper size)
+#   descry run graphs/paper.yaml                                   (≈ 2½ min on 2 CPU cores)
+#   descry run graphs/paper.yaml --set vars.size=[640,480] --set vars.frames=120 --set vars.train_end=60
+#                                                                  (paper size, ≈ 2½–3 h estimated)
 #
 # Protocol (docs/results.md): each object has one video in the office background and one of
 # the same trajectory in the clutter background. Frames of the first half are the train split,

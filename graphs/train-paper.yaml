@@ -1,7 +1,7 @@
 # The paper-size variant of graphs/train.yaml: 640×480 frames, ResNet-34, 10 epochs over a
 # 120-frame video, 2500 matches and 120 non-matches per match, evaluation on two held-out
-# 48-frame videos (same and other background). On 2 CPU cores (burn `flex`) a step takes
-# about 30 s (bench: 15.5 s per pair), so 600 steps take about 5 hours; Ctrl-C and
+# 48-frame videos (same and other background). On 2 CPU cores (burn `flex`) a step of two pairs
+# takes about 10 s (bench: 4.9 s per pair), so 600 steps take about 1 h 40 min; Ctrl-C and
 # `descry run graphs/train-paper.yaml --resume RUN_DIR` split it into sittings.
 #   descry run graphs/train-paper.yaml
 version: 1

@@ -29,8 +29,9 @@ pub struct FlowFlowNet;
 impl TypedOperator for FlowFlowNet {
     type Params = FlowNetParams;
     const NAME: &'static str = "flow.flownet";
-    // 2: convolutions through learn::conv (different summation order).
-    const VERSION: u32 = 2;
+    // 2: convolutions through learn::conv; 3: gemm's AVX-512 kernels (different summation
+    // orders).
+    const VERSION: u32 = 3;
     const DOC: &'static str = "Dense optical flow from descry's FlowNetC-style network (siamese features of the grey \
         frames, a correlation layer over ±16 px, a strided encoder, refinement at strides 16/8/4) trained by \
         `train.flownet` on rendered pairs with exact flow: its `weights` output wired to `weights`, or the checkpoint \

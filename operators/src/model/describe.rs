@@ -25,8 +25,9 @@ pub struct ModelDescribe;
 impl TypedOperator for ModelDescribe {
     type Params = DescribeParams;
     const NAME: &'static str = "model.describe";
-    // 2: convolutions through learn::conv (different summation order).
-    const VERSION: u32 = 2;
+    // 2: convolutions through learn::conv; 3: gemm's AVX-512 kernels (different summation
+    // orders).
+    const VERSION: u32 = 3;
     const DOC: &'static str = "Runs a descriptor network (inference mode: batch norm uses its running statistics) on \
         every frame, `batch` frames per forward pass, giving one H×W×D descriptor image per frame.";
 

@@ -35,8 +35,9 @@ pub struct SegmentDeeplab;
 impl TypedOperator for SegmentDeeplab {
     type Params = DeeplabParams;
     const NAME: &'static str = "segment.deeplab";
-    // 2: convolutions through learn::conv (different summation order).
-    const VERSION: u32 = 2;
+    // 2: convolutions through learn::conv; 3: gemm's AVX-512 kernels (different summation
+    // orders).
+    const VERSION: u32 = 3;
     const DOC: &'static str =
         "Segments the dominant object with a DeepLab-v3+-style network (ResNet-18/34 or MobileNetV2 encoder, atrous \
         spatial pyramid pooling, v3+ decoder) trained by `train.deeplab`: per frame the object probability, \

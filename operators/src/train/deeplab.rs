@@ -105,8 +105,8 @@ fn augment(e: Example<'_>, p: &TrainDeeplabParams, rng: &mut Rng) -> (RgbImage, 
 impl TypedOperator for TrainDeeplab {
     type Params = TrainDeeplabParams;
     const NAME: &'static str = "train.deeplab";
-    // 2: convolutions through learn::conv; 3: batch norms through learn::norm (different
-    // summation orders).
+    // 2: convolutions through learn::conv; 3: batch norms through learn::norm and gemm's
+    // AVX-512 kernels (different summation orders).
     const VERSION: u32 = 3;
     const DOC: &'static str = "Trains a DeepLab-v3+-style segmenter of the dominant object (see `segment.deeplab`) \
         on frames with exact masks — any number of videos, e.g. several rendered objects and backgrounds — with \

@@ -129,8 +129,8 @@ pub struct Train;
 impl TypedOperator for Train {
     type Params = TrainParams;
     const NAME: &'static str = "train.fit";
-    // 2: convolutions through learn::conv; 3: batch norms through learn::norm (different
-    // summation orders).
+    // 2: convolutions through learn::conv; 3: batch norms through learn::norm and gemm's
+    // AVX-512 kernels (different summation orders).
     const VERSION: u32 = 3;
     // The resume state (network + optimiser moments) only serves `--resume` of this run.
     const CACHE_EXCLUDES: &'static [&'static str] = &["resume"];

@@ -176,8 +176,8 @@ fn mean_epe(net: &FlowNet, set: &[Pair], device: &Device) -> f64 {
 impl TypedOperator for TrainFlowNet {
     type Params = TrainFlowNetParams;
     const NAME: &'static str = "train.flownet";
-    // 2: convolutions through learn::conv; 3: batch norms through learn::norm (different
-    // summation orders).
+    // 2: convolutions through learn::conv; 3: batch norms through learn::norm and gemm's
+    // AVX-512 kernels (different summation orders).
     const VERSION: u32 = 3;
     const DOC: &'static str =
         "Trains the FlowNetC-style network of `flow.flownet` on frame pairs with exact flow — any \

@@ -350,15 +350,9 @@ fn with_bias(y: Tensor<4>, bias: Option<Tensor<1>>) -> Tensor<4> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::learn::testing::close;
     use burn::nn::conv::{Conv2dConfig, ConvTranspose2dConfig};
     use burn::tensor::Distribution;
-
-    fn close(a: &[f32], b: &[f32], what: &str) {
-        assert_eq!(a.len(), b.len(), "{what}: lengths");
-        let scale = b.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-6);
-        let worst = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
-        assert!(worst <= 1e-4 * scale, "{what}: worst difference {worst} (scale {scale})");
-    }
 
     /// Gradients of `sum(forward(x) · r)` for a fixed pseudo-random `r`.
     fn grads_of(forward: impl Fn(Tensor<4>) -> Tensor<4>, x: &Tensor<4>, weight: &Tensor<4>) -> (Vec<f32>, Vec<f32>) {

@@ -29,3 +29,15 @@ pub mod norm;
 pub mod pretrained;
 pub mod resnet;
 pub mod weights;
+
+/// Helpers shared by the learning modules' tests.
+#[cfg(test)]
+pub(crate) mod testing {
+    /// Asserts that `a` equals `b` to 1e-4 of `b`'s largest magnitude.
+    pub fn close(a: &[f32], b: &[f32], what: &str) {
+        assert_eq!(a.len(), b.len(), "{what}: lengths");
+        let scale = b.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-6);
+        let worst = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+        assert!(worst <= 1e-4 * scale, "{what}: worst difference {worst} (scale {scale})");
+    }
+}

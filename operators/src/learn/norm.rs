@@ -20,7 +20,6 @@ use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::autodiff::NodeId;
 use burn::backend::flex::FlexTensor;
-use burn::backend::ops::ModuleOps;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{backend_extension, Autodiff, Backend, Dispatch, Flex};
 use burn::nn::BatchNorm;
@@ -39,8 +38,7 @@ pub trait FastBatchNorm: Backend {
         beta: FloatTensor<Self>,
         epsilon: f64,
     ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
-        let r = Self::batch_norm_train(x, gamma, beta, epsilon);
-        (r.output, r.mean, r.variance)
+        burns_forward::<Self>(x, gamma, beta, epsilon)
     }
 
     /// Gradients of [`FastBatchNorm::batch_norm_train_fused`] with respect to `x`, `gamma`
@@ -53,9 +51,32 @@ pub trait FastBatchNorm: Backend {
         epsilon: f64,
         output_grad: FloatTensor<Self>,
     ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
-        let r = Self::batch_norm_train_backward(x, gamma, mean, variance, epsilon, output_grad);
-        (r.x_grad, r.gamma_grad, r.beta_grad)
+        burns_grads::<Self>(x, gamma, mean, variance, epsilon, output_grad)
     }
+}
+
+/// burn's own training-mode batch norm (tensor operations), as a tuple.
+fn burns_forward<B: Backend>(
+    x: FloatTensor<B>,
+    gamma: FloatTensor<B>,
+    beta: FloatTensor<B>,
+    epsilon: f64,
+) -> (FloatTensor<B>, FloatTensor<B>, FloatTensor<B>) {
+    let r = B::batch_norm_train(x, gamma, beta, epsilon);
+    (r.output, r.mean, r.variance)
+}
+
+/// burn's own gradient of it, as a tuple.
+fn burns_grads<B: Backend>(
+    x: FloatTensor<B>,
+    gamma: FloatTensor<B>,
+    mean: FloatTensor<B>,
+    variance: FloatTensor<B>,
+    epsilon: f64,
+    output_grad: FloatTensor<B>,
+) -> (FloatTensor<B>, FloatTensor<B>, FloatTensor<B>) {
+    let r = B::batch_norm_train_backward(x, gamma, mean, variance, epsilon, output_grad);
+    (r.x_grad, r.gamma_grad, r.beta_grad)
 }
 
 /// Elements summed in `f32` before a block's sum joins the channel's `f64` total.
@@ -169,8 +190,7 @@ impl FastBatchNorm for Flex {
         epsilon: f64,
     ) -> (FlexTensor, FlexTensor, FlexTensor) {
         let Some(p) = Planes::of(&x, &[&gamma, &beta]) else {
-            let r = Self::batch_norm_train(x, gamma, beta, epsilon);
-            return (r.output, r.mean, r.variance);
+            return burns_forward::<Self>(x, gamma, beta, epsilon);
         };
         let shape = x.layout().shape().to_vec();
         let x = x.to_contiguous();
@@ -205,8 +225,7 @@ impl FastBatchNorm for Flex {
         output_grad: FlexTensor,
     ) -> (FlexTensor, FlexTensor, FlexTensor) {
         let Some(p) = Planes::of(&x, &[&gamma, &mean, &variance, &output_grad]) else {
-            let r = Self::batch_norm_train_backward(x, gamma, mean, variance, epsilon, output_grad);
-            return (r.x_grad, r.gamma_grad, r.beta_grad);
+            return burns_grads::<Self>(x, gamma, mean, variance, epsilon, output_grad);
         };
         let shape = x.layout().shape().to_vec();
         let (x, dy) = (x.to_contiguous(), output_grad.to_contiguous());
@@ -241,10 +260,8 @@ impl FastBatchNorm for burn::backend::LibTorch {
         beta: FloatTensor<Self>,
         epsilon: f64,
     ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
-        super::libtorch::batch_norm_train(&x, &gamma, &beta, epsilon).unwrap_or_else(|| {
-            let r = Self::batch_norm_train(x, gamma, beta, epsilon);
-            (r.output, r.mean, r.variance)
-        })
+        super::libtorch::batch_norm_train(&x, &gamma, &beta, epsilon)
+            .unwrap_or_else(|| burns_forward::<Self>(x, gamma, beta, epsilon))
     }
 }
 
@@ -330,15 +347,9 @@ pub fn batch_norm<const D: usize>(bn: &BatchNorm, x: Tensor<D>) -> Tensor<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::learn::testing::close;
     use burn::nn::BatchNormConfig;
     use burn::tensor::Distribution;
-
-    fn close(a: &[f32], b: &[f32], what: &str) {
-        assert_eq!(a.len(), b.len(), "{what}: lengths");
-        let scale = b.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-6);
-        let worst = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
-        assert!(worst <= 1e-4 * scale, "{what}: worst difference {worst} (scale {scale})");
-    }
 
     fn vec_of<const D: usize>(t: Tensor<D>) -> Vec<f32> {
         t.into_data().try_to_vec::<f32>().unwrap()

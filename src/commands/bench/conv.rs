@@ -29,6 +29,16 @@ pub(super) fn random(shape: [usize; 4], device: &Device) -> FlexTensor {
     FlexTensor::from_data(Tensor::<4>::random(shape, Distribution::Normal(0.0, 1.0), device).into_data())
 }
 
+/// One table cell: burn's and descry's times, the speed-up, and the largest difference of
+/// descry's result from burn's relative to burn's largest magnitude.
+pub(super) fn compare((burn_ms, a): (f64, FlexTensor), (fast_ms, b): (f64, FlexTensor)) -> String {
+    let (a, b) =
+        (a.into_data().try_to_vec::<f32>().unwrap_or_default(), b.into_data().try_to_vec::<f32>().unwrap_or_default());
+    let diff = a.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0f32, f32::max);
+    let scale = a.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(f32::MIN_POSITIVE);
+    format!("{burn_ms:.1} / {fast_ms:.1}  {:.2}× {:.0e}", burn_ms / fast_ms, diff / scale)
+}
+
 /// Prints the comparison for the 3×3, stride-1 layers of each ResNet stage (batch 2,
 /// 320×256 input) and the decoder's full-size layer: forward, input gradient and weight
 /// gradient, each burn's `flex` and descry's.
@@ -41,24 +51,15 @@ pub fn print_products() {
         let (x, dy, weight) =
             (random([2, c, h, w], &device), random([2, c, h, w], &device), random([c, c, 3, 3], &device));
         let o = ConvOptions::new([1, 1], [1, 1], [1, 1], 1);
-        let cell = |(burn_ms, a): (f64, FlexTensor), (fast_ms, b): (f64, FlexTensor)| {
-            let (a, b) = (
-                a.into_data().try_to_vec::<f32>().unwrap_or_default(),
-                b.into_data().try_to_vec::<f32>().unwrap_or_default(),
-            );
-            let diff = a.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0f32, f32::max);
-            let scale = a.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(f32::MIN_POSITIVE);
-            format!("{burn_ms:.1} / {fast_ms:.1}  {:.2}× {:.0e}", burn_ms / fast_ms, diff / scale)
-        };
-        let forward = cell(
+        let forward = compare(
             time(3, || Flex::conv2d(x.clone(), weight.clone(), None, o.clone())),
             time(3, || <Flex as FastConv>::conv2d_unbiased(x.clone(), weight.clone(), o.clone())),
         );
-        let input = cell(
+        let input = compare(
             time(3, || Flex::conv2d_x_backward(x.clone(), weight.clone(), dy.clone(), o.clone())),
             time(3, || <Flex as FastConv>::conv2d_input_grad(x.clone(), weight.clone(), dy.clone(), o.clone())),
         );
-        let weights = cell(
+        let weights = compare(
             time(3, || Flex::conv2d_weight_backward(x.clone(), weight.clone(), dy.clone(), o.clone())),
             time(3, || <Flex as FastConv>::conv2d_weight_grad(x.clone(), weight.clone(), dy.clone(), o.clone())),
         );

@@ -10,15 +10,7 @@ use burn::prelude::*;
 use burn::tensor::Distribution;
 use descry_operators::learn::norm::FastBatchNorm;
 
-use super::conv::{random, time};
-
-/// Largest difference of `b` from `a`, relative to `a`'s largest magnitude.
-fn relative_difference(a: FlexTensor, b: FlexTensor) -> f32 {
-    let (a, b) =
-        (a.into_data().try_to_vec::<f32>().unwrap_or_default(), b.into_data().try_to_vec::<f32>().unwrap_or_default());
-    let diff = a.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0f32, f32::max);
-    diff / a.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(f32::MIN_POSITIVE)
-}
+use super::conv::{compare, random, time};
 
 /// Prints the comparison for the stem's, each ResNet stage's and the decoder's full-size
 /// activation (batch 2, 320×256 input): forward and backward, burn's `flex` and descry's.
@@ -32,13 +24,10 @@ pub fn print_batch_norm() {
         let gamma =
             FlexTensor::from_data(Tensor::<1>::random([c], Distribution::Uniform(0.5, 1.5), &device).into_data());
         let beta = FlexTensor::from_data(Tensor::<1>::random([c], Distribution::Normal(0.0, 1.0), &device).into_data());
-        let cell = |burn_ms: f64, fast_ms: f64, diff: f32| {
-            format!("{burn_ms:.1} / {fast_ms:.1}  {:.2}× {diff:.0e}", burn_ms / fast_ms)
-        };
         let (burn_fwd, r) = time(3, || Flex::batch_norm_train(x.clone(), gamma.clone(), beta.clone(), 1e-5));
         let (fast_fwd, (y, _, _)) =
             time(3, || <Flex as FastBatchNorm>::batch_norm_train_fused(x.clone(), gamma.clone(), beta.clone(), 1e-5));
-        let forward = cell(burn_fwd, fast_fwd, relative_difference(r.output, y));
+        let forward = compare((burn_fwd, r.output), (fast_fwd, y));
         let (mean, var) = (r.mean, r.variance);
         let (burn_bwd, g) = time(3, || {
             Flex::batch_norm_train_backward(x.clone(), gamma.clone(), mean.clone(), var.clone(), 1e-5, dy.clone())
@@ -53,7 +42,7 @@ pub fn print_batch_norm() {
                 dy.clone(),
             )
         });
-        let backward = cell(burn_bwd, fast_bwd, relative_difference(g.x_grad, gx));
+        let backward = compare((burn_bwd, g.x_grad), (fast_bwd, gx));
         println!("  {:>18}  {forward:>24}  {backward:>24}", format!("{c} ch at {w}×{h}"));
     }
 }

@@ -25,6 +25,7 @@ vars:
   encoder: resnet34
   pairs: 10           # random pairs per table cell
   queries: 400        # query pixels per pair
+  precision: f32      # storage of our descriptor images (f16 halves it; the paper size needs that)
 nodes:
   # ---------------------------------------------------------------- drill: data and training
   drill_office:
@@ -61,9 +62,11 @@ nodes:
   drill_ours_office:
     op: model.describe
     in: {model: drill_train.model, frames: drill_office.frames}
+    params: {precision: "${vars.precision}"}
   drill_ours_clutter:
     op: model.describe
     in: {model: drill_train.model, frames: drill_clutter.frames}
+    params: {precision: "${vars.precision}"}
   drill_figure:
     op: io.write_descriptors
     in: {descriptors: drill_ours_clutter.descriptors, frames: drill_clutter.frames}
@@ -226,6 +229,7 @@ nodes:
   figure_ours:
     op: model.describe
     in: {model: figure_train.model, frames: figure_office.frames}
+    params: {precision: "${vars.precision}"}
   t1_figure:
     op: truth.matches
     in: {coords: figure_office.coords}

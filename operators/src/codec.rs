@@ -12,8 +12,8 @@ use image::{GrayImage, RgbImage};
 
 use crate::loss::contrastive::LossValue;
 use crate::types::{
-    CoordMap, CoordSeq, DescriptorMap, DescriptorSeq, FlowField, FlowSeq, Frame, FrameSeq, Keypoint, KeypointSeq,
-    MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, SampleSet, SampleStats, SeqInfo, Split,
+    CoordMap, CoordSeq, DescriptorMap, DescriptorSeq, DescriptorValues, FlowField, FlowSeq, Frame, FrameSeq, Keypoint,
+    KeypointSeq, MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, SampleSet, SampleStats, SeqInfo, Split,
 };
 
 type Result<T> = std::result::Result<T, CodecError>;
@@ -47,7 +47,15 @@ fn codec<T: TypedValue>(
     encode: fn(&T, &mut ByteWriter),
     decode: fn(&mut ByteReader<'_>) -> Result<T>,
 ) -> Arc<dyn ValueCodec> {
-    Arc::new(FnCodec { version: 1, encode, decode })
+    versioned(1, encode, decode)
+}
+
+fn versioned<T: TypedValue>(
+    version: u32,
+    encode: fn(&T, &mut ByteWriter),
+    decode: fn(&mut ByteReader<'_>) -> Result<T>,
+) -> Arc<dyn ValueCodec> {
+    Arc::new(FnCodec { version, encode, decode })
 }
 
 /// Registers the codecs of every value type defined in this crate that is worth caching.
@@ -58,7 +66,8 @@ pub fn register_codecs(registry: &mut Registry) {
     registry.register_codec(codec(put_flow, get_flow));
     registry.register_codec(codec(put_matches, get_matches));
     registry.register_codec(codec(put_samples, get_samples));
-    registry.register_codec(codec(put_descriptors, get_descriptors));
+    // 2: a storage tag per image (float32, float16, scaled bytes).
+    registry.register_codec(versioned(2, put_descriptors, get_descriptors));
     registry.register_codec(codec(put_keypoints, get_keypoints));
     registry.register_codec(Arc::new(crate::learn::model::ModelCodec));
     registry.register_codec(codec(put_loss, get_loss));
@@ -328,7 +337,22 @@ fn put_descriptors(v: &DescriptorSeq, w: &mut ByteWriter) {
         w.u32(m.width);
         w.u32(m.height);
         w.usize(m.dim);
-        w.f32s(&m.data);
+        match &m.values {
+            DescriptorValues::F32(v) => {
+                w.u8(0);
+                w.f32s(v);
+            }
+            DescriptorValues::F16(v) => {
+                w.u8(1);
+                let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+                w.bytes(&bytes);
+            }
+            DescriptorValues::U8 { bytes, scale } => {
+                w.u8(2);
+                w.f32(*scale);
+                w.bytes(bytes);
+            }
+        }
     }
 }
 
@@ -338,11 +362,25 @@ fn get_descriptors(r: &mut ByteReader<'_>) -> Result<DescriptorSeq> {
     let mut maps = Vec::with_capacity(n);
     for _ in 0..n {
         let (width, height, dim) = (r.u32()?, r.u32()?, r.usize()?);
-        let data = r.f32s()?;
-        if Some(data.len()) != (width as usize * height as usize).checked_mul(dim) {
+        let values = match r.u8()? {
+            0 => DescriptorValues::F32(r.f32s()?),
+            1 => {
+                let raw = r.bytes()?;
+                if raw.len() % 2 != 0 {
+                    return Err(bad("a float16 descriptor image has an odd number of bytes"));
+                }
+                DescriptorValues::F16(raw.chunks_exact(2).map(|b| half::f16::from_le_bytes([b[0], b[1]])).collect())
+            }
+            2 => {
+                let scale = r.f32()?;
+                DescriptorValues::U8 { bytes: r.bytes()?.to_vec(), scale }
+            }
+            n => return Err(CodecError(format!("unknown descriptor storage tag {n}"))),
+        };
+        if Some(values.len()) != (width as usize * height as usize).checked_mul(dim) {
             return Err(bad("a descriptor image's size does not match its data"));
         }
-        maps.push(Arc::new(DescriptorMap { width, height, dim, data }));
+        maps.push(Arc::new(DescriptorMap { width, height, dim, values }));
     }
     Ok(DescriptorSeq { indices, maps })
 }
@@ -392,6 +430,7 @@ fn get_loss(r: &mut ByteReader<'_>) -> Result<LossValue> {
 mod tests {
     use super::*;
     use crate::testing::synthetic_frames;
+    use crate::types::Precision;
 
     fn round_trip(registry: &Registry, value: Value) -> Value {
         let codec = registry.codecs().get(value.value_type().name).expect("a codec for every cached type").clone();
@@ -470,10 +509,25 @@ mod tests {
         assert_eq!(back.flipped, [true, false]);
         assert_eq!(back.non_match_b, vec![[0, 0], [3, 2]]);
 
-        let desc = DescriptorMap { width: 2, height: 2, dim: 3, data: (0..12).map(|x| x as f32).collect() };
-        let back =
-            round_trip(&registry, Value::new(DescriptorSeq { indices: vec![7], maps: vec![Arc::new(desc.clone())] }));
-        assert_eq!(*back.get::<DescriptorSeq>().unwrap().maps[0], desc);
+        let data: Vec<f32> = (0..12).map(|x| x as f32 * 0.25).collect();
+        for values in [
+            DescriptorValues::F32(data.clone()),
+            DescriptorValues::from_f32(data.clone(), Precision::F16),
+            DescriptorValues::U8 { bytes: (0..12).collect(), scale: 0.25 },
+        ] {
+            let desc = DescriptorMap { width: 2, height: 2, dim: 3, values };
+            assert_eq!(
+                desc.values.to_f32(),
+                data.as_slice(),
+                "{:?}: these values are exact in every storage",
+                desc.values
+            );
+            let back = round_trip(
+                &registry,
+                Value::new(DescriptorSeq { indices: vec![7], maps: vec![Arc::new(desc.clone())] }),
+            );
+            assert_eq!(*back.get::<DescriptorSeq>().unwrap().maps[0], desc);
+        }
 
         let loss = crate::learn::loss::ContrastiveLoss { margin: 0.25, hard_negatives: true, non_match_weight: 2.0 };
         let back = round_trip(&registry, Value::new(LossValue(loss)));

@@ -1,5 +1,6 @@
 //! Value types of the vision domain that flow between operators.
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use descry_graph::value::{PortValue, TypedValue, ValueType};
@@ -362,6 +363,83 @@ impl TypedValue for SampleSet {
     };
 }
 
+/// How a descriptor image stores its values (see [`DescriptorValues`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// 32-bit floats (4 bytes a value).
+    #[default]
+    F32,
+    /// 16-bit floats (2 bytes a value, about three significant digits).
+    F16,
+}
+
+/// The stored values of a descriptor image, row-major and pixel-interleaved.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DescriptorValues {
+    /// 32-bit floats.
+    F32(Vec<f32>),
+    /// 16-bit floats: half the memory.
+    F16(Vec<half::f16>),
+    /// Bytes, each standing for `byte × scale`: a quarter of the memory and exact for
+    /// descriptors that are quantised already (OpenCV's SIFT).
+    U8 {
+        /// The bytes.
+        bytes: Vec<u8>,
+        /// The value of byte 1.
+        scale: f32,
+    },
+}
+
+impl DescriptorValues {
+    /// `data` stored at `precision`.
+    pub fn from_f32(data: Vec<f32>, precision: Precision) -> Self {
+        match precision {
+            Precision::F32 => DescriptorValues::F32(data),
+            Precision::F16 => DescriptorValues::F16(data.iter().map(|&v| half::f16::from_f32(v)).collect()),
+        }
+    }
+
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        match self {
+            DescriptorValues::F32(v) => v.len(),
+            DescriptorValues::F16(v) => v.len(),
+            DescriptorValues::U8 { bytes, .. } => bytes.len(),
+        }
+    }
+
+    /// True when there are no values.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Bytes of memory the values take.
+    pub fn memory(&self) -> usize {
+        match self {
+            DescriptorValues::F32(v) => v.len() * 4,
+            DescriptorValues::F16(v) => v.len() * 2,
+            DescriptorValues::U8 { bytes, .. } => bytes.len(),
+        }
+    }
+
+    /// Values `range` as 32-bit floats: borrowed when stored so, converted otherwise.
+    pub fn f32s(&self, range: std::ops::Range<usize>) -> Cow<'_, [f32]> {
+        match self {
+            DescriptorValues::F32(v) => Cow::Borrowed(&v[range]),
+            DescriptorValues::F16(v) => Cow::Owned(v[range].iter().map(|x| x.to_f32()).collect()),
+            DescriptorValues::U8 { bytes, scale } => {
+                Cow::Owned(bytes[range].iter().map(|&b| b as f32 * scale).collect())
+            }
+        }
+    }
+
+    /// Every value as a 32-bit float.
+    pub fn to_f32(&self) -> Cow<'_, [f32]> {
+        self.f32s(0..self.len())
+    }
+}
+
 /// A dense descriptor image: `dim` values per pixel, row-major, pixel-interleaved.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DescriptorMap {
@@ -372,14 +450,19 @@ pub struct DescriptorMap {
     /// Channels per pixel.
     pub dim: usize,
     /// `width * height * dim` values.
-    pub data: Vec<f32>,
+    pub values: DescriptorValues,
 }
 
 impl DescriptorMap {
-    /// The descriptor of pixel (x, y).
-    pub fn get(&self, x: u32, y: u32) -> &[f32] {
+    /// A descriptor image of 32-bit floats.
+    pub fn f32(width: u32, height: u32, dim: usize, data: Vec<f32>) -> Self {
+        DescriptorMap { width, height, dim, values: DescriptorValues::F32(data) }
+    }
+
+    /// The descriptor of pixel (x, y), as 32-bit floats.
+    pub fn get(&self, x: u32, y: u32) -> Cow<'_, [f32]> {
         let i = (y as usize * self.width as usize + x as usize) * self.dim;
-        &self.data[i..i + self.dim]
+        self.values.f32s(i..i + self.dim)
     }
 }
 
@@ -399,12 +482,16 @@ impl PortValue for DescriptorSeq {
     fn summary(&self) -> String {
         let m = self.maps.first();
         let (w, h, d) = m.map(|m| (m.width, m.height, m.dim)).unwrap_or((0, 0, 0));
-        format!("{} descriptor images {w}×{h}×{d}", self.maps.len())
+        let mib = self.maps.iter().map(|m| m.values.memory()).sum::<usize>() as f64 / (1 << 20) as f64;
+        format!("{} descriptor images {w}×{h}×{d} ({mib:.1} MiB)", self.maps.len())
     }
 }
 
 impl TypedValue for DescriptorSeq {
-    const TYPE: ValueType = ValueType { name: "descriptors", doc: "per-frame dense descriptor images (H×W×D float)" };
+    const TYPE: ValueType = ValueType {
+        name: "descriptors",
+        doc: "per-frame dense descriptor images (H×W×D values: float32, float16 or scaled bytes)",
+    };
 }
 
 /// A detected keypoint with its descriptor.

@@ -31,11 +31,13 @@ pub struct DenseSift;
 impl TypedOperator for DenseSift {
     type Params = DenseSiftParams;
     const NAME: &'static str = "baseline.dense_sift";
-    const VERSION: u32 = 1;
+    // 2: descriptors stored as OpenCV's bytes (the same values).
+    const VERSION: u32 = 2;
     const DOC: &'static str = "SIFT descriptors (OpenCV, 128 values, unit length) at every pixel of each frame, \
         all with the same scale (`size`) and orientation (`angle`): a 128-channel descriptor image that \
         eval.correspondence scores exactly like a learned one. With `matches` wired, only the frames those pairs \
-        use are described (128 floats per pixel: 157 MB per 640×480 frame). Frames in parallel.";
+        use are described. Stored as OpenCV's bytes (exact): 128 bytes per pixel, 39 MB per 640×480 frame. \
+        Frames in parallel.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -93,8 +95,8 @@ impl TypedOperator for DenseSift {
             let (w, h) = gray.dimensions();
             let points: Vec<[f32; 2]> = (0..h).flat_map(|y| (0..w).map(move |x| [x as f32, y as f32])).collect();
             let size = p.size.unwrap_or((h as f32 / 30.0).max(MIN_SIZE));
-            let data = describe_at(&gray, &points, size, p.angle)?;
-            Ok(Arc::new(DescriptorMap { width: w, height: h, dim: 128, data }))
+            let values = describe_at(&gray, &points, size, p.angle)?;
+            Ok(Arc::new(DescriptorMap { width: w, height: h, dim: 128, values }))
         })?;
         let indices = chosen.iter().map(|f| f.index).collect();
         Ok(Outputs::new().with("descriptors", Value::new(DescriptorSeq { indices, maps })))
@@ -114,7 +116,8 @@ mod tests {
         let d = out.get::<DescriptorSeq>().unwrap();
         assert_eq!(d.indices, vec![0, 1, 2, 3]);
         assert_eq!((d.maps[0].width, d.maps[0].height, d.maps[0].dim), (24, 16, 128));
-        assert!(d.maps[0].data.iter().all(|v| v.is_finite()));
+        assert!(matches!(d.maps[0].values, crate::types::DescriptorValues::U8 { .. }));
+        assert!(d.maps[0].values.to_f32().iter().all(|v| v.is_finite()));
         assert!(!DenseSift::check(&DenseSiftParams { size: Some(0.5), ..Default::default() }).is_empty());
         let m = MatchSet { pairs: vec![PairMatches { a: 1, b: 3, matches: Vec::new() }], across: false };
         let out =

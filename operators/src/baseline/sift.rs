@@ -8,7 +8,7 @@ use opencv::features2d::SIFT;
 use opencv::prelude::*;
 
 use crate::cv::{cv_error, gray_mat};
-use crate::types::Keypoint;
+use crate::types::{DescriptorValues, Keypoint};
 
 /// OpenCV's SIFT descriptors are unit vectors scaled by this (then saturated to 0…255).
 pub const SIFT_SCALE: f32 = 512.0;
@@ -39,9 +39,10 @@ fn create(s: &SiftSettings) -> Result<opencv::core::Ptr<SIFT>, OpError> {
         .map_err(|e| cv_error("create a SIFT extractor", e))
 }
 
-fn rows(desc: &Mat, n: usize) -> Result<Vec<f32>, OpError> {
+/// OpenCV's descriptor rows as it wrote them (unit vectors × [`SIFT_SCALE`]).
+fn raw_rows(desc: &Mat, n: usize) -> Result<&[f32], OpError> {
     if n == 0 {
-        return Ok(Vec::new());
+        return Ok(&[]);
     }
     let data: &[f32] = desc.data_typed().map_err(|e| cv_error("read SIFT descriptors", e))?;
     if data.len() != n * 128 {
@@ -51,7 +52,7 @@ fn rows(desc: &Mat, n: usize) -> Result<Vec<f32>, OpError> {
             n * 128
         )));
     }
-    Ok(data.iter().map(|v| v / SIFT_SCALE).collect())
+    Ok(data)
 }
 
 /// The smallest keypoint diameter [`describe_at`] accepts: OpenCV 4.6's SIFT corrupts
@@ -60,8 +61,10 @@ pub const MIN_SIZE: f32 = 1.0;
 
 /// SIFT descriptors (128 values each, unit length) of `gray` at pixel centres `points`,
 /// all with keypoint diameter `size` and orientation `angle` (degrees). OpenCV keeps every
-/// given keypoint, so row k belongs to `points[k]`.
-pub fn describe_at(gray: &GrayImage, points: &[[f32; 2]], size: f32, angle: f32) -> Result<Vec<f32>, OpError> {
+/// given keypoint, so row k belongs to `points[k]`. Stored as OpenCV's bytes (exact, a
+/// quarter of the memory of floats) when its values are whole numbers 0…255, as they are in
+/// OpenCV 4.6; as floats otherwise.
+pub fn describe_at(gray: &GrayImage, points: &[[f32; 2]], size: f32, angle: f32) -> Result<DescriptorValues, OpError> {
     if !(size >= MIN_SIZE && size.is_finite()) {
         return Err(OpError::failed(format!("SIFT keypoint size {size} is below {MIN_SIZE} px")));
     }
@@ -79,7 +82,13 @@ pub fn describe_at(gray: &GrayImage, points: &[[f32; 2]], size: f32, angle: f32)
     if kps.len() != n {
         return Err(OpError::failed(format!("OpenCV dropped {} of {n} SIFT keypoints", n - kps.len())));
     }
-    rows(&desc, n)
+    let raw = raw_rows(&desc, n)?;
+    let whole = raw.iter().all(|&v| v == v.round() && (0.0..=255.0).contains(&v));
+    Ok(if whole {
+        DescriptorValues::U8 { bytes: raw.iter().map(|&v| v as u8).collect(), scale: 1.0 / SIFT_SCALE }
+    } else {
+        DescriptorValues::F32(raw.iter().map(|v| v / SIFT_SCALE).collect())
+    })
 }
 
 /// SIFT keypoints of `gray` (inside `mask` where given: non-zero = searched) with their
@@ -97,7 +106,7 @@ pub fn detect(gray: &GrayImage, mask: Option<&GrayImage>, s: &SiftSettings) -> R
         None => sift.detect_and_compute(&img, &opencv::core::no_array(), &mut kps, &mut desc, false),
     }
     .map_err(|e| cv_error("detect SIFT keypoints", e))?;
-    let values = rows(&desc, kps.len())?;
+    let values: Vec<f32> = raw_rows(&desc, kps.len())?.iter().map(|v| v / SIFT_SCALE).collect();
     Ok(kps
         .iter()
         .zip(values.chunks_exact(128))
@@ -128,7 +137,9 @@ mod tests {
     fn dense_descriptors_are_unit_vectors_one_per_point() {
         let g = textured(64, 48, 0);
         let pts: Vec<[f32; 2]> = (0..48).flat_map(|y| (0..64).map(move |x| [x as f32, y as f32])).collect();
-        let d = describe_at(&g, &pts, 6.0, 0.0).unwrap();
+        let values = describe_at(&g, &pts, 6.0, 0.0).unwrap();
+        assert!(matches!(values, DescriptorValues::U8 { .. }), "OpenCV 4.6's values are whole bytes");
+        let d = values.to_f32();
         assert_eq!(d.len(), pts.len() * 128);
         for row in d.chunks_exact(128).step_by(97) {
             let n: f32 = row.iter().map(|v| v * v).sum::<f32>().sqrt();
@@ -141,8 +152,8 @@ mod tests {
         let (a, b) = (textured(80, 60, 0), textured(80, 60, 5));
         let pa = [[40.0, 30.0]];
         let pb: Vec<[f32; 2]> = (20..60).map(|x| [x as f32, 30.0]).collect();
-        let da = describe_at(&a, &pa, 8.0, 0.0).unwrap();
-        let db = describe_at(&b, &pb, 8.0, 0.0).unwrap();
+        let da = describe_at(&a, &pa, 8.0, 0.0).unwrap().to_f32().into_owned();
+        let db = describe_at(&b, &pb, 8.0, 0.0).unwrap().to_f32().into_owned();
         let dist = |r: &[f32]| r.iter().zip(&da).map(|(x, y)| (x - y).powi(2)).sum::<f32>();
         let best = db.chunks_exact(128).enumerate().min_by(|x, y| dist(x.1).total_cmp(&dist(y.1))).unwrap().0;
         assert_eq!(pb[best][0], 35.0, "A's x = 40 is B's x = 35");

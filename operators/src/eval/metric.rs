@@ -120,7 +120,7 @@ pub fn evaluate_pair(
     }
     let (w, d) = (fb.width as usize, fb.dim);
     let hw = w * fb.height as usize;
-    let feats = Tensor::<2>::from_data(TensorData::new(fb.data.clone(), [hw, d]), device);
+    let feats = Tensor::<2>::from_data(TensorData::new(fb.values.to_f32().into_owned(), [hw, d]), device);
     let norms = feats.clone().powf_scalar(2.0).sum_dim(1).reshape([1, hw]);
     let feats_t = feats.transpose();
     let mask_values: Option<Vec<f32>> = mask_b.map(|m| m.as_raw().iter().map(|&v| f32::from(v > 0)).collect());
@@ -132,7 +132,7 @@ pub fn evaluate_pair(
         let q = chunk.len();
         let mut values = Vec::with_capacity(q * d);
         for &(a, _) in chunk {
-            values.extend_from_slice(fa.get(a[0], a[1]));
+            values.extend_from_slice(&fa.get(a[0], a[1]));
         }
         let qs = Tensor::<2>::from_data(TensorData::new(values, [q, d]), device);
         let q_norms = qs.clone().powf_scalar(2.0).sum_dim(1);
@@ -186,6 +186,7 @@ pub fn evaluate_pair(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::types::{DescriptorValues, Precision};
 
     fn map(w: u32, h: u32, d: usize, f: impl Fn(u32, u32) -> Vec<f32>) -> DescriptorMap {
         let mut data = Vec::new();
@@ -194,7 +195,7 @@ mod tests {
                 data.extend(f(x, y));
             }
         }
-        DescriptorMap { width: w, height: h, dim: d, data }
+        DescriptorMap::f32(w, h, d, data)
     }
 
     fn all_queries(w: u32, h: u32) -> Vec<([u32; 2], [u32; 2])> {
@@ -223,6 +224,24 @@ mod tests {
     }
 
     #[test]
+    fn every_storage_precision_is_scored_from_its_values() {
+        let (w, h, d) = (12u32, 9u32, 4usize);
+        let bytes: Vec<u8> = (0..w * h * d as u32).map(|i| (i.wrapping_mul(2654435761) >> 24) as u8).collect();
+        let scale = 1.0 / 512.0;
+        let as_bytes = DescriptorMap { width: w, height: h, dim: d, values: DescriptorValues::U8 { bytes, scale } };
+        let floats = as_bytes.values.to_f32().into_owned();
+        let as_f32 = DescriptorMap::f32(w, h, d, floats.clone());
+        let as_f16 =
+            DescriptorMap { width: w, height: h, dim: d, values: DescriptorValues::from_f32(floats, Precision::F16) };
+        let q = all_queries(w, h);
+        let dev = Device::flex();
+        let r32 = evaluate_pair(&as_f32, &as_f32, &q, None, &dev).unwrap();
+        // Bytes × 2⁻⁹ are exact in float32 and in float16 (8 significant bits): the same scores.
+        assert_eq!(evaluate_pair(&as_bytes, &as_bytes, &q, None, &dev).unwrap(), r32);
+        assert_eq!(evaluate_pair(&as_f16, &as_bytes, &q, None, &dev).unwrap(), r32);
+    }
+
+    #[test]
     fn shuffled_descriptors_score_about_half() {
         // B's descriptors are A's, with pixels permuted at random: the truth's descriptor is
         // then an arbitrary one, about half of the image is closer.
@@ -237,10 +256,12 @@ mod tests {
         for i in (1..n).rev() {
             perm.swap(i, r.below(i + 1));
         }
-        let mut fb = fa.clone();
+        let a = fa.values.to_f32();
+        let mut data = a.to_vec();
         for (i, &p) in perm.iter().enumerate() {
-            fb.data[i * 8..(i + 1) * 8].copy_from_slice(&fa.data[p * 8..(p + 1) * 8]);
+            data[i * 8..(i + 1) * 8].copy_from_slice(&a[p * 8..(p + 1) * 8]);
         }
+        let fb = DescriptorMap::f32(w, h, 8, data);
         let r = evaluate_pair(&fa, &fb, &all_queries(w, h), None, &Device::flex()).unwrap();
         let mean = r.iter().map(|q| q.fp_image as f64).sum::<f64>() / r.len() as f64;
         assert!((mean - 50.0).abs() < 3.0, "mean {mean}");

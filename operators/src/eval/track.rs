@@ -46,9 +46,10 @@ struct Target<'a> {
     coords: Option<&'a crate::types::CoordMap>,
 }
 
-fn nearest(q: &[f32], m: &DescriptorMap) -> [u32; 2] {
+/// The pixel of `m` (its values as floats: `data`) nearest to descriptor `q`.
+fn nearest(q: &[f32], data: &[f32], m: &DescriptorMap) -> [u32; 2] {
     let mut best = (f32::INFINITY, 0usize);
-    for (i, d) in m.data.chunks_exact(m.dim).enumerate() {
+    for (i, d) in data.chunks_exact(m.dim).enumerate() {
         let dist: f32 = d.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum();
         if dist < best.0 {
             best = (dist, i);
@@ -234,7 +235,7 @@ impl TypedOperator for EvalTrack {
             }
         }
         let ref_coords = coord_of(coords, f_ref.index);
-        let queries: Vec<&[f32]> = points.iter().map(|(pt, _)| d_ref.get(pt[0], pt[1])).collect();
+        let queries: Vec<Vec<f32>> = points.iter().map(|(pt, _)| d_ref.get(pt[0], pt[1]).into_owned()).collect();
         let query_px: Vec<[u32; 2]> = points.iter().map(|(pt, _)| *pt).collect();
         let results = ctx.map_items(&targets, "tracking", |_, t| {
             if t.desc.dim != d_ref.dim || t.image.dimensions() != (t.desc.width, t.desc.height) {
@@ -243,7 +244,8 @@ impl TypedOperator for EvalTrack {
                     t.index, t.video, t.desc.width, t.desc.height, t.desc.dim, d_ref.dim
                 )));
             }
-            let found: Vec<[u32; 2]> = queries.iter().map(|q| nearest(q, t.desc)).collect();
+            let data = t.desc.values.to_f32();
+            let found: Vec<[u32; 2]> = queries.iter().map(|q| nearest(q, &data, t.desc)).collect();
             let mut img = t.image.clone();
             for (pt, (_, c)) in found.iter().zip(&points) {
                 dot(&mut img, *pt, radius, *c);
@@ -327,14 +329,10 @@ mod tests {
 
     #[test]
     fn nearest_descriptor_and_colours() {
-        let m = DescriptorMap {
-            width: 3,
-            height: 2,
-            dim: 2,
-            data: vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.5, 0.5, 0.2, 0.9],
-        };
-        assert_eq!(nearest(&[1.0, 1.0], &m), [0, 1]);
-        assert_eq!(nearest(&[0.2, 0.8], &m), [2, 1]);
+        let m = DescriptorMap::f32(3, 2, 2, vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.5, 0.5, 0.2, 0.9]);
+        let data = m.values.to_f32();
+        assert_eq!(nearest(&[1.0, 1.0], &data, &m), [0, 1]);
+        assert_eq!(nearest(&[0.2, 0.8], &data, &m), [2, 1]);
         assert_ne!(colour(0, 0, 5), colour(4, 4, 5));
         let mut img = RgbImage::new(5, 5);
         dot(&mut img, [0, 0], 1, Rgb([9, 9, 9]));

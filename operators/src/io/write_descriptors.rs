@@ -55,7 +55,8 @@ impl TypedOperator for WriteDescriptors {
         };
         let basis = if p.pca { pca3(&seq.maps) } else { first3(seq.maps.first().map_or(3, |m| m.dim)) };
         let project = |m: &DescriptorMap| -> Vec<[f32; 3]> {
-            m.data
+            m.values
+                .to_f32()
                 .chunks(m.dim)
                 .map(|d| std::array::from_fn(|k| d.iter().zip(&basis[k]).map(|(a, b)| a * b).sum()))
                 .collect()
@@ -85,7 +86,8 @@ impl TypedOperator for WriteDescriptors {
             let mut written = Vec::new();
             if p.npy {
                 let path = dir.join(format!("{:06}.npy", seq.indices[i]));
-                let bytes = crate::dataset::npy::encode(&[m.height as usize, m.width as usize, m.dim], &m.data);
+                let bytes =
+                    crate::dataset::npy::encode(&[m.height as usize, m.width as usize, m.dim], &m.values.to_f32());
                 write_atomic(&path, &bytes).map_err(|e| OpError::io("write", &path, e))?;
                 written.push(path);
             }
@@ -153,11 +155,24 @@ fn pca3(maps: &[std::sync::Arc<DescriptorMap>]) -> [Vec<f32>; 3] {
     if dim <= 3 {
         return first3(dim);
     }
-    let total: usize = maps.iter().map(|m| m.data.len() / dim).sum();
+    let total: usize = maps.iter().map(|m| m.values.len() / dim).sum();
     let stride = (total / 50_000).max(1);
+    // Every `stride`-th pixel of all maps in turn (one map converted to floats at a time).
+    let mut picked = Vec::new();
+    let (mut next, mut base) = (0usize, 0usize);
+    for m in maps {
+        let v = m.values.to_f32();
+        let pixels = v.len() / dim;
+        while next < base + pixels {
+            let i = next - base;
+            picked.extend_from_slice(&v[i * dim..(i + 1) * dim]);
+            next += stride;
+        }
+        base += pixels;
+    }
     let mut mean = vec![0.0f64; dim];
     let mut n = 0.0f64;
-    let samples = || maps.iter().flat_map(|m| m.data.chunks(dim)).step_by(stride);
+    let samples = || picked.chunks_exact(dim);
     for d in samples() {
         for (a, v) in mean.iter_mut().zip(d) {
             *a += f64::from(*v);

@@ -9,7 +9,7 @@ use descry_graph::value::{PortValue, TypedValue, Value, ValueType};
 use serde::{Deserialize, Serialize};
 
 use super::fcn::{images_to_tensor, Encoder, Fcn};
-use crate::types::DescriptorMap;
+use crate::types::{DescriptorMap, DescriptorValues, Precision};
 
 /// The architecture of a descriptor network.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -31,12 +31,14 @@ pub struct DescriptorModel {
 }
 
 impl DescriptorModel {
-    /// Descriptors of `images` (all of one size), in inference mode, `batch` at a time, on `device`.
+    /// Descriptors of `images` (all of one size), in inference mode, `batch` at a time, on
+    /// `device`, stored at `precision`.
     pub fn describe(
         &self,
         images: &[&image::RgbImage],
         batch: usize,
         device: &Device,
+        precision: Precision,
     ) -> Result<Vec<DescriptorMap>, String> {
         let net = self.net.lock().unwrap_or_else(|e| e.into_inner()).valid().to_device(device);
         let mut out = Vec::with_capacity(images.len());
@@ -55,7 +57,7 @@ impl DescriptorModel {
                     width: w as u32,
                     height: h as u32,
                     dim: d,
-                    data: data[k * plane..(k + 1) * plane].to_vec(),
+                    values: DescriptorValues::from_f32(data[k * plane..(k + 1) * plane].to_vec(), precision),
                 });
             }
         }
@@ -139,9 +141,14 @@ mod tests {
         let (a, b) = (value.get::<DescriptorModel>().unwrap(), back.get::<DescriptorModel>().unwrap());
         assert_eq!((b.arch, b.steps), (arch, 7));
         let img = image::RgbImage::from_fn(32, 32, |x, y| image::Rgb([x as u8 * 8, y as u8 * 8, 90]));
-        let da = a.describe(&[&img], 1, &device).unwrap();
-        let db = b.describe(&[&img], 1, &device).unwrap();
+        let da = a.describe(&[&img], 1, &device, Precision::F32).unwrap();
+        let db = b.describe(&[&img], 1, &device, Precision::F32).unwrap();
         assert_eq!(da, db, "the decoded network computes the same descriptors");
+        let half = a.describe(&[&img], 1, &device, Precision::F16).unwrap();
+        assert_eq!(half[0].values.memory() * 2, da[0].values.memory());
+        for (h, f) in half[0].values.to_f32().iter().zip(da[0].values.to_f32().iter()) {
+            assert!((h - f).abs() <= f.abs() / 2048.0 + 1e-7, "float16 {h} for float32 {f}");
+        }
         assert!(ModelCodec.decode(&mut ByteReader::new(&bytes[..bytes.len() / 2])).is_err());
     }
 }

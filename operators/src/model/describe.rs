@@ -7,7 +7,7 @@ use descry_graph::{
 };
 
 use crate::learn::model::DescriptorModel;
-use crate::types::{DescriptorSeq, FrameSeq};
+use crate::types::{DescriptorSeq, FrameSeq, Precision};
 
 op_params! {
     /// Params of `model.describe`.
@@ -16,6 +16,9 @@ op_params! {
         batch: usize = 4,
         /// Backend: flex (built in) or tch (libtorch, cargo feature `tch`); `descry run --backend` sets it.
         backend: crate::learn::backend::Backend = crate::learn::backend::Backend::Flex,
+        /// How the descriptor images are stored: f32, or f16 (half the memory; distances change
+        /// in about the fourth significant digit). 640×480×16 takes 19.7 MB a frame as f32.
+        precision: Precision = Precision::F32,
     }
 }
 
@@ -29,7 +32,8 @@ impl TypedOperator for ModelDescribe {
     // orders).
     const VERSION: u32 = 3;
     const DOC: &'static str = "Runs a descriptor network (inference mode: batch norm uses its running statistics) on \
-        every frame, `batch` frames per forward pass, giving one H×W×D descriptor image per frame.";
+        every frame, `batch` frames per forward pass, giving one H×W×D descriptor image per frame, stored as \
+        float32 or (`precision: f16`) float16.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -62,7 +66,13 @@ impl TypedOperator for ModelDescribe {
         for chunk in frames.frames.chunks(p.batch) {
             ctx.check_cancelled()?;
             let images: Vec<&image::RgbImage> = chunk.iter().map(|f| f.image.as_ref()).collect();
-            maps.extend(model.describe(&images, p.batch, &device).map_err(OpError::failed)?.into_iter().map(Arc::new));
+            maps.extend(
+                model
+                    .describe(&images, p.batch, &device, p.precision)
+                    .map_err(OpError::failed)?
+                    .into_iter()
+                    .map(Arc::new),
+            );
             bar.inc(chunk.len() as u64);
         }
         bar.finish_and_clear();

@@ -8,17 +8,21 @@ use descry_graph::{OpError, PortSpec, TypedValue, Value, ValueType};
 use descry_plugin::abi::{elem_bytes, RawBuffer, RawList, ELEM_F32, ELEM_U8};
 use image::{GrayImage, RgbImage};
 
-use crate::types::{DescriptorMap, DescriptorSeq, FlowField, FlowSeq, Frame, FrameSeq, MaskSeq, SeqInfo};
+use crate::types::{
+    DescriptorMap, DescriptorSeq, DescriptorValues, FlowField, FlowSeq, Frame, FrameSeq, MaskSeq, SeqInfo,
+};
 
 /// The descry value type a plugin names, if plugins may exchange it.
 pub fn value_type(name: &str) -> Option<ValueType> {
     [FrameSeq::TYPE, MaskSeq::TYPE, FlowSeq::TYPE, DescriptorSeq::TYPE].into_iter().find(|t| t.name == name)
 }
 
-/// Buffers lent to a plugin, with the value that owns their memory.
+/// Buffers lent to a plugin, with the value that owns their memory (and float copies of
+/// descriptor images stored in other precisions: plugins always see float32).
 #[derive(Default)]
 pub struct Owned {
     _value: Option<Value>,
+    _converted: Vec<Vec<f32>>,
     buffers: Vec<RawBuffer>,
 }
 
@@ -73,15 +77,25 @@ pub fn to_buffers(value: &Value) -> Result<Owned, OpError> {
             .map(|((&a, &b), f)| raw(ELEM_F32, [f.width, f.height, 2], [a, b], f32_bytes(&f.data)))
             .collect()
     } else if let Some(s) = value.get::<DescriptorSeq>() {
-        s.indices
-            .iter()
-            .zip(&s.maps)
-            .map(|(&i, m)| raw(ELEM_F32, [m.width, m.height, m.dim as u32], [i, i], f32_bytes(&m.data)))
-            .collect()
+        let mut converted = Vec::new();
+        let mut buffers = Vec::with_capacity(s.maps.len());
+        for (&i, m) in s.indices.iter().zip(&s.maps) {
+            let dims = [m.width, m.height, m.dim as u32];
+            match &m.values {
+                DescriptorValues::F32(v) => buffers.push(raw(ELEM_F32, dims, [i, i], f32_bytes(v))),
+                other => {
+                    // The copy's heap buffer does not move when the Vec is moved into `converted`.
+                    let v = other.to_f32().into_owned();
+                    buffers.push(raw(ELEM_F32, dims, [i, i], f32_bytes(&v)));
+                    converted.push(v);
+                }
+            }
+        }
+        return Ok(Owned { _value: Some(value.clone()), _converted: converted, buffers });
     } else {
         return Err(OpError::failed(format!("{} values cannot be passed to plugins", value.value_type())));
     };
-    Ok(Owned { _value: Some(value.clone()), buffers })
+    Ok(Owned { _value: Some(value.clone()), _converted: Vec::new(), buffers })
 }
 
 /// Copies a checked buffer's samples (gathering strided rows).
@@ -146,7 +160,7 @@ pub unsafe fn from_buffers(port: &PortSpec, list: &RawList) -> Result<Value, OpE
         for b in items {
             let data = floats(samples(b, port, ELEM_F32, None)?);
             seq.indices.push(b.index as usize);
-            seq.maps.push(Arc::new(DescriptorMap { width: b.width, height: b.height, dim: b.channels as usize, data }));
+            seq.maps.push(Arc::new(DescriptorMap::f32(b.width, b.height, b.channels as usize, data)));
         }
         Value::new(seq)
     } else {

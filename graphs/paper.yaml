@@ -26,6 +26,7 @@ vars:
   pairs: 10           # random pairs per table cell
   queries: 400        # query pixels per pair
   precision: f32      # storage of our descriptor images (f16 halves it; the paper size needs that)
+  sift_pyramid: false # dense SIFT on the keypoint's pyramid octave (16x less work at 640x480)
 nodes:
   # ---------------------------------------------------------------- drill: data and training
   drill_office:
@@ -122,9 +123,11 @@ nodes:
   drill_sift_office:
     op: baseline.dense_sift
     in: {frames: drill_office.frames, matches: [t1_drill.matches, t2_same_tt.matches, t2_same_tx.matches, t2_same_xx.matches, t2_diff_tt.matches, t2_diff_tx.matches, t2_diff_xx.matches, t3_pixels.matches]}
+    params: {pyramid: "${vars.sift_pyramid}"}
   drill_sift_clutter:
     op: baseline.dense_sift
     in: {frames: drill_clutter.frames, matches_b: [t2_diff_tt.matches, t2_diff_tx.matches, t2_diff_xx.matches, t3_pixels.matches]}
+    params: {pyramid: "${vars.sift_pyramid}"}
 
   # ---------------------------------------------------------------- drill: evaluations
   e1_drill_ours:
@@ -237,6 +240,7 @@ nodes:
   figure_sift:
     op: baseline.dense_sift
     in: {frames: figure_office.frames, matches: [t1_figure.matches]}
+    params: {pyramid: "${vars.sift_pyramid}"}
   e1_figure_ours:
     op: eval.correspondence
     in: {descriptors: figure_ours.descriptors, matches: t1_figure.matches, masks: figure_office.masks}

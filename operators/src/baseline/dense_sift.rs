@@ -19,11 +19,22 @@ op_params! {
         size: Option<f32> = None,
         /// Orientation of every descriptor, degrees.
         angle: f32 = 0.0,
+        /// Describe on the Gaussian-pyramid octave where the keypoint is 4–8 px across, as
+        /// SIFT does for keypoints it detects at that size: the work per pixel then stays that
+        /// of a 4–8 px keypoint (16× less at 640×480's default 16 px), but OpenCV rounds
+        /// positions to that octave's grid, so blocks of 2^o × 2^o pixels share a descriptor.
+        /// false: every descriptor on the full-resolution image.
+        pyramid: bool = false,
     }
 }
 
 /// The smallest keypoint diameter: OpenCV 4.6's SIFT corrupts memory below about 0.9 px.
 pub const MIN_SIZE: f32 = super::sift::MIN_SIZE;
+
+/// The pyramid octave on which a keypoint of diameter `size` is 4–8 px across (0 below 8 px).
+pub fn octave_for(size: f32) -> u8 {
+    (size / 4.0).log2().floor().clamp(0.0, 8.0) as u8
+}
 
 /// Dense SIFT descriptor images.
 pub struct DenseSift;
@@ -95,7 +106,8 @@ impl TypedOperator for DenseSift {
             let (w, h) = gray.dimensions();
             let points: Vec<[f32; 2]> = (0..h).flat_map(|y| (0..w).map(move |x| [x as f32, y as f32])).collect();
             let size = p.size.unwrap_or((h as f32 / 30.0).max(MIN_SIZE));
-            let values = describe_at(&gray, &points, size, p.angle)?;
+            let octave = if p.pyramid { octave_for(size) } else { 0 };
+            let values = describe_at(&gray, &points, size, p.angle, octave)?;
             Ok(Arc::new(DescriptorMap { width: w, height: h, dim: 128, values }))
         })?;
         let indices = chosen.iter().map(|f| f.index).collect();
@@ -123,5 +135,30 @@ mod tests {
         let out =
             run_op::<DenseSift>(&DenseSiftParams::default(), vec![Some(frames), Some(Value::new(m)), None]).unwrap();
         assert_eq!(out.get::<DescriptorSeq>().unwrap().indices, vec![1, 3]);
+    }
+
+    #[test]
+    fn the_pyramid_describes_on_the_keypoints_octave() {
+        assert_eq!([2.0, 4.0, 7.9, 8.0, 16.0, 40.0].map(octave_for), [0, 0, 0, 1, 2, 3]);
+        let frames = Value::new(synthetic_frames(1, 48, 32, None));
+        let run = |pyramid| {
+            let p = DenseSiftParams { size: Some(8.0), pyramid, ..Default::default() };
+            let out = run_op::<DenseSift>(&p, vec![Some(frames.clone()), None, None]).unwrap();
+            out.get::<DescriptorSeq>().unwrap().maps[0].clone()
+        };
+        let (full, octave) = (run(false), run(true));
+        // On octave 1 positions are rounded to a grid of 2 px: a row of 48 pixels has at most
+        // 25 different descriptors there, and (nearly) 48 at full resolution.
+        let distinct = |m: &DescriptorMap| {
+            let row: Vec<Vec<f32>> = (0..48).map(|x| m.get(x, 10).into_owned()).collect();
+            row.iter().enumerate().filter(|(i, r)| !row[..*i].contains(r)).count()
+        };
+        assert!(distinct(&octave) <= 25, "{} on octave 1", distinct(&octave));
+        assert!(distinct(&full) >= 40, "{} at full resolution", distinct(&full));
+        // The octave's descriptors are still SIFT at the same place and scale: each is closer
+        // to the full-resolution descriptor of its pixel than to a far pixel's.
+        let d = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f32>();
+        let (near, far) = (d(&octave.get(20, 16), &full.get(20, 16)), d(&octave.get(20, 16), &full.get(40, 6)));
+        assert!(near < far, "{near} vs {far}");
     }
 }

@@ -60,17 +60,25 @@ fn raw_rows(desc: &Mat, n: usize) -> Result<&[f32], OpError> {
 pub const MIN_SIZE: f32 = 1.0;
 
 /// SIFT descriptors (128 values each, unit length) of `gray` at pixel centres `points`,
-/// all with keypoint diameter `size` and orientation `angle` (degrees). OpenCV keeps every
-/// given keypoint, so row k belongs to `points[k]`. Stored as OpenCV's bytes (exact, a
+/// all with keypoint diameter `size` and orientation `angle` (degrees), computed on
+/// Gaussian-pyramid octave `octave` (0 = the full-resolution image; octave o samples an image
+/// 2^o times smaller, where OpenCV rounds each point to that image's pixel grid). OpenCV
+/// keeps every given keypoint, so row k belongs to `points[k]`. Stored as OpenCV's bytes (exact, a
 /// quarter of the memory of floats) when its values are whole numbers 0…255, as they are in
 /// OpenCV 4.6; as floats otherwise.
-pub fn describe_at(gray: &GrayImage, points: &[[f32; 2]], size: f32, angle: f32) -> Result<DescriptorValues, OpError> {
+pub fn describe_at(
+    gray: &GrayImage,
+    points: &[[f32; 2]],
+    size: f32,
+    angle: f32,
+    octave: u8,
+) -> Result<DescriptorValues, OpError> {
     if !(size >= MIN_SIZE && size.is_finite()) {
         return Err(OpError::failed(format!("SIFT keypoint size {size} is below {MIN_SIZE} px")));
     }
     let mut kps: Vector<KeyPoint> = points
         .iter()
-        .map(|p| KeyPoint::new_coords(p[0], p[1], size, angle, 0.0, 0, -1))
+        .map(|p| KeyPoint::new_coords(p[0], p[1], size, angle, 0.0, i32::from(octave), -1))
         .collect::<Result<_, _>>()
         .map_err(|e| cv_error("make keypoints", e))?;
     let n = kps.len();
@@ -137,7 +145,7 @@ mod tests {
     fn dense_descriptors_are_unit_vectors_one_per_point() {
         let g = textured(64, 48, 0);
         let pts: Vec<[f32; 2]> = (0..48).flat_map(|y| (0..64).map(move |x| [x as f32, y as f32])).collect();
-        let values = describe_at(&g, &pts, 6.0, 0.0).unwrap();
+        let values = describe_at(&g, &pts, 6.0, 0.0, 0).unwrap();
         assert!(matches!(values, DescriptorValues::U8 { .. }), "OpenCV 4.6's values are whole bytes");
         let d = values.to_f32();
         assert_eq!(d.len(), pts.len() * 128);
@@ -152,8 +160,8 @@ mod tests {
         let (a, b) = (textured(80, 60, 0), textured(80, 60, 5));
         let pa = [[40.0, 30.0]];
         let pb: Vec<[f32; 2]> = (20..60).map(|x| [x as f32, 30.0]).collect();
-        let da = describe_at(&a, &pa, 8.0, 0.0).unwrap().to_f32().into_owned();
-        let db = describe_at(&b, &pb, 8.0, 0.0).unwrap().to_f32().into_owned();
+        let da = describe_at(&a, &pa, 8.0, 0.0, 0).unwrap().to_f32().into_owned();
+        let db = describe_at(&b, &pb, 8.0, 0.0, 0).unwrap().to_f32().into_owned();
         let dist = |r: &[f32]| r.iter().zip(&da).map(|(x, y)| (x - y).powi(2)).sum::<f32>();
         let best = db.chunks_exact(128).enumerate().min_by(|x, y| dist(x.1).total_cmp(&dist(y.1))).unwrap().0;
         assert_eq!(pb[best][0], 35.0, "A's x = 40 is B's x = 35");

@@ -1,12 +1,16 @@
 //! The scheduler: runs every node as soon as its inputs are ready, independent nodes in
-//! parallel on a rayon pool of `threads` workers.
+//! parallel on a rayon pool of `threads` workers. When more nodes are ready than workers are
+//! free, the one with the longest chain of consumers below it goes first (critical path
+//! first, then graph order), so that a long branch — a training and everything downstream of
+//! it — is not left waiting behind short ones.
 //!
 //! Invariants: a node starts only after all its producers succeeded; a failing node sets
 //! the cancel flag, so nodes not yet started are cancelled and running ones stop at their
 //! next `check_cancelled`; results never depend on the thread count, because operators
 //! get seeds from ids, not from scheduling order.
 
-use std::collections::BTreeMap;
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -169,6 +173,10 @@ struct State<'p> {
     reports: Vec<Mutex<NodeReport>>,
     consumers: Vec<Vec<usize>>,
     actions: Vec<NodeAction>,
+    /// Ready nodes not yet started: (chain length, earlier in the graph first).
+    ready: Mutex<BinaryHeap<(usize, Reverse<usize>)>>,
+    /// Per node, the number of nodes on its longest chain of consumers (itself included).
+    chain: Vec<usize>,
     start: Instant,
 }
 
@@ -242,8 +250,10 @@ pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerErr
                 })
             })
             .collect(),
+        chain: chain_lengths(&consumers),
         consumers,
         actions: cache_plan.actions,
+        ready: Mutex::new(BinaryHeap::new()),
         start: Instant::now(),
     };
     let state = &state;
@@ -251,7 +261,7 @@ pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerErr
         for i in 0..n {
             // Cached nodes need no inputs: they start at once.
             if plan.nodes[i].wires.is_empty() || !state.actions[i].runs() {
-                s.spawn(move |s| run_node(s, state, i));
+                make_ready(s, state, i);
             }
         }
     });
@@ -263,6 +273,31 @@ pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerErr
         wall_ms: state.start.elapsed().as_secs_f64() * 1e3,
         cache_corrupt: cache_plan.corrupt,
     })
+}
+
+/// Per node, the number of nodes on its longest chain of consumers, itself included (a DAG:
+/// validation refused cycles).
+fn chain_lengths(consumers: &[Vec<usize>]) -> Vec<usize> {
+    fn visit(i: usize, consumers: &[Vec<usize>], memo: &mut [usize]) -> usize {
+        if memo[i] == 0 {
+            memo[i] = 1 + consumers[i].iter().map(|&c| visit(c, consumers, memo)).max().unwrap_or(0);
+        }
+        memo[i]
+    }
+    let mut memo = vec![0; consumers.len()];
+    (0..consumers.len()).map(|i| visit(i, consumers, &mut memo)).collect()
+}
+
+/// Queues node `i` as ready and spawns one task, which starts the best ready node (not
+/// necessarily `i`): one task per queued node, so every node runs once.
+fn make_ready<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
+    state.ready.lock().unwrap_or_else(|e| e.into_inner()).push((state.chain[i], Reverse(i)));
+    s.spawn(move |s| {
+        let next = state.ready.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        if let Some((_, Reverse(i))) = next {
+            run_node(s, state, i);
+        }
+    });
 }
 
 fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
@@ -315,7 +350,7 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
             drop(report);
             for &c in &state.consumers[i] {
                 if state.actions[c].runs() && state.pending[c].fetch_sub(1, Ordering::SeqCst) == 1 {
-                    s.spawn(move |s| run_node(s, state, c));
+                    make_ready(s, state, c);
                 }
             }
             if let (NodeAction::RunAndStore(key), Some(cache)) = (action, &state.opts.cache) {

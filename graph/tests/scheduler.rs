@@ -292,3 +292,29 @@ fn a_list_port_receives_every_wire_in_order_and_single_ports_refuse_lists() {
         assert!(diags.to_string().contains(want), "{bad}: {diags}");
     }
 }
+
+#[test]
+fn the_longest_chain_starts_first_when_workers_are_few() {
+    // One worker, two ready sources: `short` (one consumer) comes first in the graph, `long`
+    // heads a chain of four. The longest chain below a ready node goes first, graph order
+    // breaks ties.
+    let alive = Arc::new(AtomicUsize::new(0));
+    let order = Arc::new(Mutex::new(Vec::new()));
+    let mut r = Registry::new();
+    for (name, inputs) in [("t.src", &[][..]), ("t.step", &["a"][..])] {
+        let order = order.clone();
+        let log: Behaviour = Arc::new(move |_: &Inputs, ctx: &NodeContext| {
+            order.lock().unwrap().push(ctx.node_id.to_string());
+            Ok(1)
+        });
+        r.register(Toy::operator(name, inputs, log, alive.clone())).unwrap();
+    }
+    let yaml = "version: 1\nnodes:\n  short: {op: t.src}\n  short_end: {op: t.step, in: {a: short.out}}\n  \
+        long: {op: t.src}\n  long_2: {op: t.step, in: {a: long.out}}\n  long_3: {op: t.step, in: {a: long_2.out}}\n  \
+        long_end: {op: t.step, in: {a: long_3.out}}\n";
+    let dir = tempfile::tempdir().unwrap();
+    let report = execute(&plan(&r, yaml), &opts(1, dir.path())).unwrap();
+    assert!(report.succeeded(), "{:?}", report.nodes);
+    // Chains: long 4, long_2 3, short 2, long_3 2 (short is earlier), short_end 1, long_end 1.
+    assert_eq!(*order.lock().unwrap(), ["long", "long_2", "short", "long_3", "short_end", "long_end"]);
+}

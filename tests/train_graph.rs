@@ -29,7 +29,7 @@ fn the_training_graph_runs_end_to_end() {
     let record = common::read_json(&run.join("run.json"));
     let node = |id: &str| record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == id).unwrap().clone();
     assert_eq!(node("train")["outputs"]["model"], "Resnet18 FCN, 16 channels, 4 training steps");
-    assert_eq!(node("describe")["outputs"]["descriptors"], "4 descriptor images 64×48×16");
+    assert_eq!(node("describe")["outputs"]["descriptors"], "4 descriptor images 64×48×16 (0.8 MiB)");
     let csv = std::fs::read_to_string(run.join("nodes/train/loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 5, "a header and one row per step:\n{csv}");
     for line in csv.lines().skip(1) {

@@ -5,8 +5,11 @@
 #   descry run graphs/paper.yaml                                   (≈ 2½ min on 2 CPU cores)
 #   descry run graphs/paper.yaml --set "vars.size=[640,480]" --set vars.frames=120 --set vars.train_end=60 \
 #     --set vars.precision=f16 --set vars.sift_pyramid=true
-#     (paper size: 14 GB of memory; on 2 CPU cores about 1 h 45 min – 2 h for the ten epochs, measured in
-#     resumed pieces, and 33 min with vars.epochs=1: docs/results.md)
+#     (paper size: 14–16 GB of memory; on 2 CPU cores 1 h 20 min – 2 h for the ten epochs (1 h 21 min
+#     measured in one piece from an empty cache; the VM's speed drifts), 33 min with vars.epochs=1)
+#   Beyond the paper's recipe: --set vars.background_non_matches=30 --set vars.randomize_background=true
+#     halves the different-background errors at paper size and costs some same-background accuracy
+#     (docs/results.md, section "Paper size").
 #
 # Protocol (docs/results.md): each object has one video in the office background and one of
 # the same trajectory in the clutter background. Frames of the first half are the train split,
@@ -29,6 +32,11 @@ vars:
   queries: 400        # query pixels per pair
   precision: f32      # storage of our descriptor images (f16 halves it; the paper size needs that)
   sift_pyramid: false # dense SIFT on the keypoint's pyramid octave (16x less work at 640x480)
+  # Beyond the paper's recipe (docs/results.md): non-matches on the background too, per match,
+  # and the training frames' backgrounds replaced by noise (in that share of the pairs).
+  background_non_matches: 0
+  randomize_background: false
+  randomize_probability: 1.0
 nodes:
   # ---------------------------------------------------------------- drill: data and training
   drill_office:
@@ -51,7 +59,7 @@ nodes:
   drill_sample:
     op: sample.pairs
     in: {frames: drill_train_frames.frames, masks: drill_segment.masks, flow: drill_flow.flow, valid: drill_flow.valid}
-    params: {matches: 2500, non_matches: 120}
+    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}"}
   drill_fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", dim: 16}
@@ -223,7 +231,7 @@ nodes:
   figure_sample:
     op: sample.pairs
     in: {frames: figure_train_frames.frames, masks: figure_segment.masks, flow: figure_flow.flow, valid: figure_flow.valid}
-    params: {matches: 2500, non_matches: 120}
+    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}"}
   figure_fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", dim: 16}

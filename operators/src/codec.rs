@@ -65,7 +65,8 @@ pub fn register_codecs(registry: &mut Registry) {
     registry.register_codec(codec(put_coords, get_coords));
     registry.register_codec(codec(put_flow, get_flow));
     registry.register_codec(codec(put_matches, get_matches));
-    registry.register_codec(codec(put_samples, get_samples));
+    // 2: the count of background non-matches.
+    registry.register_codec(versioned(2, put_samples, get_samples));
     // 2: a storage tag per image (float32, float16, scaled bytes).
     registry.register_codec(versioned(2, put_descriptors, get_descriptors));
     registry.register_codec(codec(put_keypoints, get_keypoints));
@@ -288,7 +289,9 @@ fn put_samples(v: &SampleSet, w: &mut ByteWriter) {
             put_pxs(w, list);
         }
         let s = &p.stats;
-        for n in [s.drawn, s.out_of_image, s.invalid_flow, s.off_object, s.matches, s.non_matches] {
+        for n in
+            [s.drawn, s.out_of_image, s.invalid_flow, s.off_object, s.matches, s.non_matches, s.background_non_matches]
+        {
             w.usize(n);
         }
     }
@@ -302,7 +305,7 @@ fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
         let (image_a, image_b) = (Arc::new(get_rgb(r)?), Arc::new(get_rgb(r)?));
         let flags = r.u8()?;
         let (match_a, match_b, non_match_a, non_match_b) = (get_pxs(r)?, get_pxs(r)?, get_pxs(r)?, get_pxs(r)?);
-        let mut c = [0usize; 6];
+        let mut c = [0usize; 7];
         for x in &mut c {
             *x = r.usize()?;
         }
@@ -313,6 +316,7 @@ fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
             off_object: c[3],
             matches: c[4],
             non_matches: c[5],
+            background_non_matches: c[6],
         };
         pairs.push(PairSamples {
             a,
@@ -502,12 +506,14 @@ mod tests {
                 off_object: 2,
                 matches: 1,
                 non_matches: 2,
+                background_non_matches: 1,
             },
         };
         let back = round_trip(&registry, Value::new(SampleSet { pairs: vec![pair] }));
         let back = &back.get::<SampleSet>().unwrap().pairs[0];
         assert_eq!(back.flipped, [true, false]);
         assert_eq!(back.non_match_b, vec![[0, 0], [3, 2]]);
+        assert_eq!(back.stats.background_non_matches, 1);
 
         let data: Vec<f32> = (0..12).map(|x| x as f32 * 0.25).collect();
         for values in [

@@ -287,8 +287,10 @@ pub struct SampleStats {
     pub off_object: usize,
     /// Matches kept.
     pub matches: usize,
-    /// Non-matches drawn (for the kept matches).
+    /// Non-matches drawn (for the kept matches), those on the background included.
     pub non_matches: usize,
+    /// Of those, the non-matches drawn on B's background.
+    pub background_non_matches: usize,
 }
 
 /// Training samples of one frame pair: the (augmented) images and pixel pairs.
@@ -333,6 +335,7 @@ impl SampleSet {
             off_object: t.off_object + p.stats.off_object,
             matches: t.matches + p.stats.matches,
             non_matches: t.non_matches + p.stats.non_matches,
+            background_non_matches: t.background_non_matches + p.stats.background_non_matches,
         })
     }
 }
@@ -344,10 +347,15 @@ impl PortValue for SampleSet {
     fn summary(&self) -> String {
         let t = self.totals();
         format!(
-            "{} pairs, {} matches, {} non-matches (of {} drawn: {} left the image, {} invalid flow, {} off the object)",
+            "{} pairs, {} matches, {} non-matches{} (of {} drawn: {} left the image, {} invalid flow, {} off the object)",
             self.pairs.len(),
             t.matches,
             t.non_matches,
+            if t.background_non_matches > 0 {
+                format!(" ({} on the background)", t.background_non_matches)
+            } else {
+                String::new()
+            },
             t.drawn,
             t.out_of_image,
             t.invalid_flow,

@@ -77,7 +77,7 @@ fn describe_text(spec: &OpSpec) -> String {
     for p in &spec.params {
         let default = match &p.default {
             None => "required".to_string(),
-            Some(v) => format!("default {}", v),
+            Some(v) => format!("default {}", shown(v)),
         };
         out.push_str(&format!("  {}: {} ({default})\n{}\n", p.name, p.ty, wrap(&p.doc, 84, "      ")));
     }
@@ -95,6 +95,34 @@ fn describe_json(spec: &OpSpec) -> serde_json::Value {
         "outputs": spec.outputs.iter().map(port).collect::<Vec<_>>(),
         "params": spec.params,
     })
+}
+
+/// A default as the graph file would write it: JSON, except that a number which is a
+/// float32 param's value (exactly representable as f32) is written as the shortest
+/// decimal of that f32 (`0.4`, not the f64 widening `0.4000000059604645`).
+fn shown(v: &serde_json::Value) -> String {
+    use serde_json::Value;
+    match v {
+        Value::Number(n) if n.is_f64() => {
+            let f = n.as_f64().unwrap_or(f64::NAN);
+            let g = f as f32;
+            if f64::from(g) == f && g.is_finite() {
+                if g.fract() == 0.0 {
+                    format!("{g:.1}")
+                } else {
+                    format!("{g}")
+                }
+            } else {
+                v.to_string()
+            }
+        }
+        Value::Array(items) => format!("[{}]", items.iter().map(shown).collect::<Vec<_>>().join(",")),
+        Value::Object(map) => format!(
+            "{{{}}}",
+            map.iter().map(|(k, x)| format!("{}:{}", Value::String(k.clone()), shown(x))).collect::<Vec<_>>().join(",")
+        ),
+        _ => v.to_string(),
+    }
 }
 
 /// Greedy word wrap with an indent on every line.
@@ -115,4 +143,19 @@ fn wrap(text: &str, width: usize, indent: &str) -> String {
         lines.push(format!("{indent}{line}"));
     }
     lines.join("\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shown;
+    use serde_json::json;
+
+    #[test]
+    fn float32_defaults_show_as_written() {
+        assert_eq!(shown(&json!(0.4f32)), "0.4");
+        assert_eq!(shown(&json!(5.0f32)), "5.0");
+        assert_eq!(shown(&json!(0.1f64)), "0.1", "a float64 keeps its own shortest form");
+        assert_eq!(shown(&json!([0.35f32, 2, null])), "[0.35,2,null]");
+        assert_eq!(shown(&json!({"a": 0.4f32, "b": "x"})), r#"{"a":0.4,"b":"x"}"#);
+    }
 }

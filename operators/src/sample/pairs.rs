@@ -19,6 +19,10 @@ op_params! {
         matches: usize = 2500,
         /// Non-matches per kept match, drawn uniformly on the object in B.
         non_matches: usize = 120,
+        /// Further non-matches per kept match, drawn uniformly on B's background (Dense Object
+        /// Nets' background non-matches): they push background descriptors away from the
+        /// object's. 0 (the paper's recipe) draws none.
+        background_non_matches: usize = 0,
         /// Smallest distance in pixels between a non-match and the true match in B.
         min_non_match_distance: f32 = 5.0,
         /// Probability of flipping B horizontally (coordinates transformed accordingly).
@@ -27,6 +31,9 @@ op_params! {
         flip_vertical: f32 = 0.5,
         /// Replace the background of A and B by random noise (needs masks for both).
         randomize_background: bool = false,
+        /// With `randomize_background`: the probability that a pair's backgrounds are
+        /// replaced; the other pairs keep their real ones.
+        randomize_probability: f32 = 1.0,
     }
 }
 
@@ -39,7 +46,8 @@ impl TypedOperator for SamplePairs {
     const VERSION: u32 = 1;
     const DOC: &'static str = "For every flow pair (A, B): draws match candidates uniformly on A's object, maps them \
         through the flow and rejects those that leave the image, have invalid flow or land off B's object; for each \
-        kept match draws non-matches uniformly on B's object away from the true match. Augments B by random \
+        kept match draws non-matches uniformly on B's object away from the true match, and optionally further \
+        non-matches on B's background. Augments B by random \
         horizontal/vertical flips (coordinates transformed to match) and optionally randomises both backgrounds. \
         Seeded per pair; reports how many samples each rejection step removed.";
 
@@ -61,7 +69,11 @@ impl TypedOperator for SamplePairs {
         if p.matches == 0 {
             issues.push(ParamIssue::at("matches", "draw at least one match"));
         }
-        for (name, v) in [("flip_horizontal", p.flip_horizontal), ("flip_vertical", p.flip_vertical)] {
+        for (name, v) in [
+            ("flip_horizontal", p.flip_horizontal),
+            ("flip_vertical", p.flip_vertical),
+            ("randomize_probability", p.randomize_probability),
+        ] {
             if !(0.0..=1.0).contains(&v) {
                 issues.push(ParamIssue::at(name, format!("`{name}` is a probability between 0 and 1")));
             }
@@ -129,6 +141,11 @@ fn sample_pair(
     let (w, h) = img_b.dimensions();
     let object_a = on(mask_a);
     let object_b = on(mask_b);
+    let background_b: Vec<[u32; 2]> = if p.background_non_matches > 0 {
+        mask_b.enumerate_pixels().filter(|(_, _, p)| p.0[0] <= 127).map(|(x, y, _)| [x, y]).collect()
+    } else {
+        Vec::new()
+    };
     let mut stats = SampleStats::default();
     let (mut match_a, mut match_b) = (Vec::new(), Vec::new());
     if !object_a.is_empty() && !object_b.is_empty() {
@@ -157,18 +174,26 @@ fn sample_pair(
     let (mut non_a, mut non_b) = (Vec::new(), Vec::new());
     let min_d2 = p.min_non_match_distance * p.min_non_match_distance;
     for (ma, mb) in match_a.iter().zip(&match_b) {
-        let mut drawn = 0;
-        let mut tries = 0;
-        while drawn < p.non_matches && tries < 4 * p.non_matches + 16 {
-            tries += 1;
-            let q = object_b[rng.below(object_b.len())];
-            let d2 = (q[0] as f32 - mb[0] as f32).powi(2) + (q[1] as f32 - mb[1] as f32).powi(2);
-            if d2 < min_d2 {
+        for (on_background, pool, wanted) in
+            [(false, &object_b, p.non_matches), (true, &background_b, p.background_non_matches)]
+        {
+            if pool.is_empty() {
                 continue;
             }
-            non_a.push(*ma);
-            non_b.push(q);
-            drawn += 1;
+            let mut drawn = 0;
+            let mut tries = 0;
+            while drawn < wanted && tries < 4 * wanted + 16 {
+                tries += 1;
+                let q = pool[rng.below(pool.len())];
+                let d2 = (q[0] as f32 - mb[0] as f32).powi(2) + (q[1] as f32 - mb[1] as f32).powi(2);
+                if d2 < min_d2 {
+                    continue;
+                }
+                non_a.push(*ma);
+                non_b.push(q);
+                drawn += 1;
+                stats.background_non_matches += usize::from(on_background);
+            }
         }
     }
     stats.matches = match_a.len();
@@ -195,7 +220,10 @@ fn sample_pair(
         image::imageops::flip_vertical_in_place(&mut b_img);
         image::imageops::flip_vertical_in_place(&mut mask_b_aug);
     }
-    let image_a = if p.randomize_background {
+    // A probability of 1 draws nothing, so such runs keep the random stream they had before
+    // the param existed.
+    let randomized = p.randomize_background && (p.randomize_probability >= 1.0 || rng.unit() < p.randomize_probability);
+    let image_a = if randomized {
         let mut img = img_a.as_ref().clone();
         randomize(&mut img, mask_a, rng);
         randomize(&mut b_img, &mask_b_aug, rng);
@@ -281,6 +309,67 @@ mod tests {
                 assert!(d2 >= 25.0);
             }
         }
+    }
+
+    #[test]
+    fn background_non_matches_lie_off_b_object_and_leave_object_sampling_unchanged() {
+        let (w, h) = (64, 48);
+        let img = Arc::new(RgbImage::new(w, h));
+        let (ma, mb) = (disk(w, h, 30.0, 24.0, 10.0), disk(w, h, 32.0, 24.0, 10.0));
+        let mut flow = FlowField::zeros(w, h);
+        for i in 0..(w * h) as usize {
+            flow.data[2 * i] = 2.0;
+        }
+        let base = SampleParams {
+            matches: 200,
+            non_matches: 4,
+            flip_horizontal: 0.0,
+            flip_vertical: 0.0,
+            ..Default::default()
+        };
+        let with_bg = SampleParams { background_non_matches: 3, ..base.clone() };
+        let plain = sample_pair(&base, 0, 1, &img, &img, &ma, &mb, &flow, None, &mut Rng::new(5)).unwrap();
+        let s = sample_pair(&with_bg, 0, 1, &img, &img, &ma, &mb, &flow, None, &mut Rng::new(5)).unwrap();
+        assert_eq!(plain.stats.background_non_matches, 0);
+        assert_eq!(s.match_a, plain.match_a, "matches do not depend on the background draws");
+        assert_eq!(s.stats.non_matches, s.stats.matches * 7, "{:?}", s.stats);
+        assert_eq!(s.stats.background_non_matches, s.stats.matches * 3);
+        let on_b = |q: &[u32; 2]| mb.get_pixel(q[0], q[1]).0[0] == 255;
+        // Per match: its 4 object non-matches, then its 3 background ones.
+        for (k, (a, q)) in s.non_match_a.iter().zip(&s.non_match_b).enumerate() {
+            assert_eq!(*a, s.match_a[k / 7], "each non-match starts from its match in A");
+            assert_eq!(on_b(q), k % 7 < 4, "non-match {k} at {q:?}");
+        }
+    }
+
+    #[test]
+    fn background_randomisation_keeps_the_object_and_follows_its_probability() {
+        let (w, h) = (48, 32);
+        let img = Arc::new(RgbImage::from_pixel(w, h, image::Rgb([10, 200, 30])));
+        let mask = disk(w, h, 24.0, 16.0, 8.0);
+        let flow = FlowField::zeros(w, h);
+        let run = |probability: f32, seed: u64| {
+            let p = SampleParams {
+                matches: 50,
+                flip_horizontal: 0.0,
+                flip_vertical: 0.0,
+                randomize_background: true,
+                randomize_probability: probability,
+                ..Default::default()
+            };
+            sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(seed)).unwrap()
+        };
+        let changed = |s: &PairSamples| s.image_a.as_ref() != img.as_ref() || s.image_b.as_ref() != img.as_ref();
+        let always = run(1.0, 2);
+        assert!(changed(&always));
+        for (x, y, px) in always.image_b.enumerate_pixels() {
+            if mask.get_pixel(x, y).0[0] == 255 {
+                assert_eq!(px, img.get_pixel(x, y), "the object is kept");
+            }
+        }
+        assert!((0..20).all(|seed| !changed(&run(0.0, seed))), "probability 0 keeps every background");
+        let some = (0..40).filter(|&seed| changed(&run(0.5, seed))).count();
+        assert!((8..=32).contains(&some), "{some} of 40 pairs randomised at probability 0.5");
     }
 
     #[test]

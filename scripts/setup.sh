@@ -24,6 +24,17 @@ if [ "${#missing[@]}" -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
+# The example plugin runs whichever `python3` comes first on PATH. When that is not Debian's
+# (a pyenv or virtualenv Python, say), Debian's python3-numpy is invisible to it: give it
+# NumPy from the Python package registry.
+if ! python3 -c 'import numpy' >/dev/null 2>&1; then
+  echo "setup: $(command -v python3) lacks NumPy; installing it with pip"
+  python3 -m pip install --quiet numpy || {
+    echo "setup: error: could not install NumPy for $(command -v python3); install it, or put /usr/bin first on PATH" >&2
+    exit 1
+  }
+fi
+
 if ! command -v cargo >/dev/null 2>&1; then
   echo "setup: error: cargo is not installed; install Rust (https://rustup.rs) and re-run" >&2
   exit 1

@@ -120,9 +120,9 @@ impl TypedOperator for SamplePairs {
     }
 }
 
-/// Pixels of `mask` that are set.
-fn on(mask: &GrayImage) -> Vec<[u32; 2]> {
-    mask.enumerate_pixels().filter(|(_, _, p)| p.0[0] > 127).map(|(x, y, _)| [x, y]).collect()
+/// Pixels of `mask` that are set (`set`), or that are not.
+fn pixels(mask: &GrayImage, set: bool) -> Vec<[u32; 2]> {
+    mask.enumerate_pixels().filter(|(_, _, p)| (p.0[0] > 127) == set).map(|(x, y, _)| [x, y]).collect()
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -139,13 +139,9 @@ fn sample_pair(
     rng: &mut Rng,
 ) -> Result<PairSamples, OpError> {
     let (w, h) = img_b.dimensions();
-    let object_a = on(mask_a);
-    let object_b = on(mask_b);
-    let background_b: Vec<[u32; 2]> = if p.background_non_matches > 0 {
-        mask_b.enumerate_pixels().filter(|(_, _, p)| p.0[0] <= 127).map(|(x, y, _)| [x, y]).collect()
-    } else {
-        Vec::new()
-    };
+    let object_a = pixels(mask_a, true);
+    let object_b = pixels(mask_b, true);
+    let background_b = if p.background_non_matches > 0 { pixels(mask_b, false) } else { Vec::new() };
     let mut stats = SampleStats::default();
     let (mut match_a, mut match_b) = (Vec::new(), Vec::new());
     if !object_a.is_empty() && !object_b.is_empty() {

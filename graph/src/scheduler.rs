@@ -209,7 +209,18 @@ pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerErr
         }
     }
     let cache_plan = match &opts.cache {
-        Some(c) => cache::plan::plan(plan, c, &[]),
+        Some(c) => {
+            let cache_plan = cache::plan::plan(plan, c, &[]);
+            // Mark every hit as used now, not when its node gets a worker (maybe hours later):
+            // another run trimming the cache to its size limit removes the least recently used
+            // entries, and must not pick the ones this run is counting on.
+            for action in &cache_plan.actions {
+                if let NodeAction::Load(_, entry) | NodeAction::Skip(_, entry) = action {
+                    c.touch(entry);
+                }
+            }
+            cache_plan
+        }
         None => CachePlan::off(plan),
     };
     let pending = plan

@@ -286,3 +286,29 @@ fn gc_removes_by_size_and_all() {
     assert_eq!((report.removed, report.kept), (2, 0));
     assert!(cache.list().unwrap().is_empty());
 }
+
+#[test]
+fn a_run_marks_its_hits_used_before_any_node_starts() {
+    // Another run trimming the cache removes the least recently used entries first; the
+    // entries a long run will load hours later must not look unused meanwhile.
+    let w = World::new(1);
+    let g = graph(1, 2, None);
+    w.run(&g, "r1");
+    let cache = w.cache();
+    let old = std::time::UNIX_EPOCH + std::time::Duration::from_secs(3600);
+    for e in cache.list().unwrap() {
+        std::fs::File::options().append(true).open(e.dir.join("entry.json")).unwrap().set_modified(old).unwrap();
+        assert_eq!(e.last_used(), old);
+    }
+    // A run interrupted before its first node: nothing is loaded, yet both hits are fresh.
+    let plan = w.plan(&g);
+    let mut opts = RunOptions::new(1, w.dir.path().join("r2"));
+    opts.cache = Some(w.cache());
+    opts.interrupt.store(true, std::sync::atomic::Ordering::SeqCst);
+    let report = execute(&plan, &opts).unwrap();
+    assert!(!report.succeeded());
+    assert_eq!(w.counts(), vec![1, 1, 1], "no node ran");
+    for e in cache.list().unwrap() {
+        assert!(e.last_used() > old + std::time::Duration::from_secs(3600), "{} was not marked used", e.meta.op);
+    }
+}

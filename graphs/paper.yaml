@@ -7,9 +7,11 @@
 #     --set vars.precision=f16 --set vars.sift_pyramid=true
 #     (paper size: 14–16 GB of memory; on 2 CPU cores 1 h 20 min – 2 h for the ten epochs (1 h 21 min
 #     measured in one piece from an empty cache; the VM's speed drifts), 33 min with vars.epochs=1)
-#   Beyond the paper's recipe: --set vars.background_non_matches=30 --set vars.randomize_background=true
-#     halves the different-background errors at paper size and costs some same-background accuracy
-#     (docs/results.md, section "Paper size").
+#   Beyond the paper's recipe (docs/results.md): --set vars.background_non_matches=120
+#     --set vars.randomize_background=true --set vars.randomize_probability=0.5 more than halves the
+#     different-background errors at paper size and lowers the same-background ones too; --set
+#     "vars.flow_gaps=[1,2,4,8]" trains on pairs up to 8 frames apart (flow chained by flow.compose;
+#     3.3x the steps per epoch).
 #
 # Protocol (docs/results.md): each object has one video in the office background and one of
 # the same trajectory in the clutter background. Frames of the first half are the train split,
@@ -37,6 +39,9 @@ vars:
   background_non_matches: 0
   randomize_background: false
   randomize_probability: 1.0
+  # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
+  # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes.
+  flow_gaps: [1]
 nodes:
   # ---------------------------------------------------------------- drill: data and training
   drill_office:
@@ -56,9 +61,13 @@ nodes:
     op: flow.farneback
     in: {frames: drill_train_frames.frames, masks: drill_segment.masks}
     params: {masked: true, fb_check: true}
+  drill_chain:
+    op: flow.compose
+    in: {flow: drill_flow.flow, valid: drill_flow.valid, masks: drill_segment.masks}
+    params: {gaps: "${vars.flow_gaps}"}
   drill_sample:
     op: sample.pairs
-    in: {frames: drill_train_frames.frames, masks: drill_segment.masks, flow: drill_flow.flow, valid: drill_flow.valid}
+    in: {frames: drill_train_frames.frames, masks: drill_segment.masks, flow: drill_chain.flow, valid: drill_chain.valid}
     params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}"}
   drill_fcn:
     op: model.fcn
@@ -228,9 +237,13 @@ nodes:
     op: flow.farneback
     in: {frames: figure_train_frames.frames, masks: figure_segment.masks}
     params: {masked: true, fb_check: true}
+  figure_chain:
+    op: flow.compose
+    in: {flow: figure_flow.flow, valid: figure_flow.valid, masks: figure_segment.masks}
+    params: {gaps: "${vars.flow_gaps}"}
   figure_sample:
     op: sample.pairs
-    in: {frames: figure_train_frames.frames, masks: figure_segment.masks, flow: figure_flow.flow, valid: figure_flow.valid}
+    in: {frames: figure_train_frames.frames, masks: figure_segment.masks, flow: figure_chain.flow, valid: figure_chain.valid}
     params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}"}
   figure_fcn:
     op: model.fcn

@@ -49,6 +49,7 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<flow::tvl1::FlowTvl1>()?;
     registry.register_typed::<flow::deepflow::FlowDeepFlow>()?;
     registry.register_typed::<flow::flownet::FlowFlowNet>()?;
+    registry.register_typed::<flow::compose::FlowCompose>()?;
     registry.register_typed::<train::flownet::TrainFlowNet>()?;
     registry.register_typed::<segment::truth::SegmentTruth>()?;
     registry.register_typed::<segment::motion::SegmentMotion>()?;

@@ -3,7 +3,9 @@
 //! consecutive frame pair; this module holds what all of them share — masking, the
 //! forward–backward consistency check, `.flo` writing, and item parallelism over pairs
 //! (OpenCV's own threading is turned off so the pairs, not OpenCV, use the cores).
+//! `flow.compose` chains any of their outputs into flow between frames further apart.
 
+pub mod compose;
 pub mod deepflow;
 pub mod dis;
 pub mod farneback;

@@ -93,9 +93,11 @@ impl TypedOperator for SamplePairs {
         let frame_arc: HashMap<usize, &Arc<RgbImage>> = frames.frames.iter().map(|f| (f.index, &f.image)).collect();
         let mask_at: HashMap<usize, &GrayImage> =
             masks.indices.iter().copied().zip(masks.masks.iter().map(|m| m.as_ref())).collect();
-        let valid_at: HashMap<usize, &GrayImage> = valid
-            .map(|v| v.indices.iter().copied().zip(v.masks.iter().map(|m| m.as_ref())).collect())
-            .unwrap_or_default();
+        // One validity mask per flow pair, in the flow's order (a frame may start several
+        // pairs, e.g. after flow.compose).
+        if let Some(v) = valid {
+            crate::flow::compose::aligned(flow, v)?;
+        }
         let pairs: Vec<usize> = (0..flow.fields.len()).collect();
         let result = ctx.map_items(&pairs, "sampling", |k, &i| {
             let (a, b) = (flow.from[i], flow.to[i]);
@@ -110,11 +112,12 @@ impl TypedOperator for SamplePairs {
             if field.width != img_b.width()
                 || field.height != img_b.height()
                 || mask_a.dimensions() != img_b.dimensions()
+                || valid.is_some_and(|v| v.masks[i].dimensions() != img_b.dimensions())
             {
                 return Err(OpError::failed(format!("frames, masks and flow of pair {a}→{b} differ in size")));
             }
             let mut rng = Rng::new(ctx.item_seed(k));
-            sample_pair(p, a, b, img_a, img_b, mask_a, mask_b, field, valid_at.get(&a).copied(), &mut rng)
+            sample_pair(p, a, b, img_a, img_b, mask_a, mask_b, field, valid.map(|v| v.masks[i].as_ref()), &mut rng)
         })?;
         Ok(Outputs::new().with("samples", Value::new(SampleSet { pairs: result })))
     }

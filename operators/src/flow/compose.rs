@@ -96,6 +96,14 @@ impl TypedOperator for FlowCompose {
         let mask_at: HashMap<usize, &GrayImage> = masks
             .map(|m| m.indices.iter().copied().zip(m.masks.iter().map(|m| m.as_ref())).collect())
             .unwrap_or_default();
+        if let Some(a) = repeated_start(flow) {
+            return Err(OpError::with_help(
+                format!(
+                    "frame {a} starts more than one pair of the input flow: it is not a sequence of consecutive fields"
+                ),
+                "wire the flow of a flow.* node (or exact flow), not the output of another flow.compose",
+            ));
+        }
         let chains = chains(flow, &p.gaps, p.stride);
         if chains.is_empty() {
             return Err(OpError::with_help(
@@ -155,6 +163,12 @@ pub fn aligned(flow: &FlowSeq, valid: &MaskSeq) -> Result<(), OpError> {
         ));
     }
     Ok(())
+}
+
+/// A frame that starts two pairs of `flow`, if any (chaining needs one field per start frame).
+fn repeated_start(flow: &FlowSeq) -> Option<usize> {
+    let mut seen = std::collections::HashSet::new();
+    flow.from.iter().copied().find(|&a| !seen.insert(a))
 }
 
 /// For each start pair (every `stride`-th) and each gap, the positions of the consecutive
@@ -256,6 +270,9 @@ mod tests {
         assert!(c.contains(&vec![1, 2, 3, 4]));
         assert_eq!(chains(&flow, &[1], 2), vec![vec![0], vec![2], vec![4]]);
         assert!(chains(&flow, &[6], 1).is_empty());
+        assert_eq!(repeated_start(&flow), None);
+        let composed = FlowSeq { from: vec![0, 0, 1], to: vec![1, 2, 2], fields: flow.fields[..3].to_vec() };
+        assert_eq!(repeated_start(&composed), Some(0), "already composed flow is not chained again");
     }
 
     #[test]

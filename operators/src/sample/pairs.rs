@@ -56,7 +56,11 @@ impl TypedOperator for SamplePairs {
             PortSpec::new("frames", FrameSeq::TYPE, "the frames"),
             PortSpec::new("masks", MaskSeq::TYPE, "object masks of the frames (from a segment.* node)"),
             PortSpec::new("flow", FlowSeq::TYPE, "flow between frame pairs (from a flow.* node or ground truth)"),
-            PortSpec::optional("valid", MaskSeq::TYPE, "where that flow is valid; all of it when unwired"),
+            PortSpec::optional(
+                "valid",
+                MaskSeq::TYPE,
+                "where that flow is valid, one mask per flow pair (from the flow's node); all of it when unwired",
+            ),
         ]
     }
 

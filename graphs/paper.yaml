@@ -11,7 +11,8 @@
 #     --set vars.randomize_background=true --set vars.randomize_probability=0.5 more than halves the
 #     different-background errors at paper size and lowers the same-background ones too; --set
 #     "vars.flow_gaps=[1,2,4,8]" trains on pairs up to 8 frames apart (flow chained by flow.compose;
-#     3.3x the steps per epoch).
+#     3.3x the steps per epoch at 160x120, 3.8x at paper size: with the two above and --set
+#     vars.epochs=2 the best random-pair numbers so far, 1 h 10 min, 17 GB).
 #
 # Protocol (docs/results.md): each object has one video in the office background and one of
 # the same trajectory in the clutter background. Frames of the first half are the train split,

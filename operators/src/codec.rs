@@ -13,7 +13,8 @@ use image::{GrayImage, RgbImage};
 use crate::loss::contrastive::LossValue;
 use crate::types::{
     CoordMap, CoordSeq, DescriptorMap, DescriptorSeq, DescriptorValues, FlowField, FlowSeq, Frame, FrameSeq, Keypoint,
-    KeypointSeq, MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, SampleSet, SampleStats, SeqInfo, Split,
+    KeypointSeq, MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, SamplePx, SampleSet, SampleStats, SeqInfo,
+    Split,
 };
 
 type Result<T> = std::result::Result<T, CodecError>;
@@ -229,16 +230,6 @@ fn get_px(r: &mut ByteReader<'_>) -> Result<[u32; 2]> {
     Ok([r.u32()?, r.u32()?])
 }
 
-fn put_pxs(w: &mut ByteWriter, ps: &[[u32; 2]]) {
-    w.usize(ps.len());
-    ps.iter().for_each(|p| put_px(w, *p));
-}
-
-fn get_pxs(r: &mut ByteReader<'_>) -> Result<Vec<[u32; 2]>> {
-    let n = r.count(8)?;
-    (0..n).map(|_| get_px(r)).collect()
-}
-
 fn put_matches(v: &MatchSet, w: &mut ByteWriter) {
     w.u8(u8::from(v.across));
     w.usize(v.pairs.len());
@@ -277,6 +268,26 @@ fn get_matches(r: &mut ByteReader<'_>) -> Result<MatchSet> {
     Ok(MatchSet { pairs, across })
 }
 
+/// Sample positions are stored as 32-bit pairs, like every other pixel list (the format
+/// predates 16-bit sample positions; entries written before stay readable).
+fn put_sample_pxs(w: &mut ByteWriter, ps: &[SamplePx]) {
+    w.usize(ps.len());
+    ps.iter().for_each(|p| put_px(w, [u32::from(p[0]), u32::from(p[1])]));
+}
+
+fn get_sample_pxs(r: &mut ByteReader<'_>) -> Result<Vec<SamplePx>> {
+    let n = r.count(8)?;
+    (0..n)
+        .map(|_| {
+            let [x, y] = get_px(r)?;
+            match (u16::try_from(x), u16::try_from(y)) {
+                (Ok(x), Ok(y)) => Ok([x, y]),
+                _ => Err(CodecError(format!("sample position ({x}, {y}) beyond 65 535"))),
+            }
+        })
+        .collect()
+}
+
 fn put_samples(v: &SampleSet, w: &mut ByteWriter) {
     w.usize(v.pairs.len());
     for p in &v.pairs {
@@ -286,7 +297,7 @@ fn put_samples(v: &SampleSet, w: &mut ByteWriter) {
         put_rgb(w, &p.image_b);
         w.u8(u8::from(p.flipped[0]) | (u8::from(p.flipped[1]) << 1));
         for list in [&p.match_a, &p.match_b, &p.non_match_a, &p.non_match_b] {
-            put_pxs(w, list);
+            put_sample_pxs(w, list);
         }
         let s = &p.stats;
         for n in
@@ -304,7 +315,8 @@ fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
         let (a, b) = (r.usize()?, r.usize()?);
         let (image_a, image_b) = (Arc::new(get_rgb(r)?), Arc::new(get_rgb(r)?));
         let flags = r.u8()?;
-        let (match_a, match_b, non_match_a, non_match_b) = (get_pxs(r)?, get_pxs(r)?, get_pxs(r)?, get_pxs(r)?);
+        let (match_a, match_b, non_match_a, non_match_b) =
+            (get_sample_pxs(r)?, get_sample_pxs(r)?, get_sample_pxs(r)?, get_sample_pxs(r)?);
         let mut c = [0usize; 7];
         for x in &mut c {
             *x = r.usize()?;

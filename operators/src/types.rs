@@ -293,6 +293,11 @@ pub struct SampleStats {
     pub background_non_matches: usize,
 }
 
+/// A pixel position (x, y) of a training sample, 16 bits a coordinate: `sample.pairs` refuses
+/// frames over 65 535 pixels a side. Half the memory of 32-bit positions: a paper-size run
+/// with 225 pairs and 240 non-matches per match holds about 130 million of them per network.
+pub type SamplePx = [u16; 2];
+
 /// Training samples of one frame pair: the (augmented) images and pixel pairs.
 #[derive(Clone, Debug)]
 pub struct PairSamples {
@@ -307,13 +312,13 @@ pub struct PairSamples {
     /// B was flipped horizontally / vertically.
     pub flipped: [bool; 2],
     /// Match pixels (x, y) in A.
-    pub match_a: Vec<[u32; 2]>,
+    pub match_a: Vec<SamplePx>,
     /// Their matches (x, y) in B.
-    pub match_b: Vec<[u32; 2]>,
+    pub match_b: Vec<SamplePx>,
     /// Non-match pixels in A (each a match pixel, repeated per non-match).
-    pub non_match_a: Vec<[u32; 2]>,
+    pub non_match_a: Vec<SamplePx>,
     /// Non-match pixels in B.
-    pub non_match_b: Vec<[u32; 2]>,
+    pub non_match_b: Vec<SamplePx>,
     /// Rejection counts.
     pub stats: SampleStats,
 }

@@ -8,7 +8,7 @@ use burn::prelude::*;
 use burn::tensor::activation::relu;
 use serde::{Deserialize, Serialize};
 
-use crate::types::PairSamples;
+use crate::types::{PairSamples, SamplePx};
 
 /// Loss settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -43,7 +43,7 @@ pub struct SampleIndices {
 impl SampleIndices {
     /// The indices of a sampled pair for images of width `width`.
     pub fn of(p: &PairSamples, width: u32) -> Self {
-        let flat = |v: &[[u32; 2]]| v.iter().map(|[x, y]| i64::from(*y) * i64::from(width) + i64::from(*x)).collect();
+        let flat = |v: &[SamplePx]| v.iter().map(|[x, y]| i64::from(*y) * i64::from(width) + i64::from(*x)).collect();
         SampleIndices {
             match_a: flat(&p.match_a),
             match_b: flat(&p.match_b),

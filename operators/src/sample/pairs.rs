@@ -10,7 +10,7 @@ use descry_graph::{
 use image::{GrayImage, RgbImage};
 
 use crate::rng::Rng;
-use crate::types::{FlowField, FlowSeq, FrameSeq, MaskSeq, PairSamples, SampleSet, SampleStats};
+use crate::types::{FlowField, FlowSeq, FrameSeq, MaskSeq, PairSamples, SamplePx, SampleSet, SampleStats};
 
 op_params! {
     /// Params of `sample.pairs`.
@@ -49,7 +49,7 @@ impl TypedOperator for SamplePairs {
         kept match draws non-matches uniformly on B's object away from the true match, and optionally further \
         non-matches on B's background. Augments B by random \
         horizontal/vertical flips (coordinates transformed to match) and optionally randomises both backgrounds. \
-        Seeded per pair; reports how many samples each rejection step removed.";
+        Seeded per pair; reports how many samples each rejection step removed. Frames up to 65 535 pixels a side         (positions are stored in 16 bits).";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -146,6 +146,13 @@ fn sample_pair(
     rng: &mut Rng,
 ) -> Result<PairSamples, OpError> {
     let (w, h) = img_b.dimensions();
+    if w > u32::from(u16::MAX) || h > u32::from(u16::MAX) {
+        return Err(OpError::failed(format!(
+            "frames of {w}×{h} pixels: sample.pairs takes frames up to 65 535 pixels a side (it stores sample positions in 16 bits); resize the frames"
+        )));
+    }
+    // Fits: every position below is inside the frame.
+    let px = |[x, y]: [u32; 2]| -> SamplePx { [x as u16, y as u16] };
     let object_a = pixels(mask_a, true);
     let object_b = pixels(mask_b, true);
     let background_b = if p.background_non_matches > 0 { pixels(mask_b, false) } else { Vec::new() };
@@ -170,8 +177,8 @@ fn sample_pair(
                 stats.off_object += 1;
                 continue;
             }
-            match_a.push([x, y]);
-            match_b.push([bx, by]);
+            match_a.push(px([x, y]));
+            match_b.push(px([bx, by]));
         }
     }
     let (mut non_a, mut non_b) = (Vec::new(), Vec::new());
@@ -193,7 +200,7 @@ fn sample_pair(
                     continue;
                 }
                 non_a.push(*ma);
-                non_b.push(q);
+                non_b.push(px(q));
                 drawn += 1;
                 stats.background_non_matches += usize::from(on_background);
             }
@@ -203,12 +210,13 @@ fn sample_pair(
     stats.non_matches = non_a.len();
     // Augmentation of B: flips transform B's coordinates; the images are transformed alike.
     let flipped = [rng.unit() < p.flip_horizontal, rng.unit() < p.flip_vertical];
-    let flip = |c: &mut [u32; 2]| {
+    let [last_x, last_y] = px([w - 1, h - 1]);
+    let flip = |c: &mut SamplePx| {
         if flipped[0] {
-            c[0] = w - 1 - c[0];
+            c[0] = last_x - c[0];
         }
         if flipped[1] {
-            c[1] = h - 1 - c[1];
+            c[1] = last_y - c[1];
         }
     };
     match_b.iter_mut().for_each(flip);
@@ -271,6 +279,22 @@ mod tests {
         })
     }
 
+    /// A sample position as the image crate's coordinates.
+    fn wide(p: SamplePx) -> [u32; 2] {
+        [p[0].into(), p[1].into()]
+    }
+
+    #[test]
+    fn frames_wider_than_sixteen_bit_positions_are_refused() {
+        let (w, h) = (65_536, 1);
+        let img = Arc::new(RgbImage::new(w, h));
+        let mask = GrayImage::from_pixel(w, h, image::Luma([255]));
+        let flow = FlowField::zeros(w, h);
+        let p = SampleParams { matches: 4, ..Default::default() };
+        let err = sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(1)).unwrap_err();
+        assert!(err.to_string().contains("65536×1") && err.to_string().contains("65 535"), "{err}");
+    }
+
     #[test]
     fn matches_lie_on_both_objects_and_flips_transform_coordinates() {
         let (w, h) = (64, 48);
@@ -299,6 +323,7 @@ mod tests {
                 [if s.flipped[0] { w - 1 - c[0] } else { c[0] }, if s.flipped[1] { h - 1 - c[1] } else { c[1] }]
             };
             for (a, b) in s.match_a.iter().zip(&s.match_b) {
+                let (a, b) = (&wide(*a), &wide(*b));
                 assert_eq!(ma.get_pixel(a[0], a[1]).0[0], 255, "match on A's object");
                 let b0 = unflip(*b);
                 assert_eq!(b0, [a[0] + 4, a[1]], "mapped through the flow");
@@ -306,6 +331,7 @@ mod tests {
                 assert_eq!(s.image_b.get_pixel(b[0], b[1]), img.get_pixel(b0[0], b0[1]));
             }
             for (a, b) in s.non_match_a.iter().zip(&s.non_match_b) {
+                let (a, b) = (&wide(*a), &wide(*b));
                 let b0 = unflip(*b);
                 assert_eq!(mb.get_pixel(b0[0], b0[1]).0[0], 255, "non-match on B's object");
                 let d2 = (b0[0] as f32 - (a[0] + 4) as f32).powi(2) + (b0[1] as f32 - a[1] as f32).powi(2);
@@ -337,7 +363,7 @@ mod tests {
         assert_eq!(s.match_a, plain.match_a, "matches do not depend on the background draws");
         assert_eq!(s.stats.non_matches, s.stats.matches * 7, "{:?}", s.stats);
         assert_eq!(s.stats.background_non_matches, s.stats.matches * 3);
-        let on_b = |q: &[u32; 2]| mb.get_pixel(q[0], q[1]).0[0] == 255;
+        let on_b = |q: &SamplePx| mb.get_pixel(q[0].into(), q[1].into()).0[0] == 255;
         // Per match: its 4 object non-matches, then its 3 background ones.
         for (k, (a, q)) in s.non_match_a.iter().zip(&s.non_match_b).enumerate() {
             assert_eq!(*a, s.match_a[k / 7], "each non-match starts from its match in A");

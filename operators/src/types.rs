@@ -295,7 +295,8 @@ pub struct SampleStats {
 
 /// A pixel position (x, y) of a training sample, 16 bits a coordinate: `sample.pairs` refuses
 /// frames over 65 535 pixels a side. Half the memory of 32-bit positions: a paper-size run
-/// with 225 pairs and 240 non-matches per match holds about 130 million of them per network.
+/// with 225 pairs and 240 non-matches per match holds about 150 million of them per network
+/// (two per non-match).
 pub type SamplePx = [u16; 2];
 
 /// Training samples of one frame pair: the (augmented) images and pixel pairs.

@@ -80,7 +80,7 @@ impl TypedOperator for FlowCompose {
         let valid = inputs.optional::<MaskSeq>("valid")?;
         let masks = inputs.optional::<MaskSeq>("masks")?;
         if let Some(v) = valid {
-            aligned(flow, v)?;
+            super::aligned(flow, v)?;
         }
         let size = flow.fields.first().map(|f| (f.width, f.height));
         for (i, f) in flow.fields.iter().enumerate() {
@@ -146,23 +146,6 @@ impl TypedOperator for FlowCompose {
             .with("flow", Value::new(FlowSeq { from: from.clone(), to, fields }))
             .with("valid", Value::new(MaskSeq { indices: from, masks: valid })))
     }
-}
-
-/// Checks that `valid` holds one mask per field of `flow`, in the same order.
-pub fn aligned(flow: &FlowSeq, valid: &MaskSeq) -> Result<(), OpError> {
-    if valid.indices != flow.from {
-        return Err(OpError::with_help(
-            format!(
-                "the validity masks (frames {:?}…, {} of them) do not belong to this flow ({} pairs from frames {:?}…)",
-                &valid.indices[..valid.indices.len().min(3)],
-                valid.indices.len(),
-                flow.from.len(),
-                &flow.from[..flow.from.len().min(3)]
-            ),
-            "wire `valid` from the same node as `flow`",
-        ));
-    }
-    Ok(())
 }
 
 /// A frame that starts two pairs of `flow`, if any (chaining needs one field per start frame).
@@ -308,7 +291,7 @@ mod tests {
         let flow = seq(3, 1.0);
         let mask = Arc::new(GrayImage::new(12, 8));
         let valid = MaskSeq { indices: vec![0, 1], masks: vec![Arc::clone(&mask), mask] };
-        let err = aligned(&flow, &valid).unwrap_err().to_string();
+        let err = crate::flow::aligned(&flow, &valid).unwrap_err().to_string();
         assert!(err.contains("do not belong to this flow"), "{err}");
     }
 }

@@ -1,8 +1,9 @@
 //! Optical flow: one family of operators with the same ports (`frames`, optional `masks`
 //! → `flow`, `valid`), swappable by editing `op:`. OpenCV computes the flow of each
 //! consecutive frame pair; this module holds what all of them share — masking, the
-//! forward–backward consistency check, `.flo` writing, and item parallelism over pairs
-//! (OpenCV's own threading is turned off so the pairs, not OpenCV, use the cores).
+//! forward–backward consistency check, the check that validity masks belong to a flow, `.flo`
+//! writing, and item parallelism over pairs (OpenCV's own threading is turned off so the
+//! pairs, not OpenCV, use the cores).
 //! `flow.compose` chains any of their outputs into flow between frames further apart.
 
 pub mod compose;
@@ -209,6 +210,23 @@ pub fn consistency(forward: &FlowField, backward: Option<&FlowField>, threshold:
             });
         image::Luma([if ok { 255 } else { 0 }])
     })
+}
+
+/// Checks that `valid` holds one mask per field of `flow`, in the same order.
+pub fn aligned(flow: &FlowSeq, valid: &MaskSeq) -> Result<(), OpError> {
+    if valid.indices != flow.from {
+        return Err(OpError::with_help(
+            format!(
+                "the validity masks (frames {:?}…, {} of them) do not belong to this flow ({} pairs from frames {:?}…)",
+                &valid.indices[..valid.indices.len().min(3)],
+                valid.indices.len(),
+                flow.from.len(),
+                &flow.from[..flow.from.len().min(3)]
+            ),
+            "wire `valid` from the same node as `flow`",
+        ));
+    }
+    Ok(())
 }
 
 /// Bilinear sample of a flow field at pixel position (x, y) (pixel indices, clamped).

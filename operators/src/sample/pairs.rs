@@ -49,7 +49,8 @@ impl TypedOperator for SamplePairs {
         kept match draws non-matches uniformly on B's object away from the true match, and optionally further \
         non-matches on B's background. Augments B by random \
         horizontal/vertical flips (coordinates transformed to match) and optionally randomises both backgrounds. \
-        Seeded per pair; reports how many samples each rejection step removed. Frames up to 65 535 pixels a side         (positions are stored in 16 bits).";
+        Seeded per pair; reports how many samples each rejection step removed. Frames up to 65 535 pixels a side \
+        (positions are stored in 16 bits).";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -100,7 +101,7 @@ impl TypedOperator for SamplePairs {
         // One validity mask per flow pair, in the flow's order (a frame may start several
         // pairs, e.g. after flow.compose).
         if let Some(v) = valid {
-            crate::flow::compose::aligned(flow, v)?;
+            crate::flow::aligned(flow, v)?;
         }
         let pairs: Vec<usize> = (0..flow.fields.len()).collect();
         let result = ctx.map_items(&pairs, "sampling", |k, &i| {

@@ -1,9 +1,11 @@
-//! Adam and AdamW with a fused update on the CPU backend: one pass over parameter,
+//! Adam and AdamW with a fused update on the CPU backends: one pass over parameter,
 //! gradient and both moments instead of the ten tensor operations (each a full pass over
 //! memory) of the generic implementation — Adam's step on a ResNet-34 FCN drops from about
-//! 0.6 s to a fraction of that on 2 cores. The state is burn's own [`AdamState`], so
-//! records (resume files) have the same layout, and on other devices the update runs as
-//! burn's Adam. The arithmetic is burn's: m ← β₁m + (1−β₁)g, v ← β₂v + (1−β₂)g²,
+//! 0.6 s to a fraction of that on 2 cores. On `flex` the loop is here; on `tch` it runs in
+//! libtorch's threads, in place where the step holds the only reference
+//! ([`super::libtorch`]; 125–160 ms → 90–100 ms a step). The state is burn's own
+//! [`AdamState`], so records (resume files) have the same layout, and on other devices the
+//! update runs as burn's Adam. The arithmetic is burn's: m ← β₁m + (1−β₁)g, v ← β₂v + (1−β₂)g²,
 //! p ← p − lr · m·c / (√v + ε·√(1−β₂ᵗ)) with c = √(1−β₂ᵗ)/(1−β₁ᵗ); Adam's weight decay adds
 //! wd·p to g, AdamW's multiplies p by (1 − lr·wd) first.
 
@@ -56,6 +58,11 @@ impl Optimizer for FusedAdam {
         state: Option<Self::State<D>>,
     ) -> (Tensor<D>, Option<Self::State<D>>) {
         let device = tensor.device();
+        #[cfg(feature = "tch")]
+        #[allow(deprecated)]
+        if device == Device::libtorch() && tensor.dtype() == burn::tensor::DType::F32 {
+            return self.libtorch_step(lr, tensor, grad, state);
+        }
         if device != Device::flex() {
             return self.generic_step(lr, tensor, grad, state);
         }
@@ -72,15 +79,7 @@ impl Optimizer for FusedAdam {
         let mut m = m.and_then(read).unwrap_or_else(|| vec![0.0; n]);
         let mut v = v.and_then(read).unwrap_or_else(|| vec![0.0; n]);
         let (b1, b2) = (self.beta_1, self.beta_2);
-        let bc2 = (1.0 - b2.powi(time as i32)).sqrt();
-        let factor = bc2 / (1.0 - b1.powi(time as i32));
-        let eps = self.epsilon * bc2;
-        let lr = lr as f32;
-        let (l2, keep) = match self.decay {
-            Decay::None => (0.0, 1.0),
-            Decay::L2(wd) => (wd, 1.0),
-            Decay::Decoupled(wd) => (0.0, 1.0 - lr * wd),
-        };
+        let Hyper { factor, eps, lr, l2, keep } = self.hyper(lr, time);
         p.par_chunks_mut(CHUNK)
             .zip(g.par_chunks(CHUNK))
             .zip(m.par_chunks_mut(CHUNK))
@@ -105,7 +104,60 @@ impl Optimizer for FusedAdam {
     }
 }
 
+/// The scalars of one step: bias correction folded into `factor` and `eps`, learning rate,
+/// L2 penalty and the decoupled decay's weight factor.
+struct Hyper {
+    factor: f32,
+    eps: f32,
+    lr: f32,
+    l2: f32,
+    keep: f32,
+}
+
 impl FusedAdam {
+    /// The scalars of step number `time` (from 1).
+    fn hyper(&self, lr: LearningRate, time: usize) -> Hyper {
+        let (b1, b2) = (self.beta_1, self.beta_2);
+        let bc2 = (1.0 - b2.powi(time as i32)).sqrt();
+        let factor = bc2 / (1.0 - b1.powi(time as i32));
+        let eps = self.epsilon * bc2;
+        let lr = lr as f32;
+        let (l2, keep) = match self.decay {
+            Decay::None => (0.0, 1.0),
+            Decay::L2(wd) => (wd, 1.0),
+            Decay::Decoupled(wd) => (0.0, 1.0 - lr * wd),
+        };
+        Hyper { factor, eps, lr, l2, keep }
+    }
+
+    /// The fused update on libtorch (one pass in libtorch's threads, [`super::libtorch`]).
+    #[cfg(feature = "tch")]
+    fn libtorch_step<const D: usize>(
+        &self,
+        lr: LearningRate,
+        tensor: Tensor<D>,
+        grad: Tensor<D>,
+        state: Option<AdamState<D>>,
+    ) -> (Tensor<D>, Option<AdamState<D>>) {
+        use super::libtorch::TchAdam;
+        use burn::backend::Dispatch;
+        let (time, m, v) = match state {
+            Some(s) => (s.momentum.time + 1, s.momentum.moment_1, s.momentum.moment_2),
+            None => (1, tensor.zeros_like(), tensor.zeros_like()),
+        };
+        let Hyper { factor, eps, lr, l2, keep } = self.hyper(lr, time);
+        let h = [self.beta_1, self.beta_2, lr, factor, eps, l2, keep];
+        let (p, m, v) = <Dispatch as TchAdam>::adam_update(
+            tensor.into_dispatch(),
+            grad.into_dispatch(),
+            m.into_dispatch(),
+            v.into_dispatch(),
+            h,
+        );
+        let momentum = AdaptiveMomentumState::new(time, Tensor::from_dispatch(m), Tensor::from_dispatch(v));
+        (Tensor::from_dispatch(p), Some(AdamState::new(momentum)))
+    }
+
     /// The same update through burn's tensor operations.
     fn generic_step<const D: usize>(
         &self,
@@ -127,26 +179,39 @@ impl FusedAdam {
 mod tests {
     use super::*;
 
-    /// The fused update equals the generic one (burn's Adam) step after step.
-    #[test]
-    fn fused_update_matches_the_generic_one() {
-        let device = Device::flex();
+    /// Four steps of the fused update and of burn's generic one on `device`, for every
+    /// kind of decay, agree.
+    fn fused_equals_generic(device: &Device) {
         for decay in [Decay::None, Decay::L2(0.01), Decay::Decoupled(0.1)] {
             let opt = FusedAdam::new(decay);
-            let mut p = Tensor::<2>::from_floats([[0.5, -1.0, 2.0], [0.0, 3.0, -0.25]], &device);
+            let mut p = Tensor::<2>::from_floats([[0.5, -1.0, 2.0], [0.0, 3.0, -0.25]], device);
             let mut q = p.clone();
             let (mut sp, mut sq) = (None, None);
             for k in 0..4 {
                 let g =
-                    Tensor::<2>::from_floats([[0.1, -0.2, 0.3], [1.0, -1.0, 0.5]], &device).mul_scalar(k as f32 + 1.0);
+                    Tensor::<2>::from_floats([[0.1, -0.2, 0.3], [1.0, -1.0, 0.5]], device).mul_scalar(k as f32 + 1.0);
                 (p, sp) = opt.step(1e-2, p, g.clone(), sp);
                 (q, sq) = opt.generic_step(1e-2, q, g, sq);
             }
             let (a, b) = (p.into_data().try_into_vec::<f32>().unwrap(), q.into_data().try_into_vec::<f32>().unwrap());
             for (x, y) in a.iter().zip(&b) {
-                assert!((x - y).abs() < 1e-6, "{decay:?}: {a:?} vs {b:?}");
+                assert!((x - y).abs() < 1e-6, "{device:?} {decay:?}: {a:?} vs {b:?}");
             }
             assert_eq!(sp.unwrap().momentum.time, 4);
         }
+    }
+
+    /// The fused update equals the generic one (burn's Adam) step after step.
+    #[test]
+    fn fused_update_matches_the_generic_one() {
+        fused_equals_generic(&Device::flex());
+    }
+
+    /// So does the one-pass update on libtorch.
+    #[cfg(feature = "tch")]
+    #[test]
+    #[allow(deprecated)]
+    fn libtorch_update_matches_the_generic_one() {
+        fused_equals_generic(&Device::libtorch());
     }
 }

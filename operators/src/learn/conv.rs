@@ -222,11 +222,74 @@ impl FastConv for Flex {
     }
 }
 
-/// libtorch keeps burn's rules: there burn's weight gradient (a convolution with an
-/// image-sized kernel) runs on oneDNN, and libtorch's own im2col backward
-/// (`_slow_conv2d_backward`) measured no faster.
+/// libtorch keeps its forward kernels and takes both gradients from its own
+/// `convolution_backward` (oneDNN), as PyTorch's autograd does ([`super::libtorch`]);
+/// where that refuses (asymmetric padding, say) burn's rules apply.
 #[cfg(feature = "tch")]
-impl FastConv for burn::backend::LibTorch {}
+mod tch_rules {
+    use super::*;
+    use crate::learn::libtorch::{convolution_grad, ConvGeometry, ConvGrad};
+    use burn::backend::LibTorch;
+
+    /// The geometry of a convolution, or `None` for asymmetric padding.
+    fn conv(options: &ConvOptions<2>) -> Option<ConvGeometry> {
+        let pad = options.padding_begin();
+        (pad == options.padding_end()).then(|| ConvGeometry {
+            stride: options.stride.map(|v| v as i64),
+            padding: pad.map(|v| v as i64),
+            dilation: options.dilation.map(|v| v as i64),
+            transposed: false,
+            output_padding: [0, 0],
+            groups: options.groups as i64,
+        })
+    }
+
+    /// The geometry of a transposed convolution.
+    fn transposed(options: &ConvTransposeOptions<2>) -> ConvGeometry {
+        ConvGeometry {
+            stride: options.stride.map(|v| v as i64),
+            padding: options.padding.map(|v| v as i64),
+            dilation: options.dilation.map(|v| v as i64),
+            transposed: true,
+            output_padding: options.padding_out.map(|v| v as i64),
+            groups: options.groups as i64,
+        }
+    }
+
+    impl FastConv for LibTorch {
+        fn conv2d_input_grad(
+            x: FloatTensor<Self>,
+            weight: FloatTensor<Self>,
+            output_grad: FloatTensor<Self>,
+            options: ConvOptions<2>,
+        ) -> FloatTensor<Self> {
+            conv(&options)
+                .and_then(|g| convolution_grad(&x, &weight, &output_grad, &g, ConvGrad::Input))
+                .unwrap_or_else(|| Self::conv2d_x_backward(x, weight, output_grad, options))
+        }
+
+        fn conv2d_weight_grad(
+            x: FloatTensor<Self>,
+            weight: FloatTensor<Self>,
+            output_grad: FloatTensor<Self>,
+            options: ConvOptions<2>,
+        ) -> FloatTensor<Self> {
+            conv(&options)
+                .and_then(|g| convolution_grad(&x, &weight, &output_grad, &g, ConvGrad::Weight))
+                .unwrap_or_else(|| Self::conv2d_weight_backward(x, weight, output_grad, options))
+        }
+
+        fn conv_transpose2d_weight_grad(
+            x: FloatTensor<Self>,
+            weight: FloatTensor<Self>,
+            output_grad: FloatTensor<Self>,
+            options: ConvTransposeOptions<2>,
+        ) -> FloatTensor<Self> {
+            convolution_grad(&x, &weight, &output_grad, &transposed(&options), ConvGrad::Weight)
+                .unwrap_or_else(|| Self::conv_transpose2d_weight_backward(x, weight, output_grad, options))
+        }
+    }
+}
 
 /// The autodiff rule of [`FastConv::conv2d_unbiased`].
 #[derive(Debug)]

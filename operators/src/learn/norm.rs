@@ -250,8 +250,8 @@ impl FastBatchNorm for Flex {
     }
 }
 
-/// libtorch uses its own fused kernel for the forward ([`super::libtorch`]) and keeps
-/// burn's gradient.
+/// libtorch uses its own fused kernel for the forward and its native backward kernel for
+/// the gradients ([`super::libtorch`]), falling back to burn's operations where they refuse.
 #[cfg(feature = "tch")]
 impl FastBatchNorm for burn::backend::LibTorch {
     fn batch_norm_train_fused(
@@ -262,6 +262,18 @@ impl FastBatchNorm for burn::backend::LibTorch {
     ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
         super::libtorch::batch_norm_train(&x, &gamma, &beta, epsilon)
             .unwrap_or_else(|| burns_forward::<Self>(x, gamma, beta, epsilon))
+    }
+
+    fn batch_norm_train_grads(
+        x: FloatTensor<Self>,
+        gamma: FloatTensor<Self>,
+        mean: FloatTensor<Self>,
+        variance: FloatTensor<Self>,
+        epsilon: f64,
+        output_grad: FloatTensor<Self>,
+    ) -> (FloatTensor<Self>, FloatTensor<Self>, FloatTensor<Self>) {
+        super::libtorch::batch_norm_grads(&x, &gamma, &mean, &variance, epsilon, &output_grad)
+            .unwrap_or_else(|| burns_grads::<Self>(x, gamma, mean, variance, epsilon, output_grad))
     }
 }
 

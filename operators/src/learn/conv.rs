@@ -13,8 +13,9 @@
 //! [`conv2d`] and [`conv_transpose2d`] apply burn's `Conv2d` / `ConvTranspose2d` modules
 //! (same parameters, same checkpoints) through the backend extension [`FastConv`], whose
 //! autodiff rules take all products from the backend's [`FastConv`] methods: `flex`
-//! overrides them for one-group `f32` convolutions, other backends (libtorch) keep their
-//! own, and grouped convolutions (MobileNet's depthwise layers) keep burn's.
+//! overrides them for one-group `f32` convolutions, libtorch keeps its forward kernels and
+//! takes the gradients from its native `convolution_backward` ([`super::libtorch`]), and
+//! grouped convolutions on `flex` (MobileNet's depthwise layers) keep burn's rules.
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;

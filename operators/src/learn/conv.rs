@@ -14,7 +14,7 @@
 //! (same parameters, same checkpoints) through the backend extension [`FastConv`], whose
 //! autodiff rules take all products from the backend's [`FastConv`] methods: `flex`
 //! overrides them for one-group `f32` convolutions, libtorch keeps its forward kernels and
-//! takes the gradients from its native `convolution_backward` ([`super::libtorch`]), and
+//! takes the gradients from its native `convolution_backward` (`learn::libtorch`, feature `tch`), and
 //! grouped convolutions on `flex` (MobileNet's depthwise layers) keep burn's rules.
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;

@@ -8,7 +8,7 @@
 //! forward is two reading passes (mean, then variance about it) and one writing pass, and
 //! the backward one reading pass (the two per-channel sums) and one writing pass
 //! ([`FastBatchNorm`]). On libtorch both directions are libtorch's native batch-norm
-//! kernels ([`super::libtorch`]).
+//! kernels (`learn::libtorch`, feature `tch`).
 //!
 //! Each channel's sums run in one fixed order (blocks of one plane, then planes in order),
 //! so results do not depend on the thread count. [`batch_norm`] applies burn's own

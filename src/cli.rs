@@ -341,6 +341,10 @@ pub enum BenchCommand {
         /// Encoder: resnet18, resnet34 or mobilenetv2.
         #[arg(long, value_parser = parse_encoder, default_value = "resnet34")]
         encoder: descry_operators::learn::fcn::Encoder,
+        /// Decoder layout: plain (the reference script's, so the ratio compares one workload) or
+        /// batchnorm (descry's default in `model.fcn`).
+        #[arg(long, value_parser = parse_decoder, default_value = "plain")]
+        decoder: descry_operators::learn::fcn::Decoder,
         /// Timed steps per size.
         #[arg(long, default_value_t = 3)]
         steps: usize,
@@ -366,6 +370,15 @@ fn parse_encoder(s: &str) -> Result<descry_operators::learn::fcn::Encoder, Strin
         "resnet34" => Ok(descry_operators::learn::fcn::Encoder::Resnet34),
         "mobilenetv2" => Ok(descry_operators::learn::fcn::Encoder::Mobilenetv2),
         _ => Err(format!("unknown encoder `{s}` (resnet18, resnet34, mobilenetv2)")),
+    }
+}
+
+/// `plain` / `batchnorm` → the decoder layout.
+fn parse_decoder(s: &str) -> Result<descry_operators::learn::fcn::Decoder, String> {
+    match s {
+        "plain" => Ok(descry_operators::learn::fcn::Decoder::Plain),
+        "batchnorm" => Ok(descry_operators::learn::fcn::Decoder::Batchnorm),
+        _ => Err(format!("unknown decoder `{s}` (plain, batchnorm)")),
     }
 }
 

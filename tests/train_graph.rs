@@ -41,7 +41,8 @@ fn the_training_graph_runs_end_to_end() {
     let npy = std::fs::read(run.join("nodes/write/000002.npy")).unwrap();
     assert!(String::from_utf8_lossy(&npy[..80]).contains("(48, 64, 16)"));
 
-    // One checkpoint per epoch; model.fcn starts from one, and refuses one of another shape.
+    // One checkpoint per epoch; model.fcn starts from one, and refuses one of another shape
+    // or decoder layout.
     let last = run.join("nodes/train/checkpoints/epoch-001.safetensors");
     assert!(run.join("nodes/train/checkpoints/epoch-000.safetensors").exists() && last.exists());
     let describe = format!(
@@ -54,6 +55,10 @@ fn the_training_graph_runs_end_to_end() {
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(text.contains("node `fcn` (model.fcn) failed") && text.contains("epoch-001.safetensors"), "{text}");
+    let out = common::run_graph(tmp.path(), "reuse.yaml", &describe, &["fcn.params.decoder=plain"]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("does not fit a Resnet18 network (plain decoder) with 16 channels"), "{text}");
 }
 
 /// Training interrupted with Ctrl-C (SIGINT) and resumed with `--resume` gives exactly what an

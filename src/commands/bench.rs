@@ -21,11 +21,20 @@ pub fn bench(registry: &Registry, command: BenchCommand) -> anyhow::Result<ExitC
         BenchCommand::Render { frames } => render(frames.max(2)),
         BenchCommand::Cache { epochs, size } => cache::run(epochs.max(1), size)?,
         BenchCommand::Flow { frames, onnx_model } => flow(registry, frames.max(3), onnx_model.as_deref())?,
-        BenchCommand::Train { sizes, encoder, steps, warmup, torch_script, python, backends } => {
+        BenchCommand::Train { sizes, encoder, decoder, steps, warmup, torch_script, python, backends } => {
             let sizes = sizes.iter().map(|&[w, h]| (w as usize, h as usize)).collect();
             let backends =
                 if backends.is_empty() { descry_operators::learn::backend::Backend::available() } else { backends };
-            let b = train::TrainBench { sizes, encoder, steps: steps.max(1), warmup, torch_script, python, backends };
+            let b = train::TrainBench {
+                sizes,
+                encoder,
+                decoder,
+                steps: steps.max(1),
+                warmup,
+                torch_script,
+                python,
+                backends,
+            };
             train::run(registry, &b)?
         }
     }

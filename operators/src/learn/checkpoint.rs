@@ -83,21 +83,21 @@ fn apply<M: Module>(net: &mut M, store: SafetensorsStore, source: &str, what: &s
 
 /// A network of architecture `arch` with the weights of checkpoint `path`.
 pub fn load(arch: Architecture, path: &Path, device: &Device) -> Result<Fcn, String> {
-    let mut net = Fcn::new(arch.encoder, arch.dim, device);
-    load_module(&mut net, path, &format!("a {:?} network with {} channels", arch.encoder, arch.dim))?;
+    let mut net = arch.network(device, 0);
+    load_module(&mut net, path, &arch.describe())?;
     Ok(net)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::fcn::{images_to_tensor, Encoder};
+    use crate::learn::fcn::{images_to_tensor, Decoder, Encoder};
 
     #[test]
     fn save_load_round_trip_and_clear_errors() {
         let device = Device::flex();
-        let arch = Architecture { encoder: Encoder::Resnet18, dim: 3 };
-        let net = Fcn::seeded(arch.encoder, arch.dim, &device, 3);
+        let arch = Architecture { encoder: Encoder::Resnet18, decoder: Decoder::Batchnorm, dim: 3 };
+        let net = arch.network(&device, 3);
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("ck/epoch-000.safetensors");
         save(&net, &path).unwrap();
@@ -107,9 +107,12 @@ mod tests {
         let b = back.valid().forward(images_to_tensor(&[&img], &device)).into_data().try_into_vec::<f32>().unwrap();
         assert_eq!(a, b, "a loaded checkpoint computes the same descriptors");
 
-        let wrong = Architecture { encoder: Encoder::Resnet18, dim: 16 };
+        let wrong = Architecture { dim: 16, ..arch };
         let e = load(wrong, &path, &device).unwrap_err();
         assert!(e.contains("does not fit") || e.contains("cannot read"), "{e}");
+        let other_decoder = Architecture { decoder: Decoder::Plain, ..arch };
+        let e = load(other_decoder, &path, &device).unwrap_err();
+        assert!(e.contains("does not fit a Resnet18 network (plain decoder) with 3 channels"), "{e}");
         let corrupt = dir.path().join("corrupt.safetensors");
         std::fs::write(&corrupt, b"not safetensors at all").unwrap();
         let e = load(arch, &corrupt, &device).unwrap_err();

@@ -1,11 +1,15 @@
 //! The dense descriptor network: an encoder (ResNet-18/34 or MobileNetV2) giving features
-//! at strides 2…32, a decoder of six transposed convolutions with skip connections from the
-//! encoder's stride-16, 8, 4 and 2 features, and a 1×1 head giving D channels, L2-normalised
-//! per pixel. Any input size works: the input is padded to a multiple of 32 (edge
-//! replication) and the output cropped back to the input size.
+//! at strides 2…32, a decoder of transposed convolutions with skip connections from the
+//! encoder's stride-16, 8, 4 and 2 features, and D output channels, L2-normalised per pixel.
+//! Two decoder layouts ([`Decoder`]): descry's own (six 3×3 transposed convolutions with
+//! batch norm, then a 1×1 head; the input padded to a multiple of 32 by edge replication and
+//! the output cropped back) and the plain reference layout (five 4×4 transposed
+//! convolutions and a 3×3 last layer, no batch norm; each up-sampled map cropped to its
+//! skip's size, so nothing is padded). Any input size works with both.
 
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::PaddingConfig2d;
 use burn::prelude::*;
 use burn::tensor::ops::PadMode;
 use serde::{Deserialize, Serialize};
@@ -46,7 +50,33 @@ impl Encoder {
     }
 }
 
-/// The input size must be a multiple of this for the skip connections to line up.
+/// The layout of the decoder.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Decoder {
+    /// descry's: six 3×3 transposed convolutions, each followed by batch norm and ReLU (the
+    /// last two at full size with 32 channels), then a 1×1 head to D channels; the input is
+    /// padded to a multiple of 32.
+    #[default]
+    Batchnorm,
+    /// The reference layout (that of the PyTorch benchmark script): five 4×4 transposed
+    /// convolutions with biases and ReLU, no batch norm, then a 3×3 layer to D channels;
+    /// each up-sampled map is cropped to its skip's size instead of padding the input.
+    Plain,
+}
+
+impl Decoder {
+    /// The name used in graphs (`batchnorm`, `plain`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Decoder::Batchnorm => "batchnorm",
+            Decoder::Plain => "plain",
+        }
+    }
+}
+
+/// The [`Decoder::Batchnorm`] layout pads the input to a multiple of this, so that the skip
+/// connections line up.
 pub const STRIDE: usize = 32;
 
 /// Channels of the decoder's two full-resolution layers.
@@ -60,6 +90,9 @@ pub struct Fcn {
     mobilenet: Option<MobileNetV2>,
     decoder: Vec<UpBlock>,
     head: Conv2d,
+    /// Whether the input is padded to a multiple of [`STRIDE`] ([`Decoder::Batchnorm`]) or
+    /// each up-sampled map cropped to its skip ([`Decoder::Plain`]).
+    pad_input: bool,
 }
 
 /// The encoder of architecture `encoder` (lazily initialised), as the pair of optional
@@ -114,8 +147,13 @@ impl Fcn {
     /// seed whatever else runs at the time. burn initialises parameters lazily, on first
     /// use; this draws them all at once, under a lock, right after seeding.
     pub fn seeded(encoder: Encoder, dim: usize, device: &Device, seed: u64) -> Self {
+        Fcn::seeded_with(encoder, Decoder::default(), dim, device, seed)
+    }
+
+    /// The same with the decoder layout `decoder`.
+    pub fn seeded_with(encoder: Encoder, decoder: Decoder, dim: usize, device: &Device, seed: u64) -> Self {
         with_seeded_rng(device, seed, || {
-            let net = Fcn::lazy(encoder, dim, device);
+            let net = Fcn::lazy(encoder, decoder, dim, device);
             materialize(&net);
             net
         })
@@ -130,39 +168,68 @@ impl Fcn {
     }
 
     /// The network with lazily initialised parameters (only under [`with_seeded_rng`]).
-    fn lazy(encoder: Encoder, dim: usize, device: &Device) -> Self {
+    fn lazy(encoder: Encoder, decoder: Decoder, dim: usize, device: &Device) -> Self {
         let (resnet, mobilenet) = build_encoder(encoder, device);
         let f = encoder.features();
-        // Four ×2 steps back to stride 2 (each followed by a skip), one to full size, one at it.
-        let steps =
-            [(f[4], f[3], 2), (f[3], f[2], 2), (f[2], f[1], 2), (f[1], f[0], 2), (f[0], FULL, 2), (FULL, FULL, 1)];
-        Fcn {
-            resnet,
-            mobilenet,
-            decoder: steps.iter().map(|&(i, o, s)| UpBlock::new(i, o, s, device)).collect(),
-            head: Conv2dConfig::new([FULL, dim], [1, 1]).init(device),
+        // Four ×2 steps back to stride 2 (each followed by a skip), one to full size.
+        let up = [(f[4], f[3]), (f[3], f[2]), (f[2], f[1]), (f[1], f[0]), (f[0], FULL)];
+        match decoder {
+            Decoder::Batchnorm => Fcn {
+                resnet,
+                mobilenet,
+                // …and one more at full size.
+                decoder: up
+                    .iter()
+                    .map(|&(i, o)| UpBlock::new(i, o, 2, device))
+                    .chain([UpBlock::new(FULL, FULL, 1, device)])
+                    .collect(),
+                head: Conv2dConfig::new([FULL, dim], [1, 1]).init(device),
+                pad_input: true,
+            },
+            Decoder::Plain => Fcn {
+                resnet,
+                mobilenet,
+                decoder: up.iter().map(|&(i, o)| UpBlock::plain(i, o, device)).collect(),
+                // A 3×3 transposed convolution with stride 1 and padding 1 is a 3×3 convolution.
+                head: Conv2dConfig::new([FULL, dim], [3, 3])
+                    .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+                    .init(device),
+                pad_input: false,
+            },
         }
     }
 
     /// Descriptors `[N, D, H, W]` of images `[N, 3, H, W]` (any H, W), unit length per pixel.
     pub fn forward(&self, images: Tensor<4>) -> Tensor<4> {
-        let [n, _, h, w] = images.dims();
-        let (ph, pw) = (h.div_ceil(STRIDE) * STRIDE, w.div_ceil(STRIDE) * STRIDE);
+        let [_, _, h, w] = images.dims();
+        let (ph, pw) = if self.pad_input { (h.div_ceil(STRIDE) * STRIDE, w.div_ceil(STRIDE) * STRIDE) } else { (h, w) };
         let x = if (ph, pw) != (h, w) { images.pad((0, pw - w, 0, ph - h), PadMode::Edge) } else { images };
         let [s2, s4, s8, s16, s32] = encode(&self.resnet, &self.mobilenet, x);
         let skips = [s16, s8, s4, s2];
         let mut y = s32;
         for (i, up) in self.decoder.iter().enumerate() {
             y = up.forward(y);
-            if let Some(skip) = skips.get(i) {
-                y = y + skip.clone();
+            match skips.get(i) {
+                Some(skip) => {
+                    let [_, _, sh, sw] = skip.dims();
+                    y = crop(y, sh, sw) + skip.clone();
+                }
+                None => y = crop(y, ph, pw),
             }
         }
-        let out = super::conv::conv2d(&self.head, y);
-        let dim = out.dims()[1];
-        let out = out.slice([0..n, 0..dim, 0..h, 0..w]);
+        let out = crop(super::conv::conv2d(&self.head, y), h, w);
         let norm = out.clone().powf_scalar(2.0).sum_dim(1).sqrt().clamp_min(1e-8);
         out / norm
+    }
+}
+
+/// The top-left `h`×`w` of `x` (unchanged when it is that size already).
+fn crop(x: Tensor<4>, h: usize, w: usize) -> Tensor<4> {
+    let [n, c, xh, xw] = x.dims();
+    if (xh, xw) == (h, w) {
+        x
+    } else {
+        x.slice([0..n, 0..c, 0..h, 0..w])
     }
 }
 
@@ -192,11 +259,25 @@ mod tests {
         let device = Device::flex();
         let img = image::RgbImage::from_fn(37, 29, |x, y| image::Rgb([(x * 7) as u8, (y * 9) as u8, 100]));
         for encoder in [Encoder::Resnet18, Encoder::Mobilenetv2] {
-            let net = Fcn::new(encoder, 3, &device);
-            let out = net.forward(images_to_tensor(&[&img, &img], &device));
-            assert_eq!(out.dims(), [2, 3, 29, 37], "{encoder:?}");
-            let norms = out.powf_scalar(2.0).sum_dim(1).sqrt().into_data().try_into_vec::<f32>().unwrap();
-            assert!(norms.iter().all(|n| (n - 1.0).abs() < 1e-4), "{encoder:?}: {:?}", &norms[..4]);
+            for decoder in [Decoder::Batchnorm, Decoder::Plain] {
+                let net = Fcn::seeded_with(encoder, decoder, 3, &device, 0);
+                let out = net.forward(images_to_tensor(&[&img, &img], &device));
+                assert_eq!(out.dims(), [2, 3, 29, 37], "{encoder:?} {decoder:?}");
+                let norms = out.powf_scalar(2.0).sum_dim(1).sqrt().into_data().try_into_vec::<f32>().unwrap();
+                assert!(norms.iter().all(|n| (n - 1.0).abs() < 1e-4), "{encoder:?} {decoder:?}: {:?}", &norms[..4]);
+            }
+        }
+    }
+
+    /// The plain layout has exactly the reference script's tensors: its `FCN(16, blocks)`'s
+    /// state dict (parameters and batch-norm running statistics, as burn counts them) holds
+    /// 14 042 096 numbers (ResNet-18) and 24 157 680 (ResNet-34) in PyTorch.
+    #[test]
+    fn the_plain_decoder_has_the_reference_parameter_count() {
+        let device = Device::flex();
+        for (encoder, count) in [(Encoder::Resnet18, 14_042_096), (Encoder::Resnet34, 24_157_680)] {
+            let net = Fcn::lazy(encoder, Decoder::Plain, 16, &device);
+            assert_eq!(net.num_params(), count, "{encoder:?}");
         }
     }
 }

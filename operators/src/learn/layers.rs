@@ -1,5 +1,5 @@
 //! Building blocks shared by the encoders and the decoder: convolution + batch norm, and a
-//! transposed convolution + batch norm + ReLU.
+//! transposed convolution (+ batch norm) + ReLU.
 
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig};
@@ -45,15 +45,16 @@ pub fn relu6(x: Tensor<4>) -> Tensor<4> {
     x.clamp(0.0, 6.0)
 }
 
-/// Transposed convolution (×`stride` up-sampling) + batch norm + ReLU.
+/// Transposed convolution (×`stride` up-sampling), batch norm where the decoder has it, ReLU.
 #[derive(Module, Debug)]
 pub struct UpBlock {
     up: ConvTranspose2d,
-    bn: BatchNorm,
+    bn: Option<BatchNorm>,
 }
 
 impl UpBlock {
-    /// A 3×3 transposed convolution `cin` → `cout`; output size = input size × `stride`.
+    /// A 3×3 transposed convolution `cin` → `cout` followed by batch norm; output size =
+    /// input size × `stride`.
     pub fn new(cin: usize, cout: usize, stride: usize, device: &Device) -> Self {
         let out_pad = stride - 1;
         UpBlock {
@@ -62,12 +63,25 @@ impl UpBlock {
                 .with_padding([1, 1])
                 .with_padding_out([out_pad, out_pad])
                 .init(device),
-            bn: BatchNormConfig::new(cout).init(device),
+            bn: Some(BatchNormConfig::new(cout).init(device)),
         }
     }
 
-    /// Up-sample, normalise, ReLU.
+    /// A 4×4 transposed convolution `cin` → `cout` with stride 2 and a bias, no batch norm
+    /// (the reference layout's up-sampling step); output size = input size × 2.
+    pub fn plain(cin: usize, cout: usize, device: &Device) -> Self {
+        UpBlock {
+            up: ConvTranspose2dConfig::new([cin, cout], [4, 4]).with_stride([2, 2]).with_padding([1, 1]).init(device),
+            bn: None,
+        }
+    }
+
+    /// Up-sample, normalise (where the block has batch norm), ReLU.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        relu(super::norm::batch_norm(&self.bn, super::conv::conv_transpose2d(&self.up, x)))
+        let y = super::conv::conv_transpose2d(&self.up, x);
+        relu(match &self.bn {
+            Some(bn) => super::norm::batch_norm(bn, y),
+            None => y,
+        })
     }
 }

@@ -8,7 +8,7 @@ use descry_graph::cache::{ByteReader, ByteWriter, CodecError, ValueCodec};
 use descry_graph::value::{PortValue, TypedValue, Value, ValueType};
 use serde::{Deserialize, Serialize};
 
-use super::fcn::{images_to_tensor, Encoder, Fcn};
+use super::fcn::{images_to_tensor, Decoder, Encoder, Fcn};
 use crate::types::{DescriptorMap, DescriptorValues, Precision};
 
 /// The architecture of a descriptor network.
@@ -16,8 +16,23 @@ use crate::types::{DescriptorMap, DescriptorValues, Precision};
 pub struct Architecture {
     /// Encoder.
     pub encoder: Encoder,
+    /// Decoder layout (absent in values written before it existed: descry's batch-norm one).
+    #[serde(default)]
+    pub decoder: Decoder,
     /// Descriptor channels.
     pub dim: usize,
+}
+
+impl Architecture {
+    /// A network of this architecture drawn from `seed` (see [`Fcn::seeded`]).
+    pub fn network(&self, device: &Device, seed: u64) -> Fcn {
+        Fcn::seeded_with(self.encoder, self.decoder, self.dim, device, seed)
+    }
+
+    /// How messages name it: "a Resnet34 network (batchnorm decoder) with 16 channels".
+    pub fn describe(&self) -> String {
+        format!("a {:?} network ({} decoder) with {} channels", self.encoder, self.decoder.name(), self.dim)
+    }
 }
 
 /// A descriptor network, its architecture and how it was made (it runs on whichever backend a node asks for).
@@ -109,11 +124,11 @@ impl ValueCodec for ModelCodec {
         let steps = input.usize()?;
         let bytes = input.bytes()?.to_vec();
         let device = Device::flex();
-        let mut net = Fcn::new(arch.encoder, arch.dim, &device);
+        let mut net = arch.network(&device, 0);
         let mut store = SafetensorsStore::from_bytes(Some(bytes)).allow_partial(false).validate(true);
         let applied = net.load_from(&mut store).map_err(|e| CodecError(format!("weights: {e}")))?;
         if !applied.missing.is_empty() || !applied.errors.is_empty() || !applied.unused.is_empty() {
-            return Err(CodecError(format!("the weights do not fit a {:?} network", arch.encoder)));
+            return Err(CodecError(format!("the weights do not fit {}", arch.describe())));
         }
         Ok(Value::new(DescriptorModel { arch, net: Mutex::new(net.valid()), steps }))
     }
@@ -127,12 +142,8 @@ mod tests {
     #[test]
     fn the_cache_codec_keeps_weights_and_batchnorm_state() {
         let device = Device::flex();
-        let arch = Architecture { encoder: Encoder::Resnet18, dim: 3 };
-        let model = DescriptorModel {
-            arch,
-            net: Mutex::new(Fcn::seeded(arch.encoder, arch.dim, &device, 5).valid()),
-            steps: 7,
-        };
+        let arch = Architecture { encoder: Encoder::Resnet18, decoder: Decoder::Plain, dim: 3 };
+        let model = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 5).valid()), steps: 7 };
         let value = Value::new(model);
         let mut w = ByteWriter::new();
         ModelCodec.encode(&value, &mut w).unwrap();

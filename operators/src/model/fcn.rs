@@ -9,7 +9,7 @@ use descry_graph::{
     op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
 };
 
-use crate::learn::fcn::{Encoder, Fcn};
+use crate::learn::fcn::{Decoder, Encoder};
 use crate::learn::model::{Architecture, DescriptorModel};
 
 op_params! {
@@ -17,6 +17,8 @@ op_params! {
     pub struct FcnParams {
         /// Encoder: resnet34 (the paper's), resnet18 or mobilenetv2.
         encoder: Encoder = Encoder::Resnet34,
+        /// Decoder layout: batchnorm (descry's: 3×3 transposed convolutions with batch norm, a 1×1 head, input padded to a multiple of 32) or plain (the reference benchmark's: 4×4 transposed convolutions with biases, no batch norm, a 3×3 last layer, maps cropped to their skips).
+        decoder: Decoder = Decoder::Batchnorm,
         /// Descriptor channels D (the paper's figures use 3 for RGB views).
         dim: usize = 16,
         /// Start from these weights: a SafeTensors checkpoint written by `train.fit` (relative to the graph file).
@@ -34,8 +36,10 @@ impl TypedOperator for ModelFcn {
     const NAME: &'static str = "model.fcn";
     const VERSION: u32 = 1;
     const DOC: &'static str = "A fully convolutional descriptor network on burn: ResNet-18/34 or MobileNetV2 encoder, \
-        six transposed convolutions with skip connections from the encoder's stride-16/8/4/2 features, a 1×1 head \
-        with D channels, L2-normalised per pixel; any input size (padded to a multiple of 32, cropped back). \
+        a decoder of transposed convolutions with skip connections from the encoder's stride-16/8/4/2 features \
+        (`decoder`: descry's batch-norm layout with a 1×1 head, or the plain reference layout), D channels, \
+        L2-normalised per pixel; any input size (padded to a multiple of 32 and cropped back, or, plain, each \
+        up-sampled map cropped to its skip). \
         Randomly initialised from the node's seed (the run log says so), with an ImageNet-pretrained encoder in \
         PyTorch layout (`pretrained`), or loaded whole from a checkpoint written by `train.fit` (`weights`).";
 
@@ -63,18 +67,18 @@ impl TypedOperator for ModelFcn {
 
     fn run(p: &FcnParams, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let device = Device::flex();
-        let arch = Architecture { encoder: p.encoder, dim: p.dim };
+        let arch = Architecture { encoder: p.encoder, decoder: p.decoder, dim: p.dim };
         let net = match &p.weights {
             Some(w) => {
                 let path = ctx.resolve_path(w);
                 let net = crate::learn::checkpoint::load(arch, &path, &device).map_err(|e| {
-                    OpError::with_help(e, "give a checkpoint of the same `encoder` and `dim` (train.fit writes checkpoints/epoch-NNN.safetensors)")
+                    OpError::with_help(e, "give a checkpoint of the same `encoder`, `decoder` and `dim` (train.fit writes checkpoints/epoch-NNN.safetensors)")
                 })?;
                 tracing::info!(weights = %path.display(), "descriptor network loaded");
                 net
             }
             None => {
-                let mut net = Fcn::seeded(p.encoder, p.dim, &device, ctx.seed);
+                let mut net = arch.network(&device, ctx.seed);
                 match &p.pretrained {
                     Some(w) => {
                         let path = ctx.resolve_path(w);
@@ -84,7 +88,7 @@ impl TypedOperator for ModelFcn {
                         tracing::info!(weights = %path.display(), tensors = imported.tensors, ignored = imported.ignored, layout = ?imported.layout, "pretrained encoder loaded; decoder randomly initialised");
                     }
                     None => {
-                        tracing::info!(encoder = ?p.encoder, dim = p.dim, "descriptor network randomly initialised (no pretrained weights)")
+                        tracing::info!(encoder = ?p.encoder, decoder = p.decoder.name(), dim = p.dim, "descriptor network randomly initialised (no pretrained weights)")
                     }
                 }
                 net

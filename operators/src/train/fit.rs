@@ -16,9 +16,9 @@ use serde::{Deserialize, Serialize};
 use super::state::{self, Progress};
 use crate::learn::adam::{Decay, FusedAdam};
 use crate::learn::backend::Backend;
-use crate::learn::fcn::{images_to_tensor, Fcn};
+use crate::learn::fcn::{images_to_tensor, Decoder, Fcn};
 use crate::learn::loss::SampleIndices;
-use crate::learn::model::DescriptorModel;
+use crate::learn::model::{Architecture, DescriptorModel};
 use crate::loss::contrastive::LossValue;
 use crate::rng::Rng;
 use crate::types::SampleSet;
@@ -92,6 +92,15 @@ pub fn optimizer(p: &TrainParams) -> ModuleOptimizer {
     match p.grad_clip {
         Some(c) => optimizer.with_grad_clipping(burn::grad_clipping::GradientClippingConfig::Norm(c).init()),
         None => optimizer,
+    }
+}
+
+/// The architecture as the resume fingerprint names it. The batch-norm decoder is written
+/// as it was before the decoder became a choice, so training states saved then still resume.
+fn arch_fingerprint(arch: &Architecture) -> String {
+    match arch.decoder {
+        Decoder::Batchnorm => format!("Architecture {{ encoder: {:?}, dim: {} }}", arch.encoder, arch.dim),
+        Decoder::Plain => format!("{arch:?}"),
     }
 }
 
@@ -209,7 +218,7 @@ impl TypedOperator for Train {
         let device = p.backend.device().map_err(OpError::failed)?.autodiff();
         let artifacts = ctx.artifact_dir()?.to_path_buf();
         let state_dir = state::dir(&artifacts);
-        let fingerprint = format!("{p:?}; {:?}; {} pairs of {w}×{h}", model.arch, usable.len());
+        let fingerprint = format!("{p:?}; {}; {} pairs of {w}×{h}", arch_fingerprint(&model.arch), usable.len());
         let mut optimizer = optimizer(p);
         let saved = if ctx.resuming() {
             state::load(&state_dir, &fingerprint, model.arch, &Device::flex()).map_err(|e| {
@@ -311,5 +320,20 @@ impl TypedOperator for Train {
         let trained =
             DescriptorModel { arch: model.arch, net: Mutex::new(net.valid()), steps: model.steps + progress.step };
         Ok(Outputs::new().with("model", Value::new(trained)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::fcn::Encoder;
+
+    #[test]
+    fn states_saved_before_the_decoder_choice_keep_their_fingerprint() {
+        let old = Architecture { encoder: Encoder::Resnet34, decoder: Decoder::Batchnorm, dim: 16 };
+        // What `format!("{:?}")` wrote when the architecture had these two fields only.
+        assert_eq!(arch_fingerprint(&old), "Architecture { encoder: Resnet34, dim: 16 }");
+        let plain = Architecture { decoder: Decoder::Plain, ..old };
+        assert_ne!(arch_fingerprint(&plain), arch_fingerprint(&old));
     }
 }

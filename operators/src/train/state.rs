@@ -128,7 +128,7 @@ pub fn load(dir: &Path, fingerprint: &str, arch: Architecture, device: &Device) 
             file.fingerprint
         ));
     }
-    let mut net = Fcn::new(arch.encoder, arch.dim, device);
+    let mut net = arch.network(device, 0);
     let model = dir.join(&file.model);
     let mut store = BurnpackStore::from_file(&model).auto_extension(false).allow_partial(false).validate(true);
     let applied = net.load_from(&mut store).map_err(|e| format!("cannot read `{}`: {e}", model.display()))?;

@@ -3,9 +3,10 @@
 //! measured in the same run; the contrastive loss's share of a step; and the speed of
 //! `sample.pairs`; on `flex`, descry's convolution products against burn's.
 //!
-//! The workload follows the PyTorch reference script: a batch of 2 images (one frame pair),
-//! 2000 matches and 8000 non-matches at indices from the same LCG, margin 0.5, Adam with
-//! lr 1e-4, fp32.
+//! The workload follows the PyTorch reference script: its network (the `plain` decoder
+//! layout, by default; `--decoder batchnorm` measures descry's own), a batch of 2 images (one
+//! frame pair), 2000 matches and 8000 non-matches at indices from the same LCG, margin 0.5,
+//! Adam with lr 1e-4, fp32.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -19,7 +20,7 @@ use burn::tensor::Distribution;
 use descry_graph::Registry;
 use descry_operators::learn::adam::{Decay, FusedAdam};
 use descry_operators::learn::backend::Backend;
-use descry_operators::learn::fcn::{Encoder, Fcn};
+use descry_operators::learn::fcn::{Decoder, Encoder, Fcn};
 use descry_operators::learn::loss::{ContrastiveLoss, SampleIndices};
 
 /// Settings of the training benchmark.
@@ -28,6 +29,8 @@ pub struct TrainBench {
     pub sizes: Vec<(usize, usize)>,
     /// Encoder.
     pub encoder: Encoder,
+    /// Decoder layout.
+    pub decoder: Decoder,
     /// Timed steps per size.
     pub steps: usize,
     /// Untimed steps first.
@@ -79,9 +82,10 @@ struct Parts {
 }
 
 /// Median and minimum ms of one training step of the FCN at `w`×`h`, and its parts.
-fn burn_step(device: &Device, encoder: Encoder, w: usize, h: usize, steps: usize, warmup: usize) -> (f64, f64, Parts) {
+fn burn_step(b: &TrainBench, device: &Device, w: usize, h: usize) -> (f64, f64, Parts) {
+    let (steps, warmup) = (b.steps, b.warmup);
     let device = device.clone().autodiff();
-    let mut net = Fcn::seeded(encoder, 16, &device, 0).train();
+    let mut net = Fcn::seeded_with(b.encoder, b.decoder, 16, &device, 0).train();
     let mut optimizer = ModuleOptimizer::from(FusedAdam::new(Decay::None));
     let x = Tensor::<4>::random([2, 3, h, w], Distribution::Normal(0.0, 1.0), &device);
     let loss = ContrastiveLoss::default();
@@ -193,11 +197,20 @@ fn torch_step(b: &TrainBench, script: &Path, w: usize, h: usize, threads: usize)
 pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     println!(
-        "training step of the {:?} FCN (16 channels, batch 2 = one pair, 2000 matches + 8000 non-matches, Adam), \
-         {threads} threads; median of {} steps after {} warm-up:",
-        b.encoder, b.steps, b.warmup
+        "training step of the {:?} FCN, {} decoder (16 channels, batch 2 = one pair, 2000 matches + 8000 \
+         non-matches, Adam), {threads} threads; median of {} steps after {} warm-up:",
+        b.encoder,
+        b.decoder.name(),
+        b.steps,
+        b.warmup
     );
-    println!("  (descry pads inputs to a multiple of 32: 240 rows run as 256, 120 as 128)");
+    match b.decoder {
+        Decoder::Plain => println!("  (plain: the reference script's layout, so both sides run one workload)"),
+        Decoder::Batchnorm => println!(
+            "  (batchnorm: descry's default layout, more work than the reference's; inputs padded to a multiple \
+             of 32: 240 rows run as 256, 120 as 128)"
+        ),
+    }
     println!(
         "  (vs torch: ratio of medians; min: ratio of the fastest steps, less moved by other load on the machine)"
     );
@@ -230,7 +243,7 @@ pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
                 }
             };
             reset_peak_memory();
-            let (ms, min, parts) = burn_step(&device, b.encoder, w, h, b.steps, b.warmup);
+            let (ms, min, parts) = burn_step(b, &device, w, h);
             if backend == Backend::Flex {
                 flex_ms = Some(ms);
             }

@@ -17,7 +17,7 @@ op_params! {
     pub struct FcnParams {
         /// Encoder: resnet34 (the paper's), resnet18 or mobilenetv2.
         encoder: Encoder = Encoder::Resnet34,
-        /// Decoder layout: batchnorm (descry's: 3×3 transposed convolutions with batch norm, a 1×1 head, input padded to a multiple of 32) or plain (the reference benchmark's: 4×4 transposed convolutions with biases, no batch norm, a 3×3 last layer, maps cropped to their skips).
+        /// Decoder layout: batchnorm (descry's: 3×3 transposed convolutions with batch norm, a 1×1 head, input padded to a multiple of 32) or plain (the reference benchmark's: 4×4 transposed convolutions with biases, no batch norm, a 3×3 last layer, maps cropped to their skips; trains far worse in short runs, see docs/operators.md).
         decoder: Decoder = Decoder::Batchnorm,
         /// Descriptor channels D (the paper's figures use 3 for RGB views).
         dim: usize = 16,

@@ -3,7 +3,8 @@
 //! memory) of the generic implementation — Adam's step on a ResNet-34 FCN drops from about
 //! 0.6 s to a fraction of that on 2 cores. On `flex` the loop is here; on `tch` it runs in
 //! libtorch's threads, in place where the step holds the only reference
-//! (`learn::libtorch`, feature `tch`; 125–160 ms → 90–100 ms a step). The state is burn's own
+//! (`learn::libtorch`, feature `tch`; vectorised, AVX2 where the processor has it: 125–160 ms
+//! a ResNet-34 step with burn's Adam, 43–52 ms now). The state is burn's own
 //! [`AdamState`], so records (resume files) have the same layout, and on other devices the
 //! update runs as burn's Adam. The arithmetic is burn's: m ← β₁m + (1−β₁)g, v ← β₂v + (1−β₂)g²,
 //! p ← p − lr · m·c / (√v + ε·√(1−β₂ᵗ)) with c = √(1−β₂ᵗ)/(1−β₁ᵗ); Adam's weight decay adds

@@ -31,6 +31,28 @@ at::Tensor* hand_over(const at::Tensor& t, bool wanted) {
   return wanted ? new at::Tensor(t) : nullptr;
 }
 
+// One Adam step in place over the elements [begin, end) of a parameter, its gradient and both
+// moments (burn's arithmetic, see learn/adam.rs). The four arrays are distinct (`__restrict`):
+// without that promise the compiler cannot vectorise the loop and runs it one element at a
+// time, about 3x slower. On x86-64 a second copy built for AVX2 (8 lanes instead of SSE2's 4)
+// is chosen at load time where the processor has it; square root and division are exact in
+// both, so both give the same bits.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target_clones("avx2", "default")))
+#endif
+void adam_in_place(float* __restrict p, const float* __restrict g, float* __restrict m, float* __restrict v,
+                   int64_t begin, int64_t end, float beta_1, float beta_2, float lr, float factor, float eps,
+                   float l2, float keep) {
+  for (int64_t i = begin; i < end; ++i) {
+    const float gi = g[i] + l2 * p[i];
+    const float mi = beta_1 * m[i] + (1.0f - beta_1) * gi;
+    const float vi = beta_2 * v[i] + (1.0f - beta_2) * gi * gi;
+    m[i] = mi;
+    v[i] = vi;
+    p[i] = p[i] * keep - lr * (mi * factor / (std::sqrt(vi) + eps));
+  }
+}
+
 }  // namespace
 
 extern "C" {
@@ -77,12 +99,13 @@ int descry_batch_norm_backward(const at::Tensor* grad_output, const at::Tensor* 
   }
 }
 
+
 // One Adam step in a single pass over parameter, gradient and both moments (burn's
 // arithmetic, see learn/adam.rs): g' = g + l2·p, m ← β₁m + (1−β₁)g', v ← β₂v + (1−β₂)g'²,
 // p ← keep·p − lr·m·factor/(√v + eps). With `in_place` the new values overwrite `param`,
 // `moment_1` and `moment_2` (which must then be contiguous and nobody else's) and the out
-// slots stay null; otherwise new tensors are written to the out slots. Every tensor is
-// `f32` with the parameter's number of elements.
+// slots stay null; otherwise copies are updated and written to the out slots. Every tensor
+// is `f32` with the parameter's number of elements, and no two share memory.
 int descry_adam_step(const at::Tensor* param, const at::Tensor* grad, const at::Tensor* moment_1,
                      const at::Tensor* moment_2, float beta_1, float beta_2, float lr, float factor, float eps,
                      float l2, float keep, int in_place, at::Tensor** param_out, at::Tensor** moment_1_out,
@@ -94,33 +117,24 @@ int descry_adam_step(const at::Tensor* param, const at::Tensor* grad, const at::
       TORCH_CHECK(t->numel() == n, "Adam: operands differ in size");
       TORCH_CHECK(!in_place || t == grad || t->is_contiguous(), "Adam: in-place operands must be contiguous");
     }
-    auto p = param->contiguous();
+    const at::Tensor* operands[] = {param, grad, moment_1, moment_2};
+    for (int a = 0; a < 4; ++a)
+      for (int b = a + 1; b < 4; ++b)
+        TORCH_CHECK(n == 0 || operands[a]->data_ptr() != operands[b]->data_ptr(), "Adam: operands share memory");
     auto g = grad->contiguous();
-    auto m = moment_1->contiguous();
-    auto v = moment_2->contiguous();
-    at::Tensor p_new = in_place ? p : at::empty_like(p);
-    at::Tensor m_new = in_place ? m : at::empty_like(p);
-    at::Tensor v_new = in_place ? v : at::empty_like(p);
-    const float* ps = p.data_ptr<float>();
+    at::Tensor p = in_place ? *param : param->contiguous().clone();
+    at::Tensor m = in_place ? *moment_1 : moment_1->contiguous().clone();
+    at::Tensor v = in_place ? *moment_2 : moment_2->contiguous().clone();
+    float* pd = p.data_ptr<float>();
     const float* gs = g.data_ptr<float>();
-    const float* ms = m.data_ptr<float>();
-    const float* vs = v.data_ptr<float>();
-    float* pd = p_new.data_ptr<float>();
-    float* md = m_new.data_ptr<float>();
-    float* vd = v_new.data_ptr<float>();
+    float* md = m.data_ptr<float>();
+    float* vd = v.data_ptr<float>();
     at::parallel_for(0, n, 1 << 15, [&](int64_t begin, int64_t end) {
-      for (int64_t i = begin; i < end; ++i) {
-        const float gi = gs[i] + l2 * ps[i];
-        const float mi = beta_1 * ms[i] + (1.0f - beta_1) * gi;
-        const float vi = beta_2 * vs[i] + (1.0f - beta_2) * gi * gi;
-        md[i] = mi;
-        vd[i] = vi;
-        pd[i] = ps[i] * keep - lr * (mi * factor / (std::sqrt(vi) + eps));
-      }
+      adam_in_place(pd, gs, md, vd, begin, end, beta_1, beta_2, lr, factor, eps, l2, keep);
     });
-    *param_out = hand_over(p_new.view(param->sizes()), !in_place);
-    *moment_1_out = hand_over(m_new.view(param->sizes()), !in_place);
-    *moment_2_out = hand_over(v_new.view(param->sizes()), !in_place);
+    *param_out = hand_over(p.view(param->sizes()), !in_place);
+    *moment_1_out = hand_over(m.view(param->sizes()), !in_place);
+    *moment_2_out = hand_over(v.view(param->sizes()), !in_place);
     return 0;
   } catch (const std::exception& e) {
     write_error(err, err_len, e.what());

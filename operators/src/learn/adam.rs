@@ -67,35 +67,45 @@ impl Optimizer for FusedAdam {
         if device != Device::flex() {
             return self.generic_step(lr, tensor, grad, state);
         }
-        let dims = tensor.dims();
-        let n = tensor.shape().num_elements();
         let (time, m, v) = match state {
             Some(s) => (s.momentum.time + 1, Some(s.momentum.moment_1), Some(s.momentum.moment_2)),
             None => (1, None, None),
         };
-        let read = |t: Tensor<D>| t.into_data().try_into_vec::<f32>().ok();
-        let (Some(mut p), Some(g)) = (read(tensor.clone()), read(grad.clone())) else {
-            return self.generic_step(lr, tensor, grad, None);
-        };
-        let mut m = m.and_then(read).unwrap_or_else(|| vec![0.0; n]);
-        let mut v = v.and_then(read).unwrap_or_else(|| vec![0.0; n]);
+        let dims = tensor.dims();
+        let n = tensor.shape().num_elements();
+        // Consumed, not cloned: a tensor only this step holds gives up its memory without a
+        // copy (flex's rule), so the loop writes parameter and moments where they lie.
+        let mut p = tensor.into_data();
+        let g = grad.into_data();
+        let zeros = || TensorData::new(vec![0.0f32; n], dims);
+        let mut m = m.map_or_else(zeros, |t| t.into_data());
+        let mut v = v.map_or_else(zeros, |t| t.into_data());
         let (b1, b2) = (self.beta_1, self.beta_2);
-        let Hyper { factor, eps, lr, l2, keep } = self.hyper(lr, time);
-        p.par_chunks_mut(CHUNK)
-            .zip(g.par_chunks(CHUNK))
-            .zip(m.par_chunks_mut(CHUNK))
-            .zip(v.par_chunks_mut(CHUNK))
-            .for_each(|(((p, g), m), v)| {
-                for i in 0..p.len() {
-                    let gi = g[i] + l2 * p[i];
-                    let mi = b1 * m[i] + (1.0 - b1) * gi;
-                    let vi = b2 * v[i] + (1.0 - b2) * gi * gi;
-                    m[i] = mi;
-                    v[i] = vi;
-                    p[i] = p[i] * keep - lr * (mi * factor / (vi.sqrt() + eps));
-                }
-            });
-        let make = |data: Vec<f32>| Tensor::<D>::from_data(TensorData::new(data, dims), &device);
+        let Hyper { factor, eps, lr: rate, l2, keep } = self.hyper(lr, time);
+        let make = |data: TensorData| Tensor::<D>::from_data(data, &device);
+        match (p.as_mut_slice::<f32>(), g.as_slice::<f32>(), m.as_mut_slice::<f32>(), v.as_mut_slice::<f32>()) {
+            (Ok(p), Ok(g), Ok(m), Ok(v)) => {
+                p.par_chunks_mut(CHUNK)
+                    .zip(g.par_chunks(CHUNK))
+                    .zip(m.par_chunks_mut(CHUNK))
+                    .zip(v.par_chunks_mut(CHUNK))
+                    .for_each(|(((p, g), m), v)| {
+                        for (((p, g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+                            let gi = g + l2 * *p;
+                            let mi = b1 * *m + (1.0 - b1) * gi;
+                            let vi = b2 * *v + (1.0 - b2) * gi * gi;
+                            *m = mi;
+                            *v = vi;
+                            *p = *p * keep - rate * (mi * factor / (vi.sqrt() + eps));
+                        }
+                    });
+            }
+            // Not f32 (a half-precision network): burn's Adam, on the same values.
+            _ => {
+                let state = (time > 1).then(|| AdamState::new(AdaptiveMomentumState::new(time - 1, make(m), make(v))));
+                return self.generic_step(lr, make(p), make(g), state);
+            }
+        }
         let momentum = AdaptiveMomentumState::new(time, make(m), make(v));
         (make(p), Some(AdamState::new(momentum)))
     }

@@ -99,7 +99,6 @@ int descry_batch_norm_backward(const at::Tensor* grad_output, const at::Tensor* 
   }
 }
 
-
 // One Adam step in a single pass over parameter, gradient and both moments (burn's
 // arithmetic, see learn/adam.rs): g' = g + l2·p, m ← β₁m + (1−β₁)g', v ← β₂v + (1−β₂)g'²,
 // p ← keep·p − lr·m·factor/(√v + eps). With `in_place` the new values overwrite `param`,
@@ -122,9 +121,9 @@ int descry_adam_step(const at::Tensor* param, const at::Tensor* grad, const at::
       for (int b = a + 1; b < 4; ++b)
         TORCH_CHECK(n == 0 || operands[a]->data_ptr() != operands[b]->data_ptr(), "Adam: operands share memory");
     auto g = grad->contiguous();
-    at::Tensor p = in_place ? *param : param->contiguous().clone();
-    at::Tensor m = in_place ? *moment_1 : moment_1->contiguous().clone();
-    at::Tensor v = in_place ? *moment_2 : moment_2->contiguous().clone();
+    at::Tensor p = in_place ? *param : param->clone(at::MemoryFormat::Contiguous);
+    at::Tensor m = in_place ? *moment_1 : moment_1->clone(at::MemoryFormat::Contiguous);
+    at::Tensor v = in_place ? *moment_2 : moment_2->clone(at::MemoryFormat::Contiguous);
     float* pd = p.data_ptr<float>();
     const float* gs = g.data_ptr<float>();
     float* md = m.data_ptr<float>();

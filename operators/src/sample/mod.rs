@@ -1,3 +1,5 @@
-//! Sampling of training pixel pairs from flow: the `sample.pairs` operator.
+//! Sampling of training pixel pairs from flow: the `sample.pairs` operator and the
+//! random backgrounds it can paint behind the object.
 
+pub mod backgrounds;
 pub mod pairs;

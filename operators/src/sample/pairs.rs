@@ -9,6 +9,7 @@ use descry_graph::{
 };
 use image::{GrayImage, RgbImage};
 
+use super::backgrounds::{randomize, BackgroundStyle};
 use crate::rng::Rng;
 use crate::types::{FlowField, FlowSeq, FrameSeq, MaskSeq, PairSamples, SamplePx, SampleSet, SampleStats};
 
@@ -34,6 +35,10 @@ op_params! {
         /// With `randomize_background`: the probability that a pair's backgrounds are
         /// replaced; the other pairs keep their real ones.
         randomize_probability: f32 = 1.0,
+        /// With `randomize_background`: what replaces them — `noise` (smooth colour noise) or
+        /// `patterns` (a random procedural scene per image: stripes, checkers, cells,
+        /// gradients, palette noise, two of them layered).
+        background_style: BackgroundStyle = BackgroundStyle::Noise,
     }
 }
 
@@ -237,8 +242,8 @@ fn sample_pair(
     let randomized = p.randomize_background && (p.randomize_probability >= 1.0 || rng.unit() < p.randomize_probability);
     let image_a = if randomized {
         let mut img = img_a.as_ref().clone();
-        randomize(&mut img, mask_a, rng);
-        randomize(&mut b_img, &mask_b_aug, rng);
+        randomize(&mut img, mask_a, p.background_style, rng);
+        randomize(&mut b_img, &mask_b_aug, p.background_style, rng);
         Arc::new(img)
     } else {
         img_a.clone()
@@ -255,19 +260,6 @@ fn sample_pair(
         non_match_b: non_b,
         stats,
     })
-}
-
-/// Replaces the background (mask < 128) by smooth random colour noise.
-fn randomize(img: &mut RgbImage, mask: &GrayImage, rng: &mut Rng) {
-    let seed = rng.next_u64();
-    let scale = 4.0 + 12.0 * rng.unit();
-    for (x, y, px) in img.enumerate_pixels_mut() {
-        if mask.get_pixel(x, y).0[0] < 128 {
-            let (u, v) = (x as f32 / scale, y as f32 / scale);
-            let c = |k: u64| (crate::render::texture::fbm(u, v, 3, seed.wrapping_add(k)) * 255.0) as u8;
-            *px = image::Rgb([c(0), c(1), c(2)]);
-        }
-    }
 }
 
 #[cfg(test)]
@@ -378,28 +370,36 @@ mod tests {
         let img = Arc::new(RgbImage::from_pixel(w, h, image::Rgb([10, 200, 30])));
         let mask = disk(w, h, 24.0, 16.0, 8.0);
         let flow = FlowField::zeros(w, h);
-        let run = |probability: f32, seed: u64| {
+        let run = |probability: f32, style: BackgroundStyle, seed: u64| {
             let p = SampleParams {
                 matches: 50,
                 flip_horizontal: 0.0,
                 flip_vertical: 0.0,
                 randomize_background: true,
                 randomize_probability: probability,
+                background_style: style,
                 ..Default::default()
             };
             sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(seed)).unwrap()
         };
         let changed = |s: &PairSamples| s.image_a.as_ref() != img.as_ref() || s.image_b.as_ref() != img.as_ref();
-        let always = run(1.0, 2);
-        assert!(changed(&always));
-        for (x, y, px) in always.image_b.enumerate_pixels() {
-            if mask.get_pixel(x, y).0[0] == 255 {
-                assert_eq!(px, img.get_pixel(x, y), "the object is kept");
+        for style in [BackgroundStyle::Noise, BackgroundStyle::Patterns] {
+            let always = run(1.0, style, 2);
+            assert!(changed(&always), "{style:?}");
+            for (x, y, px) in always.image_b.enumerate_pixels() {
+                if mask.get_pixel(x, y).0[0] == 255 {
+                    assert_eq!(px, img.get_pixel(x, y), "{style:?}: the object is kept");
+                }
             }
+            assert!((0..20).all(|seed| !changed(&run(0.0, style, seed))), "probability 0 keeps every background");
+            let some = (0..40).filter(|&seed| changed(&run(0.5, style, seed))).count();
+            assert!((8..=32).contains(&some), "{style:?}: {some} of 40 pairs randomised at probability 0.5");
         }
-        assert!((0..20).all(|seed| !changed(&run(0.0, seed))), "probability 0 keeps every background");
-        let some = (0..40).filter(|&seed| changed(&run(0.5, seed))).count();
-        assert!((8..=32).contains(&some), "{some} of 40 pairs randomised at probability 0.5");
+        // The style changes the pictures only: the samples are drawn before the backgrounds.
+        let (noise, patterns) = (run(1.0, BackgroundStyle::Noise, 4), run(1.0, BackgroundStyle::Patterns, 4));
+        assert_ne!(noise.image_b, patterns.image_b);
+        assert_eq!((noise.match_a, noise.match_b), (patterns.match_a, patterns.match_b));
+        assert_eq!((noise.non_match_a, noise.non_match_b), (patterns.non_match_a, patterns.non_match_b));
     }
 
     #[test]

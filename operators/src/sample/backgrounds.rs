@@ -12,7 +12,7 @@
 use image::{GrayImage, Rgb, RgbImage};
 use serde::{Deserialize, Serialize};
 
-use crate::render::texture::{fbm, value_noise};
+use crate::render::texture::{fbm, lerp, value_noise};
 use crate::rng::Rng;
 
 /// What a randomised background is made of.
@@ -165,10 +165,7 @@ impl Pattern {
     }
 }
 
-fn lerp(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
-    [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
-}
-
+/// A linear colour in [0, 1] (clamped) as 8-bit RGB, rounded to the nearest level.
 fn to_rgb(c: [f32; 3]) -> Rgb<u8> {
     Rgb(c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8))
 }

@@ -201,8 +201,8 @@ mod tests {
 
     #[test]
     fn patterns_vary_between_images() {
-        // Over many draws every family appears, and the backgrounds differ in mean colour
-        // and in how much they vary from pixel to pixel.
+        // Over many draws the backgrounds differ in mean colour and in how much they vary
+        // from pixel to pixel (flat cells and gradients against fine stripes and grain).
         let (w, h) = (64, 48);
         let mask = GrayImage::new(w, h);
         let mut rng = Rng::new(11);

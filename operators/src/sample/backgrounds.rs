@@ -51,7 +51,9 @@ pub fn randomize(img: &mut RgbImage, mask: &GrayImage, style: BackgroundStyle, r
     }
 }
 
-/// Smooth random colour noise (the `noise` style).
+/// Smooth random colour noise (the `noise` style). Its levels are truncated, not rounded
+/// as [`to_rgb`] does: that is how the style was first measured, and runs made before it
+/// moved into this module keep their exact backgrounds.
 fn noise(img: &mut RgbImage, mask: &GrayImage, rng: &mut Rng) {
     let seed = rng.next_u64();
     let scale = 4.0 + 12.0 * rng.unit();

@@ -30,6 +30,9 @@ vars:
   frames: 32          # per video; half train, half test
   train_end: 16       # = frames / 2
   epochs: 10
+  # Adam's learning rate: the paper's 1e-4 (Dense Object Nets'); 1e-3 trains far better in
+  # these budgets of a few hundred steps (docs/results.md).
+  lr: 1.0e-4
   encoder: resnet34
   pairs: 10           # random pairs per table cell
   queries: 400        # query pixels per pair
@@ -46,6 +49,9 @@ vars:
   # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
   # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes.
   flow_gaps: [1]
+  # Independent draws of the samples and their augmentation; epoch e trains on draw e mod
+  # this (1: every epoch the same; memory grows with it).
+  sample_draws: 1
 nodes:
   # ---------------------------------------------------------------- drill: data and training
   drill_office:
@@ -72,14 +78,14 @@ nodes:
   drill_sample:
     op: sample.pairs
     in: {frames: drill_train_frames.frames, masks: drill_segment.masks, flow: drill_chain.flow, valid: drill_chain.valid}
-    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}"}
+    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}", draws: "${vars.sample_draws}"}
   drill_fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", dim: 16}
   drill_train:
     op: train.fit
     in: {model: drill_fcn.model, samples: drill_sample.samples, loss: loss.loss}
-    params: {epochs: "${vars.epochs}", batch: 2, lr: 1.0e-4, keep_checkpoints: 1}
+    params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
   loss:
     op: loss.contrastive
     params: {margin: 0.5}
@@ -248,14 +254,14 @@ nodes:
   figure_sample:
     op: sample.pairs
     in: {frames: figure_train_frames.frames, masks: figure_segment.masks, flow: figure_chain.flow, valid: figure_chain.valid}
-    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}"}
+    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}", draws: "${vars.sample_draws}"}
   figure_fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", dim: 16}
   figure_train:
     op: train.fit
     in: {model: figure_fcn.model, samples: figure_sample.samples, loss: loss.loss}
-    params: {epochs: "${vars.epochs}", batch: 2, lr: 1.0e-4, keep_checkpoints: 1}
+    params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
   figure_ours:
     op: model.describe
     in: {model: figure_train.model, frames: figure_office.frames}

@@ -74,6 +74,8 @@ fn an_interrupted_training_resumes_to_the_same_result() {
         "train.params.epochs=3",
         "sample.params.matches=300",
         "sample.params.non_matches=10",
+        // Epoch 1, where the run is cut, trains on the second draw.
+        "sample.params.draws=2",
     ];
     let args = |out: &std::path::Path| {
         let mut a: Vec<String> = vec!["run".into(), "graphs/train.yaml".into(), "--no-progress".into()];

@@ -67,7 +67,7 @@ pub fn register_codecs(registry: &mut Registry) {
     registry.register_codec(codec(put_flow, get_flow));
     registry.register_codec(codec(put_matches, get_matches));
     // 2: the count of background non-matches.
-    registry.register_codec(versioned(2, put_samples, get_samples));
+    registry.register_codec(versioned(3, put_samples, get_samples));
     // 2: a storage tag per image (float32, float16, scaled bytes).
     registry.register_codec(versioned(2, put_descriptors, get_descriptors));
     registry.register_codec(codec(put_keypoints, get_keypoints));
@@ -289,6 +289,7 @@ fn get_sample_pxs(r: &mut ByteReader<'_>) -> Result<Vec<SamplePx>> {
 }
 
 fn put_samples(v: &SampleSet, w: &mut ByteWriter) {
+    w.usize(v.draws);
     w.usize(v.pairs.len());
     for p in &v.pairs {
         w.usize(p.a);
@@ -309,7 +310,11 @@ fn put_samples(v: &SampleSet, w: &mut ByteWriter) {
 }
 
 fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
+    let draws = r.usize()?;
     let n = r.count(64)?;
+    if draws == 0 || n % draws != 0 {
+        return Err(CodecError(format!("{n} sampled pairs cannot be {draws} equal draws")));
+    }
     let mut pairs = Vec::with_capacity(n);
     for _ in 0..n {
         let (a, b) = (r.usize()?, r.usize()?);
@@ -343,7 +348,7 @@ fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
             stats,
         });
     }
-    Ok(SampleSet { pairs })
+    Ok(SampleSet { pairs, draws })
 }
 
 fn put_descriptors(v: &DescriptorSeq, w: &mut ByteWriter) {
@@ -521,8 +526,12 @@ mod tests {
                 background_non_matches: 1,
             },
         };
-        let back = round_trip(&registry, Value::new(SampleSet { pairs: vec![pair] }));
-        let back = &back.get::<SampleSet>().unwrap().pairs[0];
+        let mut second = pair.clone();
+        second.flipped = [false, true];
+        let back = round_trip(&registry, Value::new(SampleSet { pairs: vec![pair, second], draws: 2 }));
+        let set = back.get::<SampleSet>().unwrap();
+        assert_eq!((set.draws, set.draw(1)[0].flipped), (2, [false, true]));
+        let back = &set.draw(0)[0];
         assert_eq!(back.flipped, [true, false]);
         assert_eq!(back.non_match_b, vec![[0, 0], [3, 2]]);
         assert_eq!(back.stats.background_non_matches, 1);

@@ -324,14 +324,30 @@ pub struct PairSamples {
     pub stats: SampleStats,
 }
 
-/// Training samples for a set of frame pairs.
-#[derive(Clone, Debug, Default)]
+/// Training samples for a set of frame pairs, in one or more independent draws.
+#[derive(Clone, Debug)]
 pub struct SampleSet {
-    /// One entry per frame pair.
+    /// One entry per frame pair and draw, draw after draw: the first `pairs.len() / draws`
+    /// entries are draw 0.
     pub pairs: Vec<PairSamples>,
+    /// Independent draws of every pair's samples and augmentation (at least 1); `train.fit`
+    /// trains epoch e on draw e mod `draws`.
+    pub draws: usize,
+}
+
+impl Default for SampleSet {
+    fn default() -> Self {
+        SampleSet { pairs: Vec::new(), draws: 1 }
+    }
 }
 
 impl SampleSet {
+    /// One draw's entries (`d` below `draws`), one per frame pair.
+    pub fn draw(&self, d: usize) -> &[PairSamples] {
+        let n = self.pairs.len() / self.draws.max(1);
+        &self.pairs[d * n..(d + 1) * n]
+    }
+
     /// Rejection counts summed over all pairs.
     pub fn totals(&self) -> SampleStats {
         self.pairs.iter().fold(SampleStats::default(), |t, p| SampleStats {
@@ -353,8 +369,9 @@ impl PortValue for SampleSet {
     fn summary(&self) -> String {
         let t = self.totals();
         format!(
-            "{} pairs, {} matches, {} non-matches{} (of {} drawn: {} left the image, {} invalid flow, {} off the object)",
-            self.pairs.len(),
+            "{} pairs{}, {} matches, {} non-matches{} (of {} drawn: {} left the image, {} invalid flow, {} off the object)",
+            self.pairs.len() / self.draws.max(1),
+            if self.draws > 1 { format!(" × {} draws", self.draws) } else { String::new() },
             t.matches,
             t.non_matches,
             if t.background_non_matches > 0 {

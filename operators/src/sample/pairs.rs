@@ -1,5 +1,6 @@
 //! `sample.pairs`: matches from optical flow and non-matches on the object, per frame
-//! pair, with the paper's flip augmentation and optional background randomisation.
+//! pair, with the paper's flip augmentation and optional background randomisation, in one or more
+//! independent draws.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -39,6 +40,11 @@ op_params! {
         /// `patterns` (a random procedural scene per image: stripes, checkers, cells,
         /// gradients, palette noise, two of them layered).
         background_style: BackgroundStyle = BackgroundStyle::Noise,
+        /// Independent draws of every pair's matches, non-matches, flips and backgrounds;
+        /// `train.fit` trains epoch e on draw e mod `draws`, so with as many draws as epochs
+        /// no epoch sees the same samples or augmentation twice. 1 reuses one draw in every
+        /// epoch. Memory and cache grow with the draws.
+        draws: usize = 1,
     }
 }
 
@@ -54,7 +60,8 @@ impl TypedOperator for SamplePairs {
         kept match draws non-matches uniformly on B's object away from the true match, and optionally further \
         non-matches on B's background. Augments B by random \
         horizontal/vertical flips (coordinates transformed to match) and optionally randomises both backgrounds. \
-        Seeded per pair; reports how many samples each rejection step removed. Frames up to 65 535 pixels a side \
+        Seeded per pair and draw (`draws`: fresh samples and augmentation for each epoch); \
+        reports how many samples each rejection step removed. Frames up to 65 535 pixels a side \
         (positions are stored in 16 bits).";
 
     fn inputs() -> Vec<PortSpec> {
@@ -78,6 +85,9 @@ impl TypedOperator for SamplePairs {
         let mut issues = Vec::new();
         if p.matches == 0 {
             issues.push(ParamIssue::at("matches", "draw at least one match"));
+        }
+        if p.draws == 0 {
+            issues.push(ParamIssue::at("draws", "draw the samples at least once"));
         }
         for (name, v) in [
             ("flip_horizontal", p.flip_horizontal),
@@ -108,8 +118,11 @@ impl TypedOperator for SamplePairs {
         if let Some(v) = valid {
             crate::flow::aligned(flow, v)?;
         }
-        let pairs: Vec<usize> = (0..flow.fields.len()).collect();
-        let result = ctx.map_items(&pairs, "sampling", |k, &i| {
+        // Draw after draw; the first draw's items keep the seeds they had before `draws` existed.
+        let n = flow.fields.len();
+        let pairs: Vec<usize> = (0..n * p.draws).collect();
+        let result = ctx.map_items(&pairs, "sampling", |k, &item| {
+            let i = item % n;
             let (a, b) = (flow.from[i], flow.to[i]);
             let missing = |what: &str, idx: usize| {
                 OpError::failed(format!("no {what} for frame {idx}: flow, frames and masks must cover the same frames"))
@@ -129,7 +142,7 @@ impl TypedOperator for SamplePairs {
             let mut rng = Rng::new(ctx.item_seed(k));
             sample_pair(p, a, b, img_a, img_b, mask_a, mask_b, field, valid.map(|v| v.masks[i].as_ref()), &mut rng)
         })?;
-        Ok(Outputs::new().with("samples", Value::new(SampleSet { pairs: result })))
+        Ok(Outputs::new().with("samples", Value::new(SampleSet { pairs: result, draws: p.draws })))
     }
 }
 
@@ -400,6 +413,50 @@ mod tests {
         assert_ne!(noise.image_b, patterns.image_b);
         assert_eq!((noise.match_a, noise.match_b), (patterns.match_a, patterns.match_b));
         assert_eq!((noise.non_match_a, noise.non_match_b), (patterns.non_match_a, patterns.non_match_b));
+    }
+
+    #[test]
+    fn every_draw_samples_afresh_and_the_first_is_the_single_draw() {
+        use crate::testing::{run_op, synthetic_frames};
+        use descry_graph::PortValue;
+        let (w, h) = (48, 36);
+        let frames = synthetic_frames(3, w, h, None);
+        let mask = Arc::new(disk(w, h, 24.0, 18.0, 12.0));
+        let masks = MaskSeq { indices: vec![0, 1, 2], masks: vec![mask.clone(), mask.clone(), mask] };
+        let flow = FlowSeq {
+            from: vec![0, 1],
+            to: vec![1, 2],
+            fields: vec![Arc::new(FlowField::zeros(w, h)), Arc::new(FlowField::zeros(w, h))],
+        };
+        let sample = |draws: usize| {
+            let p = SampleParams {
+                matches: 200,
+                non_matches: 3,
+                randomize_background: true,
+                randomize_probability: 0.5,
+                draws,
+                ..Default::default()
+            };
+            let inputs = [Value::new(frames.clone()), Value::new(masks.clone()), Value::new(flow.clone())];
+            let out = run_op::<SamplePairs>(&p, inputs.into_iter().map(Some).chain([None]).collect()).unwrap();
+            out.get::<SampleSet>().unwrap().clone()
+        };
+        let (one, three) = (sample(1), sample(3));
+        assert_eq!((one.pairs.len(), one.draws, three.pairs.len(), three.draws), (2, 1, 6, 3));
+        assert!(three.summary().starts_with("2 pairs × 3 draws,"), "{}", three.summary());
+        for (x, y) in one.draw(0).iter().zip(three.draw(0)) {
+            assert_eq!(
+                (x.match_a.clone(), x.non_match_b.clone(), x.flipped),
+                (y.match_a.clone(), y.non_match_b.clone(), y.flipped)
+            );
+            assert_eq!(x.image_b, y.image_b);
+        }
+        for d in 1..3 {
+            for (k, (x, y)) in three.draw(0).iter().zip(three.draw(d)).enumerate() {
+                assert_eq!((x.a, x.b), (y.a, y.b), "draw {d} covers the same frame pairs in the same order");
+                assert_ne!(x.match_a, y.match_a, "draw {d} of pair {k} drew the same matches");
+            }
+        }
     }
 
     #[test]

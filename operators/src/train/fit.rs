@@ -144,7 +144,8 @@ impl TypedOperator for Train {
     // The resume state (network + optimiser moments) only serves `--resume` of this run.
     const CACHE_EXCLUDES: &'static [&'static str] = &["resume"];
     const DOC: &'static str = "Trains the network on the sampled pairs: per step a batch of pairs (order shuffled per \
-        epoch from the node's seed), both images through the network, the loss at the samples, backward, and an \
+        epoch from the node's seed; epoch e trains on sample draw e mod `sample.pairs`' `draws`), both images through \
+        the network, the loss at the samples, backward, and an \
         Adam/AdamW step (optional cosine schedule and gradient-norm clipping). A non-finite loss stops training with \
         the epoch, step and pairs named (and the last good checkpoint). Writes a SafeTensors checkpoint per epoch \
         (checkpoints/epoch-NNN.safetensors, atomically; `model.fcn`'s `weights` loads one), loss.csv (per step) and \
@@ -194,14 +195,19 @@ impl TypedOperator for Train {
         let model = inputs.get::<DescriptorModel>("model")?;
         let samples = inputs.get::<SampleSet>("samples")?;
         let loss = inputs.get::<LossValue>("loss")?.0;
-        let usable: Vec<usize> = (0..samples.pairs.len()).filter(|&i| samples.pairs[i].stats.matches > 0).collect();
-        if usable.is_empty() {
+        // Per draw, the entries with at least one match (indices into `samples.pairs`).
+        let per_draw = samples.pairs.len() / samples.draws.max(1);
+        let usable_of: Vec<Vec<usize>> = (0..samples.draws.max(1))
+            .map(|d| (d * per_draw..(d + 1) * per_draw).filter(|&i| samples.pairs[i].stats.matches > 0).collect())
+            .collect();
+        if let Some(d) = usable_of.iter().position(Vec::is_empty) {
+            let which = if samples.draws > 1 { format!(" in sample draw {d}") } else { String::new() };
             return Err(OpError::with_help(
-                "no frame pair has any match to train on",
+                format!("no frame pair has any match to train on{which}"),
                 "check the segmentation and the flow (sample.pairs' summary says what it rejected)",
             ));
         }
-        let (w, h) = samples.pairs[usable[0]].image_a.dimensions();
+        let (w, h) = samples.pairs[usable_of[0][0]].image_a.dimensions();
         if let Some(s) =
             samples.pairs.iter().find(|s| s.image_a.dimensions() != (w, h) || s.image_b.dimensions() != (w, h))
         {
@@ -218,7 +224,12 @@ impl TypedOperator for Train {
         let device = p.backend.device().map_err(OpError::failed)?.autodiff();
         let artifacts = ctx.artifact_dir()?.to_path_buf();
         let state_dir = state::dir(&artifacts);
-        let fingerprint = format!("{p:?}; {}; {} pairs of {w}×{h}", arch_fingerprint(&model.arch), usable.len());
+        let draws = match samples.draws {
+            1 => String::new(),
+            k => format!(" × {k} draws"),
+        };
+        let fingerprint =
+            format!("{p:?}; {}; {} pairs{draws} of {w}×{h}", arch_fingerprint(&model.arch), usable_of[0].len());
         let mut optimizer = optimizer(p);
         let saved = if ctx.resuming() {
             state::load(&state_dir, &fingerprint, model.arch, &Device::flex()).map_err(|e| {
@@ -242,15 +253,22 @@ impl TypedOperator for Train {
                 (start.fork(&device).train(), Progress { csv, ..Progress::default() })
             }
         };
-        let steps_per_epoch = usable.len().div_ceil(p.batch);
-        let total = steps_per_epoch * p.epochs;
+        if samples.draws > p.epochs {
+            tracing::warn!(
+                draws = samples.draws,
+                epochs = p.epochs,
+                "more sample draws than epochs: the draws after the last epoch's are never trained on"
+            );
+        }
+        let usable = |epoch: usize| &usable_of[epoch % usable_of.len()];
+        let total: usize = (0..p.epochs).map(|e| usable(e).len().div_ceil(p.batch)).sum();
         let bar = ctx.progress(total, "training");
         bar.set_position(progress.step as u64);
         // The shuffle of every epoch comes from one stream; a resumed run replays the
         // epochs it skips so later epochs see the same orders.
         let mut rng = Rng::new(ctx.seed);
         for epoch in 0..p.epochs {
-            let mut order = usable.clone();
+            let mut order = usable(epoch).clone();
             rng.shuffle(&mut order);
             if progress.done || epoch < progress.epoch {
                 continue;

@@ -30,8 +30,10 @@ vars:
   frames: 32          # per video; half train, half test
   train_end: 16       # = frames / 2
   epochs: 10
-  # Adam's learning rate: the paper's 1e-4 (Dense Object Nets'); 1e-3 trains far better in
-  # these budgets of a few hundred steps (docs/results.md).
+  # Adam's learning rate: the paper's 1e-4 (Dense Object Nets'). With the additions below
+  # (background non-matches and randomised backgrounds) 1e-3 trains far better in these
+  # budgets of a few hundred steps; with the recipe alone it learns the training
+  # background and fails on others (docs/results.md).
   lr: 1.0e-4
   encoder: resnet34
   pairs: 10           # random pairs per table cell

@@ -12,7 +12,9 @@
 #     different-background errors at paper size and lowers the same-background ones too; --set
 #     "vars.flow_gaps=[1,2,4,8]" trains on pairs up to 8 frames apart (flow chained by flow.compose;
 #     3.3x the steps per epoch at 160x120, 3.8x at paper size: with the two above and --set
-#     vars.epochs=2 the best random-pair numbers so far, 1 h 10 min, 17 GB).
+#     vars.epochs=2 the best random-pair numbers so far, 1 h 10 min, 17 GB). At 160x120, --set
+#     vars.lr=1.0e-3 with those and --set vars.background_style=patterns lowers every cell to
+#     a third or so (not at paper size, where it is worse on random pairs).
 #
 # Protocol (docs/results.md): each object has one video in the office background and one of
 # the same trajectory in the clutter background. Frames of the first half are the train split,

@@ -21,7 +21,7 @@ use crate::learn::loss::SampleIndices;
 use crate::learn::model::{Architecture, DescriptorModel};
 use crate::loss::contrastive::LossValue;
 use crate::rng::Rng;
-use crate::types::SampleSet;
+use crate::types::{PairSamples, SampleSet};
 
 /// Optimiser.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -195,10 +195,9 @@ impl TypedOperator for Train {
         let model = inputs.get::<DescriptorModel>("model")?;
         let samples = inputs.get::<SampleSet>("samples")?;
         let loss = inputs.get::<LossValue>("loss")?.0;
-        // Per draw, the entries with at least one match (indices into `samples.pairs`).
-        let per_draw = samples.pairs.len() / samples.draws.max(1);
-        let usable_of: Vec<Vec<usize>> = (0..samples.draws.max(1))
-            .map(|d| (d * per_draw..(d + 1) * per_draw).filter(|&i| samples.pairs[i].stats.matches > 0).collect())
+        // Per draw, the pairs with at least one match.
+        let usable_of: Vec<Vec<&PairSamples>> = (0..samples.draws.max(1))
+            .map(|d| samples.draw(d).iter().filter(|s| s.stats.matches > 0).collect())
             .collect();
         if let Some(d) = usable_of.iter().position(Vec::is_empty) {
             let which = if samples.draws > 1 { format!(" in sample draw {d}") } else { String::new() };
@@ -207,7 +206,7 @@ impl TypedOperator for Train {
                 "check the segmentation and the flow (sample.pairs' summary says what it rejected)",
             ));
         }
-        let (w, h) = samples.pairs[usable_of[0][0]].image_a.dimensions();
+        let (w, h) = usable_of[0][0].image_a.dimensions();
         if let Some(s) =
             samples.pairs.iter().find(|s| s.image_a.dimensions() != (w, h) || s.image_b.dimensions() != (w, h))
         {
@@ -273,7 +272,7 @@ impl TypedOperator for Train {
             if progress.done || epoch < progress.epoch {
                 continue;
             }
-            for (index, batch) in order.chunks(p.batch).enumerate() {
+            for (index, pairs) in order.chunks(p.batch).enumerate() {
                 if epoch == progress.epoch && index < progress.batch {
                     continue;
                 }
@@ -283,7 +282,6 @@ impl TypedOperator for Train {
                     tracing::info!(epoch, step = progress.step, "interrupted; training state saved to resume from");
                     return Err(OpError::Cancelled);
                 }
-                let pairs: Vec<_> = batch.iter().map(|&i| &samples.pairs[i]).collect();
                 let a = images_to_tensor(&pairs.iter().map(|s| s.image_a.as_ref()).collect::<Vec<_>>(), &device);
                 let b = images_to_tensor(&pairs.iter().map(|s| s.image_b.as_ref()).collect::<Vec<_>>(), &device);
                 let idx: Vec<SampleIndices> = pairs.iter().map(|s| SampleIndices::of(s, w)).collect();

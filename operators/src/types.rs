@@ -370,7 +370,7 @@ impl PortValue for SampleSet {
         let t = self.totals();
         format!(
             "{} pairs{}, {} matches, {} non-matches{} (of {} drawn: {} left the image, {} invalid flow, {} off the object)",
-            self.pairs.len() / self.draws.max(1),
+            self.draw(0).len(),
             if self.draws > 1 { format!(" × {} draws", self.draws) } else { String::new() },
             t.matches,
             t.non_matches,

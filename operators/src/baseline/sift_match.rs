@@ -133,6 +133,7 @@ impl TypedOperator for SiftMatch {
                     best,
                     error_px: error,
                     best_on_object: mask.as_ref().map(|mk| mk.get_pixel(best[0], best[1])[0] != 0),
+                    fp_parts: None,
                 });
             }
             pairs.push(PairEval { a: pm.a, b: pm.b, queries });
@@ -140,6 +141,8 @@ impl TypedOperator for SiftMatch {
         let eval = CorrespondenceEval {
             method: p.label.clone().unwrap_or_else(|| ctx.node_id.to_string()),
             pck_max: p.pck_max,
+            // No percentile at keypoints, so nothing is split.
+            near_px: 0,
             tags: p.tags.clone(),
             pairs,
         };

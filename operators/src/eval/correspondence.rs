@@ -21,6 +21,9 @@ op_params! {
         label: Option<String> = None,
         /// PCK's area is taken over k = 1…pck_max pixels.
         pck_max: u32 = 100,
+        /// With masks, the image-wide percentile is split by where the closer pixels lie: on
+        /// the object, on the background within `near_px` pixels of it, or beyond.
+        near_px: u32 = 32,
         /// Labels of this evaluation for the results tables (`report.paper` reads `test`, `method`,
         /// `object`, `background`, `split`), e.g. `{test: pairs, method: ours, split: test-test}`.
         tags: BTreeMap<String, String> = BTreeMap::new(),
@@ -38,7 +41,8 @@ impl TypedOperator for EvalCorrespondence {
         false-positive percentile (the paper's metric: % of pixels of B whose descriptor is closer to f_A(u_a) than \
         f_B(u_b*); ties count half), over the whole image and, with masks, over B's object; the best match (nearest \
         descriptor in B), its pixel error, PCK@k and its area for k = 1…pck_max, and the share of best matches off \
-        the object. Distances are matrix products on the backend, in blocks of queries. Writes metrics.json \
+        the object; with masks also the image-wide percentile split by where the closer pixels lie (object, \
+        background within near_px of it, background beyond). Distances are matrix products on the backend, in blocks of queries. Writes metrics.json \
         (pooled, per pair, mean ± std over pairs) and queries.csv (one row per query).";
 
     fn inputs() -> Vec<PortSpec> {
@@ -121,7 +125,7 @@ impl TypedOperator for EvalCorrespondence {
                 _ => None,
             };
             let queries: Vec<([u32; 2], [u32; 2])> = pm.matches.iter().filter_map(|m| m.b.map(|b| (m.a, b))).collect();
-            let queries = evaluate_pair(fa, fb, &queries, mask, &device)
+            let queries = evaluate_pair(fa, fb, &queries, mask, p.near_px, &device)
                 .map_err(|e| OpError::failed(format!("pair {}→{}: {e}", pm.a, pm.b)))?;
             pairs.push(PairEval { a: pm.a, b: pm.b, queries });
             bar.inc(1);
@@ -130,6 +134,7 @@ impl TypedOperator for EvalCorrespondence {
         let eval = CorrespondenceEval {
             method: p.label.clone().unwrap_or_else(|| ctx.node_id.to_string()),
             pck_max: p.pck_max,
+            near_px: p.near_px,
             tags: p.tags.clone(),
             pairs,
         };
@@ -146,13 +151,13 @@ pub fn write_metrics(eval: &CorrespondenceEval, ctx: &NodeContext) -> Result<(),
     let json = serde_json::to_string_pretty(&eval.summary()).map_err(|e| OpError::failed(e.to_string()))?;
     let path = dir.join("metrics.json");
     write_atomic(&path, json.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
-    let mut csv = String::from("a,b,ax,ay,truth_x,truth_y,fp_image,fp_object,best_x,best_y,error_px,best_on_object\n");
+    let mut csv = String::from("a,b,ax,ay,truth_x,truth_y,fp_image,fp_object,best_x,best_y,error_px,best_on_object,fp_object_part,fp_near,fp_far\n");
     for pe in &eval.pairs {
         for q in &pe.queries {
             let opt = |v: Option<String>| v.unwrap_or_default();
             let _ = writeln!(
                 csv,
-                "{},{},{},{},{},{},{:.4},{},{},{},{:.3},{}",
+                "{},{},{},{},{},{},{:.4},{},{},{},{:.3},{},{}",
                 pe.a,
                 pe.b,
                 q.a[0],
@@ -164,7 +169,8 @@ pub fn write_metrics(eval: &CorrespondenceEval, ctx: &NodeContext) -> Result<(),
                 q.best[0],
                 q.best[1],
                 q.error_px,
-                opt(q.best_on_object.map(|b| u8::from(b).to_string()))
+                opt(q.best_on_object.map(|b| u8::from(b).to_string())),
+                q.fp_parts.map_or(",,".into(), |p| format!("{:.4},{:.4},{:.4}", p.object, p.near, p.far))
             );
         }
     }

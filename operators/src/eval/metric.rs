@@ -5,6 +5,9 @@
 //! [`TIE_EPS`] of the match's) count half, so a constant descriptor scores 50 % (chance),
 //! while descriptors without ties give exactly the paper's number. Also the best match
 //! (nearest descriptor in all of B), its pixel error and whether it lies on the object.
+//! With a mask, the image-wide percentile is also split by where the closer pixels lie: on
+//! B's object, on the background within `near_px` pixels of it, or on the background beyond
+//! ([`FpParts`]; the three add up to the image-wide number).
 //!
 //! Distances are squared Euclidean, computed as matrix products on the backend,
 //! |q|² + |f|² − 2 q·f, in blocks of queries sized so that no block holds more than about
@@ -13,6 +16,7 @@
 use burn::prelude::*;
 use image::GrayImage;
 
+use super::distance::squared_distance_to;
 use crate::types::DescriptorMap;
 
 /// Two squared distances closer than this are a tie.
@@ -20,6 +24,18 @@ pub const TIE_EPS: f32 = 1e-5;
 
 /// Distances per block of queries (about 32 MB of float32).
 pub const BLOCK_VALUES: usize = 8 << 20;
+
+/// The image-wide false-positive percentile split by where the closer pixels of B lie, each
+/// in percent of B's pixels (the three add up to the image-wide percentile).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FpParts<T = f32> {
+    /// On B's object mask.
+    pub object: T,
+    /// On the background, within the evaluation's `near_px` of the object.
+    pub near: T,
+    /// On the background further away.
+    pub far: T,
+}
 
 /// The result for one query.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -39,6 +55,8 @@ pub struct QueryResult {
     pub error_px: f32,
     /// Whether `best` lies on B's object (`None` without a mask).
     pub best_on_object: Option<bool>,
+    /// `fp_image` split by where the closer pixels lie (`None` without a mask).
+    pub fp_parts: Option<FpParts>,
 }
 
 /// Why a pair cannot be evaluated.
@@ -94,13 +112,26 @@ fn floats(t: Tensor<2>) -> Result<Vec<f32>, MetricError> {
     t.into_data().convert::<f32>().try_into_vec::<f32>().map_err(|e| MetricError::Readback(format!("{e:?}")))
 }
 
+/// Background pixels of a row-major mask (non-zero = object) within `near_px` of the
+/// object, as 0/1; all zero when the mask has no object.
+fn near_ring(object: &[f32], width: usize, height: usize, near_px: u32) -> Vec<f32> {
+    let set: Vec<bool> = object.iter().map(|&v| v > 0.0).collect();
+    let limit = f64::from(near_px).powi(2);
+    match squared_distance_to(&set, width, height) {
+        Some(d) => d.iter().zip(&set).map(|(&d2, &on)| f32::from(!on && d2 <= limit)).collect(),
+        None => vec![0.0; object.len()],
+    }
+}
+
 /// Evaluates `queries` (pixel of A, ground-truth pixel of B) between descriptor images
-/// `fa` and `fb`; `mask_b` (non-zero = object) adds the object-mask variants.
+/// `fa` and `fb`; `mask_b` (non-zero = object) adds the object-mask variants and splits the
+/// image-wide percentile at `near_px` pixels from the object ([`FpParts`]).
 pub fn evaluate_pair(
     fa: &DescriptorMap,
     fb: &DescriptorMap,
     queries: &[([u32; 2], [u32; 2])],
     mask_b: Option<&GrayImage>,
+    near_px: u32,
     device: &Device,
 ) -> Result<Vec<QueryResult>, MetricError> {
     if fa.dim != fb.dim {
@@ -125,6 +156,8 @@ pub fn evaluate_pair(
     let feats_t = feats.transpose();
     let mask_values: Option<Vec<f32>> = mask_b.map(|m| m.as_raw().iter().map(|&v| f32::from(v > 0)).collect());
     let mask = mask_values.as_ref().map(|v| Tensor::<2>::from_data(TensorData::new(v.clone(), [1, hw]), device));
+    let near_values = mask_values.as_ref().map(|v| near_ring(v, w, fb.height as usize, near_px));
+    let near = near_values.as_ref().map(|v| Tensor::<2>::from_data(TensorData::new(v.clone(), [1, hw]), device));
     let object_pixels = mask_values.as_ref().map(|v| v.iter().sum::<f32>());
     let block = (BLOCK_VALUES / hw).clamp(1, 1024);
     let mut out = Vec::with_capacity(queries.len());
@@ -148,6 +181,10 @@ pub fn evaluate_pair(
         let score = closer + ties.mul_scalar(0.5);
         let image_counts = floats(score.clone().sum_dim(1))?;
         let object_counts = match &mask {
+            Some(m) => Some(floats((score.clone() * m.clone().expand([q, hw])).sum_dim(1))?),
+            None => None,
+        };
+        let near_counts = match &near {
             Some(m) => Some(floats((score * m.clone().expand([q, hw])).sum_dim(1))?),
             None => None,
         };
@@ -169,6 +206,18 @@ pub fn evaluate_pair(
                 let others = if own > 0.0 { n - 1.0 } else { n };
                 100.0 * (c[k] - own) / others.max(1.0)
             });
+            // The match's own half tie is taken from the part it lies in.
+            let fp_parts =
+                object_counts.as_ref().zip(near_counts.as_ref()).zip(near_values.as_ref()).map(|((oc, nc), ring)| {
+                    let at = t[1] as usize * w + t[0] as usize;
+                    let own = |here: bool| if here { 0.5 } else { 0.0 };
+                    let (on_object, on_ring) = (on_mask(t) == Some(true), ring[at] > 0.0);
+                    let scale = 100.0 / (hw as f32 - 1.0).max(1.0);
+                    let object = scale * (oc[k] - own(on_object));
+                    let near = scale * (nc[k] - own(on_ring));
+                    let far = scale * (image_counts[k] - oc[k] - nc[k] - own(!on_object && !on_ring));
+                    FpParts { object, near, far }
+                });
             out.push(QueryResult {
                 a,
                 truth: t,
@@ -177,6 +226,7 @@ pub fn evaluate_pair(
                 best: best_px,
                 error_px,
                 best_on_object: on_mask(best_px),
+                fp_parts,
             });
         }
     }
@@ -187,6 +237,8 @@ pub fn evaluate_pair(
 mod tests {
     use super::*;
     use crate::types::{DescriptorValues, Precision};
+
+    const NEAR: u32 = 2;
 
     fn map(w: u32, h: u32, d: usize, f: impl Fn(u32, u32) -> Vec<f32>) -> DescriptorMap {
         let mut data = Vec::new();
@@ -206,7 +258,7 @@ mod tests {
     fn identity_descriptors_give_zero_and_exact_matches() {
         // Unique descriptors per pixel (a coordinate embedding), identical in A and B.
         let f = map(20, 12, 3, |x, y| vec![x as f32 / 20.0, y as f32 / 12.0, 0.3]);
-        let r = evaluate_pair(&f, &f, &all_queries(20, 12), None, &Device::flex()).unwrap();
+        let r = evaluate_pair(&f, &f, &all_queries(20, 12), None, NEAR, &Device::flex()).unwrap();
         assert!(r.iter().all(|q| q.fp_image == 0.0 && q.error_px == 0.0 && q.best == q.truth), "{:?}", r[5]);
     }
 
@@ -214,7 +266,8 @@ mod tests {
     fn constant_descriptors_score_chance_by_the_tie_rule() {
         let f = map(16, 8, 4, |_, _| vec![0.5; 4]);
         let mask = GrayImage::from_fn(16, 8, |x, _| image::Luma([if x < 8 { 255 } else { 0 }]));
-        let r = evaluate_pair(&f, &f, &[([3, 3], [9, 4]), ([1, 1], [2, 2])], Some(&mask), &Device::flex()).unwrap();
+        let r =
+            evaluate_pair(&f, &f, &[([3, 3], [9, 4]), ([1, 1], [2, 2])], Some(&mask), NEAR, &Device::flex()).unwrap();
         for q in &r {
             assert!((q.fp_image - 50.0).abs() < 1e-3, "{q:?}");
             assert!((q.fp_object.unwrap() - 50.0).abs() < 1e-3, "{q:?}");
@@ -235,10 +288,10 @@ mod tests {
             DescriptorMap { width: w, height: h, dim: d, values: DescriptorValues::from_f32(floats, Precision::F16) };
         let q = all_queries(w, h);
         let dev = Device::flex();
-        let r32 = evaluate_pair(&as_f32, &as_f32, &q, None, &dev).unwrap();
+        let r32 = evaluate_pair(&as_f32, &as_f32, &q, None, NEAR, &dev).unwrap();
         // Bytes × 2⁻⁹ are exact in float32 and in float16 (8 significant bits): the same scores.
-        assert_eq!(evaluate_pair(&as_bytes, &as_bytes, &q, None, &dev).unwrap(), r32);
-        assert_eq!(evaluate_pair(&as_f16, &as_bytes, &q, None, &dev).unwrap(), r32);
+        assert_eq!(evaluate_pair(&as_bytes, &as_bytes, &q, None, NEAR, &dev).unwrap(), r32);
+        assert_eq!(evaluate_pair(&as_f16, &as_bytes, &q, None, NEAR, &dev).unwrap(), r32);
     }
 
     #[test]
@@ -262,7 +315,7 @@ mod tests {
             data[i * 8..(i + 1) * 8].copy_from_slice(&a[p * 8..(p + 1) * 8]);
         }
         let fb = DescriptorMap::f32(w, h, 8, data);
-        let r = evaluate_pair(&fa, &fb, &all_queries(w, h), None, &Device::flex()).unwrap();
+        let r = evaluate_pair(&fa, &fb, &all_queries(w, h), None, NEAR, &Device::flex()).unwrap();
         let mean = r.iter().map(|q| q.fp_image as f64).sum::<f64>() / r.len() as f64;
         assert!((mean - 50.0).abs() < 3.0, "mean {mean}");
     }
@@ -274,22 +327,29 @@ mod tests {
         let fb = map(10, 1, 1, |x, _| vec![x as f32]);
         let fa = map(1, 1, 1, |_, _| vec![2.2]);
         let mask = GrayImage::from_fn(10, 1, |x, _| image::Luma([if (3..8).contains(&x) { 1 } else { 0 }]));
-        let r = evaluate_pair(&fa, &fb, &[([0, 0], [5, 0])], Some(&mask), &Device::flex()).unwrap();
+        let r = evaluate_pair(&fa, &fb, &[([0, 0], [5, 0])], Some(&mask), NEAR, &Device::flex()).unwrap();
         assert!((r[0].fp_image - 100.0 * 5.0 / 9.0).abs() < 1e-3, "{:?}", r[0]);
         // On the mask (3..8, truth 5 on it): closer are 3 and 4, of 4 others.
         assert!((r[0].fp_object.unwrap() - 50.0).abs() < 1e-3, "{:?}", r[0]);
         assert_eq!((r[0].best, r[0].error_px, r[0].best_on_object), ([2, 0], 3.0, Some(false)));
+        // Split at NEAR = 2 px: object 3, 4; background within 2 px 1, 2; beyond 0.
+        let parts = r[0].fp_parts.unwrap();
+        let ninth = 100.0 / 9.0;
+        for (got, want) in [(parts.object, 2.0 * ninth), (parts.near, 2.0 * ninth), (parts.far, ninth)] {
+            assert!((got - want).abs() < 1e-3, "{parts:?}");
+        }
+        assert!((parts.object + parts.near + parts.far - r[0].fp_image).abs() < 1e-4);
     }
 
     #[test]
     fn blocks_do_not_change_results_and_bad_input_is_named() {
         let f = map(40, 30, 2, |x, y| vec![(x as f32 * 0.37).sin(), (y as f32 * 0.21).cos()]);
         let q: Vec<_> = (0..300u32).map(|i| ([i % 40, i / 40 % 30], [(i * 7) % 40, (i * 3) % 30])).collect();
-        let whole = evaluate_pair(&f, &f, &q, None, &Device::flex()).unwrap();
+        let whole = evaluate_pair(&f, &f, &q, None, NEAR, &Device::flex()).unwrap();
         let parts: Vec<_> =
-            q.chunks(7).flat_map(|c| evaluate_pair(&f, &f, c, None, &Device::flex()).unwrap()).collect();
+            q.chunks(7).flat_map(|c| evaluate_pair(&f, &f, c, None, NEAR, &Device::flex()).unwrap()).collect();
         assert_eq!(whole, parts);
-        let e = evaluate_pair(&f, &f, &[([40, 0], [0, 0])], None, &Device::flex()).unwrap_err();
+        let e = evaluate_pair(&f, &f, &[([40, 0], [0, 0])], None, NEAR, &Device::flex()).unwrap_err();
         assert_eq!(e.to_string(), "pixel (40, 0) is outside the 40×30 descriptor image of A");
     }
 }

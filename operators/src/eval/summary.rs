@@ -4,7 +4,7 @@
 use descry_graph::value::{PortValue, TypedValue, ValueType};
 use serde::Serialize;
 
-use super::metric::QueryResult;
+use super::metric::{FpParts, QueryResult};
 
 /// The thresholds (pixels) at which PCK is reported in summaries.
 pub const PCK_REPORTED: [u32; 6] = [1, 3, 5, 10, 25, 50];
@@ -33,6 +33,8 @@ pub struct Stats {
     pub fp_object_mean: Option<f64>,
     /// Median of the same (%).
     pub fp_object_median: Option<f64>,
+    /// `fp_image_mean` split by where the closer pixels lie (%, when masks were given).
+    pub fp_parts_mean: Option<FpParts<f64>>,
     /// Mean pixel error of the best match.
     pub error_px_mean: f64,
     /// Median pixel error of the best match.
@@ -58,6 +60,14 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
+/// Means of split percentiles (`None` when there are none).
+fn parts_mean(parts: &[FpParts<f64>]) -> Option<FpParts<f64>> {
+    (!parts.is_empty()).then(|| {
+        let m = |f: fn(&FpParts<f64>) -> f64| mean(&parts.iter().map(f).collect::<Vec<_>>());
+        FpParts { object: m(|p| p.object), near: m(|p| p.near), far: m(|p| p.far) }
+    })
+}
+
 fn mean(v: &[f64]) -> f64 {
     if v.is_empty() {
         f64::NAN
@@ -79,6 +89,11 @@ impl Stats {
         let fp: Vec<f64> = queries.iter().map(|q| f64::from(q.fp_image)).filter(|v| v.is_finite()).collect();
         let fo: Vec<f64> = queries.iter().filter_map(|q| q.fp_object.map(f64::from)).collect();
         let err: Vec<f64> = queries.iter().map(|q| f64::from(q.error_px)).collect();
+        let parts: Vec<FpParts<f64>> = queries
+            .iter()
+            .filter_map(|q| q.fp_parts)
+            .map(|p| FpParts { object: f64::from(p.object), near: f64::from(p.near), far: f64::from(p.far) })
+            .collect();
         let curve = pck_curve(queries, pck_max.max(1));
         let n = queries.len().max(1) as f64;
         let has_mask = !fo.is_empty();
@@ -88,6 +103,7 @@ impl Stats {
             fp_image_median: median(fp),
             fp_object_mean: has_mask.then(|| mean(&fo)),
             fp_object_median: has_mask.then(|| median(fo.clone())),
+            fp_parts_mean: parts_mean(&parts),
             error_px_mean: mean(&err),
             error_px_median: median(err),
             pck: PCK_REPORTED
@@ -133,6 +149,11 @@ pub struct Summary {
     pub fp_image_over_pairs: MeanStd,
     /// The same over the object mask.
     pub fp_object_over_pairs: Option<MeanStd>,
+    /// Pixels from the object where the split of the image-wide percentile puts "near".
+    pub near_px: u32,
+    /// Mean over pairs of each pair's split image-wide percentile (adds up to
+    /// `fp_image_over_pairs.mean`).
+    pub fp_parts_over_pairs: Option<FpParts<f64>>,
     /// Per pair: (A, B, statistics).
     pub per_pair: Vec<(usize, usize, Stats)>,
 }
@@ -144,6 +165,9 @@ pub struct CorrespondenceEval {
     pub method: String,
     /// PCK curve range.
     pub pck_max: u32,
+    /// Pixels from the object that bound "near" background in the split percentile (0 where
+    /// nothing is split: without masks, or for sparse matchers).
+    pub near_px: u32,
     /// Labels for results tables (`test`, `method`, `object`, `background`, `split`, …).
     pub tags: std::collections::BTreeMap<String, String>,
     /// Per pair results.
@@ -163,6 +187,7 @@ impl CorrespondenceEval {
         let with_queries: Vec<&Stats> = per_pair.iter().map(|(_, _, s)| s).filter(|s| s.queries > 0).collect();
         let fp_image: Vec<f64> = with_queries.iter().map(|s| s.fp_image_mean).collect();
         let fp_object: Vec<f64> = with_queries.iter().filter_map(|s| s.fp_object_mean).collect();
+        let parts: Vec<FpParts<f64>> = with_queries.iter().filter_map(|s| s.fp_parts_mean).collect();
         Summary {
             method: self.method.clone(),
             tags: self.tags.clone(),
@@ -170,6 +195,8 @@ impl CorrespondenceEval {
             pooled: Stats::of(&self.all_queries(), self.pck_max),
             fp_image_over_pairs: MeanStd::of(&fp_image),
             fp_object_over_pairs: (!fp_object.is_empty()).then(|| MeanStd::of(&fp_object)),
+            near_px: self.near_px,
+            fp_parts_over_pairs: parts_mean(&parts),
             per_pair,
         }
     }
@@ -215,6 +242,7 @@ mod tests {
             best: [0, 0],
             error_px: err,
             best_on_object: Some(on),
+            fp_parts: Some(FpParts { object: fp * 0.5, near: fp * 0.25, far: fp * 0.25 }),
         }
     }
 
@@ -223,6 +251,7 @@ mod tests {
         let s = Stats::of(&[q(0.0, 0.0, true), q(10.0, 2.0, true), q(20.0, 30.0, false), q(30.0, 100.0, false)], 100);
         assert_eq!((s.queries, s.fp_image_mean, s.fp_image_median), (4, 15.0, 15.0));
         assert_eq!((s.fp_object_mean, s.error_px_median, s.off_object), (Some(30.0), 16.0, Some(0.5)));
+        assert_eq!(s.fp_parts_mean, Some(FpParts { object: 7.5, near: 3.75, far: 3.75 }));
         assert_eq!(s.pck[0], (1, 0.25));
         assert_eq!(s.pck[3], (10, 0.5));
         // AUC over k = 1..100: 1/4 + 1/4·[k ≥ 2] + 1/4·[k ≥ 30] + 1/4·[k ≥ 100], averaged.

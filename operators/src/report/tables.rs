@@ -4,6 +4,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use crate::eval::metric::FpParts;
 use crate::eval::summary::{CorrespondenceEval, MeanStd};
 
 /// The tests of the paper an evaluation can belong to (its `test` tag).
@@ -64,6 +65,11 @@ pub struct Row {
     pub fp_image: MeanStd,
     /// The same over the object mask, when masks were given.
     pub fp_object: Option<MeanStd>,
+    /// The image-wide mean split by where the closer pixels lie (means over pairs), when
+    /// masks were given.
+    pub fp_parts: Option<FpParts<f64>>,
+    /// Where that split puts "near" background: within this many pixels of the object.
+    pub near_px: u32,
     /// Median false-positive percentile over all queries (image, %).
     pub fp_image_median: f64,
     /// Share of queries with a false-positive percentile below 1 % and 5 % (image).
@@ -129,6 +135,8 @@ impl Row {
             queries: s.pooled.queries,
             fp_image: s.fp_image_over_pairs,
             fp_object: s.fp_object_over_pairs,
+            fp_parts: s.fp_parts_over_pairs,
+            near_px: s.near_px,
             fp_image_median: s.pooled.fp_image_median,
             fp_below: [below(1.0), below(5.0)],
             error_px: [s.pooled.error_px_mean, s.pooled.error_px_median],
@@ -219,11 +227,8 @@ impl Over {
     }
 }
 
-fn table_pairs(rows: &[&Row], over: Over, out: &mut String) {
-    out.push_str(&format!(
-        "\nMean false-positive percentile (%, mean ± std over pairs), over the {}:\n\n",
-        over.name()
-    ));
+fn table_pairs(rows: &[&Row], intro: &str, cell: impl Fn(&Row) -> Option<String>, out: &mut String) {
+    out.push_str(&format!("\n{intro}\n\n"));
     out.push_str("| Method | Object |");
     for bg in BACKGROUNDS {
         for sp in SPLITS {
@@ -238,19 +243,45 @@ fn table_pairs(rows: &[&Row], over: Over, out: &mut String) {
             out.push_str(&format!("| {method} | {} |", dash(object)));
             for bg in BACKGROUNDS {
                 for sp in SPLITS {
-                    let cell = rows.iter().find(|r| {
+                    let found = rows.iter().find(|r| {
                         r.method == method
                             && r.object == object
                             && r.background.as_deref() == Some(bg)
                             && r.split.as_deref() == Some(sp)
                     });
-                    let text = cell.and_then(|r| over.pick(r)).map_or("–".to_string(), |m| ms(&m));
+                    let text = found.and_then(|r| cell(r)).unwrap_or_else(|| "–".to_string());
                     out.push_str(&format!(" {text} |"));
                 }
             }
             out.push('\n');
         }
     }
+}
+
+fn table_pairs_fp(rows: &[&Row], over: Over, out: &mut String) {
+    let intro = format!("Mean false-positive percentile (%, mean ± std over pairs), over the {}:", over.name());
+    table_pairs(rows, &intro, |r| over.pick(r).map(|m| ms(&m)), out);
+}
+
+/// The split of the image-wide table: where the closer pixels lie.
+fn table_pairs_parts(rows: &[&Row], out: &mut String) {
+    let mut near: Vec<u32> = rows.iter().filter(|r| r.fp_parts.is_some()).map(|r| r.near_px).collect();
+    near.sort_unstable();
+    near.dedup();
+    let near = match near.as_slice() {
+        [one] => format!("within {one} px of it"),
+        _ => "near it (each evaluation's `near_px`)".to_string(),
+    };
+    let intro = format!(
+        "Where the image-wide false positives lie (% of B's pixels, means over pairs; they add up to the \
+         first table): on the object / on the background {near} / on the background beyond:"
+    );
+    table_pairs(
+        rows,
+        &intro,
+        |r| r.fp_parts.map(|p| format!("{} / {} / {}", num(p.object), num(p.near), num(p.far))),
+        out,
+    );
 }
 
 fn title(split: &str) -> String {
@@ -340,9 +371,12 @@ pub fn markdown(title_text: &str, rows: &[Row]) -> String {
     let pairs = of("pairs");
     if !pairs.is_empty() {
         out.push_str("\n## Test 2 — random frame pairs, train/test × background (paper Table 1)\n");
-        table_pairs(&pairs, Over::Image, &mut out);
+        table_pairs_fp(&pairs, Over::Image, &mut out);
         if pairs.iter().any(|r| r.fp_object.is_some()) {
-            table_pairs(&pairs, Over::Object, &mut out);
+            table_pairs_fp(&pairs, Over::Object, &mut out);
+        }
+        if pairs.iter().any(|r| r.fp_parts.is_some()) {
+            table_pairs_parts(&pairs, &mut out);
         }
     }
     let pixelwise = of("pixelwise");
@@ -430,11 +464,13 @@ mod tests {
                 best: [3, 4],
                 error_px: 5.0,
                 best_on_object: Some(true),
+                fp_parts: Some(FpParts { object: fp / 2.0, near: fp / 4.0, far: fp / 4.0 }),
             })
             .collect();
         CorrespondenceEval {
             method: "m".into(),
             pck_max: 10,
+            near_px: 32,
             tags: tags.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
             pairs: vec![PairEval { a: 0, b: 1, queries }],
         }
@@ -453,6 +489,8 @@ mod tests {
         assert!(md.contains("| Method | Object | same bg, Train-Train | same bg, Train-Test | same bg, Test-Test | different bg, Train-Train |"), "{md}");
         assert!(md.contains("| ours | – | – | – | – | – | – | 2.00 ± 0.00 |"), "{md}");
         assert!(md.contains("| SIFT | – | 40.00 ± 0.00 | – |"), "{md}");
+        assert!(md.contains("on the background within 32 px of it"), "{md}");
+        assert!(md.contains("| ours | – | – | – | – | – | – | 1.00 / 0.50 / 0.50 |"), "{md}");
     }
 
     #[test]

@@ -22,8 +22,9 @@ op_params! {
         /// PCK's area is taken over k = 1…pck_max pixels.
         pck_max: u32 = 100,
         /// With masks, the image-wide percentile is split by where the closer pixels lie: on
-        /// the object, on the background within `near_px` pixels of it, or beyond.
-        near_px: u32 = 32,
+        /// the object, on the background within `near` × B's width of it (16 px at 160×120,
+        /// 64 px at 640×480: the same share of the frame at every size), or beyond.
+        near: f32 = 0.1,
         /// Labels of this evaluation for the results tables (`report.paper` reads `test`, `method`,
         /// `object`, `background`, `split`), e.g. `{test: pairs, method: ours, split: test-test}`.
         tags: BTreeMap<String, String> = BTreeMap::new(),
@@ -42,7 +43,7 @@ impl TypedOperator for EvalCorrespondence {
         f_B(u_b*); ties count half), over the whole image and, with masks, over B's object; the best match (nearest \
         descriptor in B), its pixel error, PCK@k and its area for k = 1…pck_max, and the share of best matches off \
         the object; with masks also the image-wide percentile split by where the closer pixels lie (object, \
-        background within near_px of it, background beyond). Distances are matrix products on the backend, in blocks of queries. Writes metrics.json \
+        background within `near` × the frame's width of it, background beyond). Distances are matrix products on the backend, in blocks of queries. Writes metrics.json \
         (pooled, per pair, mean ± std over pairs) and queries.csv (one row per query).";
 
     fn inputs() -> Vec<PortSpec> {
@@ -67,6 +68,9 @@ impl TypedOperator for EvalCorrespondence {
         let mut issues = Vec::new();
         if p.pck_max == 0 {
             issues.push(ParamIssue::at("pck_max", "`pck_max` must be at least 1 pixel"));
+        }
+        if !(0.0..=1.0).contains(&p.near) {
+            issues.push(ParamIssue::at("near", "`near` is a share of the frame's width, from 0 to 1 (e.g. 0.1)"));
         }
         issues
     }
@@ -108,6 +112,7 @@ impl TypedOperator for EvalCorrespondence {
         let device = Device::flex();
         let bar = ctx.progress(matches.pairs.len(), "evaluating");
         let mut pairs = Vec::with_capacity(matches.pairs.len());
+        let mut near_px = 0;
         for pm in &matches.pairs {
             ctx.check_cancelled()?;
             let (fa, fb) =
@@ -125,7 +130,8 @@ impl TypedOperator for EvalCorrespondence {
                 _ => None,
             };
             let queries: Vec<([u32; 2], [u32; 2])> = pm.matches.iter().filter_map(|m| m.b.map(|b| (m.a, b))).collect();
-            let queries = evaluate_pair(fa, fb, &queries, mask, p.near_px, &device)
+            near_px = (p.near * fb.width as f32).round() as u32;
+            let queries = evaluate_pair(fa, fb, &queries, mask, near_px, &device)
                 .map_err(|e| OpError::failed(format!("pair {}→{}: {e}", pm.a, pm.b)))?;
             pairs.push(PairEval { a: pm.a, b: pm.b, queries });
             bar.inc(1);
@@ -134,7 +140,7 @@ impl TypedOperator for EvalCorrespondence {
         let eval = CorrespondenceEval {
             method: p.label.clone().unwrap_or_else(|| ctx.node_id.to_string()),
             pck_max: p.pck_max,
-            near_px: p.near_px,
+            near_px,
             tags: p.tags.clone(),
             pairs,
         };

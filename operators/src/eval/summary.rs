@@ -165,8 +165,8 @@ pub struct CorrespondenceEval {
     pub method: String,
     /// PCK curve range.
     pub pck_max: u32,
-    /// Pixels from the object that bound "near" background in the split percentile (0 where
-    /// nothing is split: without masks, or for sparse matchers).
+    /// Pixels from the object that bound "near" background in the split percentile (of the
+    /// last pair's frame size; 0 where nothing is split: no pairs, or sparse matchers).
     pub near_px: u32,
     /// Labels for results tables (`test`, `method`, `object`, `background`, `split`, …).
     pub tags: std::collections::BTreeMap<String, String>,

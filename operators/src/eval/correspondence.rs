@@ -43,8 +43,9 @@ impl TypedOperator for EvalCorrespondence {
         f_B(u_b*); ties count half), over the whole image and, with masks, over B's object; the best match (nearest \
         descriptor in B), its pixel error, PCK@k and its area for k = 1…pck_max, and the share of best matches off \
         the object; with masks also the image-wide percentile split by where the closer pixels lie (object, \
-        background within `near` × the frame's width of it, background beyond). Distances are matrix products on the backend, in blocks of queries. Writes metrics.json \
-        (pooled, per pair, mean ± std over pairs) and queries.csv (one row per query).";
+        background within `near` × the frame's width of it, background beyond). Distances are matrix products \
+        on the backend, in blocks of queries. Writes metrics.json (pooled, per pair, mean ± std over pairs) and \
+        queries.csv (one row per query).";
 
     fn inputs() -> Vec<PortSpec> {
         vec![

@@ -160,6 +160,8 @@ pub fn evaluate_pair(
     let near = near_values.as_ref().map(|v| Tensor::<2>::from_data(TensorData::new(v.clone(), [1, hw]), device));
     let object_pixels = mask_values.as_ref().map(|v| v.iter().sum::<f32>());
     let block = (BLOCK_VALUES / hw).clamp(1, 1024);
+    // Percent per pixel of B other than the match itself, for the split.
+    let percent = 100.0 / (hw as f32 - 1.0).max(1.0);
     let mut out = Vec::with_capacity(queries.len());
     for chunk in queries.chunks(block) {
         let q = chunk.len();
@@ -212,10 +214,9 @@ pub fn evaluate_pair(
                     let at = t[1] as usize * w + t[0] as usize;
                     let own = |here: bool| if here { 0.5 } else { 0.0 };
                     let (on_object, on_ring) = (on_mask(t) == Some(true), ring[at] > 0.0);
-                    let scale = 100.0 / (hw as f32 - 1.0).max(1.0);
-                    let object = scale * (oc[k] - own(on_object));
-                    let near = scale * (nc[k] - own(on_ring));
-                    let far = scale * (image_counts[k] - oc[k] - nc[k] - own(!on_object && !on_ring));
+                    let object = percent * (oc[k] - own(on_object));
+                    let near = percent * (nc[k] - own(on_ring));
+                    let far = percent * (image_counts[k] - oc[k] - nc[k] - own(!on_object && !on_ring));
                     FpParts { object, near, far }
                 });
             out.push(QueryResult {

@@ -270,7 +270,7 @@ fn table_pairs_parts(rows: &[&Row], out: &mut String) {
     near.dedup();
     let near = match near.as_slice() {
         [one] => format!("within {one} px of it"),
-        _ => "near it (each evaluation's `near_px`)".to_string(),
+        _ => "near it (each evaluation's `near` × its frame width)".to_string(),
     };
     let intro = format!(
         "Where the image-wide false positives lie (% of B's pixels, means over pairs; they add up to the \

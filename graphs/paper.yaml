@@ -50,6 +50,9 @@ vars:
   # What replaces them: noise, or patterns (random procedural scenes; better at 160x120,
   # worse at paper size in two epochs: docs/results.md).
   background_style: noise
+  # The noise's feature sizes in pixels, [smallest, largest], drawn per image (4-16 px is
+  # coarse at 160x120 and fine grain at 640x480).
+  noise_scale: [4, 16]
   # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
   # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes.
   flow_gaps: [1]
@@ -82,7 +85,7 @@ nodes:
   drill_sample:
     op: sample.pairs
     in: {frames: drill_train_frames.frames, masks: drill_segment.masks, flow: drill_chain.flow, valid: drill_chain.valid}
-    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}", draws: "${vars.sample_draws}"}
+    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", draws: "${vars.sample_draws}"}
   drill_fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", dim: 16}
@@ -258,7 +261,7 @@ nodes:
   figure_sample:
     op: sample.pairs
     in: {frames: figure_train_frames.frames, masks: figure_segment.masks, flow: figure_chain.flow, valid: figure_chain.valid}
-    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}", draws: "${vars.sample_draws}"}
+    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", draws: "${vars.sample_draws}"}
   figure_fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", dim: 16}

@@ -66,8 +66,8 @@ pub fn register_codecs(registry: &mut Registry) {
     registry.register_codec(codec(put_coords, get_coords));
     registry.register_codec(codec(put_flow, get_flow));
     registry.register_codec(codec(put_matches, get_matches));
-    // 2: the count of background non-matches.
-    registry.register_codec(versioned(3, put_samples, get_samples));
+    // 2: the count of background non-matches; 4: a background flag per non-match.
+    registry.register_codec(versioned(4, put_samples, get_samples));
     // 2: a storage tag per image (float32, float16, scaled bytes).
     registry.register_codec(versioned(2, put_descriptors, get_descriptors));
     registry.register_codec(codec(put_keypoints, get_keypoints));
@@ -300,6 +300,7 @@ fn put_samples(v: &SampleSet, w: &mut ByteWriter) {
         for list in [&p.match_a, &p.match_b, &p.non_match_a, &p.non_match_b] {
             put_sample_pxs(w, list);
         }
+        w.bytes(&p.non_match_background.iter().map(|&b| u8::from(b)).collect::<Vec<_>>());
         let s = &p.stats;
         for n in
             [s.drawn, s.out_of_image, s.invalid_flow, s.off_object, s.matches, s.non_matches, s.background_non_matches]
@@ -322,6 +323,15 @@ fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
         let flags = r.u8()?;
         let (match_a, match_b, non_match_a, non_match_b) =
             (get_sample_pxs(r)?, get_sample_pxs(r)?, get_sample_pxs(r)?, get_sample_pxs(r)?);
+        let non_match_background: Vec<bool> = r.bytes()?.iter().map(|&b| b != 0).collect();
+        if non_match_a.len() != non_match_b.len() || non_match_background.len() != non_match_b.len() {
+            return Err(CodecError(format!(
+                "pair {a}→{b}: {} non-matches in A, {} in B, {} background flags",
+                non_match_a.len(),
+                non_match_b.len(),
+                non_match_background.len()
+            )));
+        }
         let mut c = [0usize; 7];
         for x in &mut c {
             *x = r.usize()?;
@@ -345,6 +355,7 @@ fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
             match_b,
             non_match_a,
             non_match_b,
+            non_match_background,
             stats,
         });
     }
@@ -516,6 +527,7 @@ mod tests {
             match_b: vec![[2, 2]],
             non_match_a: vec![[1, 1], [1, 1]],
             non_match_b: vec![[0, 0], [3, 2]],
+            non_match_background: vec![false, true],
             stats: SampleStats {
                 drawn: 5,
                 out_of_image: 1,
@@ -534,6 +546,7 @@ mod tests {
         let back = &set.draw(0)[0];
         assert_eq!(back.flipped, [true, false]);
         assert_eq!(back.non_match_b, vec![[0, 0], [3, 2]]);
+        assert_eq!(back.non_match_background, vec![false, true]);
         assert_eq!(back.stats.background_non_matches, 1);
 
         let data: Vec<f32> = (0..12).map(|x| x as f32 * 0.25).collect();
@@ -556,7 +569,12 @@ mod tests {
             assert_eq!(*back.get::<DescriptorSeq>().unwrap().maps[0], desc);
         }
 
-        let loss = crate::learn::loss::ContrastiveLoss { margin: 0.25, hard_negatives: true, non_match_weight: 2.0 };
+        let loss = crate::learn::loss::ContrastiveLoss {
+            margin: 0.25,
+            hard_negatives: true,
+            non_match_weight: 2.0,
+            background_weight: Some(3.0),
+        };
         let back = round_trip(&registry, Value::new(LossValue(loss)));
         assert_eq!(back.get::<LossValue>().unwrap().0, loss);
 

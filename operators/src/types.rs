@@ -320,6 +320,8 @@ pub struct PairSamples {
     pub non_match_a: Vec<SamplePx>,
     /// Non-match pixels in B.
     pub non_match_b: Vec<SamplePx>,
+    /// Per non-match: drawn on B's background (a background non-match), not on the object.
+    pub non_match_background: Vec<bool>,
     /// Rejection counts.
     pub stats: SampleStats,
 }

@@ -1,8 +1,10 @@
 //! The pixelwise contrastive loss (Schmidt et al., as used by the paper): D² for matches
 //! and max(0, M − D)² for non-matches, where D is the Euclidean distance between
 //! descriptors, each term averaged over its pairs — or the non-match term over the hard
-//! negatives only (those with a positive hinge), as in Dense Object Nets. Descriptors are
-//! gathered at the sample coordinates on the backend (`select`), not in Rust loops.
+//! negatives only (those with a positive hinge), as in Dense Object Nets. The non-matches on
+//! B's background can form a term of their own with its own weight (Dense Object Nets' split
+//! of masked and background non-matches). Descriptors are gathered at the sample coordinates
+//! on the backend (`select`), not in Rust loops.
 
 use burn::prelude::*;
 use burn::tensor::activation::relu;
@@ -19,11 +21,16 @@ pub struct ContrastiveLoss {
     pub hard_negatives: bool,
     /// Weight of the non-match term.
     pub non_match_weight: f32,
+    /// `Some(w)`: the non-match term is the object non-matches' mean hinge plus w times the
+    /// background non-matches' mean hinge, each averaged over its own non-matches (or its own
+    /// hard negatives). `None`: one mean over all non-matches together, wherever they lie.
+    #[serde(default)]
+    pub background_weight: Option<f32>,
 }
 
 impl Default for ContrastiveLoss {
     fn default() -> Self {
-        ContrastiveLoss { margin: 0.5, hard_negatives: false, non_match_weight: 1.0 }
+        ContrastiveLoss { margin: 0.5, hard_negatives: false, non_match_weight: 1.0, background_weight: None }
     }
 }
 
@@ -38,6 +45,8 @@ pub struct SampleIndices {
     pub non_match_a: Vec<i64>,
     /// Non-matches in B.
     pub non_match_b: Vec<i64>,
+    /// Per non-match: it lies on B's background (missing entries count as on the object).
+    pub non_match_background: Vec<bool>,
 }
 
 impl SampleIndices {
@@ -49,6 +58,7 @@ impl SampleIndices {
             match_b: flat(&p.match_b),
             non_match_a: flat(&p.non_match_a),
             non_match_b: flat(&p.non_match_b),
+            non_match_background: p.non_match_background.clone(),
         }
     }
 }
@@ -85,11 +95,19 @@ impl ContrastiveLoss {
                 // sqrt has an infinite slope at 0: keep D away from it.
                 let dist = d2.add_scalar(1e-12).sqrt();
                 let hinge = relu(dist.neg().add_scalar(self.margin)).powf_scalar(2.0);
-                let term = if self.hard_negatives {
-                    let hard = hinge.clone().greater_elem(0.0).float().sum().clamp_min(1.0);
-                    hinge.sum() / hard
-                } else {
-                    hinge.mean()
+                let term = match self.background_weight {
+                    None => self.average(hinge, s.non_match_a.len()),
+                    Some(weight) => {
+                        let n = s.non_match_a.len();
+                        let on_bg: Vec<f32> =
+                            (0..n).map(|i| f32::from(u8::from(s.non_match_background.get(i) == Some(&true)))).collect();
+                        let background = on_bg.iter().filter(|&&f| f > 0.0).count();
+                        let mask = Tensor::<1>::from_floats(on_bg.as_slice(), &device).reshape([1, n]);
+                        let object_part =
+                            self.average(hinge.clone() * mask.clone().neg().add_scalar(1.0), n - background);
+                        let background_part = self.average(hinge * mask, background);
+                        object_part + background_part.mul_scalar(weight)
+                    }
                 };
                 non_matches = non_matches + term.reshape([1]);
             }
@@ -98,6 +116,20 @@ impl ContrastiveLoss {
         let (matches, non_matches) = (matches.div_scalar(count), non_matches.div_scalar(count));
         let total = matches.clone() + non_matches.clone().mul_scalar(self.non_match_weight);
         LossTerms { total, matches, non_matches }
+    }
+
+    /// The mean of `hinge` over its `count` non-matches (the others are zeroed out by the
+    /// caller), or over its hard negatives (its positive entries) with `hard_negatives`; zero
+    /// when there are none.
+    fn average(&self, hinge: Tensor<2>, count: usize) -> Tensor<1> {
+        if self.hard_negatives {
+            let hard = hinge.clone().greater_elem(0.0).float().sum().clamp_min(1.0);
+            hinge.sum() / hard
+        } else if count == hinge.dims()[1] {
+            hinge.mean()
+        } else {
+            hinge.sum().div_scalar(count.max(1) as f32)
+        }
     }
 }
 
@@ -119,6 +151,7 @@ mod tests {
             match_b: vec![0, 1],
             non_match_a: vec![0, 0],
             non_match_b: vec![1, 2],
+            non_match_background: vec![false, false],
         };
         let loss = ContrastiveLoss { margin: 2.0, ..Default::default() };
         let t = loss.forward(&a, &a, std::slice::from_ref(&s));
@@ -127,6 +160,35 @@ mod tests {
         assert!((t.non_matches.into_scalar::<f32>() - 1.0).abs() < 1e-5);
         let far = ContrastiveLoss { margin: 1.0, hard_negatives: true, ..Default::default() };
         assert!(far.forward(&a, &a, &[s]).non_matches.into_scalar::<f32>().abs() < 1e-6, "no hard negative");
+    }
+
+    #[test]
+    fn background_non_matches_as_a_term_of_their_own() {
+        let device = Device::flex();
+        // Pixel 0 at (0, 0), pixel 1 at (1, 0), pixel 2 at (0, 0.5); non-matches 0–1 (D = 1,
+        // on the object) and 0–2 (D = 0.5, on the background).
+        let a = descriptors(&[0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0], &device);
+        let s = [SampleIndices {
+            match_a: vec![0],
+            match_b: vec![0],
+            non_match_a: vec![0, 0],
+            non_match_b: vec![1, 2],
+            non_match_background: vec![false, true],
+        }];
+        let non_matches = |loss: ContrastiveLoss| loss.forward(&a, &a, &s).non_matches.into_scalar::<f32>();
+        let close = |x: f32, want: f32| assert!((x - want).abs() < 1e-5, "{x} ≠ {want}");
+        // Margin 2: hinges (2 − 1)² = 1 on the object and (2 − 0.5)² = 2.25 on the background.
+        close(non_matches(ContrastiveLoss { margin: 2.0, ..Default::default() }), (1.0 + 2.25) / 2.0);
+        close(non_matches(ContrastiveLoss { margin: 2.0, background_weight: Some(2.0), ..Default::default() }), 5.5);
+        close(non_matches(ContrastiveLoss { margin: 2.0, background_weight: Some(0.0), ..Default::default() }), 1.0);
+        // Margin 0.75 with hard negatives: only the background pair is hard, (0.25)² each way.
+        let hard = ContrastiveLoss { margin: 0.75, hard_negatives: true, ..Default::default() };
+        close(non_matches(hard), 0.0625);
+        close(non_matches(ContrastiveLoss { background_weight: Some(2.0), ..hard }), 0.125);
+        // No background non-matches at all: the background part is zero, not a division by 0.
+        let object_only = [SampleIndices { non_match_background: vec![false, false], ..s[0].clone() }];
+        let weighted = ContrastiveLoss { margin: 2.0, background_weight: Some(3.0), ..Default::default() };
+        close(weighted.forward(&a, &a, &object_only).non_matches.into_scalar::<f32>(), (1.0 + 2.25) / 2.0);
     }
 
     #[test]
@@ -139,19 +201,24 @@ mod tests {
             match_b: vec![1, 5],
             non_match_a: vec![2, 3],
             non_match_b: vec![0, 4],
+            non_match_background: vec![false, true],
         }];
-        let loss = ContrastiveLoss { margin: 0.8, ..Default::default() };
-        let b = descriptors(&other, &device);
-        let eval = |v: &[f32]| loss.forward(&descriptors(v, &device), &b, &s).total.into_scalar::<f32>();
-        let a = descriptors(&values, &device).require_grad();
-        let grads = loss.forward(&a, &b, &s).total.backward();
-        let g = a.grad(&grads).expect("a has a gradient").into_data().try_into_vec::<f32>().unwrap();
-        for i in 0..12 {
-            let (mut up, mut down) = (values.clone(), values.clone());
-            up[i] += 1e-3;
-            down[i] -= 1e-3;
-            let numeric = (eval(&up) - eval(&down)) / 2e-3;
-            assert!((numeric - g[i]).abs() < 2e-3, "d/dx{i}: analytic {} numeric {numeric}", g[i]);
+        for loss in [
+            ContrastiveLoss { margin: 0.8, ..Default::default() },
+            ContrastiveLoss { margin: 0.8, background_weight: Some(2.5), ..Default::default() },
+        ] {
+            let b = descriptors(&other, &device);
+            let eval = |v: &[f32]| loss.forward(&descriptors(v, &device), &b, &s).total.into_scalar::<f32>();
+            let a = descriptors(&values, &device).require_grad();
+            let grads = loss.forward(&a, &b, &s).total.backward();
+            let g = a.grad(&grads).expect("a has a gradient").into_data().try_into_vec::<f32>().unwrap();
+            for i in 0..12 {
+                let (mut up, mut down) = (values.clone(), values.clone());
+                up[i] += 1e-3;
+                down[i] -= 1e-3;
+                let numeric = (eval(&up) - eval(&down)) / 2e-3;
+                assert!((numeric - g[i]).abs() < 2e-3, "d/dx{i}: analytic {} numeric {numeric}", g[i]);
+            }
         }
     }
 }

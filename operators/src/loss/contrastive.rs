@@ -14,6 +14,11 @@ op_params! {
         hard_negatives: bool = false,
         /// Weight of the non-match term relative to the match term.
         non_match_weight: f32 = 1.0,
+        /// Unset (the paper's recipe): one mean over all non-matches. A number w: the
+        /// non-match term is the mean over the non-matches on the object plus w times the mean
+        /// over those on the background (`sample.pairs`' `background_non_matches`), each over
+        /// its own hard negatives with `hard_negatives` (Dense Object Nets' split).
+        background_weight: Option<f32> = None,
     }
 }
 
@@ -26,7 +31,13 @@ impl PortValue for LossValue {
     }
     fn summary(&self) -> String {
         let l = &self.0;
-        format!("contrastive loss, margin {}, {} negatives", l.margin, if l.hard_negatives { "hard" } else { "all" })
+        let negatives = if l.hard_negatives { "hard" } else { "all" };
+        match l.background_weight {
+            None => format!("contrastive loss, margin {}, {negatives} negatives", l.margin),
+            Some(w) => {
+                format!("contrastive loss, margin {}, {negatives} negatives, background ones × {w} apart", l.margin)
+            }
+        }
     }
 }
 
@@ -42,7 +53,8 @@ impl TypedOperator for LossContrastive {
     const NAME: &'static str = "loss.contrastive";
     const VERSION: u32 = 1;
     const DOC: &'static str = "The pixelwise contrastive loss: D² averaged over matches plus max(0, M − D)² averaged \
-        over non-matches (or over the hard negatives only), D the Euclidean distance of descriptors gathered at the \
+        over non-matches (or over the hard negatives only; optionally the background non-matches \
+        averaged apart with their own weight), D the Euclidean distance of descriptors gathered at the \
         sample pixels on the backend. Wire it into `train.fit`.";
 
     fn inputs() -> Vec<PortSpec> {
@@ -61,6 +73,9 @@ impl TypedOperator for LossContrastive {
         if !(p.non_match_weight.is_finite() && p.non_match_weight >= 0.0) {
             issues.push(ParamIssue::at("non_match_weight", "the weight must be ≥ 0"));
         }
+        if p.background_weight.is_some_and(|w| !(w.is_finite() && w >= 0.0)) {
+            issues.push(ParamIssue::at("background_weight", "the weight must be ≥ 0 (or unset: one mean over all)"));
+        }
         issues
     }
 
@@ -69,6 +84,7 @@ impl TypedOperator for LossContrastive {
             margin: p.margin,
             hard_negatives: p.hard_negatives,
             non_match_weight: p.non_match_weight,
+            background_weight: p.background_weight,
         };
         Ok(Outputs::new().with("loss", Value::new(LossValue(loss))))
     }

@@ -19,7 +19,8 @@ use crate::rng::Rng;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BackgroundStyle {
-    /// Smooth colour fractal noise, 4–16 px features.
+    /// Smooth colour fractal noise; its feature size is drawn per image from a range in
+    /// pixels (`sample.pairs`' `noise_scale`, 4–16 px by default).
     #[default]
     Noise,
     /// A random procedural scene from several families (stripes, checkers, Voronoi cells,
@@ -27,10 +28,11 @@ pub enum BackgroundStyle {
     Patterns,
 }
 
-/// Replaces the background (mask < 128) of `img` in the given style.
-pub fn randomize(img: &mut RgbImage, mask: &GrayImage, style: BackgroundStyle, rng: &mut Rng) {
+/// Replaces the background (mask < 128) of `img` in the given style; `noise_scale` is the
+/// range of the `noise` style's feature size in pixels (the other style ignores it).
+pub fn randomize(img: &mut RgbImage, mask: &GrayImage, style: BackgroundStyle, noise_scale: [f32; 2], rng: &mut Rng) {
     match style {
-        BackgroundStyle::Noise => noise(img, mask, rng),
+        BackgroundStyle::Noise => noise(img, mask, noise_scale, rng),
         BackgroundStyle::Patterns => {
             let (w, h) = img.dimensions();
             let base = Pattern::draw(w, h, rng);
@@ -51,12 +53,13 @@ pub fn randomize(img: &mut RgbImage, mask: &GrayImage, style: BackgroundStyle, r
     }
 }
 
-/// Smooth random colour noise (the `noise` style). Its levels are truncated, not rounded
-/// as [`to_rgb`] does: that is how the style was first measured, and runs made before it
-/// moved into this module keep their exact backgrounds.
-fn noise(img: &mut RgbImage, mask: &GrayImage, rng: &mut Rng) {
+/// Smooth random colour noise (the `noise` style) with a feature size drawn uniformly from
+/// `[lo, hi]` pixels. Its levels are truncated, not rounded as [`to_rgb`] does: that is how
+/// the style was first measured, and runs made before it moved into this module keep their
+/// exact backgrounds (the default range 4–16 px draws the same sizes as it always did).
+fn noise(img: &mut RgbImage, mask: &GrayImage, [lo, hi]: [f32; 2], rng: &mut Rng) {
     let seed = rng.next_u64();
-    let scale = 4.0 + 12.0 * rng.unit();
+    let scale = lo + (hi - lo) * rng.unit();
     for (x, y, px) in img.enumerate_pixels_mut() {
         if mask.get_pixel(x, y).0[0] < 128 {
             let (u, v) = (x as f32 / scale, y as f32 / scale);
@@ -188,8 +191,8 @@ mod tests {
         for style in [BackgroundStyle::Noise, BackgroundStyle::Patterns] {
             let mut a = orig.clone();
             let mut b = orig.clone();
-            randomize(&mut a, &mask, style, &mut Rng::new(5));
-            randomize(&mut b, &mask, style, &mut Rng::new(5));
+            randomize(&mut a, &mask, style, [4.0, 16.0], &mut Rng::new(5));
+            randomize(&mut b, &mask, style, [4.0, 16.0], &mut Rng::new(5));
             assert_eq!(a, b, "{style:?}: seeded");
             for (x, y, p) in a.enumerate_pixels() {
                 if x < w / 2 {
@@ -212,7 +215,7 @@ mod tests {
         let mut edges = Vec::new();
         for _ in 0..40 {
             let mut img = RgbImage::new(w, h);
-            randomize(&mut img, &mask, BackgroundStyle::Patterns, &mut rng);
+            randomize(&mut img, &mask, BackgroundStyle::Patterns, [4.0, 16.0], &mut rng);
             let n = (w * h) as f32;
             means.push(img.pixels().map(|p| f32::from(p.0[0])).sum::<f32>() / n);
             let e = (1..w)
@@ -225,5 +228,23 @@ mod tests {
             |v: &[f32]| v.iter().cloned().fold(f32::MIN, f32::max) - v.iter().cloned().fold(f32::MAX, f32::min);
         assert!(spread(&means) > 100.0, "mean red varies: {means:?}");
         assert!(spread(&edges) > 0.5, "from flat to busy: {edges:?}");
+    }
+
+    #[test]
+    fn noise_features_grow_with_the_noise_scale() {
+        // The mean colour step between horizontal neighbours falls as the features grow.
+        let (w, h) = (96, 64);
+        let mask = GrayImage::new(w, h);
+        let roughness = |scale: [f32; 2]| {
+            let mut img = RgbImage::new(w, h);
+            randomize(&mut img, &mask, BackgroundStyle::Noise, scale, &mut Rng::new(3));
+            let steps = (1..w).flat_map(|x| (0..h).map(move |y| (x, y))).map(|(x, y)| {
+                let (p, q) = (img.get_pixel(x, y).0, img.get_pixel(x - 1, y).0);
+                (0..3).map(|c| (i32::from(p[c]) - i32::from(q[c])).abs()).sum::<i32>()
+            });
+            steps.sum::<i32>() as f32 / ((w - 1) * h) as f32
+        };
+        let (fine, coarse) = (roughness([4.0, 4.0]), roughness([32.0, 32.0]));
+        assert!(fine > 3.0 * coarse, "4 px noise steps {fine} per pixel, 32 px noise {coarse}");
     }
 }

@@ -40,6 +40,10 @@ op_params! {
         /// `patterns` (a random procedural scene per image: stripes, checkers, cells,
         /// gradients, palette noise, two of them layered).
         background_style: BackgroundStyle = BackgroundStyle::Noise,
+        /// With the `noise` style: the range [smallest, largest] of its feature size in pixels,
+        /// drawn per image. Pixels, not a share of the frame: the default's 4–16 px is coarse at
+        /// 160×120 and fine grain at 640×480 (scale it with the frame, e.g. [16, 64] there).
+        noise_scale: [f32; 2] = [4.0, 16.0],
         /// Independent draws of every pair's matches, non-matches, flips and backgrounds;
         /// `train.fit` trains epoch e on draw e mod `draws`, so with as many draws as epochs
         /// no epoch sees the same samples or augmentation twice. 1 reuses one draw in every
@@ -97,6 +101,13 @@ impl TypedOperator for SamplePairs {
             if !(0.0..=1.0).contains(&v) {
                 issues.push(ParamIssue::at(name, format!("`{name}` is a probability between 0 and 1")));
             }
+        }
+        let [lo, hi] = p.noise_scale;
+        if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+            issues.push(ParamIssue::at(
+                "noise_scale",
+                format!("[{lo}, {hi}]: give the noise's feature sizes in pixels as [smallest, largest] with 0 < smallest ≤ largest"),
+            ));
         }
         if p.min_non_match_distance.is_nan() || p.min_non_match_distance < 0.0 {
             issues.push(ParamIssue::at("min_non_match_distance", "a distance ≥ 0 in pixels"));
@@ -200,7 +211,7 @@ fn sample_pair(
             match_b.push(px([bx, by]));
         }
     }
-    let (mut non_a, mut non_b) = (Vec::new(), Vec::new());
+    let (mut non_a, mut non_b, mut non_bg) = (Vec::new(), Vec::new(), Vec::new());
     let min_d2 = p.min_non_match_distance * p.min_non_match_distance;
     for (ma, mb) in match_a.iter().zip(&match_b) {
         for (on_background, pool, wanted) in
@@ -220,6 +231,7 @@ fn sample_pair(
                 }
                 non_a.push(*ma);
                 non_b.push(px(q));
+                non_bg.push(on_background);
                 drawn += 1;
                 stats.background_non_matches += usize::from(on_background);
             }
@@ -255,8 +267,8 @@ fn sample_pair(
     let randomized = p.randomize_background && (p.randomize_probability >= 1.0 || rng.unit() < p.randomize_probability);
     let image_a = if randomized {
         let mut img = img_a.as_ref().clone();
-        randomize(&mut img, mask_a, p.background_style, rng);
-        randomize(&mut b_img, &mask_b_aug, p.background_style, rng);
+        randomize(&mut img, mask_a, p.background_style, p.noise_scale, rng);
+        randomize(&mut b_img, &mask_b_aug, p.background_style, p.noise_scale, rng);
         Arc::new(img)
     } else {
         img_a.clone()
@@ -271,6 +283,7 @@ fn sample_pair(
         match_b,
         non_match_a: non_a,
         non_match_b: non_b,
+        non_match_background: non_bg,
         stats,
     })
 }
@@ -374,6 +387,7 @@ mod tests {
         for (k, (a, q)) in s.non_match_a.iter().zip(&s.non_match_b).enumerate() {
             assert_eq!(*a, s.match_a[k / 7], "each non-match starts from its match in A");
             assert_eq!(on_b(q), k % 7 < 4, "non-match {k} at {q:?}");
+            assert_eq!(s.non_match_background[k], k % 7 >= 4, "non-match {k} is flagged where it lies");
         }
     }
 

@@ -124,6 +124,7 @@ fn indices(hw: usize) -> SampleIndices {
         match_b: lcg_indices(2000, hw, 2),
         non_match_a: lcg_indices(8000, hw, 3),
         non_match_b: lcg_indices(8000, hw, 4),
+        non_match_background: vec![false; 8000],
     }
 }
 

@@ -99,9 +99,9 @@ impl ContrastiveLoss {
                     None => self.average(hinge, s.non_match_a.len()),
                     Some(weight) => {
                         let n = s.non_match_a.len();
-                        let on_bg: Vec<f32> =
-                            (0..n).map(|i| f32::from(u8::from(s.non_match_background.get(i) == Some(&true)))).collect();
-                        let background = on_bg.iter().filter(|&&f| f > 0.0).count();
+                        let flag = |i: usize| s.non_match_background.get(i) == Some(&true);
+                        let on_bg: Vec<f32> = (0..n).map(|i| f32::from(u8::from(flag(i)))).collect();
+                        let background = (0..n).filter(|&i| flag(i)).count();
                         let mask = Tensor::<1>::from_floats(on_bg.as_slice(), &device).reshape([1, n]);
                         let object_part =
                             self.average(hinge.clone() * mask.clone().neg().add_scalar(1.0), n - background);
@@ -120,7 +120,8 @@ impl ContrastiveLoss {
 
     /// The mean of `hinge` over its `count` non-matches (the others are zeroed out by the
     /// caller), or over its hard negatives (its positive entries) with `hard_negatives`; zero
-    /// when there are none.
+    /// when there are none. Over all of them it is `mean()`, the expression the pooled term
+    /// always used, so runs without `background_weight` keep their numbers to the last bit.
     fn average(&self, hinge: Tensor<2>, count: usize) -> Tensor<1> {
         if self.hard_negatives {
             let hard = hinge.clone().greater_elem(0.0).float().sum().clamp_min(1.0);

@@ -93,6 +93,9 @@ nodes:
     op: train.fit
     in: {model: drill_fcn.model, samples: drill_sample.samples, loss: loss.loss}
     params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
+  # With background non-matches, `background_weight: 10, non_match_weight: 0.5` (their mean
+  # apart, ten times the object's) beat the pooled mean in every Table 1 cell at 320x240
+  # (docs/results.md); unset here, as in the paper.
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

@@ -11,8 +11,10 @@
 #     --set vars.randomize_background=true --set vars.randomize_probability=0.5 more than halves the
 #     different-background errors at paper size and lowers the same-background ones too; --set
 #     "vars.flow_gaps=[1,2,4,8]" trains on pairs up to 8 frames apart (flow chained by flow.compose;
-#     3.3x the steps per epoch at 160x120, 3.8x at paper size: with the two above and --set
-#     vars.epochs=2 the best random-pair numbers so far, 1 h 10 min, 17 GB). At 160x120, --set
+#     3.3x the steps per epoch at 160x120, 3.8x at paper size; with the two above and --set
+#     vars.epochs=2, 1 h 10 min, 17 GB). Adding --set vars.lr=3.0e-4 --set
+#     loss.params.background_weight=10 --set loss.params.non_match_weight=0.5 (loss node
+#     below) gives the best paper-size numbers so far (1 h 20 min, 16 GB). At 160x120, --set
 #     vars.lr=1.0e-3 with those and --set vars.background_style=patterns lowers every cell to
 #     a third or so (not at paper size, where it is worse on random pairs).
 #
@@ -94,8 +96,8 @@ nodes:
     in: {model: drill_fcn.model, samples: drill_sample.samples, loss: loss.loss}
     params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
   # With background non-matches, `background_weight: 10, non_match_weight: 0.5` (their mean
-  # apart, ten times the object's) beat the pooled mean in every Table 1 cell at 320x240
-  # (docs/results.md); unset here, as in the paper.
+  # apart, ten times the object's) beat the pooled mean in every Table 1 cell at 320x240 and
+  # at paper size (docs/results.md); unset here, as in the paper.
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

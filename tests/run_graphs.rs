@@ -74,6 +74,29 @@ fn one_and_two_threads_give_identical_outputs() {
 }
 
 #[test]
+fn a_node_seed_override_reseeds_that_node_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (plain, seeded) = (tmp.path().join("plain"), tmp.path().join("seeded"));
+    assert_eq!(run_quickstart(&plain, &[]).status.code(), Some(0));
+    let out = run_quickstart(&seeded, &["--set", "every_other.seed=5"]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let a = common::read_json(&plain.join("run.json"));
+    let b = common::read_json(&seeded.join("run.json"));
+    let (a, b) = (a["nodes"].as_array().unwrap(), b["nodes"].as_array().unwrap());
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        if x["id"] == "every_other" {
+            assert_ne!(x["seed"], y["seed"], "{x} {y}");
+        } else {
+            assert_eq!(x["seed"], y["seed"], "{x} {y}");
+        }
+    }
+    let bad = run_quickstart(&tmp.path().join("bad"), &["--set", "every_other.seed=-1"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", common::text(&bad));
+    assert!(common::text(&bad).contains("`seed` must be a non-negative integer, found -1"), "{}", common::text(&bad));
+}
+
+#[test]
 fn overrides_change_params_and_swap_operators() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");

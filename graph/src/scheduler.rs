@@ -22,7 +22,6 @@ use serde::Serialize;
 use crate::cache::{self, Cache, CachePlan, NodeAction, NodeOutputs};
 use crate::context::{NodeContext, ProgressHub};
 use crate::operator::{Inputs, OpError};
-use crate::seed;
 use crate::store::ValueStore;
 use crate::validate::Plan;
 use crate::value::Value;
@@ -248,7 +247,7 @@ pub fn execute(plan: &Plan, opts: &RunOptions) -> Result<RunReport, SchedulerErr
                     op_version: spec.version,
                     provider: spec.provider.clone(),
                     status: NodeStatus::Cancelled,
-                    seed: seed::node_seed(plan.spec.seed, &p.id),
+                    seed: p.seed,
                     started_ms: None,
                     finished_ms: None,
                     wall_ms: None,
@@ -405,7 +404,7 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
 fn compute(state: &State<'_>, i: usize, artifacts: &std::path::Path) -> Result<Vec<(usize, Value)>, OpError> {
     let node = &state.plan.nodes[i];
     let spec = node.op.spec();
-    let seed = seed::node_seed(state.plan.spec.seed, &node.id);
+    let seed = node.seed;
     let mut slots: Vec<Vec<Value>> = vec![Vec::new(); spec.inputs.len()];
     for w in &node.wires {
         slots[w.port].extend(state.store.get((w.from, w.from_port)));

@@ -15,7 +15,7 @@ use crate::yaml::{self, Yaml, YamlKey, YamlNode};
 pub const FORMAT_VERSION: i64 = 1;
 
 pub(crate) const GRAPH_KEYS: &[&str] = &["version", "name", "description", "seed", "vars", "plugins", "sweep", "nodes"];
-const NODE_KEYS: &[&str] = &["op", "in", "params", "doc"];
+const NODE_KEYS: &[&str] = &["op", "in", "params", "seed", "doc"];
 
 /// A graph file after overrides and variables were resolved and its shape was checked.
 #[derive(Clone, Debug)]
@@ -114,8 +114,18 @@ pub struct NodeSpec {
     pub wired_ports: Vec<String>,
     /// The `params` mapping, if given.
     pub params: Option<YamlNode>,
+    /// The node's own `seed:`, if given: its seed is then derived from this number instead
+    /// of the graph's (a seed study of one node leaves every other node as it was).
+    pub seed: Option<u64>,
     /// Free-text note about the node.
     pub doc: Option<String>,
+}
+
+impl NodeSpec {
+    /// The seed this node runs with in a graph seeded with `graph_seed`.
+    pub fn node_seed(&self, graph_seed: u64) -> u64 {
+        crate::seed::node_seed(self.seed.unwrap_or(graph_seed), &self.id)
+    }
 }
 
 /// One wired input `port: node.output`.
@@ -211,19 +221,7 @@ fn parse_spec(path: &Path, text: &str, overrides: &[String], diags: &mut Diagnos
         None => path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "graph".into()),
     };
     let description = doc.get("description").and_then(|d| string_value(d, "description", diags));
-    let seed = match doc.get("seed") {
-        None => 0,
-        Some(s) => match s.value {
-            Yaml::Int(i) if i >= 0 => i as u64,
-            _ => {
-                diags.push(Diagnostic::error(
-                    s.loc,
-                    format!("`seed` must be a non-negative integer, found {}", s.value.kind()),
-                ));
-                0
-            }
-        },
-    };
+    let seed = doc.get("seed").and_then(|s| seed_value(s, diags)).unwrap_or(0);
     let nodes = match doc.get("nodes") {
         None => {
             diags.push(
@@ -289,6 +287,24 @@ fn parse_nodes(nodes: &YamlNode, diags: &mut Diagnostics) -> Vec<NodeSpec> {
         }
     }
     out
+}
+
+/// A `seed:` value (the graph's or a node's): a non-negative integer.
+fn seed_value(s: &YamlNode, diags: &mut Diagnostics) -> Option<u64> {
+    match s.value {
+        Yaml::Int(i) if i >= 0 => Some(i as u64),
+        _ => {
+            let found = match s.value {
+                Yaml::Int(i) => i.to_string(),
+                ref other => other.kind().to_string(),
+            };
+            diags.push(
+                Diagnostic::error(s.loc, format!("`seed` must be a non-negative integer, found {found}"))
+                    .with_help("write a whole number, e.g. `seed: 7`"),
+            );
+            None
+        }
+    }
 }
 
 fn valid_id(id: &str) -> bool {
@@ -374,8 +390,9 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
             None
         }
     };
+    let seed = body.get("seed").and_then(|s| seed_value(s, diags));
     let doc = body.get("doc").and_then(|d| string_value(d, "doc", diags));
-    Some(NodeSpec { id: key.name.clone(), id_loc: key.loc, op, op_loc, inputs, wired_ports, params, doc })
+    Some(NodeSpec { id: key.name.clone(), id_loc: key.loc, op, op_loc, inputs, wired_ports, params, seed, doc })
 }
 
 fn parse_input(port: &YamlKey, source: &YamlNode, diags: &mut Diagnostics) -> Option<InputSpec> {
@@ -474,6 +491,31 @@ mod tests {
         assert_eq!(spec.seed, 3);
         assert_eq!(spec.nodes[1].inputs[0].from_node, "a");
         assert_eq!(spec.nodes[1].inputs[0].loc, Loc::file(5, 39));
+    }
+
+    #[test]
+    fn a_node_seed_replaces_the_graph_seed_for_that_node_only() {
+        let g = load_text(
+            "version: 1\nseed: 3\nnodes:\n  a: {op: source.images, params: {dir: x}, seed: 9}\n  b: {op: frames.resize, in: {frames: a.frames}}\n",
+        );
+        assert!(!g.diagnostics.has_errors(), "{}", g.diagnostics);
+        let spec = g.spec.unwrap();
+        let (a, b) = (&spec.nodes[0], &spec.nodes[1]);
+        assert_eq!((a.seed, b.seed), (Some(9), None));
+        assert_eq!(a.node_seed(spec.seed), crate::seed::node_seed(9, "a"));
+        assert_eq!(b.node_seed(spec.seed), crate::seed::node_seed(3, "b"));
+        // The graph seed no longer reaches the node with its own.
+        assert_eq!(a.node_seed(4), a.node_seed(spec.seed));
+        assert_ne!(b.node_seed(4), b.node_seed(spec.seed));
+    }
+
+    #[test]
+    fn a_bad_node_seed_is_located() {
+        let g =
+            load_text("version: 1\nnodes:\n  a: {op: source.images, seed: -2}\n  b: {op: source.images, seed: x}\n");
+        let text = g.diagnostics.to_string();
+        assert!(text.contains("3:32: `seed` must be a non-negative integer, found -2"), "{text}");
+        assert!(text.contains("4:32: `seed` must be a non-negative integer, found a string"), "{text}");
     }
 
     #[test]

@@ -40,6 +40,8 @@ pub struct PlannedNode {
     pub bound: Box<dyn BoundOperator>,
     /// Its wired inputs.
     pub wires: Vec<Wire>,
+    /// Its seed (from the graph's seed, or its own `seed:`, and its id).
+    pub seed: u64,
 }
 
 /// A validated graph: nodes in file order plus the DAG over them.
@@ -226,7 +228,9 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
         .zip(ops)
         .zip(bound)
         .zip(wires)
-        .map(|(((node, op), bound), wires)| Some(PlannedNode { id: node.id.clone(), op: op?, bound: bound?, wires }))
+        .map(|(((node, op), bound), wires)| {
+            Some(PlannedNode { id: node.id.clone(), op: op?, bound: bound?, wires, seed: node.node_seed(spec.seed) })
+        })
         .collect::<Option<Vec<_>>>()?;
     Some(Plan { spec, nodes, dag })
 }

@@ -212,6 +212,21 @@ fn keys_change_exactly_when_they_should() {
     let f2 = w.keys(&graph(1, 2, Some("input.txt")));
     assert_ne!(f2[0], f1[0]);
     assert_ne!(f2[1], f1[1]);
+    // A node's own seed: its key changes, the node above it keeps its own; the graph seed
+    // changes both, and no longer reaches the seed of a node with a seed of its own.
+    let seeded = graph(1, 2, None).replace("params: {add: 2}}", "params: {add: 2}, seed: 5}");
+    let own = w.keys(&seeded);
+    assert_eq!(own[0], base[0]);
+    assert_ne!(own[1], base[1]);
+    let reseeded = w.keys(&graph(1, 2, None).replace("seed: 3", "seed: 4"));
+    assert_ne!(reseeded[0], base[0]);
+    assert_ne!(reseeded[1], base[1]);
+    let both = w.keys(&seeded.replace("seed: 3", "seed: 4"));
+    assert_ne!(both[0], base[0]);
+    assert_ne!(both[1], own[1], "its input's key changed with the graph seed");
+    let plan = w.plan(&seeded.replace("seed: 3", "seed: 4"));
+    assert_eq!(plan.nodes[1].seed, descry_graph::seed::node_seed(5, "add"));
+    assert_eq!(plan.nodes[0].seed, descry_graph::seed::node_seed(4, "src"));
 }
 
 #[test]

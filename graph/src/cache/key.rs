@@ -14,7 +14,6 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
-use crate::seed;
 use crate::validate::Plan;
 
 /// Bumped when the key recipe or the entry layout changes.
@@ -131,7 +130,7 @@ fn node_key(plan: &Plan, i: usize, keys: &[Option<CacheKey>]) -> Option<CacheKey
     field("fingerprint", node.op.fingerprint().unwrap_or_default().as_bytes());
     let params = node.bound.params();
     field("params", canonical_json(&params).as_bytes());
-    field("seed", &seed::node_seed(plan.spec.seed, &node.id).to_le_bytes());
+    field("seed", &node.seed.to_le_bytes());
     let mut wires: Vec<_> = node.wires.iter().collect();
     // Wires of one port keep their written order (list ports are ordered).
     wires.sort_by_key(|w| w.port);

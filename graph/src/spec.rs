@@ -291,20 +291,16 @@ fn parse_nodes(nodes: &YamlNode, diags: &mut Diagnostics) -> Vec<NodeSpec> {
 
 /// A `seed:` value (the graph's or a node's): a non-negative integer.
 fn seed_value(s: &YamlNode, diags: &mut Diagnostics) -> Option<u64> {
-    match s.value {
-        Yaml::Int(i) if i >= 0 => Some(i as u64),
-        _ => {
-            let found = match s.value {
-                Yaml::Int(i) => i.to_string(),
-                ref other => other.kind().to_string(),
-            };
-            diags.push(
-                Diagnostic::error(s.loc, format!("`seed` must be a non-negative integer, found {found}"))
-                    .with_help("write a whole number, e.g. `seed: 7`"),
-            );
-            None
-        }
-    }
+    let found = match s.value {
+        Yaml::Int(i) if i >= 0 => return Some(i as u64),
+        Yaml::Int(i) => i.to_string(),
+        ref other => other.kind().to_string(),
+    };
+    diags.push(
+        Diagnostic::error(s.loc, format!("`seed` must be a non-negative integer, found {found}"))
+            .with_help("write a whole number, e.g. `seed: 7`"),
+    );
+    None
 }
 
 fn valid_id(id: &str) -> bool {

@@ -14,7 +14,7 @@
 #     3.3x the steps per epoch at 160x120, 3.8x at paper size; with the two above and --set
 #     vars.epochs=2, 1 h 10 min, 17 GB). Adding --set vars.lr=3.0e-4 --set
 #     loss.params.background_weight=10 --set loss.params.non_match_weight=0.5 (loss node
-#     below) gives the best paper-size numbers so far (1 h 20 min, 16 GB). At 160x120, --set
+#     below) gives the best paper-size numbers so far (1 h 22 min, 15.5 GB). At 160x120, --set
 #     vars.lr=1.0e-3 with those and --set vars.background_style=patterns lowers every cell to
 #     a third or so (not at paper size, where it is worse on random pairs).
 #

@@ -14,7 +14,9 @@
 #     3.3x the steps per epoch at 160x120, 3.8x at paper size; with the two above and --set
 #     vars.epochs=2, 1 h 10 min, 17 GB). Adding --set vars.lr=3.0e-4 --set
 #     loss.params.background_weight=10 --set loss.params.non_match_weight=0.5 (loss node
-#     below) gives the best paper-size numbers so far (1 h 22 min, 15.5 GB). At 160x120, --set
+#     below) gave the best paper-size run so far (1 h 22 min, 15.5 GB; one draw: another
+#     seed moves the background part of Table 1's cells by up to 2.6 points at 320x240, the
+#     object part by 0.3, docs/results.md). At 160x120, --set
 #     vars.lr=1.0e-3 with those and --set vars.background_style=patterns lowers every cell to
 #     a third or so (not at paper size, where it is worse on random pairs).
 #
@@ -97,7 +99,8 @@ nodes:
     params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
   # With background non-matches, `background_weight: 10, non_match_weight: 0.5` (their mean
   # apart, ten times the object's) beat the pooled mean in every Table 1 cell at 320x240 and
-  # at paper size (docs/results.md); unset here, as in the paper.
+  # at paper size, one run each (within the spread over seeds in some cells,
+  # docs/results.md); unset here, as in the paper.
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

@@ -99,8 +99,8 @@ nodes:
     params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
   # With background non-matches, `background_weight: 10, non_match_weight: 0.5` (their mean
   # apart, ten times the object's) beat the pooled mean in every Table 1 cell at 320x240 and
-  # at paper size, one run each (within the spread over seeds in some cells,
-  # docs/results.md); unset here, as in the paper.
+  # at paper size, one run each; on a second draw at 320x240 in the train-train and
+  # train-test cells only (docs/results.md); unset here, as in the paper.
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

@@ -19,6 +19,11 @@
 #     object part by 0.3, docs/results.md). At 160x120, --set
 #     vars.lr=1.0e-3 with those and --set vars.background_style=patterns lowers every cell to
 #     a third or so (not at paper size, where it is worse on random pairs).
+#   Draws: `descry sweep graphs/paper.yaml` (with the same --set) runs the job three times with
+#     the training side drawn again (samples, initialisation, shuffle) and the evaluation pairs
+#     held fixed; its results.md gives every evaluation's mean ± std over the draws. One draw
+#     moves Table 1 by more than most settings do (docs/results.md): compare settings on the
+#     same draws, e.g. --sweep "loss.params.background_weight=[1, 10]".
 #
 # Protocol (docs/results.md): each object has one video in the office background and one of
 # the same trajectory in the clutter background. Frames of the first half are the train split,
@@ -63,6 +68,9 @@ vars:
   # Independent draws of the samples and their augmentation; epoch e trains on draw e mod
   # this (1: every epoch the same; memory grows with it).
   sample_draws: 1
+# For `descry sweep` only (`descry run` ignores it): draws of the nodes that train.
+sweep:
+  seeds: {values: [1, 2, 3], nodes: [drill_sample, figure_sample, drill_fcn, figure_fcn, drill_train, figure_train]}
 nodes:
   # ---------------------------------------------------------------- drill: data and training
   drill_office:

@@ -188,3 +188,69 @@ fn sweep_axes_from_the_command_line() {
         "{text}"
     );
 }
+
+/// `seeds: {values, nodes}` reseeds only the named nodes: the others keep their draw and
+/// their cache entries, so the second seed loads them where graph seeds recompute all.
+#[test]
+fn node_seeds_reseed_only_the_named_nodes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let no_grid = SWEEP.replace("  grid:\n    sift.params.size: [2, 6]\n", "");
+    let cached_of = |seeds: &str, name: &str| -> (Vec<String>, String) {
+        let graph = tmp.path().join(format!("{name}.yaml"));
+        std::fs::write(&graph, no_grid.replace("seeds: [1, 2]", seeds)).unwrap();
+        let out = tmp.path().join(name);
+        let run = common::descry_cached(&tmp.path().join(format!("cache-{name}")))
+            .args(["sweep", graph.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-progress"])
+            .current_dir(common::repo())
+            .output()
+            .unwrap();
+        assert_eq!(run.status.code(), Some(0), "{}", common::text(&run));
+        let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines[0], "variant,seed,status,wall_s,cached,eval", "{csv}");
+        // The cached column of each variant, in variant order.
+        let mut rows: Vec<(String, String)> = lines[1..]
+            .iter()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[0].to_string(), f[4].to_string())
+            })
+            .collect();
+        rows.sort();
+        (rows.into_iter().map(|(_, c)| c).collect(), std::fs::read_to_string(out.join("v001/graph.yaml")).unwrap())
+    };
+    let (node, graph) = cached_of("seeds: {values: [1, 2], nodes: [truth]}", "node-seeds");
+    assert_eq!(node, ["0/4", "1/4"], "the render is shared; truth and what reads it are drawn again");
+    assert!(graph.contains("seed: 2"), "{graph}");
+    let (whole, _) = cached_of("seeds: [1, 2]", "graph-seeds");
+    assert_eq!(whole, ["0/4", "0/4"], "a graph seed reaches every node");
+
+    let bad = tmp.path().join("bad.yaml");
+    std::fs::write(&bad, no_grid.replace("seeds: [1, 2]", "seeds: {values: [1, 2], nodes: [truht]}")).unwrap();
+    let out = common::run(&["sweep", bad.to_str().unwrap(), "--dry-run"]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(text.contains("bad.yaml:4:35") && text.contains("names `truht`, which is not a node"), "{text}");
+    assert!(text.contains("did you mean `truth`?"), "{text}");
+}
+
+/// The paper graph's own sweep: draws of its training nodes, settings added on the command
+/// line varying on the same draws.
+#[test]
+fn the_paper_graph_sweeps_draws_of_its_training_side() {
+    let dry = common::run(&["sweep", "graphs/paper.yaml", "--dry-run"]);
+    let text = common::text(&dry);
+    assert_eq!(dry.status.code(), Some(0), "{text}");
+    let draw = |s: u32| {
+        ["drill_sample", "figure_sample", "drill_fcn", "figure_fcn", "drill_train", "figure_train"]
+            .map(|n| format!("{n}.seed={s}"))
+            .join(" ")
+    };
+    assert!(text.contains("3 variants") && text.contains(&format!("v002  to run       {}", draw(3))), "{text}");
+    let dry =
+        common::run(&["sweep", "graphs/paper.yaml", "--sweep", "loss.params.background_weight=[1, 10]", "--dry-run"]);
+    let text = common::text(&dry);
+    assert_eq!(dry.status.code(), Some(0), "{text}");
+    assert!(text.contains("6 variants"), "{text}");
+    assert!(text.contains(&format!("v004  to run       loss.params.background_weight=10 {}", draw(2))), "{text}");
+}

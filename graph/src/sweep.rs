@@ -10,6 +10,13 @@
 //!     - {sample.params.matches: [1000, 2500], sample.params.non_matches: [60, 120]}
 //!   seeds: [1, 2, 3]                        # repeats with other graph seeds
 //! ```
+//!
+//! `seeds` may instead name the nodes to reseed, so that every other node (the
+//! evaluation's pairs, say) keeps its draw and the settings are compared on paired draws:
+//!
+//! ```yaml
+//!   seeds: {values: [1, 2, 3], nodes: [fcn, train]}   # sets fcn.seed and train.seed
+//! ```
 
 use crate::diag::Origin;
 use crate::diag::{Diagnostic, Diagnostics};
@@ -38,6 +45,15 @@ impl Variant {
 struct Axis {
     keys: Vec<String>,
     values: Vec<Vec<String>>,
+    /// Tabulated as one column of this name (the first key's value) instead of per key.
+    label: Option<String>,
+}
+
+impl Axis {
+    /// An axis of one key.
+    fn single(key: String, values: Vec<String>) -> Axis {
+        Axis { keys: vec![key], values: values.into_iter().map(|x| vec![x]).collect(), label: None }
+    }
 }
 
 fn value_text(v: &YamlNode) -> String {
@@ -80,7 +96,58 @@ fn cli_axis(i: usize, arg: &str, diags: &mut Diagnostics) -> Option<Axis> {
         }
     };
     let values = list(&node, key.trim(), diags)?;
-    Some(Axis { keys: vec![key.trim().to_string()], values: values.into_iter().map(|x| vec![x]).collect() })
+    Some(Axis::single(key.trim().to_string(), values))
+}
+
+/// The `seeds` axis: a list of graph seeds, or `{values: [...], nodes: [...]}` that sets
+/// the named nodes' own seeds (tabulated as `seed` either way).
+fn seeds_axis(doc: &YamlNode, seeds: &YamlNode, diags: &mut Diagnostics) -> Option<Axis> {
+    let Some(entries) = seeds.as_map() else {
+        return list(seeds, "seeds", diags).map(|values| Axis::single("seed".into(), values));
+    };
+    check_keys(entries.iter().map(|(k, _)| k), &["values", "nodes"], "`seeds` keys", "key", diags);
+    let values = match seeds.get("values") {
+        Some(v) => list(v, "seeds.values", diags)?,
+        None => {
+            diags.push(
+                Diagnostic::error(seeds.loc, "`seeds` names nodes but gives no `values`")
+                    .with_help("write `seeds: {values: [1, 2, 3], nodes: [node_a, node_b]}`"),
+            );
+            return None;
+        }
+    };
+    let ids: Vec<&str> = doc
+        .get("nodes")
+        .and_then(YamlNode::as_map)
+        .map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect())
+        .unwrap_or_default();
+    let named = seeds.get("nodes").and_then(YamlNode::as_seq).filter(|n| !n.is_empty());
+    let Some(named) = named else {
+        let loc = seeds.get("nodes").map_or(seeds.loc, |n| n.loc);
+        diags.push(Diagnostic::error(loc, "`seeds.nodes` must be a non-empty list of node ids").with_help(
+            "name the nodes whose seeds vary, e.g. `nodes: [fcn, train]`; for graph seeds write `seeds: [1, 2, 3]`",
+        ));
+        return None;
+    };
+    let mut keys: Vec<String> = Vec::new();
+    for n in named {
+        let Some(id) = n.as_str() else {
+            diags.push(Diagnostic::error(n.loc, format!("a node id must be a string, found {}", n.value.kind())));
+            continue;
+        };
+        if !ids.contains(&id) {
+            diags.push(
+                Diagnostic::error(n.loc, format!("`seeds.nodes` names `{id}`, which is not a node of this graph"))
+                    .with_optional_help(crate::suggest::help(id, ids.iter().copied(), "node ids")),
+            );
+        } else if keys.contains(&format!("{id}.seed")) {
+            diags.push(Diagnostic::error(n.loc, format!("`{id}` is named twice in `seeds.nodes`")));
+        } else {
+            keys.push(format!("{id}.seed"));
+        }
+    }
+    let values = values.into_iter().map(|v| vec![v; keys.len()]).collect();
+    Some(Axis { keys, values, label: Some("seed".into()) })
 }
 
 /// Like [`expand`], with grid axes from the command line (`cli_grid[i]` = `KEY=[v1, v2]`,
@@ -110,10 +177,7 @@ pub fn expand_with(text: &str, cli_grid: &[String], diags: &mut Diagnostics) -> 
             Some(g) => {
                 for (k, v) in g {
                     if let Some(values) = list(v, &k.name, diags) {
-                        axes.push(Axis {
-                            keys: vec![k.name.clone()],
-                            values: values.into_iter().map(|x| vec![x]).collect(),
-                        });
+                        axes.push(Axis::single(k.name.clone(), values));
                     }
                 }
             }
@@ -141,6 +205,7 @@ pub fn expand_with(text: &str, cli_grid: &[String], diags: &mut Diagnostics) -> 
                 axes.push(Axis {
                     keys: lists.iter().map(|(k, _)| k.clone()).collect(),
                     values: (0..n).map(|i| lists.iter().map(|(_, l)| l[i].clone()).collect()).collect(),
+                    label: None,
                 });
             }
         }
@@ -151,22 +216,22 @@ pub fn expand_with(text: &str, cli_grid: &[String], diags: &mut Diagnostics) -> 
         }
     }
     if let Some(seeds) = sweep.get("seeds") {
-        if let Some(values) = list(seeds, "seeds", diags) {
-            axes.push(Axis { keys: vec!["seed".into()], values: values.into_iter().map(|x| vec![x]).collect() });
+        if let Some(axis) = seeds_axis(&doc, seeds, diags) {
+            axes.push(axis);
         }
     }
     if diags.has_errors() {
         return Vec::new();
     }
-    // The cartesian product, the first axis varying slowest.
-    let mut combos: Vec<Vec<(String, String)>> = vec![Vec::new()];
+    // The cartesian product of value indices, the first axis varying slowest.
+    let mut combos: Vec<Vec<usize>> = vec![Vec::new()];
     for axis in &axes {
         combos = combos
             .into_iter()
             .flat_map(|c| {
-                axis.values.iter().map(move |vals| {
+                (0..axis.values.len()).map(move |i| {
                     let mut c = c.clone();
-                    c.extend(axis.keys.iter().cloned().zip(vals.iter().cloned()));
+                    c.push(i);
                     c
                 })
             })
@@ -175,10 +240,18 @@ pub fn expand_with(text: &str, cli_grid: &[String], diags: &mut Diagnostics) -> 
     combos
         .into_iter()
         .enumerate()
-        .map(|(index, values)| Variant {
-            index,
-            overrides: values.iter().map(|(k, v)| format!("{k}={v}")).collect(),
-            values,
+        .map(|(index, picks)| {
+            let mut overrides = Vec::new();
+            let mut values = Vec::new();
+            for (axis, &i) in axes.iter().zip(&picks) {
+                let vals = &axis.values[i];
+                overrides.extend(axis.keys.iter().zip(vals).map(|(k, v)| format!("{k}={v}")));
+                match &axis.label {
+                    Some(label) => values.push((label.clone(), vals[0].clone())),
+                    None => values.extend(axis.keys.iter().cloned().zip(vals.iter().cloned())),
+                }
+            }
+            Variant { index, overrides, values }
         })
         .collect()
 }
@@ -213,6 +286,43 @@ mod tests {
         assert!(s.contains("zipped lists differ in length: `a` 2, `b` 1"), "{s}");
         assert!(s.contains("sweep values of `seeds` must be a non-empty list"), "{s}");
         assert!(s.contains("repeat"), "{s}");
+    }
+
+    #[test]
+    fn node_seeds_set_the_named_nodes_and_tabulate_as_one_seed_column() {
+        let text = "version: 1\nsweep:\n  grid:\n    a.params.m: [1, 2]\n  seeds: {values: [5, 6], nodes: [a, b]}\nnodes:\n  a: {op: x.a}\n  b: {op: x.b}\n  c: {op: x.c}\n";
+        let mut d = Diagnostics::default();
+        let v = expand(text, &mut d);
+        assert!(!d.has_errors(), "{d}");
+        assert_eq!(v.len(), 4);
+        assert_eq!(v[0].overrides, vec!["a.params.m=1", "a.seed=5", "b.seed=5"]);
+        assert_eq!(v[3].overrides, vec!["a.params.m=2", "a.seed=6", "b.seed=6"]);
+        assert_eq!(
+            v[1].values,
+            vec![("a.params.m".to_string(), "1".to_string()), ("seed".to_string(), "6".to_string())]
+        );
+    }
+
+    #[test]
+    fn bad_node_seeds_are_located_with_a_suggestion() {
+        let text = "version: 1\nsweep:\n  seeds: {values: [1], nodes: [trian, a, a, 3]}\nnodes:\n  a: {op: x.a}\n  train: {op: x.b}\n";
+        let mut d = Diagnostics::default();
+        assert!(expand(text, &mut d).is_empty());
+        let s = d.to_string();
+        assert!(s.contains("3:32") && s.contains("names `trian`, which is not a node of this graph"), "{s}");
+        assert_eq!(d.0[0].help.as_deref(), Some("did you mean `train`?"));
+        assert!(s.contains("`a` is named twice"), "{s}");
+        assert!(s.contains("a node id must be a string"), "{s}");
+        for (bad, want) in [
+            ("seeds: {nodes: [a]}", "gives no `values`"),
+            ("seeds: {values: [1], nodes: []}", "`seeds.nodes` must be a non-empty list"),
+            ("seeds: {values: [1]}", "`seeds.nodes` must be a non-empty list"),
+            ("seeds: {values: [1], nodes: [a], graph: 2}", "graph"),
+        ] {
+            let mut d = Diagnostics::default();
+            assert!(expand(&text.replace("seeds: {values: [1], nodes: [trian, a, a, 3]}", bad), &mut d).is_empty());
+            assert!(d.to_string().contains(want), "{bad}: {d}");
+        }
     }
 
     #[test]

@@ -108,7 +108,8 @@ nodes:
   # With background non-matches, `background_weight: 10, non_match_weight: 0.5` (their mean
   # apart, ten times the object's) beat the pooled mean in every Table 1 cell at 320x240 and
   # at paper size, one run each; on a second draw at 320x240 in the train-train and
-  # train-test cells only (docs/results.md); unset here, as in the paper.
+  # train-test cells only; at 160x120 on three paired draws (descry sweep) in five of the six
+  # cells, all but same-background train-test (docs/results.md); unset here, as in the paper.
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

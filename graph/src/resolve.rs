@@ -44,15 +44,11 @@ pub fn apply_overrides(doc: &mut YamlNode, overrides: &[String], diags: &mut Dia
             continue;
         }
         if !TOP_LEVEL.contains(&path[0]) {
-            let node_ids: Vec<String> = doc
-                .get("nodes")
-                .and_then(YamlNode::as_map)
-                .map(|m| m.iter().map(|(k, _)| k.name.clone()).collect())
-                .unwrap_or_default();
-            if !node_ids.iter().any(|n| n == path[0]) {
+            let ids = node_ids(doc);
+            if !ids.contains(&path[0]) {
                 let help = suggest::help(
                     path[0],
-                    node_ids.iter().map(String::as_str).chain(TOP_LEVEL.iter().copied()),
+                    ids.iter().copied().chain(TOP_LEVEL.iter().copied()),
                     "node ids and top-level keys",
                 );
                 diags.push(
@@ -67,6 +63,14 @@ pub fn apply_overrides(doc: &mut YamlNode, overrides: &[String], diags: &mut Dia
             diags.push(Diagnostic::error(loc, msg));
         }
     }
+}
+
+/// The ids of the document's `nodes`, in file order (none when it has no `nodes` mapping).
+pub(crate) fn node_ids(doc: &YamlNode) -> Vec<&str> {
+    doc.get("nodes")
+        .and_then(YamlNode::as_map)
+        .map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect())
+        .unwrap_or_default()
 }
 
 fn set_path(node: &mut YamlNode, path: &[&str], value: YamlNode, loc: Loc) -> Result<(), String> {

@@ -116,11 +116,7 @@ fn seeds_axis(doc: &YamlNode, seeds: &YamlNode, diags: &mut Diagnostics) -> Opti
             return None;
         }
     };
-    let ids: Vec<&str> = doc
-        .get("nodes")
-        .and_then(YamlNode::as_map)
-        .map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect())
-        .unwrap_or_default();
+    let ids = crate::resolve::node_ids(doc);
     let named = seeds.get("nodes").and_then(YamlNode::as_seq).filter(|n| !n.is_empty());
     let Some(named) = named else {
         let loc = seeds.get("nodes").map_or(seeds.loc, |n| n.loc);

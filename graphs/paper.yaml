@@ -47,6 +47,9 @@ vars:
   # background and fails on others (docs/results.md).
   lr: 1.0e-4
   encoder: resnet34
+  # Decoder layout of model.fcn: batchnorm (3x3 transposed convolutions), or resize
+  # (nearest-neighbour x2 + 3x3 convolutions: no period-2 checkerboard in the descriptors).
+  decoder: batchnorm
   pairs: 10           # random pairs per table cell
   queries: 400        # query pixels per pair
   precision: f32      # storage of our descriptor images (f16 halves it; the paper size needs that)
@@ -100,7 +103,7 @@ nodes:
     params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", draws: "${vars.sample_draws}"}
   drill_fcn:
     op: model.fcn
-    params: {encoder: "${vars.encoder}", dim: 16}
+    params: {encoder: "${vars.encoder}", decoder: "${vars.decoder}", dim: 16}
   drill_train:
     op: train.fit
     in: {model: drill_fcn.model, samples: drill_sample.samples, loss: loss.loss}
@@ -281,7 +284,7 @@ nodes:
     params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", draws: "${vars.sample_draws}"}
   figure_fcn:
     op: model.fcn
-    params: {encoder: "${vars.encoder}", dim: 16}
+    params: {encoder: "${vars.encoder}", decoder: "${vars.decoder}", dim: 16}
   figure_train:
     op: train.fit
     in: {model: figure_fcn.model, samples: figure_sample.samples, loss: loss.loss}

@@ -373,12 +373,13 @@ fn parse_encoder(s: &str) -> Result<descry_operators::learn::fcn::Encoder, Strin
     }
 }
 
-/// `plain` / `batchnorm` → the decoder layout.
+/// `batchnorm` / `resize` / `plain` → the decoder layout.
 fn parse_decoder(s: &str) -> Result<descry_operators::learn::fcn::Decoder, String> {
     match s {
         "plain" => Ok(descry_operators::learn::fcn::Decoder::Plain),
         "batchnorm" => Ok(descry_operators::learn::fcn::Decoder::Batchnorm),
-        _ => Err(format!("unknown decoder `{s}` (plain, batchnorm)")),
+        "resize" => Ok(descry_operators::learn::fcn::Decoder::Resize),
+        _ => Err(format!("unknown decoder `{s}` (plain, batchnorm, resize)")),
     }
 }
 

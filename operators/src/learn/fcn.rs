@@ -1,11 +1,13 @@
 //! The dense descriptor network: an encoder (ResNet-18/34 or MobileNetV2) giving features
 //! at strides 2…32, a decoder of transposed convolutions with skip connections from the
 //! encoder's stride-16, 8, 4 and 2 features, and D output channels, L2-normalised per pixel.
-//! Two decoder layouts ([`Decoder`]): descry's own (six 3×3 transposed convolutions with
+//! Three decoder layouts ([`Decoder`]): descry's own (six 3×3 transposed convolutions with
 //! batch norm, then a 1×1 head; the input padded to a multiple of 32 by edge replication and
-//! the output cropped back) and the plain reference layout (five 4×4 transposed
-//! convolutions and a 3×3 last layer, no batch norm; each up-sampled map cropped to its
-//! skip's size, so nothing is padded). Any input size works with both.
+//! the output cropped back), the same with each ×2 step a resize-convolution instead
+//! (nearest-neighbour ×2, then a 3×3 convolution: no checkerboard), and the plain reference
+//! layout (five 4×4 transposed convolutions and a 3×3 last layer, no batch norm; each
+//! up-sampled map cropped to its skip's size, so nothing is padded). Any input size works
+//! with all three.
 
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
@@ -59,6 +61,13 @@ pub enum Decoder {
     /// padded to a multiple of 32.
     #[default]
     Batchnorm,
+    /// descry's layout with each ×2 step a resize-convolution: nearest-neighbour ×2
+    /// up-sampling, then a 3×3 convolution, batch norm and ReLU (Odena et al., "Deconvolution
+    /// and checkerboard artifacts", 2016). A 3×3 transposed convolution with stride 2 sums
+    /// 1, 2 or 4 kernel taps into an output pixel by its parity, which leaves a period-2
+    /// checkerboard in the descriptors; this layout has none, for four times the
+    /// multiply-adds of those five layers.
+    Resize,
     /// The reference layout (that of the PyTorch benchmark script): five 4×4 transposed
     /// convolutions with biases and ReLU, no batch norm, then a 3×3 layer to D channels;
     /// each up-sampled map is cropped to its skip's size instead of padding the input.
@@ -70,6 +79,7 @@ impl Decoder {
     pub fn name(self) -> &'static str {
         match self {
             Decoder::Batchnorm => "batchnorm",
+            Decoder::Resize => "resize",
             Decoder::Plain => "plain",
         }
     }
@@ -90,8 +100,8 @@ pub struct Fcn {
     mobilenet: Option<MobileNetV2>,
     decoder: Vec<UpBlock>,
     head: Conv2d,
-    /// Whether the input is padded to a multiple of [`STRIDE`] ([`Decoder::Batchnorm`]) or
-    /// each up-sampled map cropped to its skip ([`Decoder::Plain`]).
+    /// Whether the input is padded to a multiple of [`STRIDE`] ([`Decoder::Batchnorm`],
+    /// [`Decoder::Resize`]) or each up-sampled map cropped to its skip ([`Decoder::Plain`]).
     pad_input: bool,
 }
 
@@ -174,13 +184,17 @@ impl Fcn {
         // Four ×2 steps back to stride 2 (each followed by a skip), one to full size.
         let up = [(f[4], f[3]), (f[3], f[2]), (f[2], f[1]), (f[1], f[0]), (f[0], FULL)];
         match decoder {
-            Decoder::Batchnorm => Fcn {
+            Decoder::Batchnorm | Decoder::Resize => Fcn {
                 resnet,
                 mobilenet,
-                // …and one more at full size.
+                // …and one more at full size (a transposed convolution with stride 1 is a
+                // convolution: no checkerboard there in either layout).
                 decoder: up
                     .iter()
-                    .map(|&(i, o)| UpBlock::new(i, o, 2, device))
+                    .map(|&(i, o)| match decoder {
+                        Decoder::Resize => UpBlock::resize(i, o, device),
+                        _ => UpBlock::new(i, o, 2, device),
+                    })
                     .chain([UpBlock::new(FULL, FULL, 1, device)])
                     .collect(),
                 head: Conv2dConfig::new([FULL, dim], [1, 1]).init(device),
@@ -259,7 +273,7 @@ mod tests {
         let device = Device::flex();
         let img = image::RgbImage::from_fn(37, 29, |x, y| image::Rgb([(x * 7) as u8, (y * 9) as u8, 100]));
         for encoder in [Encoder::Resnet18, Encoder::Mobilenetv2] {
-            for decoder in [Decoder::Batchnorm, Decoder::Plain] {
+            for decoder in [Decoder::Batchnorm, Decoder::Resize, Decoder::Plain] {
                 let net = Fcn::seeded_with(encoder, decoder, 3, &device, 0);
                 let out = net.forward(images_to_tensor(&[&img, &img], &device));
                 assert_eq!(out.dims(), [2, 3, 29, 37], "{encoder:?} {decoder:?}");

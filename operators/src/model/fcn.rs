@@ -17,7 +17,7 @@ op_params! {
     pub struct FcnParams {
         /// Encoder: resnet34 (the paper's), resnet18 or mobilenetv2.
         encoder: Encoder = Encoder::Resnet34,
-        /// Decoder layout: batchnorm (descry's: 3×3 transposed convolutions with batch norm, a 1×1 head, input padded to a multiple of 32) or plain (the reference benchmark's: 4×4 transposed convolutions with biases, no batch norm, a 3×3 last layer, maps cropped to their skips; trains far worse in short runs, see docs/operators.md).
+        /// Decoder layout: batchnorm (descry's: 3×3 transposed convolutions with batch norm, a 1×1 head, input padded to a multiple of 32), resize (the same with each ×2 step nearest-neighbour up-sampling + a 3×3 convolution: no period-2 checkerboard in the descriptors, 4× those layers' multiply-adds) or plain (the reference benchmark's: 4×4 transposed convolutions with biases, no batch norm, a 3×3 last layer, maps cropped to their skips; trains far worse in short runs, see docs/operators.md).
         decoder: Decoder = Decoder::Batchnorm,
         /// Descriptor channels D (the paper's figures use 3 for RGB views).
         dim: usize = 16,
@@ -37,7 +37,8 @@ impl TypedOperator for ModelFcn {
     const VERSION: u32 = 1;
     const DOC: &'static str = "A fully convolutional descriptor network on burn: ResNet-18/34 or MobileNetV2 encoder, \
         a decoder of transposed convolutions with skip connections from the encoder's stride-16/8/4/2 features \
-        (`decoder`: descry's batch-norm layout with a 1×1 head, or the plain reference layout), D channels, \
+        (`decoder`: descry's batch-norm layout with a 1×1 head, the same with resize-convolutions, or the plain \
+        reference layout), D channels, \
         L2-normalised per pixel; any input size (padded to a multiple of 32 and cropped back, or, plain, each \
         up-sampled map cropped to its skip). \
         Randomly initialised from the node's seed (the run log says so), with an ImageNet-pretrained encoder in \

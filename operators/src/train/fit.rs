@@ -100,7 +100,7 @@ pub fn optimizer(p: &TrainParams) -> ModuleOptimizer {
 fn arch_fingerprint(arch: &Architecture) -> String {
     match arch.decoder {
         Decoder::Batchnorm => format!("Architecture {{ encoder: {:?}, dim: {} }}", arch.encoder, arch.dim),
-        Decoder::Plain => format!("{arch:?}"),
+        Decoder::Resize | Decoder::Plain => format!("{arch:?}"),
     }
 }
 

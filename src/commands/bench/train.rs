@@ -211,6 +211,10 @@ pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
             "  (batchnorm: descry's default layout, more work than the reference's; inputs padded to a multiple \
              of 32: 240 rows run as 256, 120 as 128)"
         ),
+        Decoder::Resize => println!(
+            "  (resize: descry's layout with nearest-neighbour x2 + 3x3 convolutions instead of transposed ones; \
+             inputs padded to a multiple of 32)"
+        ),
     }
     println!(
         "  (vs torch: ratio of medians; min: ratio of the fastest steps, less moved by other load on the machine)"

@@ -19,6 +19,9 @@
 #     object part by 0.3, docs/results.md). At 160x120, --set
 #     vars.lr=1.0e-3 with those and --set vars.background_style=patterns lowers every cell to
 #     a third or so (not at paper size, where it is worse on random pairs).
+#     --set vars.decoder=resize (resize-convolutions instead of transposed ones: no checkerboard in
+#     the descriptors) lowered both objects' consecutive frames and different background,
+#     test-test, on each of three paired draws at 160x120 (0.85 +- 0.18 % against 1.38 +- 0.22 %).
 #   Draws: `descry sweep graphs/paper.yaml` (with the same --set) runs the job three times with
 #     the training side drawn again (samples, initialisation, shuffle) and the evaluation pairs
 #     held fixed; its results.md gives every evaluation's mean ± std over the draws. One draw
@@ -47,8 +50,9 @@ vars:
   # background and fails on others (docs/results.md).
   lr: 1.0e-4
   encoder: resnet34
-  # Decoder layout of model.fcn: batchnorm (3x3 transposed convolutions), or resize
-  # (nearest-neighbour x2 + 3x3 convolutions: no period-2 checkerboard in the descriptors).
+  # Decoder layout of model.fcn: batchnorm (3x3 transposed convolutions, as the paper's), or
+  # resize (nearest-neighbour x2 + 3x3 convolutions: no period-2 checkerboard in the
+  # descriptors; a third more multiply-adds per step).
   decoder: batchnorm
   pairs: 10           # random pairs per table cell
   queries: 400        # query pixels per pair

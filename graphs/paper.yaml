@@ -14,14 +14,16 @@
 #     3.3x the steps per epoch at 160x120, 3.8x at paper size; with the two above and --set
 #     vars.epochs=2, 1 h 10 min, 17 GB). Adding --set vars.lr=3.0e-4 --set
 #     loss.params.background_weight=10 --set loss.params.non_match_weight=0.5 (loss node
-#     below) gave the best paper-size run so far (1 h 22 min, 15.5 GB; one draw: another
+#     below) gave the best paper-size run with this decoder (1 h 22 min, 15.5 GB; one draw: another
 #     seed moves the background part of Table 1's cells by up to 2.6 points at 320x240, the
 #     object part by 0.3, docs/results.md). At 160x120, --set
 #     vars.lr=1.0e-3 with those and --set vars.background_style=patterns lowers every cell to
 #     a third or so (not at paper size, where it is worse on random pairs).
 #     --set vars.decoder=resize (resize-convolutions instead of transposed ones: no checkerboard in
 #     the descriptors) lowered both objects' consecutive frames and different background,
-#     test-test, on each of three paired draws at 160x120 (0.85 +- 0.18 % against 1.38 +- 0.22 %).
+#     test-test, on each of three paired draws at 160x120 (0.85 +- 0.18 % against 1.38 +- 0.22 %);
+#     Added to those paper-size settings it gave the best paper-size run so far (1 h 13 min,
+#     15.5 GB; drill's consecutive frames 0.08 %, different background, test-test 2.60 %).
 #   Draws: `descry sweep graphs/paper.yaml` (with the same --set) runs the job three times with
 #     the training side drawn again (samples, initialisation, shuffle) and the evaluation pairs
 #     held fixed; its results.md gives every evaluation's mean ± std over the draws. One draw

@@ -341,8 +341,9 @@ pub enum BenchCommand {
         /// Encoder: resnet18, resnet34 or mobilenetv2.
         #[arg(long, value_parser = parse_encoder, default_value = "resnet34")]
         encoder: descry_operators::learn::fcn::Encoder,
-        /// Decoder layout: plain (the reference script's, so the ratio compares one workload) or
-        /// batchnorm (descry's default in `model.fcn`).
+        /// Decoder layout: plain (the reference script's, so the ratio compares one workload),
+        /// batchnorm (descry's default in `model.fcn`) or resize (batchnorm's with
+        /// resize-convolutions).
         #[arg(long, value_parser = parse_decoder, default_value = "plain")]
         decoder: descry_operators::learn::fcn::Decoder,
         /// Timed steps per size.

@@ -1,6 +1,7 @@
 //! The dense descriptor network: an encoder (ResNet-18/34 or MobileNetV2) giving features
 //! at strides 2…32, a decoder of up-sampling steps (transposed convolutions, or
-//! resize-convolutions) with skip connections from the encoder's stride-16, 8, 4 and 2 features, and D output channels, L2-normalised per pixel.
+//! resize-convolutions) with skip connections from the encoder's stride-16, 8, 4 and 2
+//! features, and D output channels, L2-normalised per pixel.
 //! Three decoder layouts ([`Decoder`]): descry's own (six 3×3 transposed convolutions with
 //! batch norm, then a 1×1 head; the input padded to a multiple of 32 by edge replication and
 //! the output cropped back), the same with each ×2 step a resize-convolution instead

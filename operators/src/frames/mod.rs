@@ -1,5 +1,6 @@
 //! Frame-sequence transforms: operators from frames to frames.
 
+pub mod degrade;
 pub mod resize;
 pub mod select;
 

@@ -95,7 +95,7 @@ impl TypedOperator for FramesDegrade {
 }
 
 /// One frame through blur, noise and compression.
-pub fn degrade(image: &RgbImage, p: &DegradeParams, seed: u64) -> Result<RgbImage, image::ImageError> {
+fn degrade(image: &RgbImage, p: &DegradeParams, seed: u64) -> Result<RgbImage, image::ImageError> {
     // `imageops::blur` treats sigma 0 as 0.8: skip it instead.
     let mut out = if p.blur > 0.0 { image::imageops::blur(image, p.blur) } else { image.clone() };
     if p.shot_noise > 0.0 || p.read_noise > 0.0 {

@@ -25,7 +25,7 @@
 #     Added to those paper-size settings it gave the best paper-size run so far (1 h 13 min,
 #     15.5 GB; drill's consecutive frames 0.08 %, different background, test-test 2.60 %);
 #     with --set vars.epochs=4 every other cell falls (same background 0.87-1.13 %) and that
-#     one rises to 3.30 % (one draw each).
+#     one rises to 3.30 % (one draw each; with the transposed decoder 3.89 -> 3.94 %).
 #   Draws: `descry sweep graphs/paper.yaml` (with the same --set) runs the job three times with
 #     the training side drawn again (samples, initialisation, shuffle) and the evaluation pairs
 #     held fixed; its results.md gives every evaluation's mean ± std over the draws. One draw

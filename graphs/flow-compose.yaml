@@ -5,11 +5,16 @@
 # chain keeps (valid at every step and on the object throughout), per gap and flow method.
 #   descry sweep graphs/flow-compose.yaml     (results.md: object EPE per variant)
 #   descry run graphs/flow-compose.yaml --set "vars.gaps=[4]"
+#   descry sweep graphs/flow-compose.yaml --set "vars.size=[640,480]" --set vars.frames=120
+#     (the paper-size drill video of graphs/paper.yaml: Farnebäck's defaults lose the flat
+#     body there, docs/operators.md; about 10 min on 2 cores)
 version: 1
 name: flow-compose
 seed: 3
 vars:
   gaps: [1]
+  size: [160, 120]
+  frames: 32
 sweep:
   grid:
     flow.op: [flow.farneback, flow.dis, flow.tvl1]
@@ -17,7 +22,7 @@ sweep:
 nodes:
   video:
     op: source.render
-    params: {object: drill, background: office, size: [160, 120], frames: 32, light_variation: 1.0, antialias: 2, rotation_speed: 4.0, seed: 11}
+    params: {object: drill, background: office, size: "${vars.size}", frames: "${vars.frames}", light_variation: 1.0, antialias: 2, rotation_speed: 4.0, seed: 11}
   flow:
     op: flow.farneback
     in: {frames: video.frames, masks: video.masks}

@@ -7,7 +7,7 @@
 #   descry run graphs/flow-compose.yaml --set "vars.gaps=[4]"
 #   descry sweep graphs/flow-compose.yaml --set "vars.size=[640,480]" --set vars.frames=120
 #     (the paper-size drill video of graphs/paper.yaml: Farnebäck's defaults lose the flat
-#     body there, docs/operators.md; about 10 min on 2 cores)
+#     body there, docs/operators.md; 6 min on 2 cores)
 version: 1
 name: flow-compose
 seed: 3

@@ -24,7 +24,9 @@
 #     test-test, on each of three paired draws at 160x120 (0.85 +- 0.18 % against 1.38 +- 0.22 %).
 #     Added to those paper-size settings it gave the best paper-size run so far (1 h 13 min,
 #     15.5 GB; drill's consecutive frames 0.08 %, different background, test-test 2.60 %,
-#     2.06 % with the training nodes' seeds set to 1);
+#     2.06 % with the training nodes' seeds set to 1); --set vars.sample_draws=2 on top (a fresh
+#     sample draw for the second epoch, 2 GB more memory) lowered every random-pair cell of it
+#     (same background 0.97-1.50 %, different background, test-test 2.14 %; one paired draw);
 #     with --set vars.epochs=4 every other cell falls (same background 0.87-1.13 %) and that
 #     one rises to 3.30 % (one draw each; with the transposed decoder 3.89 -> 3.94 %).
 #   Draws: `descry sweep graphs/paper.yaml` (with the same --set) runs the job three times with

@@ -13,8 +13,7 @@ use image::{GrayImage, RgbImage};
 use crate::loss::contrastive::LossValue;
 use crate::types::{
     CoordMap, CoordSeq, DescriptorMap, DescriptorSeq, DescriptorValues, FlowField, FlowSeq, Frame, FrameSeq, Keypoint,
-    KeypointSeq, MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, SamplePx, SampleSet, SampleStats, SeqInfo,
-    Split,
+    KeypointSeq, MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, SampleSet, SampleStats, SeqInfo, Split,
 };
 
 type Result<T> = std::result::Result<T, CodecError>;
@@ -66,8 +65,9 @@ pub fn register_codecs(registry: &mut Registry) {
     registry.register_codec(codec(put_coords, get_coords));
     registry.register_codec(codec(put_flow, get_flow));
     registry.register_codec(codec(put_matches, get_matches));
-    // 2: the count of background non-matches; 4: a background flag per non-match.
-    registry.register_codec(versioned(4, put_samples, get_samples));
+    // 2: the count of background non-matches; 4: a background flag per non-match; 5: 16-bit
+    // positions and per-match non-match counts instead of A's side and the flags.
+    registry.register_codec(versioned(5, put_samples, get_samples));
     // 2: a storage tag per image (float32, float16, scaled bytes).
     registry.register_codec(versioned(2, put_descriptors, get_descriptors));
     registry.register_codec(codec(put_keypoints, get_keypoints));
@@ -268,24 +268,18 @@ fn get_matches(r: &mut ByteReader<'_>) -> Result<MatchSet> {
     Ok(MatchSet { pairs, across })
 }
 
-/// Sample positions are stored as 32-bit pairs, like every other pixel list (the format
-/// predates 16-bit sample positions; entries written before stay readable).
-fn put_sample_pxs(w: &mut ByteWriter, ps: &[SamplePx]) {
-    w.usize(ps.len());
-    ps.iter().for_each(|p| put_px(w, [u32::from(p[0]), u32::from(p[1])]));
+/// Pairs of 16-bit values (sample positions, non-match counts) as one length-prefixed run
+/// of little-endian bytes, four a pair.
+fn put_u16_pairs(w: &mut ByteWriter, ps: &[[u16; 2]]) {
+    w.bytes(&ps.iter().flatten().flat_map(|v| v.to_le_bytes()).collect::<Vec<u8>>());
 }
 
-fn get_sample_pxs(r: &mut ByteReader<'_>) -> Result<Vec<SamplePx>> {
-    let n = r.count(8)?;
-    (0..n)
-        .map(|_| {
-            let [x, y] = get_px(r)?;
-            match (u16::try_from(x), u16::try_from(y)) {
-                (Ok(x), Ok(y)) => Ok([x, y]),
-                _ => Err(CodecError(format!("sample position ({x}, {y}) beyond 65 535"))),
-            }
-        })
-        .collect()
+fn get_u16_pairs(r: &mut ByteReader<'_>, what: &str) -> Result<Vec<[u16; 2]>> {
+    let bytes = r.bytes()?;
+    if bytes.len() % 4 != 0 {
+        return Err(CodecError(format!("{what}: {} bytes are not pairs of 16-bit values", bytes.len())));
+    }
+    Ok(bytes.chunks_exact(4).map(|c| [u16::from_le_bytes([c[0], c[1]]), u16::from_le_bytes([c[2], c[3]])]).collect())
 }
 
 fn put_samples(v: &SampleSet, w: &mut ByteWriter) {
@@ -297,10 +291,9 @@ fn put_samples(v: &SampleSet, w: &mut ByteWriter) {
         put_rgb(w, &p.image_a);
         put_rgb(w, &p.image_b);
         w.u8(u8::from(p.flipped[0]) | (u8::from(p.flipped[1]) << 1));
-        for list in [&p.match_a, &p.match_b, &p.non_match_a, &p.non_match_b] {
-            put_sample_pxs(w, list);
+        for list in [&p.match_a, &p.match_b, &p.non_match_counts, &p.non_match_b] {
+            put_u16_pairs(w, list);
         }
-        w.bytes(&p.non_match_background.iter().map(|&b| u8::from(b)).collect::<Vec<_>>());
         let s = &p.stats;
         for n in
             [s.drawn, s.out_of_image, s.invalid_flow, s.off_object, s.matches, s.non_matches, s.background_non_matches]
@@ -321,15 +314,18 @@ fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
         let (a, b) = (r.usize()?, r.usize()?);
         let (image_a, image_b) = (Arc::new(get_rgb(r)?), Arc::new(get_rgb(r)?));
         let flags = r.u8()?;
-        let (match_a, match_b, non_match_a, non_match_b) =
-            (get_sample_pxs(r)?, get_sample_pxs(r)?, get_sample_pxs(r)?, get_sample_pxs(r)?);
-        let non_match_background: Vec<bool> = r.bytes()?.iter().map(|&b| b != 0).collect();
-        if non_match_a.len() != non_match_b.len() || non_match_background.len() != non_match_b.len() {
+        let match_a = get_u16_pairs(r, "matches in A")?;
+        let match_b = get_u16_pairs(r, "matches in B")?;
+        let non_match_counts = get_u16_pairs(r, "non-match counts")?;
+        let non_match_b = get_u16_pairs(r, "non-matches in B")?;
+        let counted: usize = non_match_counts.iter().map(|&[o, b]| usize::from(o) + usize::from(b)).sum();
+        if match_b.len() != match_a.len() || non_match_counts.len() != match_a.len() || counted != non_match_b.len() {
             return Err(CodecError(format!(
-                "pair {a}→{b}: {} non-matches in A, {} in B, {} background flags",
-                non_match_a.len(),
-                non_match_b.len(),
-                non_match_background.len()
+                "pair {a}→{b}: {} matches in A, {} in B, {} non-match counts summing to {counted}, {} non-matches in B",
+                match_a.len(),
+                match_b.len(),
+                non_match_counts.len(),
+                non_match_b.len()
             )));
         }
         let mut c = [0usize; 7];
@@ -353,9 +349,8 @@ fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
             flipped: [flags & 1 != 0, flags & 2 != 0],
             match_a,
             match_b,
-            non_match_a,
+            non_match_counts,
             non_match_b,
-            non_match_background,
             stats,
         });
     }
@@ -525,9 +520,8 @@ mod tests {
             flipped: [true, false],
             match_a: vec![[1, 1]],
             match_b: vec![[2, 2]],
-            non_match_a: vec![[1, 1], [1, 1]],
+            non_match_counts: vec![[1, 1]],
             non_match_b: vec![[0, 0], [3, 2]],
-            non_match_background: vec![false, true],
             stats: SampleStats {
                 drawn: 5,
                 out_of_image: 1,
@@ -546,8 +540,17 @@ mod tests {
         let back = &set.draw(0)[0];
         assert_eq!(back.flipped, [true, false]);
         assert_eq!(back.non_match_b, vec![[0, 0], [3, 2]]);
-        assert_eq!(back.non_match_background, vec![false, true]);
+        assert_eq!(back.non_matches().collect::<Vec<_>>(), vec![([1, 1], [0, 0], false), ([1, 1], [3, 2], true)]);
         assert_eq!(back.stats.background_non_matches, 1);
+        // Counts that do not add up to the stored non-matches are an error, not a misaligned pair.
+        let mut skewed = back.clone();
+        skewed.non_match_counts = vec![[2, 1]];
+        let codec = registry.codecs().get(SampleSet::TYPE.name).unwrap().clone();
+        let mut w = ByteWriter::new();
+        codec.encode(&Value::new(SampleSet { pairs: vec![skewed], draws: 1 }), &mut w).unwrap();
+        let bytes = w.into_bytes();
+        let Err(err) = codec.decode(&mut ByteReader::new(&bytes)) else { panic!("inconsistent counts are refused") };
+        assert!(err.to_string().contains("summing to 3, 2 non-matches in B"), "{err}");
 
         let data: Vec<f32> = (0..12).map(|x| x as f32 * 0.25).collect();
         for values in [

@@ -295,8 +295,8 @@ pub struct SampleStats {
 
 /// A pixel position (x, y) of a training sample, 16 bits a coordinate: `sample.pairs` refuses
 /// frames over 65 535 pixels a side. Half the memory of 32-bit positions: a paper-size run
-/// with 225 pairs and 240 non-matches per match holds about 150 million of them per network
-/// (two per non-match).
+/// with 225 pairs and 240 non-matches per match holds about 75 million of them per network
+/// and draw (one per non-match).
 pub type SamplePx = [u16; 2];
 
 /// Training samples of one frame pair: the (augmented) images and pixel pairs.
@@ -316,14 +316,26 @@ pub struct PairSamples {
     pub match_a: Vec<SamplePx>,
     /// Their matches (x, y) in B.
     pub match_b: Vec<SamplePx>,
-    /// Non-match pixels in A (each a match pixel, repeated per non-match).
-    pub non_match_a: Vec<SamplePx>,
-    /// Non-match pixels in B.
+    /// Per match (in the order of `match_a`): how many of its non-matches lie on B's object
+    /// and how many on B's background. Each non-match starts from its match's pixel in A, so
+    /// A's side is not stored (see [`PairSamples::non_matches`]).
+    pub non_match_counts: Vec<[u16; 2]>,
+    /// Non-match pixels in B, match after match, each match's object ones first.
     pub non_match_b: Vec<SamplePx>,
-    /// Per non-match: drawn on B's background (a background non-match), not on the object.
-    pub non_match_background: Vec<bool>,
     /// Rejection counts.
     pub stats: SampleStats,
+}
+
+impl PairSamples {
+    /// The non-matches as (pixel in A, pixel in B, on B's background), match after match,
+    /// in the order of `non_match_b`.
+    pub fn non_matches(&self) -> impl Iterator<Item = (SamplePx, SamplePx, bool)> + '_ {
+        let per_match = self.match_a.iter().zip(&self.non_match_counts).flat_map(|(&a, &[object, background])| {
+            let kinds = std::iter::repeat_n(false, object.into()).chain(std::iter::repeat_n(true, background.into()));
+            kinds.map(move |on_background| (a, on_background))
+        });
+        per_match.zip(&self.non_match_b).map(|((a, on_background), &b)| (a, b, on_background))
+    }
 }
 
 /// Training samples for a set of frame pairs, in one or more independent draws.

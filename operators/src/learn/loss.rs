@@ -52,13 +52,22 @@ pub struct SampleIndices {
 impl SampleIndices {
     /// The indices of a sampled pair for images of width `width`.
     pub fn of(p: &PairSamples, width: u32) -> Self {
-        let flat = |v: &[SamplePx]| v.iter().map(|[x, y]| i64::from(*y) * i64::from(width) + i64::from(*x)).collect();
+        let index = |[x, y]: SamplePx| i64::from(y) * i64::from(width) + i64::from(x);
+        let flat = |v: &[SamplePx]| v.iter().copied().map(index).collect();
+        let n = p.non_match_b.len();
+        let (mut non_match_a, mut non_match_b, mut non_match_background) =
+            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for (a, b, on_background) in p.non_matches() {
+            non_match_a.push(index(a));
+            non_match_b.push(index(b));
+            non_match_background.push(on_background);
+        }
         SampleIndices {
             match_a: flat(&p.match_a),
             match_b: flat(&p.match_b),
-            non_match_a: flat(&p.non_match_a),
-            non_match_b: flat(&p.non_match_b),
-            non_match_background: p.non_match_background.clone(),
+            non_match_a,
+            non_match_b,
+            non_match_background,
         }
     }
 }

@@ -93,6 +93,14 @@ impl TypedOperator for SamplePairs {
         if p.draws == 0 {
             issues.push(ParamIssue::at("draws", "draw the samples at least once"));
         }
+        for (name, v) in [("non_matches", p.non_matches), ("background_non_matches", p.background_non_matches)] {
+            if v > usize::from(u16::MAX) {
+                issues.push(ParamIssue::at(
+                    name,
+                    format!("{v}: at most 65 535 per match (counts are stored in 16 bits)"),
+                ));
+            }
+        }
         for (name, v) in [
             ("flip_horizontal", p.flip_horizontal),
             ("flip_vertical", p.flip_vertical),
@@ -211,12 +219,11 @@ fn sample_pair(
             match_b.push(px([bx, by]));
         }
     }
-    let (mut non_a, mut non_b, mut non_bg) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut counts, mut non_b) = (Vec::with_capacity(match_b.len()), Vec::new());
     let min_d2 = p.min_non_match_distance * p.min_non_match_distance;
-    for (ma, mb) in match_a.iter().zip(&match_b) {
-        for (on_background, pool, wanted) in
-            [(false, &object_b, p.non_matches), (true, &background_b, p.background_non_matches)]
-        {
+    for mb in &match_b {
+        let mut count = [0u16; 2];
+        for (kind, pool, wanted) in [(0, &object_b, p.non_matches), (1, &background_b, p.background_non_matches)] {
             if pool.is_empty() {
                 continue;
             }
@@ -229,16 +236,17 @@ fn sample_pair(
                 if d2 < min_d2 {
                     continue;
                 }
-                non_a.push(*ma);
                 non_b.push(px(q));
-                non_bg.push(on_background);
                 drawn += 1;
-                stats.background_non_matches += usize::from(on_background);
             }
+            // `check` keeps both counts within 16 bits.
+            count[kind] = drawn as u16;
         }
+        stats.background_non_matches += usize::from(count[1]);
+        counts.push(count);
     }
     stats.matches = match_a.len();
-    stats.non_matches = non_a.len();
+    stats.non_matches = non_b.len();
     // Augmentation of B: flips transform B's coordinates; the images are transformed alike.
     let flipped = [rng.unit() < p.flip_horizontal, rng.unit() < p.flip_vertical];
     let [last_x, last_y] = px([w - 1, h - 1]);
@@ -281,9 +289,8 @@ fn sample_pair(
         flipped,
         match_a,
         match_b,
-        non_match_a: non_a,
+        non_match_counts: counts,
         non_match_b: non_b,
-        non_match_background: non_bg,
         stats,
     })
 }
@@ -312,6 +319,14 @@ mod tests {
         let p = SampleParams { matches: 4, ..Default::default() };
         let err = sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(1)).unwrap_err();
         assert!(err.to_string().contains("65536×1") && err.to_string().contains("65 535"), "{err}");
+    }
+
+    #[test]
+    fn non_match_counts_beyond_sixteen_bits_are_refused() {
+        let p = SampleParams { non_matches: 65_536, background_non_matches: 65_535, ..Default::default() };
+        let issues: Vec<String> = SamplePairs::check(&p).iter().map(|i| format!("{i:?}")).collect();
+        assert_eq!(issues.len(), 1, "{issues:?}");
+        assert!(issues[0].contains("non_matches") && issues[0].contains("65 535"), "{issues:?}");
     }
 
     #[test]
@@ -349,8 +364,8 @@ mod tests {
                 // The augmented image B shows at b what the original B shows at b0.
                 assert_eq!(s.image_b.get_pixel(b[0], b[1]), img.get_pixel(b0[0], b0[1]));
             }
-            for (a, b) in s.non_match_a.iter().zip(&s.non_match_b) {
-                let (a, b) = (&wide(*a), &wide(*b));
+            for (a, b, _) in s.non_matches() {
+                let (a, b) = (&wide(a), &wide(b));
                 let b0 = unflip(*b);
                 assert_eq!(mb.get_pixel(b0[0], b0[1]).0[0], 255, "non-match on B's object");
                 let d2 = (b0[0] as f32 - (a[0] + 4) as f32).powi(2) + (b0[1] as f32 - a[1] as f32).powi(2);
@@ -384,10 +399,12 @@ mod tests {
         assert_eq!(s.stats.background_non_matches, s.stats.matches * 3);
         let on_b = |q: &SamplePx| mb.get_pixel(q[0].into(), q[1].into()).0[0] == 255;
         // Per match: its 4 object non-matches, then its 3 background ones.
-        for (k, (a, q)) in s.non_match_a.iter().zip(&s.non_match_b).enumerate() {
-            assert_eq!(*a, s.match_a[k / 7], "each non-match starts from its match in A");
-            assert_eq!(on_b(q), k % 7 < 4, "non-match {k} at {q:?}");
-            assert_eq!(s.non_match_background[k], k % 7 >= 4, "non-match {k} is flagged where it lies");
+        assert!(s.non_match_counts.iter().all(|&c| c == [4, 3]), "{:?}", s.non_match_counts);
+        assert_eq!(s.non_matches().count(), s.non_match_b.len());
+        for (k, (a, q, on_background)) in s.non_matches().enumerate() {
+            assert_eq!(a, s.match_a[k / 7], "each non-match starts from its match in A");
+            assert_eq!(on_b(&q), k % 7 < 4, "non-match {k} at {q:?}");
+            assert_eq!(on_background, k % 7 >= 4, "non-match {k} is flagged where it lies");
         }
     }
 
@@ -426,7 +443,7 @@ mod tests {
         let (noise, patterns) = (run(1.0, BackgroundStyle::Noise, 4), run(1.0, BackgroundStyle::Patterns, 4));
         assert_ne!(noise.image_b, patterns.image_b);
         assert_eq!((noise.match_a, noise.match_b), (patterns.match_a, patterns.match_b));
-        assert_eq!((noise.non_match_a, noise.non_match_b), (patterns.non_match_a, patterns.non_match_b));
+        assert_eq!((noise.non_match_counts, noise.non_match_b), (patterns.non_match_counts, patterns.non_match_b));
     }
 
     #[test]

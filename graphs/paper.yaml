@@ -25,8 +25,8 @@
 #     Added to those paper-size settings it gave the best paper-size run so far (1 h 13 min,
 #     15.5 GB; drill's consecutive frames 0.08 %, different background, test-test 2.60 %,
 #     2.06 % with the training nodes' seeds set to 1); --set vars.sample_draws=2 on top (a fresh
-#     sample draw for the second epoch, 2 GB more memory) lowered every random-pair cell of it
-#     (same background 0.97-1.50 %, different background, test-test 2.14 %; one paired draw);
+#     sample draw for the second epoch) gave 2.14 % and 2.90 % on the two paired draws (mean
+#     2.52 against 2.33 %: no gain there; the same background 0.17-0.30 points lower);
 #     with --set vars.epochs=4 every other cell falls (same background 0.87-1.13 %) and that
 #     one rises to 3.30 % (one draw each; with the transposed decoder 3.89 -> 3.94 %).
 #   Draws: `descry sweep graphs/paper.yaml` (with the same --set) runs the job three times with

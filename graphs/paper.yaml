@@ -18,7 +18,8 @@
 #     seed moves the background part of Table 1's cells by up to 2.6 points at 320x240, the
 #     object part by 0.3, docs/results.md). At 160x120, --set
 #     vars.lr=1.0e-3 with those and --set vars.background_style=patterns lowers every cell to
-#     a third or so (not at paper size, where it is worse on random pairs).
+#     a third or so (not at paper size, where patterns are worse on random pairs, with the
+#     resize decoder and w = 10 too).
 #     --set vars.decoder=resize (resize-convolutions instead of transposed ones: no checkerboard in
 #     the descriptors) lowered both objects' consecutive frames and different background,
 #     test-test, on each of three paired draws at 160x120 (0.85 +- 0.18 % against 1.38 +- 0.22 %).

@@ -29,7 +29,10 @@
 #     sample draw for the second epoch) gave 2.14 % and 2.90 % on the two paired draws (mean
 #     2.52 against 2.33 %: no gain there; the same background 0.17-0.30 points lower);
 #     with --set vars.epochs=4 every other cell falls (same background 0.87-1.13 %) and that
-#     one rises to 3.30 % (one draw each; with the transposed decoder 3.89 -> 3.94 %).
+#     one rises to 3.30 % (one draw each; with the transposed decoder 3.89 -> 3.94 %);
+#     --set vars.epochs=4 --set vars.sample_draws=4 (a fresh sample draw for every epoch)
+#     brings it to 1.92 % and keeps the rest (same background 0.77-1.18 %): the best
+#     paper-size run so far (one draw; 2 h 25 min in two pieces, 17.6 GB peak).
 #   Draws: `descry sweep graphs/paper.yaml` (with the same --set) runs the job three times with
 #     the training side drawn again (samples, initialisation, shuffle) and the evaluation pairs
 #     held fixed; its results.md gives every evaluation's mean ± std over the draws. One draw

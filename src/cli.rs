@@ -203,6 +203,12 @@ pub struct RunArgs {
     /// from it and give the same results as an uninterrupted run.
     #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["out", "overwrite"])]
     pub resume: Option<PathBuf>,
+    /// Start a new run (in `--out`) from an earlier run's saved state: for a graph that
+    /// differs from that run's only in growable params (`train.fit` epochs, `sample.pairs`
+    /// draws), training goes on from where it ended and gives what an uninterrupted run of
+    /// this graph gives.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with = "resume")]
+    pub extend: Option<PathBuf>,
     /// Backend of every node that has a `backend` param (training, inference): flex, or tch
     /// in a build with the `tch` feature. The same as `--set <node>.params.backend=…` for each.
     #[arg(long)]

@@ -173,6 +173,10 @@ fn ops_list_and_describe() {
     let out = common::run(&["ops", "describe", "frames.resize", "--json"]);
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["params"][1]["default"], "triangle");
+    assert_eq!(json["growable_params"], serde_json::json!([]));
+    let out = common::run(&["ops", "describe", "train.fit"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("extend: `epochs` may grow when `descry run --extend RUN_DIR`"), "{text}");
     let out = common::run(&["ops", "describe", "frames.resise"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(common::text(&out).contains("did you mean `frames.resize`?"));

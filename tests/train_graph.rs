@@ -142,6 +142,62 @@ fn an_interrupted_training_resumes_to_the_same_result() {
     assert_eq!((png.width(), png.height()), (800, 480));
 }
 
+/// A run extended with `--extend` (more epochs and sample draws) from an earlier, shorter
+/// run's saved state gives exactly what an uninterrupted run of the longer graph gives; one
+/// that differs in anything else is refused before a run directory is made.
+#[test]
+fn a_run_extended_with_more_epochs_matches_the_longer_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let args = |epochs: usize, extra: &[&str], out: &std::path::Path| {
+        let mut a: Vec<String> = vec!["run".into(), "graphs/train.yaml".into(), "--no-progress".into()];
+        let sets = [
+            "vars.size=[64,48]".to_string(),
+            "video.params.frames=6".into(),
+            "fcn.params.encoder=resnet18".into(),
+            "fcn.params.dim=8".into(),
+            "sample.params.matches=300".into(),
+            "sample.params.non_matches=10".into(),
+            format!("train.params.epochs={epochs}"),
+            format!("sample.params.draws={epochs}"),
+        ];
+        for s in sets.iter().map(String::as_str).chain(extra.iter().copied()) {
+            a.extend(["--set".into(), s.into()]);
+        }
+        a.extend(["--out".into(), out.display().to_string()]);
+        a
+    };
+    let run = |a: Vec<String>| common::descry().args(a).current_dir(common::repo()).output().unwrap();
+    let (straight, short, long) = (tmp.path().join("straight"), tmp.path().join("short"), tmp.path().join("long"));
+    for (epochs, out) in [(3, &straight), (2, &short)] {
+        let done = run(args(epochs, &[], out));
+        assert_eq!(done.status.code(), Some(0), "{}", common::text(&done));
+    }
+
+    let mut other = args(3, &["train.params.lr=0.01"], &long);
+    other.extend(["--extend".into(), short.display().to_string()]);
+    let refused = run(other);
+    let text = common::text(&refused);
+    assert_ne!(refused.status.code(), Some(0), "{text}");
+    assert!(text.contains("no node of this graph can start from the state saved in"), "{text}");
+    assert!(text.contains("node `train` differs in `lr` 0.0001 → 0.01"), "{text}");
+    assert!(!long.exists(), "a refused extension makes no run directory");
+
+    let mut extend = args(3, &[], &long);
+    extend.extend(["--extend".into(), short.display().to_string()]);
+    let out = run(extend);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("starting from the state the earlier run saved"), "{text}");
+    assert!(text.contains("resuming training from saved state epoch=2"), "{text}");
+    let record = common::read_json(&long.join("run.json"));
+    assert_eq!(record["extended_from"].as_str(), Some(short.display().to_string().as_str()));
+    let read = |root: &std::path::Path, f: &str| std::fs::read(root.join(f)).unwrap();
+    for f in ["nodes/train/loss.csv", "nodes/train/checkpoints/epoch-002.safetensors", "nodes/write/000004.npy"] {
+        assert!(read(&straight, f) == read(&long, f), "{f} differs between the straight and the extended run");
+    }
+    assert!(read(&short, "nodes/train/loss.csv") != read(&long, "nodes/train/loss.csv"), "the earlier run is kept");
+}
+
 #[test]
 fn resuming_needs_a_run_directory() {
     let tmp = tempfile::tempdir().unwrap();

@@ -5,7 +5,8 @@
 //! ([`diag`]), typed values ([`value`]) and params ([`params`]), the operator contract
 //! ([`operator`]) and [`registry`], whole-graph validation into a DAG ([`validate`]), the
 //! parallel [`scheduler`] with its [`store`] and node [`context`], stable [`seed`]s, run
-//! directories ([`rundir`]), the content-addressed node [`cache`] and graph [`export`].
+//! directories ([`rundir`]), the content-addressed node [`cache`], carrying saved state into an
+//! extended run ([`extend`]) and graph [`export`].
 //!
 //! What must not: anything about vision or learning. Value types such as frames or flow
 //! fields are defined by the crates that own them; this crate knows types only by name.
@@ -14,6 +15,7 @@ pub mod cache;
 pub mod context;
 pub mod diag;
 pub mod export;
+pub mod extend;
 pub mod operator;
 pub mod params;
 pub mod registry;

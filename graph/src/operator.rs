@@ -260,6 +260,14 @@ pub trait Operator: Send + Sync {
     fn cache_excludes(&self) -> &[&'static str] {
         &[]
     }
+    /// Params a run may raise when it extends an earlier one (`descry run --extend`): a state
+    /// saved with other values of them stays valid. The operator guarantees what that needs
+    /// (`train.fit`'s `epochs`: the first epochs do not depend on how many follow;
+    /// `sample.pairs`' `draws`: draw d is the same whatever the count), and a node that loads
+    /// such a state checks the rest (e.g. that the epochs already trained used the same draws).
+    fn growable_params(&self) -> &[&'static str] {
+        &[]
+    }
     /// What identifies the operator's code beyond name and version (plugins: a hash of
     /// their library or script); part of the cache key.
     fn fingerprint(&self) -> Option<String> {
@@ -285,6 +293,8 @@ pub trait TypedOperator: Send + Sync + 'static {
     const CACHEABLE: bool = true;
     /// See [`Operator::cache_excludes`].
     const CACHE_EXCLUDES: &'static [&'static str] = &[];
+    /// See [`Operator::growable_params`].
+    const GROWABLE_PARAMS: &'static [&'static str] = &[];
     /// Checks of param values beyond their types (ranges, combinations).
     fn check(_params: &Self::Params) -> Vec<ParamIssue> {
         Vec::new()
@@ -343,6 +353,10 @@ impl<T: TypedOperator> Operator for Typed<T> {
 
     fn cache_excludes(&self) -> &[&'static str] {
         T::CACHE_EXCLUDES
+    }
+
+    fn growable_params(&self) -> &[&'static str] {
+        T::GROWABLE_PARAMS
     }
 }
 

@@ -2,6 +2,7 @@
 
 mod bench;
 mod cache;
+mod extend;
 mod graph;
 mod ops;
 mod render;
@@ -45,14 +46,23 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
 /// Loads, resolves and validates a graph, printing every diagnostic to stderr.
 /// `Err` carries the exit code to return when the graph is invalid.
 pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs) -> Result<Plan, ExitCode> {
+    plan_of(registry, descry_graph::load(&args.file, &args.set), &args.plugins)
+}
+
+/// Validates a loaded graph with the `--plugin` libraries and those it names, printing every
+/// diagnostic to stderr.
+pub fn plan_of(
+    registry: &Registry,
+    mut loaded: descry_graph::LoadedGraph,
+    plugins: &[std::path::PathBuf],
+) -> Result<Plan, ExitCode> {
     let mut registry = registry.clone();
-    for path in &args.plugins {
+    for path in plugins {
         if let Err(e) = descry_operators::plugin::register(&mut registry, path) {
             eprintln!("error: {e}\n  (from --plugin {})", path.display());
             return Err(ExitCode::from(EXIT_INVALID));
         }
     }
-    let mut loaded = descry_graph::load(&args.file, &args.set);
     if let Some(spec) = &loaded.spec {
         for p in &spec.plugins {
             let loaded_plugin = match &p.kind {

@@ -28,6 +28,7 @@ pub fn ops(registry: &Registry, command: OpsCommand) -> anyhow::Result<ExitCode>
             if json {
                 let mut j = describe_json(op.spec());
                 j["cached"] = serde_json::json!(cached.is_none());
+                j["growable_params"] = serde_json::json!(op.growable_params());
                 println!("{}", serde_json::to_string_pretty(&j)?);
             } else {
                 print!("{}", describe_text(op.spec()));
@@ -36,6 +37,13 @@ pub fn ops(registry: &Registry, command: OpsCommand) -> anyhow::Result<ExitCode>
                         "\ncache: outputs are stored in the node cache and reused when nothing they depend on changed"
                     ),
                     Some(why) => println!("\ncache: never cached ({why})"),
+                }
+                if !op.growable_params().is_empty() {
+                    let names: Vec<String> = op.growable_params().iter().map(|p| format!("`{p}`")).collect();
+                    println!(
+                        "extend: {} may grow when `descry run --extend RUN_DIR` trains a finished run further",
+                        names.join(", ")
+                    );
                 }
             }
             Ok(ExitCode::SUCCESS)

@@ -96,6 +96,7 @@ pub fn render(registry: &Registry, args: RenderArgs) -> anyhow::Result<ExitCode>
             out: Some(out.join("_run")),
             overwrite: true,
             resume: None,
+            extend: None,
             backend: None,
             threads: args.threads,
             log: "info".into(),

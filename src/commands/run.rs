@@ -31,10 +31,23 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
     let resolved = plan.spec.resolved.to_yaml_string();
+    let extension = match &args.extend {
+        Some(old) => Some(super::extend::plan(registry, &args, &plan, old)?),
+        None => None,
+    };
     let (run_dir, resumed) = match &args.resume {
         Some(dir) => (open_for_resume(dir, &resolved)?, previous_resumes(dir) + 1),
         None => {
             let out = args.out.clone().unwrap_or_else(|| RunDir::default_path(Path::new("runs"), &plan.spec.name));
+            if let Some(old) = &args.extend {
+                let same = old.canonicalize().ok().is_some_and(|o| out.canonicalize().is_ok_and(|n| n == o));
+                if same {
+                    anyhow::bail!(
+                        "--extend needs another --out than `{}`: the earlier run stays as it is",
+                        old.display()
+                    );
+                }
+            }
             let dir = RunDir::create(&out, args.overwrite).with_context(|| {
                 "cannot prepare the run directory (pass --overwrite to replace it, or another --out)"
             })?;
@@ -45,6 +58,9 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
     logging::init(&args.log, progress.multi(), Some(&run_dir.root().join("log.txt")))?;
     let interrupt = Arc::new(AtomicBool::new(false));
     install_interrupt_handler(&interrupt);
+    if let (Some(ext), Some(old)) = (&extension, &args.extend) {
+        super::extend::carry(ext, old, run_dir.root())?;
+    }
 
     run_dir.write("graph.yaml", resolved.as_bytes())?;
     let started_unix = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
@@ -58,6 +74,7 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         "threads": threads,
         "started_unix": started_unix,
         "resumed": resumed,
+        "extended_from": args.extend,
     });
     let cache = super::cache::open(registry, &args.cache);
     let mut header = header;
@@ -70,7 +87,8 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         run_dir: run_dir.root().to_path_buf(),
         progress,
         interrupt: interrupt.clone(),
-        resume: args.resume.is_some(),
+        // A run extending another resumes from the state carried into it.
+        resume: args.resume.is_some() || extension.is_some(),
         cache,
     };
     let cache = opts.cache.clone();

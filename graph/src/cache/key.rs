@@ -99,9 +99,32 @@ pub fn node_keys(plan: &Plan, wanted: &[bool]) -> Vec<Option<CacheKey>> {
         if !need[i] {
             continue;
         }
-        keys[i] = node_key(plan, i, &keys);
+        keys[i] = node_key(plan, i, &keys, false);
     }
     keys
+}
+
+/// Keys of every node with its operator's growable params left out (see
+/// [`crate::Operator::growable_params`]), its inputs' keys made the same way: two nodes of
+/// two plans with the same extension key compute the same thing up to those params, so a
+/// state one saved may seed the other (`descry run --extend`).
+pub fn extension_keys(plan: &Plan) -> Vec<Option<CacheKey>> {
+    let mut keys: Vec<Option<CacheKey>> = vec![None; plan.nodes.len()];
+    for i in topo_order(plan) {
+        keys[i] = node_key(plan, i, &keys, true);
+    }
+    keys
+}
+
+/// A node's params without its operator's growable ones.
+pub fn fixed_params(node: &crate::validate::PlannedNode) -> serde_json::Value {
+    let mut params = node.bound.params();
+    if let serde_json::Value::Object(m) = &mut params {
+        for name in node.op.growable_params() {
+            m.remove(*name);
+        }
+    }
+    params
 }
 
 /// Node indices with every producer before its consumers.
@@ -113,7 +136,7 @@ pub fn topo_order(plan: &Plan) -> Vec<usize> {
     }
 }
 
-fn node_key(plan: &Plan, i: usize, keys: &[Option<CacheKey>]) -> Option<CacheKey> {
+fn node_key(plan: &Plan, i: usize, keys: &[Option<CacheKey>], growable_out: bool) -> Option<CacheKey> {
     let node = &plan.nodes[i];
     let spec = node.op.spec();
     let mut h = Sha256::new();
@@ -128,7 +151,7 @@ fn node_key(plan: &Plan, i: usize, keys: &[Option<CacheKey>]) -> Option<CacheKey
     field("op", spec.name.as_bytes());
     field("op_version", &spec.version.to_le_bytes());
     field("fingerprint", node.op.fingerprint().unwrap_or_default().as_bytes());
-    let params = node.bound.params();
+    let params = if growable_out { fixed_params(node) } else { node.bound.params() };
     field("params", canonical_json(&params).as_bytes());
     field("seed", &node.seed.to_le_bytes());
     let mut wires: Vec<_> = node.wires.iter().collect();

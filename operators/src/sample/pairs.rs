@@ -59,6 +59,8 @@ impl TypedOperator for SamplePairs {
     type Params = SampleParams;
     const NAME: &'static str = "sample.pairs";
     const VERSION: u32 = 1;
+    // Draw d's seeds do not depend on how many draws follow.
+    const GROWABLE_PARAMS: &'static [&'static str] = &["draws"];
     const DOC: &'static str = "For every flow pair (A, B): draws match candidates uniformly on A's object, maps them \
         through the flow and rejects those that leave the image, have invalid flow or land off B's object; for each \
         kept match draws non-matches uniformly on B's object away from the true match, and optionally further \
@@ -472,15 +474,18 @@ mod tests {
             let out = run_op::<SamplePairs>(&p, inputs.into_iter().map(Some).chain([None]).collect()).unwrap();
             out.get::<SampleSet>().unwrap().clone()
         };
-        let (one, three) = (sample(1), sample(3));
+        let (one, two, three) = (sample(1), sample(2), sample(3));
         assert_eq!((one.pairs.len(), one.draws, three.pairs.len(), three.draws), (2, 1, 6, 3));
         assert!(three.summary().starts_with("2 pairs × 3 draws,"), "{}", three.summary());
-        for (x, y) in one.draw(0).iter().zip(three.draw(0)) {
-            assert_eq!(
-                (x.match_a.clone(), x.non_match_b.clone(), x.flipped),
-                (y.match_a.clone(), y.non_match_b.clone(), y.flipped)
-            );
-            assert_eq!(x.image_b, y.image_b);
+        // Draw d is the same whatever the count (what `draws` being growable promises).
+        for (fewer, d) in [(&one, 0), (&two, 0), (&two, 1)] {
+            for (x, y) in fewer.draw(d).iter().zip(three.draw(d)) {
+                assert_eq!(
+                    (x.match_a.clone(), x.non_match_b.clone(), x.flipped),
+                    (y.match_a.clone(), y.non_match_b.clone(), y.flipped)
+                );
+                assert_eq!(x.image_b, y.image_b);
+            }
         }
         for d in 1..3 {
             for (k, (x, y)) in three.draw(0).iter().zip(three.draw(d)).enumerate() {

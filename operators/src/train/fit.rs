@@ -104,6 +104,82 @@ fn arch_fingerprint(arch: &Architecture) -> String {
     }
 }
 
+/// What a training state is for beyond the params: the network and the data's shape.
+struct Data {
+    arch: Architecture,
+    /// Usable frame pairs (of the first draw).
+    pairs: usize,
+    /// Sample draws.
+    draws: usize,
+    /// Image size.
+    size: (u32, u32),
+}
+
+impl Data {
+    /// What a training state belongs to: params, architecture, data size (saved with it).
+    fn fingerprint(&self, p: &TrainParams) -> String {
+        let draws = match self.draws {
+            1 => String::new(),
+            k => format!(" × {k} draws"),
+        };
+        let (w, h) = self.size;
+        format!("{p:?}; {}; {} pairs{draws} of {w}×{h}", arch_fingerprint(&self.arch), self.pairs)
+    }
+
+    /// May a state saved with `saved` (its fingerprint) at `progress` continue under `p`? Yes
+    /// for the same settings, and for an earlier run of them with other `epochs` or `draws`
+    /// (carried by `descry run --extend`) when continuing gives what an uninterrupted run
+    /// gives: a constant rate (a schedule's rates depend on the epoch count), no more epochs
+    /// trained than now asked, and every trained epoch on the draw it would train on now.
+    fn check_saved(&self, saved: &str, progress: &Progress, p: &TrainParams) -> Result<(), String> {
+        let now = self.fingerprint(p);
+        if saved == now {
+            return Ok(());
+        }
+        let other = || format!("it was saved for other settings ({saved}), not the current ones ({now})");
+        let (Some(epochs), Some(draws)) = (saved_count(saved, "epochs: ", ","), saved_draws(saved)) else {
+            return Err(other());
+        };
+        let earlier = Data { draws, ..*self };
+        if earlier.fingerprint(&TrainParams { epochs, ..p.clone() }) != saved {
+            return Err(other());
+        }
+        if epochs != p.epochs && p.schedule != Schedule::Constant {
+            return Err(format!(
+                "it was saved for {epochs} epochs and this run has {}: under the {:?} schedule every step's rate                  depends on the number of epochs, so only a constant rate can be extended",
+                p.epochs, p.schedule
+            ));
+        }
+        let trained = progress.epoch + usize::from(progress.batch > 0);
+        if trained > p.epochs {
+            return Err(format!("it has trained {trained} epochs, more than the {} this run asks for", p.epochs));
+        }
+        if let Some(e) = (0..trained).find(|e| e % draws != e % self.draws) {
+            return Err(format!(
+                "its epoch {e} trained on sample draw {} of {draws} and would now train on draw {} of {}: give                  `sample.pairs` as many draws as before, or as many as epochs before and now",
+                e % draws,
+                e % self.draws,
+                self.draws
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The number after `before` up to `after` in a fingerprint.
+fn saved_count(fingerprint: &str, before: &str, after: &str) -> Option<usize> {
+    let rest = &fingerprint[fingerprint.find(before)? + before.len()..];
+    rest[..rest.find(after)?].parse().ok()
+}
+
+/// The sample draws a fingerprint names (1 when it names none).
+fn saved_draws(fingerprint: &str) -> Option<usize> {
+    match saved_count(fingerprint, " pairs × ", " draws of ") {
+        Some(k) => Some(k),
+        None => fingerprint.contains(" pairs of ").then_some(1),
+    }
+}
+
 /// Writes loss.csv and its plot, loss.png.
 fn write_loss_log(dir: &std::path::Path, csv: &str) -> Result<(), OpError> {
     let path = dir.join("loss.csv");
@@ -141,8 +217,11 @@ impl TypedOperator for Train {
     // 2: convolutions through learn::conv; 3: batch norms through learn::norm and gemm's
     // AVX-512 kernels (different summation orders).
     const VERSION: u32 = 3;
-    // The resume state (network + optimiser moments) only serves `--resume` of this run.
+    // The resume state (network + optimiser moments) only serves `--resume` of this run and
+    // `--extend` of it.
     const CACHE_EXCLUDES: &'static [&'static str] = &["resume"];
+    // The first epochs do not depend on how many follow (with a constant rate; `run` checks).
+    const GROWABLE_PARAMS: &'static [&'static str] = &["epochs"];
     const DOC: &'static str = "Trains the network on the sampled pairs: per step a batch of pairs (order shuffled per \
         epoch from the node's seed; epoch e trains on sample draw e mod `sample.pairs`' `draws`), both images through \
         the network, the loss at the samples, backward, and an \
@@ -223,15 +302,12 @@ impl TypedOperator for Train {
         let device = p.backend.device().map_err(OpError::failed)?.autodiff();
         let artifacts = ctx.artifact_dir()?.to_path_buf();
         let state_dir = state::dir(&artifacts);
-        let draws = match samples.draws {
-            1 => String::new(),
-            k => format!(" × {k} draws"),
-        };
-        let fingerprint =
-            format!("{p:?}; {}; {} pairs{draws} of {w}×{h}", arch_fingerprint(&model.arch), usable_of[0].len());
+        let data = Data { arch: model.arch, pairs: usable_of[0].len(), draws: samples.draws, size: (w, h) };
+        let fingerprint = data.fingerprint(p);
         let mut optimizer = optimizer(p);
         let saved = if ctx.resuming() {
-            state::load(&state_dir, &fingerprint, model.arch, &Device::flex()).map_err(|e| {
+            let check = |saved: &str, progress: &Progress| data.check_saved(saved, progress, p);
+            state::load(&state_dir, check, model.arch, &Device::flex()).map_err(|e| {
                 OpError::with_help(e, "start a new run (without --resume), or delete that state folder to retrain")
             })?
         } else {
@@ -244,7 +320,9 @@ impl TypedOperator for Train {
             Some(s) => {
                 tracing::info!(epoch = s.progress.epoch, step = s.progress.step, "resuming training from saved state");
                 optimizer = optimizer.load_record(s.optimizer);
-                (s.net.fork(&device).train(), s.progress)
+                // A state carried from a shorter run (`--extend`) goes on to this run's epochs.
+                let done = s.progress.epoch >= p.epochs;
+                (s.net.fork(&device).train(), Progress { done, ..s.progress })
             }
             None => {
                 let start: Fcn = model.net.lock().unwrap_or_else(|e| e.into_inner()).clone();
@@ -351,5 +429,49 @@ mod tests {
         assert_eq!(arch_fingerprint(&old), "Architecture { encoder: Resnet34, dim: 16 }");
         let plain = Architecture { decoder: Decoder::Plain, ..old };
         assert_ne!(arch_fingerprint(&plain), arch_fingerprint(&old));
+    }
+
+    #[test]
+    fn a_shorter_runs_state_continues_where_the_longer_run_would_be() {
+        let arch = Architecture { encoder: Encoder::Resnet34, decoder: Decoder::Resize, dim: 16 };
+        let p = |epochs: usize| TrainParams {
+            epochs,
+            lr: 3e-4,
+            backend: Backend::Flex,
+            keep_checkpoints: Some(1),
+            ..Default::default()
+        };
+        let data = |draws: usize| Data { arch, pairs: 225, draws, size: (640, 480) };
+        // A state written before this check existed (a paper-size run's), read as it is.
+        let saved = "TrainParams { epochs: 4, batch: 2, lr: 0.0003, optimizer: Adam, weight_decay: 0.0, schedule: \
+                     Constant, grad_clip: None, backend: Flex, keep_checkpoints: Some(1) }; Architecture { encoder: \
+                     Resnet34, decoder: Resize, dim: 16 }; 225 pairs × 4 draws of 640×480";
+        assert_eq!(data(4).fingerprint(&p(4)), saved);
+        let done = Progress { epoch: 4, step: 452, done: true, ..Progress::default() };
+        assert_eq!(data(4).check_saved(saved, &done, &p(4)), Ok(()));
+        assert_eq!(data(6).check_saved(saved, &done, &p(6)), Ok(()), "more epochs, a draw for each");
+        assert_eq!(data(4).check_saved(saved, &done, &p(8)), Ok(()), "more epochs cycling the same draws");
+        let e = data(3).check_saved(saved, &done, &p(6)).unwrap_err();
+        assert!(e.contains("its epoch 3 trained on sample draw 3 of 4 and would now train on draw 0 of 3"), "{e}");
+        let e = data(4).check_saved(saved, &done, &p(3)).unwrap_err();
+        assert!(e.contains("it has trained 4 epochs, more than the 3"), "{e}");
+        let cut = Progress { epoch: 2, batch: 5, step: 231, ..Progress::default() };
+        assert_eq!(data(6).check_saved(saved, &cut, &p(3)), Ok(()), "three epochs touched, three asked");
+        let cosine = TrainParams { schedule: Schedule::Cosine, ..p(6) };
+        let e = data(6).check_saved(&data(4).fingerprint(&TrainParams { epochs: 4, ..cosine.clone() }), &done, &cosine);
+        assert!(e.unwrap_err().contains("only a constant rate can be extended"));
+        // Anything else that differs is refused as before.
+        for other in [TrainParams { lr: 1e-4, ..p(6) }, TrainParams { batch: 4, ..p(6) }] {
+            let e = data(6).check_saved(saved, &done, &other).unwrap_err();
+            assert!(e.starts_with("it was saved for other settings (TrainParams { epochs: 4"), "{e}");
+        }
+        let fewer_pairs = Data { pairs: 224, ..data(6) };
+        assert!(fewer_pairs.check_saved(saved, &done, &p(6)).is_err());
+        let one_draw = data(1).fingerprint(&p(2));
+        assert!(one_draw.ends_with("225 pairs of 640×480"), "{one_draw}");
+        let two = Progress { epoch: 2, step: 226, done: true, ..Progress::default() };
+        assert_eq!(data(1).check_saved(&one_draw, &two, &p(5)), Ok(()), "one draw, before and now");
+        let e = data(2).check_saved(&one_draw, &two, &p(5)).unwrap_err();
+        assert!(e.contains("its epoch 1 trained on sample draw 0 of 1 and would now train on draw 1 of 2"), "{e}");
     }
 }

@@ -104,9 +104,15 @@ pub struct Saved {
     pub optimizer: OptimizerRecord,
 }
 
-/// Loads the state in `dir`, or `None` when there is none. A state made with other params,
-/// architecture or data is refused, as is a damaged one.
-pub fn load(dir: &Path, fingerprint: &str, arch: Architecture, device: &Device) -> Result<Option<Saved>, String> {
+/// Loads the state in `dir`, or `None` when there is none. `check` sees the state's
+/// fingerprint and progress first and refuses one the current settings cannot continue
+/// (other params, architecture or data); a damaged state is refused too.
+pub fn load(
+    dir: &Path,
+    check: impl FnOnce(&str, &Progress) -> Result<(), String>,
+    arch: Architecture,
+    device: &Device,
+) -> Result<Option<Saved>, String> {
     let path = dir.join("state.json");
     if !path.is_file() {
         return Ok(None);
@@ -121,13 +127,7 @@ pub fn load(dir: &Path, fingerprint: &str, arch: Architecture, device: &Device) 
             file.format
         ));
     }
-    if file.fingerprint != fingerprint {
-        return Err(format!(
-            "training state `{}` was saved for other settings ({}), not the current ones ({fingerprint})",
-            path.display(),
-            file.fingerprint
-        ));
-    }
+    check(&file.fingerprint, &file.progress).map_err(|e| format!("training state `{}`: {e}", path.display()))?;
     let mut net = arch.network(device, 0);
     let model = dir.join(&file.model);
     let mut store = BurnpackStore::from_file(&model).auto_extension(false).allow_partial(false).validate(true);

@@ -196,6 +196,18 @@ fn a_run_extended_with_more_epochs_matches_the_longer_run() {
         assert!(read(&straight, f) == read(&long, f), "{f} differs between the straight and the extended run");
     }
     assert!(read(&short, "nodes/train/loss.csv") != read(&long, "nodes/train/loss.csv"), "the earlier run is kept");
+
+    // Resumed, the extended run still names the run it extended.
+    let mut again = args(3, &[], &long);
+    let n = again.len();
+    again.truncate(n - 2);
+    again.extend(["--resume".into(), long.display().to_string()]);
+    let out = run(again);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let record = common::read_json(&long.join("run.json"));
+    assert_eq!(record["extended_from"].as_str(), Some(short.display().to_string().as_str()));
+    assert_eq!(record["resumed"].as_u64(), Some(1));
+    assert!(read(&straight, "nodes/train/loss.csv") == read(&long, "nodes/train/loss.csv"));
 }
 
 #[test]

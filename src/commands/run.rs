@@ -36,7 +36,7 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         None => None,
     };
     let (run_dir, resumed) = match &args.resume {
-        Some(dir) => (open_for_resume(dir, &resolved)?, previous_resumes(dir) + 1),
+        Some(dir) => (open_for_resume(dir, &resolved)?, previous_record(dir)["resumed"].as_u64().unwrap_or(0) + 1),
         None => {
             let out = args.out.clone().unwrap_or_else(|| RunDir::default_path(Path::new("runs"), &plan.spec.name));
             if let Some(old) = &args.extend {
@@ -74,7 +74,12 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         "threads": threads,
         "started_unix": started_unix,
         "resumed": resumed,
-        "extended_from": args.extend,
+        // Kept through resumptions of an extended run.
+        "extended_from": match (&args.extend, &args.resume) {
+            (Some(old), _) => json!(old),
+            (None, Some(dir)) => previous_record(dir)["extended_from"].clone(),
+            (None, None) => serde_json::Value::Null,
+        },
     });
     let cache = super::cache::open(registry, &args.cache);
     let mut header = header;
@@ -167,13 +172,12 @@ fn open_for_resume(dir: &Path, resolved: &str) -> anyhow::Result<RunDir> {
     Ok(RunDir::open(dir)?)
 }
 
-/// How often the run in `dir` was resumed before.
-fn previous_resumes(dir: &Path) -> u64 {
+/// The record (`run.json`) a run in `dir` left, or `null` when it cannot be read.
+fn previous_record(dir: &Path) -> serde_json::Value {
     std::fs::read_to_string(dir.join("run.json"))
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v["resumed"].as_u64())
-        .unwrap_or(0)
+        .unwrap_or(serde_json::Value::Null)
 }
 
 /// First Ctrl-C: ask nodes to stop (training saves its state); second: exit at once.

@@ -146,7 +146,7 @@ impl Data {
         }
         if epochs != p.epochs && p.schedule != Schedule::Constant {
             return Err(format!(
-                "it was saved for {epochs} epochs and this run has {}: under the {:?} schedule every step's rate                  depends on the number of epochs, so only a constant rate can be extended",
+                "it was saved for {epochs} epochs and this run has {}: under the {:?} schedule every step's rate depends on the number of epochs, so only a constant rate can be extended",
                 p.epochs, p.schedule
             ));
         }
@@ -156,7 +156,7 @@ impl Data {
         }
         if let Some(e) = (0..trained).find(|e| e % draws != e % self.draws) {
             return Err(format!(
-                "its epoch {e} trained on sample draw {} of {draws} and would now train on draw {} of {}: give                  `sample.pairs` as many draws as before, or as many as epochs before and now",
+                "its epoch {e} trained on sample draw {} of {draws} and would now train on draw {} of {}: give `sample.pairs` as many draws as before, or as many as epochs before and now",
                 e % draws,
                 e % self.draws,
                 self.draws
@@ -453,13 +453,23 @@ mod tests {
         assert_eq!(data(4).check_saved(saved, &done, &p(8)), Ok(()), "more epochs cycling the same draws");
         let e = data(3).check_saved(saved, &done, &p(6)).unwrap_err();
         assert!(e.contains("its epoch 3 trained on sample draw 3 of 4 and would now train on draw 0 of 3"), "{e}");
+        assert!(
+            e.ends_with(": give `sample.pairs` as many draws as before, or as many as epochs before and now"),
+            "{e}"
+        );
         let e = data(4).check_saved(saved, &done, &p(3)).unwrap_err();
         assert!(e.contains("it has trained 4 epochs, more than the 3"), "{e}");
         let cut = Progress { epoch: 2, batch: 5, step: 231, ..Progress::default() };
         assert_eq!(data(6).check_saved(saved, &cut, &p(3)), Ok(()), "three epochs touched, three asked");
         let cosine = TrainParams { schedule: Schedule::Cosine, ..p(6) };
         let e = data(6).check_saved(&data(4).fingerprint(&TrainParams { epochs: 4, ..cosine.clone() }), &done, &cosine);
-        assert!(e.unwrap_err().contains("only a constant rate can be extended"));
+        let e = e.unwrap_err();
+        assert!(
+            e.ends_with(
+                "schedule every step's rate depends on the number of epochs, so only a constant rate can be extended"
+            ),
+            "{e}"
+        );
         // Anything else that differs is refused as before.
         for other in [TrainParams { lr: 1e-4, ..p(6) }, TrainParams { batch: 4, ..p(6) }] {
             let e = data(6).check_saved(saved, &done, &other).unwrap_err();

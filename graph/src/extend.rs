@@ -51,7 +51,7 @@ pub fn plan(old: &Plan, new: &Plan, old_run: &Path) -> Extension {
             continue;
         };
         if new_keys[i].is_none() || old_keys[j] != new_keys[i] {
-            ext.refused.push((node.id.clone(), differences(old, new, &old_keys, &new_keys, i).join("; ")));
+            ext.refused.push((node.id.clone(), differences(old, new, &old_index, &old_keys, &new_keys, i).join("; ")));
             continue;
         }
         let present: Vec<String> = folders
@@ -76,16 +76,17 @@ pub fn plan(old: &Plan, new: &Plan, old_run: &Path) -> Extension {
     ext
 }
 
-/// Why node `i` of `new` differs from its namesake in `old`: the nodes upstream of it (or it)
-/// that differ while their inputs do not, each with what differs.
+/// Why node `i` of `new` differs from its namesake in `old` (`old_index`: `old`'s node
+/// positions by id): the nodes upstream of it (or it) that differ while their inputs do not,
+/// each with what differs.
 fn differences(
     old: &Plan,
     new: &Plan,
+    old_index: &HashMap<&str, usize>,
     old_keys: &[Option<crate::cache::key::CacheKey>],
     new_keys: &[Option<crate::cache::key::CacheKey>],
     i: usize,
 ) -> Vec<String> {
-    let old_index: HashMap<&str, usize> = old.nodes.iter().enumerate().map(|(k, n)| (n.id.as_str(), k)).collect();
     let same = |k: usize| {
         old_index.get(new.nodes[k].id.as_str()).is_some_and(|&j| new_keys[k].is_some() && old_keys[j] == new_keys[k])
     };

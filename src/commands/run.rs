@@ -35,8 +35,10 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         Some(old) => Some(super::extend::plan(registry, &args, &plan, old)?),
         None => None,
     };
+    // The record the resumed run left (`null` for a new run).
+    let previous = args.resume.as_deref().map_or(serde_json::Value::Null, previous_record);
     let (run_dir, resumed) = match &args.resume {
-        Some(dir) => (open_for_resume(dir, &resolved)?, previous_record(dir)["resumed"].as_u64().unwrap_or(0) + 1),
+        Some(dir) => (open_for_resume(dir, &resolved)?, previous["resumed"].as_u64().unwrap_or(0) + 1),
         None => {
             let out = args.out.clone().unwrap_or_else(|| RunDir::default_path(Path::new("runs"), &plan.spec.name));
             if let Some(old) = &args.extend {
@@ -75,10 +77,9 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         "started_unix": started_unix,
         "resumed": resumed,
         // Kept through resumptions of an extended run.
-        "extended_from": match (&args.extend, &args.resume) {
-            (Some(old), _) => json!(old),
-            (None, Some(dir)) => previous_record(dir)["extended_from"].clone(),
-            (None, None) => serde_json::Value::Null,
+        "extended_from": match &args.extend {
+            Some(old) => json!(old),
+            None => previous["extended_from"].clone(),
         },
     });
     let cache = super::cache::open(registry, &args.cache);

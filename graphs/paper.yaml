@@ -32,7 +32,9 @@
 #     one rises to 3.30 % (one draw each; with the transposed decoder 3.89 -> 3.94 %);
 #     --set vars.epochs=4 --set vars.sample_draws=4 (a fresh sample draw for every epoch)
 #     brings it to 1.92 % and keeps the rest (same background 0.77-1.18 %): the best
-#     paper-size run so far (one draw; 2 h 25 min in two pieces, 17.6 GB peak).
+#     paper-size run so far (one draw; 2 h 25 min in two pieces, 17.6 GB peak); six epochs
+#     and six draws lower every other cell again (same background 0.63-0.92 %, drill's
+#     consecutive frames 0.05 %) and leave that one at 2.37 % (3 h 44 min, 21.2 GB peak).
 #   Draws: `descry sweep graphs/paper.yaml` (with the same --set) runs the job three times with
 #     the training side drawn again (samples, initialisation, shuffle) and the evaluation pairs
 #     held fixed; its results.md gives every evaluation's mean ± std over the draws. One draw

@@ -76,6 +76,9 @@ vars:
   background_non_matches: 0
   randomize_background: false
   randomize_probability: 1.0
+  # What that probability decides on: pair (both backgrounds replaced or neither) or image
+  # (A's and B's apart: some pairs set the real background against a replaced one).
+  randomize_scope: pair
   # What replaces them: noise, or patterns (random procedural scenes; better at 160x120,
   # worse at paper size in two epochs: docs/results.md).
   background_style: noise
@@ -117,7 +120,7 @@ nodes:
   drill_sample:
     op: sample.pairs
     in: {frames: drill_train_frames.frames, masks: drill_segment.masks, flow: drill_chain.flow, valid: drill_chain.valid}
-    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", draws: "${vars.sample_draws}"}
+    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", randomize_scope: "${vars.randomize_scope}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", draws: "${vars.sample_draws}"}
   drill_fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", decoder: "${vars.decoder}", dim: 16}
@@ -298,7 +301,7 @@ nodes:
   figure_sample:
     op: sample.pairs
     in: {frames: figure_train_frames.frames, masks: figure_segment.masks, flow: figure_chain.flow, valid: figure_chain.valid}
-    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", draws: "${vars.sample_draws}"}
+    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", randomize_scope: "${vars.randomize_scope}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", draws: "${vars.sample_draws}"}
   figure_fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", decoder: "${vars.decoder}", dim: 16}

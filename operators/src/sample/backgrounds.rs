@@ -28,6 +28,19 @@ pub enum BackgroundStyle {
     Patterns,
 }
 
+/// What `sample.pairs`' `randomize_probability` decides on: the pair (both backgrounds
+/// replaced or neither) or each image apart.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RandomizeScope {
+    /// One draw per pair: both images' backgrounds are replaced, or neither.
+    #[default]
+    Pair,
+    /// One draw per image: with a probability below 1 some pairs set a real background
+    /// against a replaced one, as a test pair across two backgrounds does.
+    Image,
+}
+
 /// Replaces the background (mask < 128) of `img` in the given style; `noise_scale` is the
 /// range of the `noise` style's feature size in pixels (the other style ignores it).
 pub fn randomize(img: &mut RgbImage, mask: &GrayImage, style: BackgroundStyle, noise_scale: [f32; 2], rng: &mut Rng) {

@@ -10,7 +10,7 @@ use descry_graph::{
 };
 use image::{GrayImage, RgbImage};
 
-use super::backgrounds::{randomize, BackgroundStyle};
+use super::backgrounds::{randomize, BackgroundStyle, RandomizeScope};
 use crate::rng::Rng;
 use crate::types::{FlowField, FlowSeq, FrameSeq, MaskSeq, PairSamples, SamplePx, SampleSet, SampleStats};
 
@@ -36,6 +36,10 @@ op_params! {
         /// With `randomize_background`: the probability that a pair's backgrounds are
         /// replaced; the other pairs keep their real ones.
         randomize_probability: f32 = 1.0,
+        /// With `randomize_background`: what that probability decides on — `pair` (both
+        /// images' backgrounds replaced, or neither) or `image` (A's and B's apart, so with a
+        /// probability below 1 some pairs match a real background against a replaced one).
+        randomize_scope: RandomizeScope = RandomizeScope::Pair,
         /// With `randomize_background`: what replaces them — `noise` (smooth colour noise) or
         /// `patterns` (a random procedural scene per image: stripes, checkers, cells,
         /// gradients, palette noise, two of them layered).
@@ -273,16 +277,23 @@ fn sample_pair(
         image::imageops::flip_vertical_in_place(&mut mask_b_aug);
     }
     // A probability of 1 draws nothing, so such runs keep the random stream they had before
-    // the param existed.
-    let randomized = p.randomize_background && (p.randomize_probability >= 1.0 || rng.unit() < p.randomize_probability);
-    let image_a = if randomized {
+    // the param existed (and both scopes replace both backgrounds alike).
+    let mut draw = || p.randomize_probability >= 1.0 || rng.unit() < p.randomize_probability;
+    let [replace_a, replace_b] = match (p.randomize_background, p.randomize_scope) {
+        (false, _) => [false, false],
+        (true, RandomizeScope::Pair) => [draw(); 2],
+        (true, RandomizeScope::Image) => [draw(), draw()],
+    };
+    let image_a = if replace_a {
         let mut img = img_a.as_ref().clone();
         randomize(&mut img, mask_a, p.background_style, p.noise_scale, rng);
-        randomize(&mut b_img, &mask_b_aug, p.background_style, p.noise_scale, rng);
         Arc::new(img)
     } else {
         img_a.clone()
     };
+    if replace_b {
+        randomize(&mut b_img, &mask_b_aug, p.background_style, p.noise_scale, rng);
+    }
     Ok(PairSamples {
         a,
         b,
@@ -446,6 +457,38 @@ mod tests {
         assert_ne!(noise.image_b, patterns.image_b);
         assert_eq!((noise.match_a, noise.match_b), (patterns.match_a, patterns.match_b));
         assert_eq!((noise.non_match_counts, noise.non_match_b), (patterns.non_match_counts, patterns.non_match_b));
+    }
+
+    #[test]
+    fn the_image_scope_decides_for_a_and_b_apart() {
+        let (w, h) = (48, 32);
+        let img = Arc::new(RgbImage::from_pixel(w, h, image::Rgb([10, 200, 30])));
+        let mask = disk(w, h, 24.0, 16.0, 8.0);
+        let flow = FlowField::zeros(w, h);
+        let run = |probability: f32, scope: RandomizeScope, seed: u64| {
+            let p = SampleParams {
+                matches: 50,
+                flip_horizontal: 0.0,
+                flip_vertical: 0.0,
+                randomize_background: true,
+                randomize_probability: probability,
+                randomize_scope: scope,
+                ..Default::default()
+            };
+            sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(seed)).unwrap()
+        };
+        let replaced = |s: &PairSamples| [s.image_a.as_ref() != img.as_ref(), s.image_b.as_ref() != img.as_ref()];
+        let mut seen = std::collections::BTreeMap::new();
+        for seed in 0..60 {
+            *seen.entry(replaced(&run(0.5, RandomizeScope::Image, seed))).or_insert(0) += 1;
+            let pair = replaced(&run(0.5, RandomizeScope::Pair, seed));
+            assert_eq!(pair[0], pair[1], "seed {seed}: the pair scope replaces both or neither");
+        }
+        assert_eq!(seen.len(), 4, "every combination of A and B occurs: {seen:?}");
+        assert!(seen.values().all(|&n| n >= 5), "{seen:?}");
+        // At probability 1 nothing is drawn: both scopes give the same pair, image for image.
+        let (pair, image) = (run(1.0, RandomizeScope::Pair, 3), run(1.0, RandomizeScope::Image, 3));
+        assert_eq!((pair.image_a, pair.image_b), (image.image_a, image.image_b));
     }
 
     #[test]

@@ -77,7 +77,8 @@ vars:
   randomize_background: false
   randomize_probability: 1.0
   # What that probability decides on: pair (both backgrounds replaced or neither) or image
-  # (A's and B's apart: some pairs set the real background against a replaced one).
+  # (A's and B's apart: some pairs set the real background against a replaced one; at
+  # 160x120 no gain that holds over three paired draws, docs/results.md).
   randomize_scope: pair
   # What replaces them: noise, or patterns (random procedural scenes; better at 160x120,
   # worse at paper size in two epochs: docs/results.md).

@@ -421,24 +421,33 @@ mod tests {
         }
     }
 
+    /// A flat green frame with a disk for the object, as A and B of a still pair.
+    fn flat_pair() -> (Arc<RgbImage>, GrayImage) {
+        let (w, h) = (48, 32);
+        (Arc::new(RgbImage::from_pixel(w, h, image::Rgb([10, 200, 30]))), disk(w, h, 24.0, 16.0, 8.0))
+    }
+
+    /// Samples `flat_pair` (no flips) with its backgrounds randomised as asked.
+    fn randomised(probability: f32, style: BackgroundStyle, scope: RandomizeScope, seed: u64) -> PairSamples {
+        let (img, mask) = flat_pair();
+        let p = SampleParams {
+            matches: 50,
+            flip_horizontal: 0.0,
+            flip_vertical: 0.0,
+            randomize_background: true,
+            randomize_probability: probability,
+            randomize_scope: scope,
+            background_style: style,
+            ..Default::default()
+        };
+        let flow = FlowField::zeros(img.width(), img.height());
+        sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(seed)).unwrap()
+    }
+
     #[test]
     fn background_randomisation_keeps_the_object_and_follows_its_probability() {
-        let (w, h) = (48, 32);
-        let img = Arc::new(RgbImage::from_pixel(w, h, image::Rgb([10, 200, 30])));
-        let mask = disk(w, h, 24.0, 16.0, 8.0);
-        let flow = FlowField::zeros(w, h);
-        let run = |probability: f32, style: BackgroundStyle, seed: u64| {
-            let p = SampleParams {
-                matches: 50,
-                flip_horizontal: 0.0,
-                flip_vertical: 0.0,
-                randomize_background: true,
-                randomize_probability: probability,
-                background_style: style,
-                ..Default::default()
-            };
-            sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(seed)).unwrap()
-        };
+        let (img, mask) = flat_pair();
+        let run = |probability, style, seed| randomised(probability, style, RandomizeScope::Pair, seed);
         let changed = |s: &PairSamples| s.image_a.as_ref() != img.as_ref() || s.image_b.as_ref() != img.as_ref();
         for style in [BackgroundStyle::Noise, BackgroundStyle::Patterns] {
             let always = run(1.0, style, 2);
@@ -461,22 +470,8 @@ mod tests {
 
     #[test]
     fn the_image_scope_decides_for_a_and_b_apart() {
-        let (w, h) = (48, 32);
-        let img = Arc::new(RgbImage::from_pixel(w, h, image::Rgb([10, 200, 30])));
-        let mask = disk(w, h, 24.0, 16.0, 8.0);
-        let flow = FlowField::zeros(w, h);
-        let run = |probability: f32, scope: RandomizeScope, seed: u64| {
-            let p = SampleParams {
-                matches: 50,
-                flip_horizontal: 0.0,
-                flip_vertical: 0.0,
-                randomize_background: true,
-                randomize_probability: probability,
-                randomize_scope: scope,
-                ..Default::default()
-            };
-            sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(seed)).unwrap()
-        };
+        let (img, _) = flat_pair();
+        let run = |probability, scope, seed| randomised(probability, BackgroundStyle::Noise, scope, seed);
         let replaced = |s: &PairSamples| [s.image_a.as_ref() != img.as_ref(), s.image_b.as_ref() != img.as_ref()];
         let mut seen = std::collections::BTreeMap::new();
         for seed in 0..60 {

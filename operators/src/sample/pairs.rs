@@ -33,8 +33,9 @@ op_params! {
         flip_vertical: f32 = 0.5,
         /// Replace the background of A and B by random noise (needs masks for both).
         randomize_background: bool = false,
-        /// With `randomize_background`: the probability that a pair's backgrounds are
-        /// replaced; the other pairs keep their real ones.
+        /// With `randomize_background`: the probability that a pair's backgrounds (with
+        /// `randomize_scope: image`, each image's background) are replaced; the others keep
+        /// their real ones.
         randomize_probability: f32 = 1.0,
         /// With `randomize_background`: what that probability decides on — `pair` (both
         /// images' backgrounds replaced, or neither) or `image` (A's and B's apart, so with a
@@ -69,7 +70,8 @@ impl TypedOperator for SamplePairs {
         through the flow and rejects those that leave the image, have invalid flow or land off B's object; for each \
         kept match draws non-matches uniformly on B's object away from the true match, and optionally further \
         non-matches on B's background. Augments B by random \
-        horizontal/vertical flips (coordinates transformed to match) and optionally randomises both backgrounds. \
+        horizontal/vertical flips (coordinates transformed to match) and optionally randomises the backgrounds \
+        (both of a pair or each image apart). \
         Seeded per pair and draw (`draws`: fresh samples and augmentation for each epoch); \
         reports how many samples each rejection step removed. Frames up to 65 535 pixels a side \
         (positions are stored in 16 bits).";

@@ -34,7 +34,8 @@
 #     brings it to 1.92 % and keeps the rest (same background 0.77-1.18 %): the best
 #     paper-size run so far (one draw; 2 h 25 min in two pieces, 17.6 GB peak); six epochs
 #     and six draws lower every other cell again (same background 0.63-0.92 %, drill's
-#     consecutive frames 0.05 %) and leave that one at 2.37 % (3 h 44 min, 21.2 GB peak).
+#     consecutive frames 0.05 %) and leave that one at 2.37 % (3 h 44 min, 21.2 GB peak);
+#     four epochs with --set vars.randomize_scope=image, 2.07 % (same background 0.66-0.97 %).
 #   Draws: `descry sweep graphs/paper.yaml` (with the same --set) runs the job three times with
 #     the training side drawn again (samples, initialisation, shuffle) and the evaluation pairs
 #     held fixed; its results.md gives every evaluation's mean ± std over the draws. One draw
@@ -78,7 +79,8 @@ vars:
   randomize_probability: 1.0
   # What that probability decides on: pair (both backgrounds replaced or neither) or image
   # (A's and B's apart: some pairs set the real background against a replaced one; at
-  # 160x120 no gain that holds over three paired draws, docs/results.md).
+  # 160x120 no gain that holds over three paired draws; at paper size, four epochs, different
+  # background test-test 2.07 % against pair's 1.92 %, same background lower: docs/results.md).
   randomize_scope: pair
   # What replaces them: noise, or patterns (random procedural scenes; better at 160x120,
   # worse at paper size in two epochs: docs/results.md).

@@ -577,6 +577,7 @@ mod tests {
             hard_negatives: true,
             non_match_weight: 2.0,
             background_weight: Some(3.0),
+            background_margin: Some(1.0),
         };
         let back = round_trip(&registry, Value::new(LossValue(loss)));
         assert_eq!(back.get::<LossValue>().unwrap().0, loss);

@@ -3,7 +3,7 @@
 //! descriptors, each term averaged over its pairs — or the non-match term over the hard
 //! negatives only (those with a positive hinge), as in Dense Object Nets. The non-matches on
 //! B's background can form a term of their own with its own weight (Dense Object Nets' split
-//! of masked and background non-matches). Descriptors are gathered at the sample coordinates
+//! of masked and background non-matches), and a margin of their own. Descriptors are gathered at the sample coordinates
 //! on the backend (`select`), not in Rust loops.
 
 use burn::prelude::*;
@@ -26,11 +26,22 @@ pub struct ContrastiveLoss {
     /// hard negatives). `None`: one mean over all non-matches together, wherever they lie.
     #[serde(default)]
     pub background_weight: Option<f32>,
+    /// `Some(m)`: the hinge of the non-matches on B's background is max(0, m − D)², so they
+    /// can be pushed further from the object than the object's own non-matches (`margin`).
+    /// `None`: every non-match has `margin`.
+    #[serde(default)]
+    pub background_margin: Option<f32>,
 }
 
 impl Default for ContrastiveLoss {
     fn default() -> Self {
-        ContrastiveLoss { margin: 0.5, hard_negatives: false, non_match_weight: 1.0, background_weight: None }
+        ContrastiveLoss {
+            margin: 0.5,
+            hard_negatives: false,
+            non_match_weight: 1.0,
+            background_weight: None,
+            background_margin: None,
+        }
     }
 }
 
@@ -103,15 +114,25 @@ impl ContrastiveLoss {
                 let d2 = (gather(a, n, &s.non_match_a) - gather(b, n, &s.non_match_b)).powf_scalar(2.0).sum_dim(0);
                 // sqrt has an infinite slope at 0: keep D away from it.
                 let dist = d2.add_scalar(1e-12).sqrt();
-                let hinge = relu(dist.neg().add_scalar(self.margin)).powf_scalar(2.0);
+                let n = s.non_match_a.len();
+                let flag = |i: usize| s.non_match_background.get(i) == Some(&true);
+                let background_mask = || {
+                    let on_bg: Vec<f32> = (0..n).map(|i| f32::from(u8::from(flag(i)))).collect();
+                    Tensor::<1>::from_floats(on_bg.as_slice(), &device).reshape([1, n])
+                };
+                let hinge = match self.background_margin {
+                    // The expression runs without it always used (their numbers to the last bit).
+                    None => relu(dist.neg().add_scalar(self.margin)).powf_scalar(2.0),
+                    Some(m) => {
+                        let margins = background_mask().mul_scalar(m - self.margin).add_scalar(self.margin);
+                        relu(margins - dist).powf_scalar(2.0)
+                    }
+                };
                 let term = match self.background_weight {
-                    None => self.average(hinge, s.non_match_a.len()),
+                    None => self.average(hinge, n),
                     Some(weight) => {
-                        let n = s.non_match_a.len();
-                        let flag = |i: usize| s.non_match_background.get(i) == Some(&true);
-                        let on_bg: Vec<f32> = (0..n).map(|i| f32::from(u8::from(flag(i)))).collect();
                         let background = (0..n).filter(|&i| flag(i)).count();
-                        let mask = Tensor::<1>::from_floats(on_bg.as_slice(), &device).reshape([1, n]);
+                        let mask = background_mask();
                         let object_part =
                             self.average(hinge.clone() * mask.clone().neg().add_scalar(1.0), n - background);
                         let background_part = self.average(hinge * mask, background);
@@ -199,6 +220,16 @@ mod tests {
         let object_only = [SampleIndices { non_match_background: vec![false, false], ..s[0].clone() }];
         let weighted = ContrastiveLoss { margin: 2.0, background_weight: Some(3.0), ..Default::default() };
         close(weighted.forward(&a, &a, &object_only).non_matches.into_scalar::<f32>(), (1.0 + 2.25) / 2.0);
+        // A margin of their own for the background non-matches: 3 gives (3 − 0.5)² = 6.25
+        // there while the object's keeps margin 2, pooled or weighted apart; a margin equal to
+        // `margin` changes nothing.
+        let own = ContrastiveLoss { margin: 2.0, background_margin: Some(3.0), ..Default::default() };
+        close(non_matches(own), (1.0 + 6.25) / 2.0);
+        close(non_matches(ContrastiveLoss { background_weight: Some(2.0), ..own }), 1.0 + 2.0 * 6.25);
+        let same = ContrastiveLoss { background_margin: Some(2.0), ..own };
+        close(non_matches(same), non_matches(ContrastiveLoss { margin: 2.0, ..Default::default() }));
+        // Margin 0.75 with hard negatives and 0.4 on the background: no hard negative is left.
+        close(non_matches(ContrastiveLoss { background_margin: Some(0.4), ..hard }), 0.0);
     }
 
     #[test]
@@ -216,6 +247,12 @@ mod tests {
         for loss in [
             ContrastiveLoss { margin: 0.8, ..Default::default() },
             ContrastiveLoss { margin: 0.8, background_weight: Some(2.5), ..Default::default() },
+            ContrastiveLoss {
+                margin: 0.8,
+                background_weight: Some(2.5),
+                background_margin: Some(1.3),
+                ..Default::default()
+            },
         ] {
             let b = descriptors(&other, &device);
             let eval = |v: &[f32]| loss.forward(&descriptors(v, &device), &b, &s).total.into_scalar::<f32>();

@@ -19,6 +19,11 @@ op_params! {
         /// over those on the background (`sample.pairs`' `background_non_matches`), each over
         /// its own hard negatives with `hard_negatives` (Dense Object Nets' split).
         background_weight: Option<f32> = None,
+        /// Unset: every non-match has `margin`. A distance: the margin of the non-matches on
+        /// the background (`sample.pairs`' `background_non_matches`), e.g. larger than
+        /// `margin`, to push the background's descriptors further from the object's than the
+        /// object's own non-matches are pushed.
+        background_margin: Option<f32> = None,
     }
 }
 
@@ -32,12 +37,14 @@ impl PortValue for LossValue {
     fn summary(&self) -> String {
         let l = &self.0;
         let negatives = if l.hard_negatives { "hard" } else { "all" };
-        match l.background_weight {
-            None => format!("contrastive loss, margin {}, {negatives} negatives", l.margin),
-            Some(w) => {
-                format!("contrastive loss, margin {}, {negatives} negatives, background ones × {w} apart", l.margin)
-            }
+        let mut text = format!("contrastive loss, margin {}, {negatives} negatives", l.margin);
+        if let Some(w) = l.background_weight {
+            text.push_str(&format!(", background ones × {w} apart"));
         }
+        if let Some(m) = l.background_margin {
+            text.push_str(&format!(", background margin {m}"));
+        }
+        text
     }
 }
 
@@ -54,7 +61,7 @@ impl TypedOperator for LossContrastive {
     const VERSION: u32 = 1;
     const DOC: &'static str = "The pixelwise contrastive loss: D² averaged over matches plus max(0, M − D)² averaged \
         over non-matches (or over the hard negatives only; optionally the background non-matches \
-        averaged apart with their own weight), D the Euclidean distance of descriptors gathered at the \
+        averaged apart with their own weight, and with a margin of their own), D the Euclidean distance of descriptors gathered at the \
         sample pixels on the backend. Wire it into `train.fit`.";
 
     fn inputs() -> Vec<PortSpec> {
@@ -76,6 +83,12 @@ impl TypedOperator for LossContrastive {
         if p.background_weight.is_some_and(|w| !(w.is_finite() && w >= 0.0)) {
             issues.push(ParamIssue::at("background_weight", "the weight must be ≥ 0 (or unset: one mean over all)"));
         }
+        if p.background_margin.is_some_and(|m| !(m.is_finite() && m > 0.0)) {
+            issues.push(ParamIssue::at(
+                "background_margin",
+                "`background_margin` must be a positive distance (or unset: the background non-matches have `margin`)",
+            ));
+        }
         issues
     }
 
@@ -85,7 +98,27 @@ impl TypedOperator for LossContrastive {
             hard_negatives: p.hard_negatives,
             non_match_weight: p.non_match_weight,
             background_weight: p.background_weight,
+            background_margin: p.background_margin,
         };
         Ok(Outputs::new().with("loss", Value::new(LossValue(loss))))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_names_the_bad_margin() {
+        let bad = |p: ContrastiveParams| LossContrastive::check(&p).into_iter().map(|i| i.message).collect::<Vec<_>>();
+        assert!(bad(ContrastiveParams::default()).is_empty());
+        let ok =
+            ContrastiveParams { background_weight: Some(10.0), background_margin: Some(1.0), ..Default::default() };
+        assert!(bad(ok).is_empty());
+        for m in [0.0, -1.0, f32::NAN] {
+            let issues = bad(ContrastiveParams { background_margin: Some(m), ..Default::default() });
+            assert_eq!(issues.len(), 1, "{m}: {issues:?}");
+            assert!(issues[0].contains("`background_margin` must be a positive distance"), "{}", issues[0]);
+        }
     }
 }

@@ -136,6 +136,10 @@ nodes:
   # at paper size, one run each; on a second draw at 320x240 in the train-train and
   # train-test cells only; at 160x120 on three paired draws (descry sweep) in five of the six
   # cells, all but same-background train-test (docs/results.md); unset here, as in the paper.
+  # `background_margin: 1.0` (the background non-matches' hinge at 1.0, the object's at 0.5)
+  # lowered different background, train-test and test-test at 160x120 on two of three paired
+  # draws each (test-test's background part on all three), raised same background,
+  # train-test on all three; 1.4 was no better (docs/results.md).
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

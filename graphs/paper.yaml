@@ -139,7 +139,8 @@ nodes:
   # `background_margin: 1.0` (the background non-matches' hinge at 1.0, the object's at 0.5)
   # lowered different background, train-test and test-test at 160x120 on two of three paired
   # draws each (test-test's background part on all three), raised same background,
-  # train-test on all three; 1.4 was no better (docs/results.md).
+  # train-test on all three; 1.4 was no better. At 320x240 with the paper-size recipe
+  # (one draw) 1.0 tied test-test and raised every other cell, so it stays unset (docs/results.md).
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

@@ -116,28 +116,29 @@ impl ContrastiveLoss {
                 let dist = d2.add_scalar(1e-12).sqrt();
                 let n = s.non_match_a.len();
                 let flag = |i: usize| s.non_match_background.get(i) == Some(&true);
-                let background_mask = || {
-                    let on_bg: Vec<f32> = (0..n).map(|i| f32::from(u8::from(flag(i)))).collect();
-                    Tensor::<1>::from_floats(on_bg.as_slice(), &device).reshape([1, n])
-                };
-                let hinge = match self.background_margin {
-                    // The expression runs without it always used (their numbers to the last bit).
-                    None => relu(dist.neg().add_scalar(self.margin)).powf_scalar(2.0),
-                    Some(m) => {
-                        let margins = background_mask().mul_scalar(m - self.margin).add_scalar(self.margin);
+                // 1 where a non-match lies on B's background; built once, only when used.
+                let background_mask =
+                    (self.background_margin.is_some() || self.background_weight.is_some()).then(|| {
+                        let on_bg: Vec<f32> = (0..n).map(|i| f32::from(u8::from(flag(i)))).collect();
+                        Tensor::<1>::from_floats(on_bg.as_slice(), &device).reshape([1, n])
+                    });
+                let hinge = match (self.background_margin, &background_mask) {
+                    (Some(m), Some(mask)) => {
+                        let margins = mask.clone().mul_scalar(m - self.margin).add_scalar(self.margin);
                         relu(margins - dist).powf_scalar(2.0)
                     }
+                    // The expression runs without it always used (their numbers to the last bit).
+                    _ => relu(dist.neg().add_scalar(self.margin)).powf_scalar(2.0),
                 };
-                let term = match self.background_weight {
-                    None => self.average(hinge, n),
-                    Some(weight) => {
+                let term = match (self.background_weight, background_mask) {
+                    (Some(weight), Some(mask)) => {
                         let background = (0..n).filter(|&i| flag(i)).count();
-                        let mask = background_mask();
                         let object_part =
                             self.average(hinge.clone() * mask.clone().neg().add_scalar(1.0), n - background);
                         let background_part = self.average(hinge * mask, background);
                         object_part + background_part.mul_scalar(weight)
                     }
+                    _ => self.average(hinge, n),
                 };
                 non_matches = non_matches + term.reshape([1]);
             }

@@ -2,40 +2,13 @@
 # descriptor network from Farnebäck flow (train halves of the videos only), describe, and
 # compare with dense SIFT against exact ground truth. Writes results.md, results.json and
 # figures/ into the run directory (`descry report RUN_DIR` makes one HTML page of it).
-#   descry run graphs/paper.yaml                                   (≈ 2½ min on 2 CPU cores)
-#   descry run graphs/paper.yaml --set "vars.size=[640,480]" --set vars.frames=120 --set vars.train_end=60 \
-#     --set vars.precision=f16 --set vars.sift_pyramid=true
-#     (paper size: 14–16 GB of memory; on 2 CPU cores 1 h 20 min – 2 h for the ten epochs (1 h 21 min
-#     measured in one piece from an empty cache; the VM's speed drifts), 33 min with vars.epochs=1)
-#   Beyond the paper's recipe (docs/results.md): --set vars.background_non_matches=120
-#     --set vars.randomize_background=true --set vars.randomize_probability=0.5 more than halves the
-#     different-background errors at paper size and lowers the same-background ones too; --set
-#     "vars.flow_gaps=[1,2,4,8]" trains on pairs up to 8 frames apart (flow chained by flow.compose;
-#     3.3x the steps per epoch at 160x120, 3.8x at paper size; with the two above and --set
-#     vars.epochs=2, 1 h 10 min, 17 GB). Adding --set vars.lr=3.0e-4 --set
-#     loss.params.background_weight=10 --set loss.params.non_match_weight=0.5 (loss node
-#     below) gave the best paper-size run with this decoder (1 h 22 min, 15.5 GB; one draw: another
-#     seed moves the background part of Table 1's cells by up to 2.6 points at 320x240, the
-#     object part by 0.3, docs/results.md). At 160x120, --set
-#     vars.lr=1.0e-3 with those and --set vars.background_style=patterns lowers every cell to
-#     a third or so (not at paper size, where patterns are worse on random pairs, with the
-#     resize decoder and w = 10 too).
-#     --set vars.decoder=resize (resize-convolutions instead of transposed ones: no checkerboard in
-#     the descriptors) lowered both objects' consecutive frames and different background,
-#     test-test, on each of three paired draws at 160x120 (0.85 +- 0.18 % against 1.38 +- 0.22 %).
-#     Added to those paper-size settings it gave the best paper-size run so far (1 h 13 min,
-#     15.5 GB; drill's consecutive frames 0.08 %, different background, test-test 2.60 %,
-#     2.06 % with the training nodes' seeds set to 1); --set vars.sample_draws=2 on top (a fresh
-#     sample draw for the second epoch) gave 2.14 % and 2.90 % on the two paired draws (mean
-#     2.52 against 2.33 %: no gain there; the same background 0.17-0.30 points lower);
-#     with --set vars.epochs=4 every other cell falls (same background 0.87-1.13 %) and that
-#     one rises to 3.30 % (one draw each; with the transposed decoder 3.89 -> 3.94 %);
-#     --set vars.epochs=4 --set vars.sample_draws=4 (a fresh sample draw for every epoch)
-#     brings it to 1.92 % and keeps the rest (same background 0.77-1.18 %): the best
-#     paper-size run so far (one draw; 2 h 25 min in two pieces, 17.6 GB peak); six epochs
-#     and six draws lower every other cell again (same background 0.63-0.92 %, drill's
-#     consecutive frames 0.05 %) and leave that one at 2.37 % (3 h 44 min, 21.2 GB peak);
-#     four epochs with --set vars.randomize_scope=image, 2.07 % (same background 0.66-0.97 %).
+#   descry run graphs/paper.yaml                              (≈ 2½ min on 2 CPU cores)
+#   descry run graphs/paper.yaml --preset paper-size          (the paper's recipe at 640x480)
+#   descry run graphs/paper.yaml --preset paper-size-best     (the best paper-size run measured)
+#   descry validate graphs/paper.yaml                         (lists the presets, below)
+#   A preset is a named set of --set overrides kept in this file; --set after it changes any
+#   of them (e.g. --preset paper-size-best --set vars.epochs=6). What each setting did, run by
+#   run, with every table: docs/results.md.
 #   Draws: `descry sweep graphs/paper.yaml` (with the same --set) runs the job three times with
 #     the training side drawn again (samples, initialisation, shuffle) and the evaluation pairs
 #     held fixed; its results.md gives every evaluation's mean ± std over the draws. One draw
@@ -94,6 +67,31 @@ vars:
   # Independent draws of the samples and their augmentation; epoch e trains on draw e mod
   # this (1: every epoch the same; memory grows with it).
   sample_draws: 1
+# Named override sets, chosen with `--preset NAME` (docs/graph-format.md, Presets).
+presets:
+  paper-size:
+    doc: "the paper's size and recipe: 640x480, 120-frame videos (60 train, 60 test), ten epochs; 14-16 GB, 1 h 20 min - 2 h on 2 CPU cores"
+    set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true}
+  beyond-paper:
+    doc: "beyond the paper's recipe: 120 background non-matches weighted 10x, noise backgrounds in half the pairs, pairs up to 8 frames apart, Adam 3e-4, resize-convolutions, four epochs on a fresh sample draw each"
+    set:
+      vars.background_non_matches: 120
+      vars.randomize_background: true
+      vars.randomize_probability: 0.5
+      vars.flow_gaps: [1, 2, 4, 8]
+      vars.lr: 3.0e-4
+      loss.params.background_weight: 10
+      loss.params.non_match_weight: 0.5
+      vars.decoder: resize
+      vars.epochs: 4
+      vars.sample_draws: 4
+  paper-size-best:
+    extends: [paper-size, beyond-paper]
+    doc: "the best paper-size run measured (different background, test-test 1.92 %; same background 0.77-1.18 %): 17.6 GB, about 2 h 30 min - 3 h on 2 CPU cores"
+  mid-size:
+    extends: beyond-paper
+    doc: "320x240 with the paper's 120-frame videos and that recipe at two epochs, for comparing settings (48 min measured with a second such run beside it; 6-7 GB)"
+    set: {vars.size: [320, 240], vars.frames: 120, vars.train_end: 60, vars.sift_pyramid: true, vars.epochs: 2, vars.sample_draws: 1}
 # For `descry sweep` only (`descry run` ignores it): draws of the nodes that train.
 sweep:
   seeds: {values: [1, 2, 3], nodes: [drill_sample, figure_sample, drill_fcn, figure_fcn, drill_train, figure_train]}

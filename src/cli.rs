@@ -20,7 +20,7 @@ pub enum Command {
     Run(RunArgs),
     /// Check a graph without running it (exit code 2 when invalid).
     Validate(GraphArgs),
-    /// Print a graph as a Mermaid flowchart or a Graphviz digraph.
+    /// Print a graph as a Mermaid flowchart, a Graphviz digraph or resolved YAML.
     Graph {
         /// The graph and its overrides.
         #[command(flatten)]
@@ -67,11 +67,15 @@ pub enum Command {
     },
 }
 
-/// A graph file plus `--set` overrides.
+/// A graph file plus its presets and `--set` overrides.
 #[derive(Debug, Args)]
 pub struct GraphArgs {
     /// The graph file (YAML).
     pub file: PathBuf,
+    /// Apply a preset of the graph file's `presets:` section (repeatable, in order; before
+    /// the `--set` overrides). `descry validate FILE` lists them.
+    #[arg(long = "preset", value_name = "NAME")]
+    pub presets: Vec<String>,
     /// Override a value before validation: `node.params.x=V`, `node.op=family.name`, `vars.x=V`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -155,6 +159,9 @@ pub fn parse_bytes(s: &str) -> Result<Limit<u64>, String> {
 pub struct SweepArgs {
     /// The graph file with a `sweep:` section.
     pub file: PathBuf,
+    /// Apply a preset of the graph file to every variant (as in `descry run`).
+    #[arg(long = "preset", value_name = "NAME")]
+    pub presets: Vec<String>,
     /// Override a value of every variant (as in `descry run`).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -234,6 +241,9 @@ pub enum GraphFormat {
     Mermaid,
     /// Graphviz dot.
     Dot,
+    /// The resolved graph (presets, overrides and variables applied), as a run's
+    /// `graph.yaml` records it.
+    Yaml,
 }
 
 /// Subcommands of `descry ops`.

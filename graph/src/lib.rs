@@ -1,8 +1,8 @@
 //! descry-graph: the framework under descry's pipelines.
 //!
 //! What lives here: the graph-file schema and its located YAML tree ([`yaml`], [`spec`]),
-//! `--set` overrides and `${vars.x}` ([`resolve`]), diagnostics with file:line:column
-//! ([`diag`]), typed values ([`value`]) and params ([`params`]), the operator contract
+//! `--set` overrides and `${vars.x}` ([`resolve`]), named override sets ([`preset`]),
+//! diagnostics with file:line:column ([`diag`]), typed values ([`value`]) and params ([`params`]), the operator contract
 //! ([`operator`]) and [`registry`], whole-graph validation into a DAG ([`validate`]), the
 //! parallel [`scheduler`] with its [`store`] and node [`context`], stable [`seed`]s, run
 //! directories ([`rundir`]), the content-addressed node [`cache`], carrying saved state into an
@@ -18,6 +18,7 @@ pub mod export;
 pub mod extend;
 pub mod operator;
 pub mod params;
+pub mod preset;
 pub mod registry;
 pub mod resolve;
 pub mod rundir;
@@ -37,6 +38,6 @@ pub use operator::{Inputs, OpError, OpSpec, Operator, Outputs, PortSpec, TypedOp
 pub use params::{OpParams, ParamDoc, ParamIssue};
 pub use registry::Registry;
 pub use scheduler::{execute, NodeStatus, RunOptions, RunReport};
-pub use spec::{load, load_str, GraphSpec, LoadedGraph, PluginKind, PluginRef};
+pub use spec::{load, load_str, load_str_with, load_with, GraphSpec, LoadedGraph, PluginKind, PluginRef};
 pub use validate::{validate, Plan};
 pub use value::{FileList, PortValue, TypedValue, Value, ValueType};

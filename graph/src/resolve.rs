@@ -35,33 +35,46 @@ pub fn apply_overrides(doc: &mut YamlNode, overrides: &[String], diags: &mut Dia
                 continue;
             }
         };
-        let mut path: Vec<&str> = key.trim().split('.').collect();
-        if path.iter().any(|p| p.is_empty()) {
-            diags.push(
-                Diagnostic::error(loc, format!("`{key}` is not a valid key path"))
-                    .with_help("use dot-separated names such as `flow.params.winsize`"),
+        set_key(doc, key, value, loc, diags);
+    }
+}
+
+/// Sets one override `key` (a `--set` key path, or a key of a preset's `set:`) to `value`,
+/// reporting a bad path at `loc`.
+pub(crate) fn set_key(doc: &mut YamlNode, key: &str, value: YamlNode, loc: Loc, diags: &mut Diagnostics) {
+    let mut path: Vec<&str> = key.trim().split('.').collect();
+    if path.iter().any(|p| p.is_empty()) {
+        diags.push(
+            Diagnostic::error(loc, format!("`{key}` is not a valid key path"))
+                .with_help("use dot-separated names such as `flow.params.winsize`"),
+        );
+        return;
+    }
+    if path[0] == "presets" {
+        diags.push(
+            Diagnostic::error(loc, "presets cannot be changed by an override")
+                .with_help("choose one with `--preset NAME`, or edit the graph file's `presets:` section"),
+        );
+        return;
+    }
+    if !TOP_LEVEL.contains(&path[0]) {
+        let ids = node_ids(doc);
+        if !ids.contains(&path[0]) {
+            let help = suggest::help(
+                path[0],
+                ids.iter().copied().chain(TOP_LEVEL.iter().copied().filter(|k| *k != "presets")),
+                "node ids and top-level keys",
             );
-            continue;
+            diags.push(
+                Diagnostic::error(loc, format!("`{}` is neither a node id nor a top-level key", path[0]))
+                    .with_optional_help(help),
+            );
+            return;
         }
-        if !TOP_LEVEL.contains(&path[0]) {
-            let ids = node_ids(doc);
-            if !ids.contains(&path[0]) {
-                let help = suggest::help(
-                    path[0],
-                    ids.iter().copied().chain(TOP_LEVEL.iter().copied()),
-                    "node ids and top-level keys",
-                );
-                diags.push(
-                    Diagnostic::error(loc, format!("`{}` is neither a node id nor a top-level key", path[0]))
-                        .with_optional_help(help),
-                );
-                continue;
-            }
-            path.insert(0, "nodes");
-        }
-        if let Err(msg) = set_path(doc, &path, value, loc) {
-            diags.push(Diagnostic::error(loc, msg));
-        }
+        path.insert(0, "nodes");
+    }
+    if let Err(msg) = set_path(doc, &path, value, loc) {
+        diags.push(Diagnostic::error(loc, msg));
     }
 }
 

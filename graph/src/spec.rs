@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::diag::{Diagnostic, Diagnostics, Loc, Origin, Sources};
+use crate::preset::{self, PresetInfo};
 use crate::resolve;
 use crate::suggest;
 use crate::yaml::{self, Yaml, YamlKey, YamlNode};
@@ -14,7 +15,8 @@ use crate::yaml::{self, Yaml, YamlKey, YamlNode};
 /// The graph-file format version this build reads.
 pub const FORMAT_VERSION: i64 = 1;
 
-pub(crate) const GRAPH_KEYS: &[&str] = &["version", "name", "description", "seed", "vars", "plugins", "sweep", "nodes"];
+pub(crate) const GRAPH_KEYS: &[&str] =
+    &["version", "name", "description", "seed", "vars", "plugins", "sweep", "presets", "nodes"];
 const NODE_KEYS: &[&str] = &["op", "in", "params", "seed", "doc"];
 
 /// A graph file after overrides and variables were resolved and its shape was checked.
@@ -34,6 +36,8 @@ pub struct GraphSpec {
     pub resolved: YamlNode,
     /// Plugin libraries the graph loads (`plugins:`), resolved against `dir`.
     pub plugins: Vec<PluginRef>,
+    /// The presets the file defines (`presets:`), whether applied or not.
+    pub presets: Vec<PresetInfo>,
 }
 
 /// A plugin named by a graph file.
@@ -158,6 +162,11 @@ pub struct LoadedGraph {
 
 /// Reads, resolves and shape-checks a graph file. I/O errors become diagnostics too.
 pub fn load(path: &Path, overrides: &[String]) -> LoadedGraph {
+    load_with(path, &[], overrides)
+}
+
+/// Like [`load`], applying the file's presets `presets` (in order) before the overrides.
+pub fn load_with(path: &Path, presets: &[String], overrides: &[String]) -> LoadedGraph {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) => {
@@ -169,18 +178,29 @@ pub fn load(path: &Path, overrides: &[String]) -> LoadedGraph {
             return LoadedGraph { sources: Sources::new(path, "", overrides.to_vec()), spec: None, diagnostics };
         }
     };
-    load_str(path, &text, overrides)
+    load_str_with(path, &text, presets, overrides)
 }
 
 /// Like [`load`], for graph text already in memory (`path` is used for messages and `dir`).
 pub fn load_str(path: &Path, text: &str, overrides: &[String]) -> LoadedGraph {
+    load_str_with(path, text, &[], overrides)
+}
+
+/// Like [`load_with`], for graph text already in memory.
+pub fn load_str_with(path: &Path, text: &str, presets: &[String], overrides: &[String]) -> LoadedGraph {
     let sources = Sources::new(path, text, overrides.to_vec());
     let mut diagnostics = Diagnostics::default();
-    let spec = parse_spec(path, text, overrides, &mut diagnostics);
+    let spec = parse_spec(path, text, presets, overrides, &mut diagnostics);
     LoadedGraph { sources, spec, diagnostics }
 }
 
-fn parse_spec(path: &Path, text: &str, overrides: &[String], diags: &mut Diagnostics) -> Option<GraphSpec> {
+fn parse_spec(
+    path: &Path,
+    text: &str,
+    chosen: &[String],
+    overrides: &[String],
+    diags: &mut Diagnostics,
+) -> Option<GraphSpec> {
     let mut doc = match yaml::parse(text, Origin::File) {
         Ok(d) => d,
         Err(d) => {
@@ -199,9 +219,12 @@ fn parse_spec(path: &Path, text: &str, overrides: &[String], diags: &mut Diagnos
         diags.push(Diagnostic::error(doc.loc, format!("a graph file must be a mapping, found {}", doc.value.kind())));
         return None;
     }
-    apply_and_resolve(&mut doc, overrides, diags);
+    // Keys are checked before presets apply (which drops their section), so a misspelt
+    // top-level key is reported whatever is chosen.
     let map = doc.as_map().expect("checked above");
     check_keys(map.iter().map(|(k, _)| k), GRAPH_KEYS, "graph keys", "top-level key", diags);
+    let presets = preset::apply(&mut doc, chosen, diags);
+    apply_and_resolve(&mut doc, overrides, diags);
 
     match doc.get("version") {
         None => diags.push(
@@ -244,7 +267,7 @@ fn parse_spec(path: &Path, text: &str, overrides: &[String], diags: &mut Diagnos
             ),
         }
     }
-    Some(GraphSpec { name, description, seed, nodes, dir, resolved: doc, plugins })
+    Some(GraphSpec { name, description, seed, nodes, dir, resolved: doc, plugins, presets })
 }
 
 fn apply_and_resolve(doc: &mut YamlNode, overrides: &[String], diags: &mut Diagnostics) {

@@ -7,30 +7,62 @@ use descry_graph::Registry;
 
 use crate::cli::{GraphArgs, GraphFormat};
 
-/// Validates and prints a one-line verdict.
+/// Validates the graph, then each of its presets on top of the given presets and overrides
+/// (an invalid one fails the check), and prints a one-line verdict and the presets.
 pub fn validate(registry: &Registry, args: &GraphArgs) -> anyhow::Result<ExitCode> {
-    match super::load_plan(registry, args) {
-        Ok(plan) => {
-            println!(
-                "{}: ok — graph `{}`, {} nodes, {} wires",
-                args.file.display(),
-                plan.spec.name,
-                plan.nodes.len(),
-                plan.dag.edge_count()
-            );
-            Ok(ExitCode::SUCCESS)
+    let plan = match super::load_plan(registry, args) {
+        Ok(plan) => plan,
+        Err(code) => return Ok(code),
+    };
+    let mut invalid = Vec::new();
+    for p in plan.spec.presets.iter().filter(|p| !args.presets.contains(&p.name)) {
+        let with = GraphArgs {
+            file: args.file.clone(),
+            presets: args.presets.iter().cloned().chain([p.name.clone()]).collect(),
+            set: args.set.clone(),
+            plugins: args.plugins.clone(),
+        };
+        if super::load_plan(registry, &with).is_err() {
+            invalid.push(format!("`{}`", p.name));
         }
-        Err(code) => Ok(code),
     }
+    if !invalid.is_empty() {
+        eprintln!(
+            "{}: the graph is valid, its preset(s) {} are not (above); fix them or leave them out",
+            args.file.display(),
+            invalid.join(", ")
+        );
+        return Ok(ExitCode::from(crate::EXIT_INVALID));
+    }
+    println!(
+        "{}: ok — graph `{}`, {} nodes, {} wires",
+        args.file.display(),
+        plan.spec.name,
+        plan.nodes.len(),
+        plan.dag.edge_count()
+    );
+    if !plan.spec.presets.is_empty() {
+        println!("presets (--preset NAME):");
+        for p in &plan.spec.presets {
+            let base =
+                if p.extends.is_empty() { String::new() } else { format!(" [extends {}]", p.extends.join(", ")) };
+            println!("  {}{base}: {}", p.name, p.doc.as_deref().unwrap_or(""));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
-/// Prints the validated graph as Mermaid or dot.
+/// Prints the validated graph as Mermaid or dot, or as the resolved YAML a run records.
 pub fn export(registry: &Registry, args: &GraphArgs, format: GraphFormat) -> anyhow::Result<ExitCode> {
     match super::load_plan(registry, args) {
         Ok(plan) => {
             let format = match format {
                 GraphFormat::Mermaid => Format::Mermaid,
                 GraphFormat::Dot => Format::Dot,
+                GraphFormat::Yaml => {
+                    print!("{}", plan.spec.resolved.to_yaml_string());
+                    return Ok(ExitCode::SUCCESS);
+                }
             };
             print!("{}", export::export(&plan, format));
             Ok(ExitCode::SUCCESS)

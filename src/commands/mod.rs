@@ -46,7 +46,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
 /// Loads, resolves and validates a graph, printing every diagnostic to stderr.
 /// `Err` carries the exit code to return when the graph is invalid.
 pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs) -> Result<Plan, ExitCode> {
-    plan_of(registry, descry_graph::load(&args.file, &args.set), &args.plugins)
+    plan_of(registry, descry_graph::load_with(&args.file, &args.presets, &args.set), &args.plugins)
 }
 
 /// Validates a loaded graph with the `--plugin` libraries and those it names, printing every

@@ -92,7 +92,7 @@ pub fn render(registry: &Registry, args: RenderArgs) -> anyhow::Result<ExitCode>
     super::run::run(
         registry,
         RunArgs {
-            graph: GraphArgs { file: graph_file, set: Vec::new(), plugins: Vec::new() },
+            graph: GraphArgs { file: graph_file, presets: Vec::new(), set: Vec::new(), plugins: Vec::new() },
             out: Some(out.join("_run")),
             overwrite: true,
             resume: None,

@@ -71,6 +71,7 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         "descry_version": env!("CARGO_PKG_VERSION"),
         "graph": plan.spec.name,
         "graph_file": args.graph.file.canonicalize().unwrap_or(args.graph.file.clone()),
+        "presets": args.graph.presets,
         "overrides": args.graph.set,
         "seed": plan.spec.seed,
         "threads": threads,
@@ -125,9 +126,10 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
             eprintln!("{cancelled} node(s) cancelled; outputs of finished nodes are kept in the run directory");
         }
         if interrupted {
+            let presets: String = args.graph.presets.iter().map(|p| format!(" --preset {p}")).collect();
             let sets: String = args.graph.set.iter().map(|s| format!(" --set '{s}'")).collect();
             eprintln!(
-                "interrupted; continue with: descry run {}{sets} --resume {}",
+                "interrupted; continue with: descry run {}{presets}{sets} --resume {}",
                 args.graph.file.display(),
                 run_dir.root().display()
             );
@@ -139,7 +141,7 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
 /// `--set <node>.params.backend=<backend>` for every node whose operator has a `backend`
 /// param (a graph that does not load gets none: its errors are reported by the real load).
 fn backend_overrides(registry: &Registry, graph: &crate::cli::GraphArgs, backend: &str) -> Vec<String> {
-    let loaded = descry_graph::load(&graph.file, &graph.set);
+    let loaded = descry_graph::load_with(&graph.file, &graph.presets, &graph.set);
     let Some(spec) = loaded.spec else { return Vec::new() };
     spec.nodes
         .iter()
@@ -166,7 +168,7 @@ fn open_for_resume(dir: &Path, resolved: &str) -> anyhow::Result<RunDir> {
             .unwrap_or_else(|| before.lines().count().min(resolved.lines().count()) + 1);
         anyhow::bail!(
             "the graph differs from the one `{}` was started with (first at line {line} of its graph.yaml); pass the \
-             same graph file and --set overrides, or start a new run",
+             same graph file, presets and --set overrides, or start a new run",
             dir.display()
         );
     }

@@ -77,6 +77,9 @@ fn child(exe: &Path, args: &SweepArgs, v: &Variant, dir: &Path, threads: Option<
             cmd.arg(&args.file).arg("--out").arg(dir).arg("--overwrite");
         }
     }
+    for p in &args.presets {
+        cmd.arg("--preset").arg(p);
+    }
     for s in args.set.iter().chain(&v.overrides) {
         cmd.arg("--set").arg(s);
     }
@@ -121,6 +124,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     for v in &variants {
         let graph = GraphArgs {
             file: args.file.clone(),
+            presets: args.presets.clone(),
             set: args.set.iter().cloned().chain(v.overrides.iter().cloned()).collect(),
             plugins: args.plugins.clone(),
         };
@@ -155,6 +159,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create the sweep directory `{}`", out.display()))?;
     let listing = serde_json::json!({
         "graph_file": args.file,
+        "presets": args.presets,
         "overrides": args.set,
         "sweep": args.sweep,
         "variants": variants.iter().map(|v| serde_json::json!({"dir": v.dir_name(), "overrides": v.overrides})).collect::<Vec<_>>(),

@@ -1,0 +1,138 @@
+//! Graph presets (`presets:` and `--preset NAME`) end to end on the built CLI.
+
+mod common;
+
+/// A small graph with two presets, its frames the quickstart's.
+fn graph_with_presets(dir: &std::path::Path) -> std::path::PathBuf {
+    let frames = common::repo().join("graphs/data/quickstart-frames");
+    let text = format!(
+        "version: 1
+vars: {{size: [48, 36]}}
+nodes:
+  frames: {{op: source.images, params: {{dir: {frames}}}}}
+  small: {{op: frames.resize, in: {{frames: frames.frames}}, params: {{size: \"${{vars.size}}\"}}}}
+  write: {{op: io.write_images, in: {{frames: small.frames}}}}
+presets:
+  tiny:
+    doc: smaller frames
+    set: {{vars.size: [16, 12]}}
+  tiny-lanczos:
+    extends: tiny
+    set: {{small.params.filter: lanczos3}}
+",
+        frames = frames.display()
+    );
+    let path = dir.join("g.yaml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn resolved(args: &[&str]) -> String {
+    let mut all = vec!["graph", "--format", "yaml"];
+    all.extend_from_slice(args);
+    let out = common::run(&all);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn the_best_paper_size_preset_is_the_documented_command() {
+    // docs/results.md, the twentieth run: the eleventh run's command with the resize
+    // decoder, four epochs and a sample draw per epoch.
+    let sets = [
+        "vars.size=[640,480]",
+        "vars.frames=120",
+        "vars.train_end=60",
+        "vars.precision=f16",
+        "vars.sift_pyramid=true",
+        "vars.background_non_matches=120",
+        "vars.randomize_background=true",
+        "vars.randomize_probability=0.5",
+        "vars.flow_gaps=[1,2,4,8]",
+        "vars.epochs=4",
+        "vars.lr=3.0e-4",
+        "loss.params.background_weight=10",
+        "loss.params.non_match_weight=0.5",
+        "vars.decoder=resize",
+        "vars.sample_draws=4",
+    ];
+    let mut by_set = vec!["graphs/paper.yaml"];
+    for s in &sets {
+        by_set.extend(["--set", s]);
+    }
+    let preset = resolved(&["graphs/paper.yaml", "--preset", "paper-size-best"]);
+    assert_eq!(preset, resolved(&by_set));
+    assert!(!preset.contains("presets"), "the resolved graph keeps the effect, not the section");
+    // And the plain graph is not the preset's.
+    assert_ne!(preset, resolved(&["graphs/paper.yaml"]));
+}
+
+#[test]
+fn validate_lists_the_presets() {
+    let out = common::run(&["validate", "graphs/paper.yaml"]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    for name in
+        ["paper-size:", "paper-size-best [extends paper-size, beyond-paper]:", "mid-size [extends beyond-paper]:"]
+    {
+        assert!(text.contains(name), "{name} in {text}");
+    }
+}
+
+#[test]
+fn a_run_records_its_presets_and_set_comes_after_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let graph = graph_with_presets(tmp.path());
+    let g = graph.to_str().unwrap();
+    let tiny = resolved(&[g, "--preset", "tiny-lanczos"]);
+    assert!(tiny.contains("- 16") && tiny.contains("lanczos3"), "{tiny}");
+    let after = resolved(&[g, "--preset", "tiny", "--set", "vars.size=[24,18]"]);
+    assert!(after.contains("- 24") && !after.contains("- 16"), "{after}");
+
+    let run = tmp.path().join("run");
+    let out = common::run(&["run", g, "--preset", "tiny-lanczos", "--no-progress", "--out", run.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let record = common::read_json(&run.join("run.json"));
+    assert_eq!(record["presets"], serde_json::json!(["tiny-lanczos"]));
+    assert_eq!(std::fs::read_to_string(run.join("graph.yaml")).unwrap(), tiny);
+    let nodes = record["nodes"].as_array().unwrap();
+    let small = nodes.iter().find(|n| n["id"] == "small").unwrap();
+    assert_eq!(small["outputs"]["frames"], "8 frames 16×12");
+
+    // Resuming needs the same presets: without them the graph differs.
+    let again = common::run(&["run", g, "--no-progress", "--resume", run.to_str().unwrap()]);
+    assert_ne!(again.status.code(), Some(0));
+    assert!(common::text(&again).contains("same graph file, presets and --set overrides"), "{}", common::text(&again));
+}
+
+#[test]
+fn an_unknown_preset_is_refused_before_anything_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let graph = graph_with_presets(tmp.path());
+    let run = tmp.path().join("run");
+    let out = common::run(&[
+        "run",
+        graph.to_str().unwrap(),
+        "--preset",
+        "tiyn",
+        "--no-progress",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(text.contains("error: unknown preset `tiyn`") && text.contains("did you mean `tiny`?"), "{text}");
+    assert!(!run.exists(), "nothing was created");
+}
+
+#[test]
+fn a_sweep_applies_its_presets_to_every_variant() {
+    let out = common::run(&["sweep", "graphs/paper.yaml", "--preset", "mid-size", "--dry-run"]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("3 variants"), "{text}");
+    let out = common::run(&["sweep", "graphs/paper.yaml", "--preset", "mid-sise", "--dry-run"]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(text.contains("unknown preset `mid-sise`") && text.contains("did you mean `mid-size`?"), "{text}");
+}

@@ -99,6 +99,12 @@ fn a_run_records_its_presets_and_set_comes_after_them() {
     let small = nodes.iter().find(|n| n["id"] == "small").unwrap();
     assert_eq!(small["outputs"]["frames"], "8 frames 16×12");
 
+    // The report says how the run was made.
+    let out = common::run(&["report", run.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let html = std::fs::read_to_string(run.join("report.html")).unwrap();
+    assert!(html.contains("g.yaml --preset tiny-lanczos</code>"), "{html}");
+
     // Resuming needs the same presets: without them the graph differs.
     let again = common::run(&["run", g, "--no-progress", "--resume", run.to_str().unwrap()]);
     assert_ne!(again.status.code(), Some(0));

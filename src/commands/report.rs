@@ -78,6 +78,7 @@ pub fn sweep_page(dir: &Path) -> anyhow::Result<String> {
          <h1>descry sweep: <code>{0}</code></h1>\n",
         escape(graph)
     );
+    let _ = writeln!(out, "<p>Command: <code>{}</code></p>", escape(&command_line(&listing, "sweep")));
     match std::fs::read_to_string(dir.join("results.md")) {
         Ok(md) => out.push_str(&to_html(&md)),
         Err(_) => out.push_str("<p>No results.md yet: run <code>descry sweep</code> on the graph.</p>\n"),
@@ -110,6 +111,24 @@ pub fn sweep_page(dir: &Path) -> anyhow::Result<String> {
     Ok(out)
 }
 
+/// The `descry run`/`descry sweep` command line a record (`run.json`, `sweep.json`) was
+/// made with: its graph file, presets, `--set` overrides and `--sweep` axes.
+fn command_line(record: &serde_json::Value, sub: &str) -> String {
+    let strings = |key: &str| -> Vec<String> {
+        record[key].as_array().into_iter().flatten().filter_map(|v| v.as_str().map(str::to_string)).collect()
+    };
+    let mut line = format!("descry {sub} {}", record["graph_file"].as_str().unwrap_or("?"));
+    for p in strings("presets") {
+        line.push_str(&format!(" --preset {p}"));
+    }
+    for (flag, key) in [("--set", "overrides"), ("--sweep", "sweep")] {
+        for s in strings(key) {
+            line.push_str(&format!(" {flag} '{s}'"));
+        }
+    }
+    line
+}
+
 /// Builds the page of run directory `run`.
 pub fn page(run: &Path) -> anyhow::Result<String> {
     let record_path = run.join("run.json");
@@ -131,6 +150,7 @@ pub fn page(run: &Path) -> anyhow::Result<String> {
         record["seed"],
         escape(record["graph_file"].as_str().unwrap_or("")),
     );
+    let _ = writeln!(out, "<p>Command: <code>{}</code></p>", escape(&command_line(&record, "run")));
 
     let results = run.join("results.md");
     if results.is_file() {

@@ -2,11 +2,12 @@
 //!
 //! What lives here: the graph-file schema and its located YAML tree ([`yaml`], [`spec`]),
 //! `--set` overrides and `${vars.x}` ([`resolve`]), named override sets ([`preset`]),
-//! diagnostics with file:line:column ([`diag`]), typed values ([`value`]) and params ([`params`]), the operator contract
-//! ([`operator`]) and [`registry`], whole-graph validation into a DAG ([`validate`]), the
-//! parallel [`scheduler`] with its [`store`] and node [`context`], stable [`seed`]s, run
-//! directories ([`rundir`]), the content-addressed node [`cache`], carrying saved state into an
-//! extended run ([`extend`]) and graph [`export`].
+//! diagnostics with file:line:column ([`diag`]), typed values ([`value`]) and params
+//! ([`params`]), the operator contract ([`operator`]) and [`registry`], whole-graph
+//! validation into a DAG ([`validate`]), the parallel [`scheduler`] with its [`store`] and
+//! node [`context`], stable [`seed`]s, run directories ([`rundir`]), the content-addressed
+//! node [`cache`], carrying saved state into an extended run ([`extend`]) and graph
+//! [`export`].
 //!
 //! What must not: anything about vision or learning. Value types such as frames or flow
 //! fields are defined by the crates that own them; this crate knows types only by name.

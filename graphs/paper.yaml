@@ -61,6 +61,10 @@ vars:
   # The noise's feature sizes in pixels, [smallest, largest], drawn per image (4-16 px is
   # coarse at 160x120 and fine grain at 640x480).
   noise_scale: [4, 16]
+  # Photometric augmentation of every training image, A and B apart: brightness, contrast
+  # and saturation each scaled by a factor in [1 - s, 1 + s]; 0 (the paper's recipe) is off.
+  # At 320x240 (mid-size) 0.1 and 0.25 raised every different-background cell (docs/results.md).
+  photometric: 0.0
   # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
   # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes.
   flow_gaps: [1]
@@ -121,7 +125,7 @@ nodes:
   drill_sample:
     op: sample.pairs
     in: {frames: drill_train_frames.frames, masks: drill_segment.masks, flow: drill_chain.flow, valid: drill_chain.valid}
-    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", randomize_scope: "${vars.randomize_scope}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", draws: "${vars.sample_draws}"}
+    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", randomize_scope: "${vars.randomize_scope}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", photometric: "${vars.photometric}", draws: "${vars.sample_draws}"}
   drill_fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", decoder: "${vars.decoder}", dim: 16}
@@ -307,7 +311,7 @@ nodes:
   figure_sample:
     op: sample.pairs
     in: {frames: figure_train_frames.frames, masks: figure_segment.masks, flow: figure_chain.flow, valid: figure_chain.valid}
-    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", randomize_scope: "${vars.randomize_scope}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", draws: "${vars.sample_draws}"}
+    params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", randomize_scope: "${vars.randomize_scope}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", photometric: "${vars.photometric}", draws: "${vars.sample_draws}"}
   figure_fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", decoder: "${vars.decoder}", dim: 16}

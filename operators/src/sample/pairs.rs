@@ -11,6 +11,7 @@ use descry_graph::{
 use image::{GrayImage, RgbImage};
 
 use super::backgrounds::{randomize, BackgroundStyle, RandomizeScope};
+use super::photometric::Jitter;
 use crate::rng::Rng;
 use crate::types::{FlowField, FlowSeq, FrameSeq, MaskSeq, PairSamples, SamplePx, SampleSet, SampleStats};
 
@@ -49,6 +50,11 @@ op_params! {
         /// drawn per image. Pixels, not a share of the frame: the default's 4–16 px is coarse at
         /// 160×120 and fine grain at 640×480 (scale it with the frame, e.g. [16, 64] there).
         noise_scale: [f32; 2] = [4.0, 16.0],
+        /// Strength s of a photometric change of each training image, A and B apart (after
+        /// any background replacement): brightness, contrast and saturation each scaled by a
+        /// factor drawn in [1 − s, 1 + s]. 0 (the paper's recipe) changes nothing and draws
+        /// nothing, so the samples are those of a run without it.
+        photometric: f32 = 0.0,
         /// Independent draws of every pair's matches, non-matches, flips and backgrounds;
         /// `train.fit` trains epoch e on draw e mod `draws`, so with as many draws as epochs
         /// no epoch sees the same samples or augmentation twice. 1 reuses one draw in every
@@ -70,8 +76,9 @@ impl TypedOperator for SamplePairs {
         through the flow and rejects those that leave the image, have invalid flow or land off B's object; for each \
         kept match draws non-matches uniformly on B's object away from the true match, and optionally further \
         non-matches on B's background. Augments B by random \
-        horizontal/vertical flips (coordinates transformed to match) and optionally randomises the backgrounds \
-        (both of a pair or each image apart). \
+        horizontal/vertical flips (coordinates transformed to match), optionally randomises the backgrounds \
+        (both of a pair or each image apart) and changes each image's brightness, contrast and saturation \
+        (`photometric`). \
         Seeded per pair and draw (`draws`: fresh samples and augmentation for each epoch); \
         reports how many samples each rejection step removed. Frames up to 65 535 pixels a side \
         (positions are stored in 16 bits).";
@@ -123,6 +130,15 @@ impl TypedOperator for SamplePairs {
             issues.push(ParamIssue::at(
                 "noise_scale",
                 format!("[{lo}, {hi}]: give the noise's feature sizes in pixels as [smallest, largest] with 0 < smallest ≤ largest"),
+            ));
+        }
+        if !(0.0..1.0).contains(&p.photometric) {
+            issues.push(ParamIssue::at(
+                "photometric",
+                format!(
+                    "{}: a strength from 0 (off) up to, not including, 1 (factors in [1 − s, 1 + s])",
+                    p.photometric
+                ),
             ));
         }
         if p.min_non_match_distance.is_nan() || p.min_non_match_distance < 0.0 {
@@ -286,16 +302,21 @@ fn sample_pair(
         (true, RandomizeScope::Pair) => [draw(); 2],
         (true, RandomizeScope::Image) => [draw(), draw()],
     };
-    let image_a = if replace_a {
-        let mut img = img_a.as_ref().clone();
-        randomize(&mut img, mask_a, p.background_style, p.noise_scale, rng);
-        Arc::new(img)
-    } else {
-        img_a.clone()
-    };
+    let jitter = p.photometric > 0.0;
+    // A's own copy, made only when something changes it.
+    let mut own_a = (replace_a || jitter).then(|| img_a.as_ref().clone());
+    if let (true, Some(img)) = (replace_a, own_a.as_mut()) {
+        randomize(img, mask_a, p.background_style, p.noise_scale, rng);
+    }
     if replace_b {
         randomize(&mut b_img, &mask_b_aug, p.background_style, p.noise_scale, rng);
     }
+    // Drawn last, and only when asked for: every draw above is the same with it or without.
+    if let (true, Some(img)) = (jitter, own_a.as_mut()) {
+        Jitter::draw(p.photometric, rng).apply(img);
+        Jitter::draw(p.photometric, rng).apply(&mut b_img);
+    }
+    let image_a = own_a.map(Arc::new).unwrap_or_else(|| img_a.clone());
     Ok(PairSamples {
         a,
         b,
@@ -486,6 +507,48 @@ mod tests {
         // At probability 1 nothing is drawn: both scopes give the same pair, image for image.
         let (pair, image) = (run(1.0, RandomizeScope::Pair, 3), run(1.0, RandomizeScope::Image, 3));
         assert_eq!((pair.image_a, pair.image_b), (image.image_a, image.image_b));
+    }
+
+    #[test]
+    fn photometric_changes_pixels_only_and_each_image_apart() {
+        let (w, h) = (48, 32);
+        let img = Arc::new(RgbImage::from_fn(w, h, |x, y| image::Rgb([40 + x as u8 * 3, 60 + y as u8 * 4, 120])));
+        let mask = disk(w, h, 24.0, 16.0, 8.0);
+        let flow = FlowField::zeros(w, h);
+        let run = |photometric, randomize_background| {
+            let p = SampleParams {
+                matches: 60,
+                non_matches: 3,
+                background_non_matches: 2,
+                randomize_background,
+                randomize_probability: 0.5,
+                photometric,
+                ..Default::default()
+            };
+            sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(6)).unwrap()
+        };
+        for randomize_background in [false, true] {
+            let (plain, jittered) = (run(0.0, randomize_background), run(0.3, randomize_background));
+            // Every sample, flip and background draw is the run's without it.
+            assert_eq!((&plain.match_a, &plain.match_b), (&jittered.match_a, &jittered.match_b));
+            assert_eq!(
+                (&plain.non_match_counts, &plain.non_match_b),
+                (&jittered.non_match_counts, &jittered.non_match_b)
+            );
+            assert_eq!(plain.flipped, jittered.flipped);
+            assert_ne!(plain.image_a, jittered.image_a);
+            assert_ne!(plain.image_b, jittered.image_b);
+            // A's and B's changes are drawn apart: the same pixel no longer reads the same.
+            let ratio = |s: &PairSamples, p: &PairSamples, pick: fn(&PairSamples) -> &RgbImage| {
+                f32::from(pick(s).get_pixel(24, 16).0[2]) / f32::from(pick(p).get_pixel(24, 16).0[2])
+            };
+            let (ra, rb) =
+                (ratio(&jittered, &plain, |s| s.image_a.as_ref()), ratio(&jittered, &plain, |s| s.image_b.as_ref()));
+            assert!((ra - rb).abs() > 1e-3, "A and B changed alike: {ra} {rb}");
+        }
+        let p = SampleParams { photometric: 1.0, ..Default::default() };
+        let issues: Vec<String> = SamplePairs::check(&p).iter().map(|i| format!("{i:?}")).collect();
+        assert!(issues.len() == 1 && issues[0].contains("photometric"), "{issues:?}");
     }
 
     #[test]

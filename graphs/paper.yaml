@@ -65,8 +65,13 @@ vars:
   # and saturation each scaled by a factor in [1 - s, 1 + s]; 0 (the paper's recipe) is off.
   # At 320x240 (mid-size) 0.1 and 0.25 raised every different-background cell (docs/results.md).
   photometric: 0.0
+  # Test-time flip averaging in model.describe: none (the paper's: one pass a frame),
+  # horizontal, vertical, or both (four passes, their unit descriptors averaged). At
+  # 320x240 they moved the Table 1 cells by 0.2 points at most (docs/results.md).
+  flips: none
   # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
-  # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes.
+  # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes; 0 pairs each
+  # frame with itself (only flips and backgrounds differ: worse at 320x240, docs/results.md).
   flow_gaps: [1]
   # Independent draws of the samples and their augmentation; epoch e trains on draw e mod
   # this (1: every epoch the same; memory grows with it).
@@ -149,11 +154,11 @@ nodes:
   drill_ours_office:
     op: model.describe
     in: {model: drill_train.model, frames: drill_office.frames}
-    params: {precision: "${vars.precision}"}
+    params: {precision: "${vars.precision}", flips: "${vars.flips}"}
   drill_ours_clutter:
     op: model.describe
     in: {model: drill_train.model, frames: drill_clutter.frames}
-    params: {precision: "${vars.precision}"}
+    params: {precision: "${vars.precision}", flips: "${vars.flips}"}
   drill_figure:
     op: io.write_descriptors
     in: {descriptors: drill_ours_clutter.descriptors, frames: drill_clutter.frames}
@@ -322,7 +327,7 @@ nodes:
   figure_ours:
     op: model.describe
     in: {model: figure_train.model, frames: figure_office.frames}
-    params: {precision: "${vars.precision}"}
+    params: {precision: "${vars.precision}", flips: "${vars.flips}"}
   t1_figure:
     op: truth.matches
     in: {coords: figure_office.coords}

@@ -17,7 +17,10 @@ op_params! {
     pub struct ComposeParams {
         /// Frame gaps to compose. For each gap g and start frame, the g consecutive fields from
         /// that frame are chained into one pair (start, start + g); gap 1 passes the input's pairs
-        /// through. Chains that would run past the end of the input are skipped.
+        /// through. Chains that would run past the end of the input are skipped. Gap 0 pairs
+        /// each start frame with itself (zero flow, valid everywhere): pairs that differ only
+        /// by `sample.pairs`' augmentation — its flips and, with `randomize_background`, the
+        /// backgrounds behind the same view of the object.
         gaps: Vec<usize> = vec![1, 2, 4, 8],
         /// Start a chain at every `stride`-th pair of the input (1: at every frame).
         stride: usize = 1,
@@ -35,7 +38,8 @@ impl TypedOperator for FlowCompose {
         into flow between frames `gap` steps apart: each pixel of the first frame follows the fields one after \
         the other (bilinear lookup at its current, sub-pixel position). It stays valid only while every step \
         is valid where it lands, it stays inside the image and, with `masks`, on the object of every frame it \
-        passes through. Feeds sample.pairs with wide-baseline matches; pairs in parallel.";
+        passes through. Gap 0 pairs a frame with itself (zero flow). Feeds sample.pairs with wide-baseline \
+        matches; pairs in parallel.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -66,8 +70,8 @@ impl TypedOperator for FlowCompose {
 
     fn check(p: &ComposeParams) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
-        if p.gaps.is_empty() || p.gaps.contains(&0) {
-            issues.push(ParamIssue::at("gaps", "give one or more gaps of at least 1 frame, e.g. [1, 2, 4, 8]"));
+        if p.gaps.is_empty() {
+            issues.push(ParamIssue::at("gaps", "give one or more gaps, e.g. [1, 2, 4, 8]"));
         }
         if p.stride == 0 {
             issues.push(ParamIssue::at("stride", "`stride` must be at least 1"));
@@ -111,7 +115,11 @@ impl TypedOperator for FlowCompose {
                 "give smaller `gaps` or more frames",
             ));
         }
-        let results = ctx.map_items(&chains, "composing", |_, chain| {
+        let results = ctx.map_items(&chains, "composing", |_, (start, chain)| {
+            if chain.is_empty() {
+                let (field, all) = identity(&flow.fields[*start]);
+                return Ok((Arc::new(field), Arc::new(all)));
+            }
             let mut steps = Vec::with_capacity(chain.len());
             for (n, &j) in chain.iter().enumerate() {
                 // The object mask of the frame each step starts from (none for the pair's first frame).
@@ -139,8 +147,9 @@ impl TypedOperator for FlowCompose {
             let (field, ok) = compose(&steps);
             Ok((Arc::new(field), Arc::new(ok)))
         })?;
-        let from: Vec<usize> = chains.iter().map(|c| flow.from[c[0]]).collect();
-        let to: Vec<usize> = chains.iter().map(|c| flow.to[*c.last().expect("chains are not empty")]).collect();
+        let from: Vec<usize> = chains.iter().map(|(start, _)| flow.from[*start]).collect();
+        let to: Vec<usize> =
+            chains.iter().map(|(start, c)| c.last().map_or(flow.from[*start], |&j| flow.to[j])).collect();
         let (fields, valid): (Vec<_>, Vec<_>) = results.into_iter().unzip();
         Ok(Outputs::new()
             .with("flow", Value::new(FlowSeq { from: from.clone(), to, fields }))
@@ -154,9 +163,10 @@ fn repeated_start(flow: &FlowSeq) -> Option<usize> {
     flow.from.iter().copied().find(|&a| !seen.insert(a))
 }
 
-/// For each start pair (every `stride`-th) and each gap, the positions of the consecutive
-/// fields that chain from that pair's first frame, where the whole chain exists.
-fn chains(flow: &FlowSeq, gaps: &[usize], stride: usize) -> Vec<Vec<usize>> {
+/// For each start pair (every `stride`-th) and each gap, the start pair's position and the
+/// positions of the consecutive fields that chain from its first frame, where the whole
+/// chain exists (none for gap 0: the frame paired with itself).
+fn chains(flow: &FlowSeq, gaps: &[usize], stride: usize) -> Vec<(usize, Vec<usize>)> {
     let by_from: HashMap<usize, usize> = flow.from.iter().enumerate().map(|(j, &f)| (f, j)).collect();
     let mut gaps = gaps.to_vec();
     gaps.sort_unstable();
@@ -164,6 +174,10 @@ fn chains(flow: &FlowSeq, gaps: &[usize], stride: usize) -> Vec<Vec<usize>> {
     let mut out = Vec::new();
     for start in (0..flow.fields.len()).step_by(stride) {
         for &g in &gaps {
+            if g == 0 {
+                out.push((start, Vec::new()));
+                continue;
+            }
             let mut chain = vec![start];
             while chain.len() < g {
                 match by_from.get(&flow.to[*chain.last().expect("not empty")]) {
@@ -172,11 +186,16 @@ fn chains(flow: &FlowSeq, gaps: &[usize], stride: usize) -> Vec<Vec<usize>> {
                 }
             }
             if chain.len() == g {
-                out.push(chain);
+                out.push((start, chain));
             }
         }
     }
     out
+}
+
+/// Gap 0: the flow from a frame (of `like`'s size) to itself, zero and valid everywhere.
+fn identity(like: &FlowField) -> (FlowField, GrayImage) {
+    (FlowField::zeros(like.width, like.height), GrayImage::from_pixel(like.width, like.height, image::Luma([255])))
 }
 
 /// One field of a chain with what constrains a pixel passing through it.
@@ -250,12 +269,26 @@ mod tests {
         let c = chains(&flow, &[2, 1, 4, 2], 1);
         // gap 1: 5 starts, gap 2: 4, gap 4: 2
         assert_eq!(c.len(), 11);
-        assert!(c.contains(&vec![1, 2, 3, 4]));
-        assert_eq!(chains(&flow, &[1], 2), vec![vec![0], vec![2], vec![4]]);
+        assert!(c.contains(&(1, vec![1, 2, 3, 4])));
+        assert_eq!(chains(&flow, &[1], 2), vec![(0, vec![0]), (2, vec![2]), (4, vec![4])]);
+        // gap 0: every start paired with itself, before its other gaps
+        assert_eq!(
+            chains(&flow, &[1, 0], 2),
+            vec![(0, vec![]), (0, vec![0]), (2, vec![]), (2, vec![2]), (4, vec![]), (4, vec![4])]
+        );
         assert!(chains(&flow, &[6], 1).is_empty());
         assert_eq!(repeated_start(&flow), None);
         let composed = FlowSeq { from: vec![0, 0, 1], to: vec![1, 2, 2], fields: flow.fields[..3].to_vec() };
         assert_eq!(repeated_start(&composed), Some(0), "already composed flow is not chained again");
+    }
+
+    #[test]
+    fn gap_zero_is_zero_flow_valid_everywhere() {
+        let flow = seq(2, 1.5);
+        let (field, ok) = identity(&flow.fields[0]);
+        assert_eq!((field.width, field.height, ok.dimensions()), (12, 8, (12, 8)));
+        assert!(field.data.iter().all(|&v| v == 0.0));
+        assert!(ok.pixels().all(|p| p.0[0] == 255));
     }
 
     #[test]

@@ -35,6 +35,47 @@ impl Architecture {
     }
 }
 
+/// Test-time flip averaging (`model.describe`'s `flips`): each frame is also described
+/// flipped, the flipped descriptor image flipped back, and the unit descriptors of all the
+/// passes summed and renormalised per pixel. `sample.pairs` trains descriptors that flips
+/// leave in place (B flipped, its coordinates with it), so the passes describe the same
+/// points; averaging them lowers what any one pass gets wrong.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Flips {
+    /// One pass per frame (the paper's).
+    #[default]
+    None,
+    /// Two passes: the frame and its mirror image (left-right).
+    Horizontal,
+    /// Two passes: the frame and its upside-down image.
+    Vertical,
+    /// Four passes: the frame, left-right, upside-down and both.
+    Both,
+}
+
+impl Flips {
+    /// The passes, each as (left-right, upside-down) flips of the frame; the first is the frame itself.
+    pub fn passes(self) -> &'static [(bool, bool)] {
+        match self {
+            Flips::None => &[(false, false)],
+            Flips::Horizontal => &[(false, false), (true, false)],
+            Flips::Vertical => &[(false, false), (false, true)],
+            Flips::Both => &[(false, false), (true, false), (false, true), (true, true)],
+        }
+    }
+}
+
+/// `x` (`[N, C, H, W]`) flipped left-right and/or upside-down.
+fn flipped(x: Tensor<4>, (horizontal, vertical): (bool, bool)) -> Tensor<4> {
+    match (horizontal, vertical) {
+        (false, false) => x,
+        (true, false) => x.flip([3]),
+        (false, true) => x.flip([2]),
+        (true, true) => x.flip([2, 3]),
+    }
+}
+
 /// A descriptor network, its architecture and how it was made (it runs on whichever backend a node asks for).
 pub struct DescriptorModel {
     /// Architecture.
@@ -47,18 +88,32 @@ pub struct DescriptorModel {
 
 impl DescriptorModel {
     /// Descriptors of `images` (all of one size), in inference mode, `batch` at a time, on
-    /// `device`, stored at `precision`.
+    /// `device`, averaged over the passes of `flips`, stored at `precision`.
     pub fn describe(
         &self,
         images: &[&image::RgbImage],
         batch: usize,
         device: &Device,
+        flips: Flips,
         precision: Precision,
     ) -> Result<Vec<DescriptorMap>, String> {
         let net = self.net.lock().unwrap_or_else(|e| e.into_inner()).valid().to_device(device);
         let mut out = Vec::with_capacity(images.len());
         for chunk in images.chunks(batch.max(1)) {
-            let desc = net.forward(images_to_tensor(chunk, device));
+            let input = images_to_tensor(chunk, device);
+            let desc = match flips {
+                Flips::None => net.forward(input),
+                _ => {
+                    let sum = flips
+                        .passes()
+                        .iter()
+                        .map(|&pass| flipped(net.forward(flipped(input.clone(), pass)), pass))
+                        .reduce(|a, b| a + b)
+                        .expect("every flip setting has at least one pass");
+                    let norm = sum.clone().powi_scalar(2).sum_dim(1).sqrt().clamp_min(1e-12);
+                    sum / norm
+                }
+            };
             let [n, d, h, w] = desc.dims();
             // [N, D, H, W] → [N, H, W, D]: pixel-interleaved maps.
             let data = desc
@@ -152,14 +207,58 @@ mod tests {
         let (a, b) = (value.get::<DescriptorModel>().unwrap(), back.get::<DescriptorModel>().unwrap());
         assert_eq!((b.arch, b.steps), (arch, 7));
         let img = image::RgbImage::from_fn(32, 32, |x, y| image::Rgb([x as u8 * 8, y as u8 * 8, 90]));
-        let da = a.describe(&[&img], 1, &device, Precision::F32).unwrap();
-        let db = b.describe(&[&img], 1, &device, Precision::F32).unwrap();
+        let da = a.describe(&[&img], 1, &device, Flips::None, Precision::F32).unwrap();
+        let db = b.describe(&[&img], 1, &device, Flips::None, Precision::F32).unwrap();
         assert_eq!(da, db, "the decoded network computes the same descriptors");
-        let half = a.describe(&[&img], 1, &device, Precision::F16).unwrap();
+        let half = a.describe(&[&img], 1, &device, Flips::None, Precision::F16).unwrap();
         assert_eq!(half[0].values.memory() * 2, da[0].values.memory());
         for (h, f) in half[0].values.to_f32().iter().zip(da[0].values.to_f32().iter()) {
             assert!((h - f).abs() <= f.abs() / 2048.0 + 1e-7, "float16 {h} for float32 {f}");
         }
         assert!(ModelCodec.decode(&mut ByteReader::new(&bytes[..bytes.len() / 2])).is_err());
+    }
+
+    #[test]
+    fn flip_averaging_is_flip_equivariant_and_unit_length() {
+        let device = Device::flex();
+        let arch = Architecture { encoder: Encoder::Resnet18, decoder: Decoder::Resize, dim: 4 };
+        let model = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 3).valid()), steps: 0 };
+        // 37×29 is padded inside the network, so a pass on the mirror image is not the
+        // mirror of a pass on the image; the average over the passes is.
+        let img = image::RgbImage::from_fn(37, 29, |x, y| image::Rgb([(x * 7) as u8, (y * 9) as u8, (x * y) as u8]));
+        let mirror = image::imageops::flip_horizontal(&img);
+        let upside = image::imageops::flip_vertical(&img);
+        let describe =
+            |i: &image::RgbImage, f: Flips| model.describe(&[i], 1, &device, f, Precision::F32).unwrap().remove(0);
+        let at = |m: &DescriptorMap, x: u32, y: u32| {
+            let i = ((y * m.width + x) as usize) * m.dim;
+            m.values.to_f32()[i..i + m.dim].to_vec()
+        };
+        let plain = describe(&img, Flips::None);
+        let plain_mirror = describe(&mirror, Flips::None);
+        let averaged = describe(&img, Flips::Horizontal);
+        let averaged_mirror = describe(&mirror, Flips::Horizontal);
+        let both = describe(&img, Flips::Both);
+        let both_upside = describe(&upside, Flips::Both);
+        let mut differs = false;
+        for y in 0..29 {
+            for x in 0..37 {
+                // Two passes add the same two images in either order: exactly equal.
+                assert_eq!(at(&averaged, x, y), at(&averaged_mirror, 36 - x, y), "at ({x}, {y})");
+                // Four passes add the same four in another order: equal to rounding.
+                for (a, b) in at(&both, x, y).iter().zip(at(&both_upside, x, 28 - y)) {
+                    assert!((a - b).abs() < 1e-5, "at ({x}, {y}): {a} against {b}");
+                }
+                for m in [&averaged, &both] {
+                    let norm: f32 = at(m, x, y).iter().map(|v| v * v).sum::<f32>().sqrt();
+                    assert!((norm - 1.0).abs() < 1e-5, "|d| = {norm} at ({x}, {y})");
+                }
+                let (p, q) = (at(&plain, x, y), at(&plain_mirror, 36 - x, y));
+                differs |= p.iter().zip(&q).any(|(a, b)| (a - b).abs() > 1e-4);
+            }
+        }
+        assert!(differs, "an untrained network is not flip-equivariant by itself, so the test means something");
+        assert_eq!(Flips::None.passes().len(), 1);
+        assert_eq!(Flips::Both.passes().len(), 4);
     }
 }

@@ -6,7 +6,7 @@ use descry_graph::{
     op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
 };
 
-use crate::learn::model::DescriptorModel;
+use crate::learn::model::{DescriptorModel, Flips};
 use crate::types::{DescriptorSeq, FrameSeq, Precision};
 
 op_params! {
@@ -19,6 +19,9 @@ op_params! {
         /// How the descriptor images are stored: f32, or f16 (half the memory; distances change
         /// in about the fourth significant digit). 640×480×16 takes 19.7 MB a frame as f32.
         precision: Precision = Precision::F32,
+        /// Test-time flip averaging: none (one pass, the paper's), horizontal, vertical, or
+        /// both (four passes). Each extra pass costs one more forward pass per frame.
+        flips: Flips = Flips::None,
     }
 }
 
@@ -33,7 +36,8 @@ impl TypedOperator for ModelDescribe {
     const VERSION: u32 = 3;
     const DOC: &'static str = "Runs a descriptor network (inference mode: batch norm uses its running statistics) on \
         every frame, `batch` frames per forward pass, giving one H×W×D descriptor image per frame, stored as \
-        float32 or (`precision: f16`) float16.";
+        float32 or (`precision: f16`) float16. `flips` averages the descriptors of flipped copies of each frame \
+        (flipped back) and renormalises them: test-time augmentation, 2 or 4 forward passes a frame.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -68,7 +72,7 @@ impl TypedOperator for ModelDescribe {
             let images: Vec<&image::RgbImage> = chunk.iter().map(|f| f.image.as_ref()).collect();
             maps.extend(
                 model
-                    .describe(&images, p.batch, &device, p.precision)
+                    .describe(&images, p.batch, &device, p.flips, p.precision)
                     .map_err(OpError::failed)?
                     .into_iter()
                     .map(Arc::new),

@@ -492,6 +492,34 @@ mod tests {
     }
 
     #[test]
+    fn a_frame_paired_with_itself_differs_only_by_its_backgrounds() {
+        // flow.compose's gap 0: the same frame on both sides, zero flow.
+        let (img, mask) = flat_pair();
+        let p = SampleParams {
+            matches: 80,
+            flip_horizontal: 0.0,
+            flip_vertical: 0.0,
+            randomize_background: true,
+            ..Default::default()
+        };
+        let flow = FlowField::zeros(img.width(), img.height());
+        let s = sample_pair(&p, 3, 3, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(5)).unwrap();
+        assert_eq!((s.a, s.b), (3, 3));
+        assert!(s.stats.matches > 70, "{:?}", s.stats);
+        assert_eq!(s.match_a, s.match_b, "every match is the pixel itself");
+        let mut background_differs = false;
+        for (x, y, pa) in s.image_a.enumerate_pixels() {
+            let pb = s.image_b.get_pixel(x, y);
+            if mask.get_pixel(x, y).0[0] == 255 {
+                assert_eq!(pa, pb, "the object is the same at ({x}, {y})");
+            } else {
+                background_differs |= pa != pb;
+            }
+        }
+        assert!(background_differs, "A and B get backgrounds of their own");
+    }
+
+    #[test]
     fn the_image_scope_decides_for_a_and_b_apart() {
         let (img, _) = flat_pair();
         let run = |probability, scope, seed| randomised(probability, BackgroundStyle::Noise, scope, seed);

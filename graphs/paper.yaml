@@ -101,6 +101,21 @@ presets:
     extends: beyond-paper
     doc: "320x240 with the paper's 120-frame videos and that recipe at two epochs, for comparing settings (48 min measured with a second such run beside it; 6-7 GB)"
     set: {vars.size: [320, 240], vars.frames: 120, vars.train_end: 60, vars.sift_pyramid: true, vars.epochs: 2, vars.sample_draws: 1}
+  drill-ensemble:
+    doc: "a second drill network (its own initialisation and shuffle, the same samples) joined with the first by model.ensemble for every drill test; add it to a size preset, e.g. --preset mid-size --preset drill-ensemble"
+    set:
+      nodes.drill_fcn_b: {op: model.fcn, seed: 1, params: {encoder: "${vars.encoder}", decoder: "${vars.decoder}", dim: 16}}
+      nodes.drill_train_b:
+        op: train.fit
+        seed: 1
+        in: {model: drill_fcn_b.model, samples: drill_sample.samples, loss: loss.loss}
+        params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
+      nodes.drill_a_office: {op: model.describe, in: {model: drill_train.model, frames: drill_office.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
+      nodes.drill_a_clutter: {op: model.describe, in: {model: drill_train.model, frames: drill_clutter.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
+      nodes.drill_b_office: {op: model.describe, in: {model: drill_train_b.model, frames: drill_office.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
+      nodes.drill_b_clutter: {op: model.describe, in: {model: drill_train_b.model, frames: drill_clutter.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
+      nodes.drill_ours_office: {op: model.ensemble, in: {descriptors: [drill_a_office.descriptors, drill_b_office.descriptors]}, params: {precision: "${vars.precision}"}}
+      nodes.drill_ours_clutter: {op: model.ensemble, in: {descriptors: [drill_a_clutter.descriptors, drill_b_clutter.descriptors]}, params: {precision: "${vars.precision}"}}
 # For `descry sweep` only (`descry run` ignores it): draws of the nodes that train.
 sweep:
   seeds: {values: [1, 2, 3], nodes: [drill_sample, figure_sample, drill_fcn, figure_fcn, drill_train, figure_train]}

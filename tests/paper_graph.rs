@@ -110,3 +110,34 @@ fn pairs_across_videos_need_the_second_videos_descriptors() {
     let out = common::run_graph(tmp.path(), "across2.yaml", &fixed, &[]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
 }
+
+#[test]
+fn an_ensemble_joins_two_networks_and_refuses_other_frames() {
+    let tmp = tempfile::tempdir().unwrap();
+    let yaml = "version: 1\nnodes:\n  v: {op: source.render, params: {size: [40, 32], frames: 4, seed: 3}}\n  \
+        m1: {op: model.fcn, params: {encoder: resnet18, dim: 3}}\n  \
+        m2: {op: model.fcn, params: {encoder: resnet18, dim: 5}}\n  \
+        d1: {op: model.describe, in: {model: m1.model, frames: v.frames}}\n  \
+        d2: {op: model.describe, in: {model: m2.model, frames: v.frames}, params: {flips: horizontal}}\n  \
+        j: {op: model.ensemble, in: {descriptors: [d1.descriptors, d2.descriptors]}}\n  \
+        t: {op: truth.matches, in: {coords: v.coords}, params: {pairs: consecutive, queries: 20}}\n  \
+        e: {op: eval.correspondence, in: {descriptors: j.descriptors, matches: t.matches}}\n";
+    let out = common::run_graph(tmp.path(), "ensemble.yaml", yaml, &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let record = common::read_json(&tmp.path().join("ensemble.yaml.run/run.json"));
+    let node = |id: &str| record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == id).unwrap().clone();
+    let joined = node("j")["outputs"]["descriptors"].as_str().unwrap().to_string();
+    assert!(joined.starts_with("4 descriptor images 40×32×8"), "3 + 5 channels: {joined}");
+
+    // Descriptor images of other frames are refused, naming both inputs' frames.
+    let other = yaml.replace(
+        "d2: {op: model.describe, in: {model: m2.model, frames: v.frames}",
+        "s: {op: frames.select, in: {frames: v.frames}, params: {end: 2}}\n  \
+         d2: {op: model.describe, in: {model: m2.model, frames: s.frames}",
+    );
+    let out = common::run_graph(tmp.path(), "other.yaml", &other, &[]);
+    let text = common::text(&out);
+    assert_ne!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("input 1 describes frames 0–1 (2), input 0 frames 0–3 (4)"), "{text}");
+    assert!(text.contains("model.describe nodes on the same frames input"), "{text}");
+}

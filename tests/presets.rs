@@ -142,3 +142,17 @@ fn a_sweep_applies_its_presets_to_every_variant() {
     assert_eq!(out.status.code(), Some(2), "{text}");
     assert!(text.contains("unknown preset `mid-sise`") && text.contains("did you mean `mid-size`?"), "{text}");
 }
+
+#[test]
+fn the_ensemble_preset_adds_a_second_drill_network_to_any_size() {
+    let graph = resolved(&["graphs/paper.yaml", "--preset", "mid-size", "--preset", "drill-ensemble"]);
+    for wire in
+        ["drill_fcn_b.model", "drill_train_b.model", "drill_a_clutter.descriptors", "drill_b_office.descriptors"]
+    {
+        assert!(graph.contains(wire), "{wire} in {graph}");
+    }
+    assert_eq!(graph.matches("op: model.ensemble").count(), 2, "{graph}");
+    let out =
+        common::run(&["validate", "graphs/paper.yaml", "--preset", "paper-size-best", "--preset", "drill-ensemble"]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+}

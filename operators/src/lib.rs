@@ -62,6 +62,7 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<loss::contrastive::LossContrastive>()?;
     registry.register_typed::<train::fit::Train>()?;
     registry.register_typed::<model::describe::ModelDescribe>()?;
+    registry.register_typed::<model::ensemble::ModelEnsemble>()?;
     registry.register_typed::<io::write_descriptors::WriteDescriptors>()?;
     registry.register_typed::<eval::correspondence::EvalCorrespondence>()?;
     registry.register_typed::<eval::flow::EvalFlow>()?;

@@ -1,5 +1,6 @@
-//! Model operators: build a descriptor network (`model.fcn`) and apply one to frames
-//! (`model.describe`).
+//! Model operators: build a descriptor network (`model.fcn`), apply one to frames
+//! (`model.describe`), and join several networks' descriptor images (`model.ensemble`).
 
 pub mod describe;
+pub mod ensemble;
 pub mod fcn;

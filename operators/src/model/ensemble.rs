@@ -1,0 +1,179 @@
+//! `model.ensemble`: the descriptor images of several networks joined into one.
+
+use std::sync::Arc;
+
+use descry_graph::{
+    op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
+};
+
+use crate::types::{DescriptorMap, DescriptorSeq, DescriptorValues, Precision};
+
+op_params! {
+    /// Params of `model.ensemble`.
+    pub struct EnsembleParams {
+        /// Weight of each input, in wiring order; empty: all alike. Input i's channels are
+        /// scaled by √(wᵢ / Σw), so unit descriptors stay unit length and a squared distance
+        /// is the weighted mean of the inputs' squared distances.
+        weights: Vec<f32> = Vec::new(),
+        /// How the joined images are stored: f32, or f16 (half the memory).
+        precision: Precision = Precision::F32,
+    }
+}
+
+/// Concatenates the channels of several descriptor sequences of the same frames.
+pub struct ModelEnsemble;
+
+impl TypedOperator for ModelEnsemble {
+    type Params = EnsembleParams;
+    const NAME: &'static str = "model.ensemble";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "Joins the descriptor images of two or more networks (model.describe nodes, or any \
+        descriptor source) of the same frames into one: each pixel's descriptors one after the other, input i \
+        scaled by √(wᵢ / Σw). With unit-length inputs the result is unit length and its squared distances are \
+        the weighted mean of the inputs' squared distances, so a pixel is closer than the true match only where \
+        the networks agree on it: an ensemble for eval.correspondence and eval.track.";
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::many(
+            "descriptors",
+            DescriptorSeq::TYPE,
+            "descriptor images of the same frames from each network: [a.descriptors, b.descriptors, …]",
+        )]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("descriptors", DescriptorSeq::TYPE, "the joined descriptor images, one per frame")]
+    }
+
+    fn check(p: &EnsembleParams) -> Vec<ParamIssue> {
+        let mut issues = Vec::new();
+        if p.weights.iter().any(|w| !w.is_finite() || *w < 0.0)
+            || (!p.weights.is_empty() && p.weights.iter().sum::<f32>() <= 0.0)
+        {
+            issues.push(ParamIssue::at("weights", "give finite weights ≥ 0 with a positive sum, one per input"));
+        }
+        issues
+    }
+
+    fn run(p: &EnsembleParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let seqs = inputs.all::<DescriptorSeq>("descriptors")?;
+        let scales = scales(&p.weights, seqs.len())?;
+        let first = seqs[0];
+        for (i, s) in seqs.iter().enumerate().skip(1) {
+            if s.indices != first.indices {
+                return Err(OpError::with_help(
+                    format!(
+                        "input {i} describes frames {}, input 0 frames {}",
+                        frames_text(&s.indices),
+                        frames_text(&first.indices)
+                    ),
+                    "wire descriptor images of the same frames (model.describe nodes on the same frames input)",
+                ));
+            }
+        }
+        let items: Vec<usize> = (0..first.maps.len()).collect();
+        let maps = ctx.map_items(&items, "joining", |_, &k| {
+            let parts: Vec<&DescriptorMap> = seqs.iter().map(|s| s.maps[k].as_ref()).collect();
+            join(&parts, &scales, p.precision)
+                .map(Arc::new)
+                .map_err(|e| OpError::failed(format!("frame {}: {e}", first.indices[k])))
+        })?;
+        Ok(Outputs::new().with("descriptors", Value::new(DescriptorSeq { indices: first.indices.clone(), maps })))
+    }
+}
+
+/// √(wᵢ / Σw) for each of `n` inputs (all alike when `weights` is empty).
+fn scales(weights: &[f32], n: usize) -> Result<Vec<f32>, OpError> {
+    if n < 2 {
+        return Err(OpError::with_help(
+            format!("{n} input wired: an ensemble joins two or more"),
+            "wire a list of descriptors: [a.descriptors, b.descriptors]",
+        ));
+    }
+    if weights.is_empty() {
+        return Ok(vec![(1.0 / n as f32).sqrt(); n]);
+    }
+    if weights.len() != n {
+        return Err(OpError::with_help(
+            format!("{} weights for {n} inputs", weights.len()),
+            "give one weight per wired input, in wiring order, or none",
+        ));
+    }
+    let sum: f32 = weights.iter().sum();
+    Ok(weights.iter().map(|w| (w / sum).sqrt()).collect())
+}
+
+/// The frames of a sequence, briefly: "0–119 (120)" when consecutive, else the count.
+fn frames_text(indices: &[usize]) -> String {
+    match (indices.first(), indices.last()) {
+        (Some(a), Some(b)) if b - a + 1 == indices.len() => format!("{a}–{b} ({})", indices.len()),
+        _ => format!("({} of them)", indices.len()),
+    }
+}
+
+/// One pixel-interleaved image whose pixels hold each part's scaled descriptor in turn.
+fn join(parts: &[&DescriptorMap], scales: &[f32], precision: Precision) -> Result<DescriptorMap, String> {
+    let (w, h) = (parts[0].width, parts[0].height);
+    if let Some((i, m)) = parts.iter().enumerate().find(|(_, m)| (m.width, m.height) != (w, h)) {
+        return Err(format!(
+            "input {i} is {}×{}, input 0 {w}×{h}: join descriptor images of one size",
+            m.width, m.height
+        ));
+    }
+    let dim: usize = parts.iter().map(|m| m.dim).sum();
+    let values: Vec<_> = parts.iter().map(|m| m.values.to_f32()).collect();
+    let mut out = Vec::with_capacity(w as usize * h as usize * dim);
+    for px in 0..(w * h) as usize {
+        for ((m, v), &s) in parts.iter().zip(&values).zip(scales) {
+            out.extend(v[px * m.dim..(px + 1) * m.dim].iter().map(|x| x * s));
+        }
+    }
+    Ok(DescriptorMap { width: w, height: h, dim, values: DescriptorValues::from_f32(out, precision) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map(dim: usize, values: Vec<f32>) -> DescriptorMap {
+        DescriptorMap::f32(2, 1, dim, values)
+    }
+
+    #[test]
+    fn parts_are_interleaved_per_pixel_and_scaled_to_keep_unit_length() {
+        let a = map(2, vec![1.0, 0.0, 0.0, 1.0]);
+        let b = map(1, vec![-1.0, 1.0]);
+        let joined = join(&[&a, &b], &scales(&[], 2).unwrap(), Precision::F32).unwrap();
+        assert_eq!(joined.dim, 3);
+        let h = 0.5f32.sqrt();
+        assert_eq!(joined.values.to_f32().as_ref(), &[h, 0.0, -h, 0.0, h, h]);
+        for px in joined.values.to_f32().chunks(3) {
+            assert!((px.iter().map(|v| v * v).sum::<f32>() - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn squared_distances_are_the_weighted_mean_of_the_inputs() {
+        // Two networks, two pixels each: d²(p0, p1) is 2 under a and 4 under b.
+        let a = map(2, vec![1.0, 0.0, 0.0, 1.0]);
+        let b = map(1, vec![1.0, -1.0]);
+        let s = scales(&[3.0, 1.0], 2).unwrap();
+        let j = join(&[&a, &b], &s, Precision::F32).unwrap();
+        let v = j.values.to_f32();
+        let d2: f32 = v[..3].iter().zip(&v[3..]).map(|(x, y)| (x - y).powi(2)).sum();
+        assert!((d2 - (0.75 * 2.0 + 0.25 * 4.0)).abs() < 1e-6, "{d2}");
+    }
+
+    #[test]
+    fn bad_wiring_is_refused_with_what_to_do() {
+        assert!(scales(&[], 1).unwrap_err().to_string().contains("two or more"));
+        assert!(scales(&[1.0], 2).unwrap_err().to_string().contains("1 weights for 2 inputs"));
+        let (a, small) = (map(1, vec![1.0, 1.0]), DescriptorMap::f32(1, 1, 1, vec![1.0]));
+        assert!(join(&[&a, &small], &[1.0, 1.0], Precision::F32).unwrap_err().contains("one size"));
+        let bad = EnsembleParams { weights: vec![1.0, -1.0], ..Default::default() };
+        assert_eq!(ModelEnsemble::check(&bad).len(), 1);
+        assert!(ModelEnsemble::check(&EnsembleParams::default()).is_empty());
+        assert_eq!(frames_text(&[4, 5, 6]), "4–6 (3)");
+        assert_eq!(frames_text(&[1, 5]), "(2 of them)");
+    }
+}

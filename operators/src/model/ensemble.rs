@@ -30,8 +30,8 @@ impl TypedOperator for ModelEnsemble {
     const DOC: &'static str = "Joins the descriptor images of two or more networks (model.describe nodes, or any \
         descriptor source) of the same frames into one: each pixel's descriptors one after the other, input i \
         scaled by √(wᵢ / Σw). With unit-length inputs the result is unit length and its squared distances are \
-        the weighted mean of the inputs' squared distances, so a pixel is closer than the true match only where \
-        the networks agree on it: an ensemble for eval.correspondence and eval.track.";
+        the weighted mean of the inputs' squared distances: eval.correspondence and eval.track then score the \
+        networks as one ensemble.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![PortSpec::many(

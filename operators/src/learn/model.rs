@@ -39,7 +39,8 @@ impl Architecture {
 /// flipped, the flipped descriptor image flipped back, and the unit descriptors of all the
 /// passes summed and renormalised per pixel. `sample.pairs` trains descriptors that flips
 /// leave in place (B flipped, its coordinates with it), so the passes describe the same
-/// points; averaging them lowers what any one pass gets wrong.
+/// points; averaging them can lower what one pass alone gets wrong (at 320×240 it barely
+/// moved the paper's tables: docs/results.md).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Flips {
@@ -102,6 +103,7 @@ impl DescriptorModel {
         for chunk in images.chunks(batch.max(1)) {
             let input = images_to_tensor(chunk, device);
             let desc = match flips {
+                // One pass as before: no renormalisation, so its numbers stay the same to the bit.
                 Flips::None => net.forward(input),
                 _ => {
                     let sum = flips

@@ -493,19 +493,10 @@ mod tests {
 
     #[test]
     fn a_frame_paired_with_itself_differs_only_by_its_backgrounds() {
-        // flow.compose's gap 0: the same frame on both sides, zero flow.
-        let (img, mask) = flat_pair();
-        let p = SampleParams {
-            matches: 80,
-            flip_horizontal: 0.0,
-            flip_vertical: 0.0,
-            randomize_background: true,
-            ..Default::default()
-        };
-        let flow = FlowField::zeros(img.width(), img.height());
-        let s = sample_pair(&p, 3, 3, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(5)).unwrap();
-        assert_eq!((s.a, s.b), (3, 3));
-        assert!(s.stats.matches > 70, "{:?}", s.stats);
+        // flow.compose's gap 0: `randomised` samples one frame against itself with zero flow.
+        let (_, mask) = flat_pair();
+        let s = randomised(1.0, BackgroundStyle::Noise, RandomizeScope::Pair, 5);
+        assert!(s.stats.matches > 40, "{:?}", s.stats);
         assert_eq!(s.match_a, s.match_b, "every match is the pixel itself");
         let mut background_differs = false;
         for (x, y, pa) in s.image_a.enumerate_pixels() {

@@ -105,8 +105,9 @@ fn scales(weights: &[f32], n: usize) -> Result<Vec<f32>, OpError> {
 
 /// The frames of a sequence, briefly: "0–119 (120)" when consecutive, else the count.
 fn frames_text(indices: &[usize]) -> String {
+    let consecutive = indices.windows(2).all(|w| w[1] == w[0] + 1);
     match (indices.first(), indices.last()) {
-        (Some(a), Some(b)) if b - a + 1 == indices.len() => format!("{a}–{b} ({})", indices.len()),
+        (Some(a), Some(b)) if consecutive => format!("{a}–{b} ({})", indices.len()),
         _ => format!("({} of them)", indices.len()),
     }
 }
@@ -175,5 +176,7 @@ mod tests {
         assert!(ModelEnsemble::check(&EnsembleParams::default()).is_empty());
         assert_eq!(frames_text(&[4, 5, 6]), "4–6 (3)");
         assert_eq!(frames_text(&[1, 5]), "(2 of them)");
+        assert_eq!(frames_text(&[5, 1]), "(2 of them)", "out of order: no range, no overflow");
+        assert_eq!(frames_text(&[0, 5, 2]), "(3 of them)");
     }
 }

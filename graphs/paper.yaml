@@ -55,9 +55,10 @@ vars:
   # 160x120 no gain that holds over three paired draws; at paper size, four epochs, different
   # background test-test 2.07 % against pair's 1.92 %, same background lower: docs/results.md).
   randomize_scope: pair
-  # What replaces them: noise, or patterns (random procedural scenes; better at 160x120,
-  # worse at paper size in two epochs with an earlier recipe; with mid-size's recipe
-  # different background test-test 2.38 -> 1.65 %, one draw: docs/results.md).
+  # What replaces them: noise, or patterns (random procedural scenes; better at 160x120
+  # and at 320x240 with mid-size's recipe, different background test-test 2.38 -> 1.65 %;
+  # worse at paper size, with paper-size-best 1.92 -> 2.07 % and every same-background
+  # cell worse: docs/results.md).
   background_style: noise
   # The noise's feature sizes in pixels, [smallest, largest], drawn per image (4-16 px is
   # coarse at 160x120 and fine grain at 640x480).

@@ -1,7 +1,8 @@
 //! The node cache end to end: a sweep computes its shared upstream nodes once, a re-run
 //! with a downstream change takes the rest from the cache, a corrupted entry is detected
-//! and recomputed (same results), an edited input file invalidates its source, and
-//! `descry cache ls|gc` and `--no-cache` do what they say.
+//! and recomputed (same results), an edited input file invalidates its source, a node that
+//! draws nothing is found under another id or graph seed, and `descry cache ls|gc` and
+//! `--no-cache` do what they say.
 
 mod common;
 
@@ -115,6 +116,31 @@ fn a_corrupted_entry_is_recomputed_with_the_same_results() {
     let third = cached(&cache, tmp.path(), &["run", "g.yaml", "--out", "r3", "--no-progress"]);
     assert_eq!(third.status.code(), Some(0));
     assert_eq!(use_of(&tmp.path().join("r3"), "sift"), "loaded", "the rewritten entry is good");
+}
+
+#[test]
+fn a_node_that_draws_nothing_is_found_under_another_id_or_graph_seed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let run = |yaml: &str, out: &str| {
+        std::fs::write(tmp.path().join(format!("{out}.yaml")), yaml).unwrap();
+        let o = cached(&cache, tmp.path(), &["run", &format!("{out}.yaml"), "--out", out, "--no-progress"]);
+        assert_eq!(o.status.code(), Some(0), "{}", common::text(&o));
+        tmp.path().join(out)
+    };
+    let r1 = run(GRAPH, "r1");
+    assert_eq!(use_of(&r1, "sift"), "stored");
+    // Dense SIFT under a new id: its key has no seed, so it is the same entry.
+    let renamed = GRAPH.replace("  sift:", "  dense:").replace("sift.descriptors", "dense.descriptors");
+    let r2 = run(&renamed, "r2");
+    assert_eq!(use_of(&r2, "dense"), "loaded");
+    assert_eq!(metrics(&r2), metrics(&r1), "the same descriptors, the same numbers");
+    // Another graph seed: the render has a seed param of its own and stays; the random
+    // pairs of truth.matches are drawn from the node's seed, so they and SIFT run again.
+    let r3 = run(&GRAPH.replace("name: tiny-cache\n", "name: tiny-cache\nseed: 9\n"), "r3");
+    assert_eq!(use_of(&r3, "video"), "loaded");
+    assert_eq!(use_of(&r3, "truth"), "stored");
+    assert_eq!(use_of(&r3, "sift"), "stored");
 }
 
 #[test]

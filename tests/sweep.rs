@@ -190,14 +190,18 @@ fn sweep_axes_from_the_command_line() {
 }
 
 /// `seeds: {values, nodes}` reseeds only the named nodes: the others keep their draw and
-/// their cache entries, so the second seed loads them where graph seeds recompute all.
+/// their cache entries, so the second seed loads them where graph seeds recompute every
+/// node that draws from its seed.
 #[test]
 fn node_seeds_reseed_only_the_named_nodes() {
     let tmp = tempfile::tempdir().unwrap();
     let no_grid = SWEEP.replace("  grid:\n    sift.params.size: [2, 6]\n", "");
-    let cached_of = |seeds: &str, name: &str| -> (Vec<String>, String) {
+    // The render draws its scene from its node seed (no `seed` param of its own).
+    let own_seed = no_grid.clone();
+    let no_grid = no_grid.replace("frames: 4, seed: 3}", "frames: 4}");
+    let cached_of = |base: &str, seeds: &str, name: &str| -> (Vec<String>, String) {
         let graph = tmp.path().join(format!("{name}.yaml"));
-        std::fs::write(&graph, no_grid.replace("seeds: [1, 2]", seeds)).unwrap();
+        std::fs::write(&graph, base.replace("seeds: [1, 2]", seeds)).unwrap();
         let out = tmp.path().join(name);
         let run = common::descry_cached(&tmp.path().join(format!("cache-{name}")))
             .args(["sweep", graph.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-progress"])
@@ -219,11 +223,13 @@ fn node_seeds_reseed_only_the_named_nodes() {
         rows.sort();
         (rows.into_iter().map(|(_, c)| c).collect(), std::fs::read_to_string(out.join("v001/graph.yaml")).unwrap())
     };
-    let (node, graph) = cached_of("seeds: {values: [1, 2], nodes: [truth]}", "node-seeds");
+    let (node, graph) = cached_of(&no_grid, "seeds: {values: [1, 2], nodes: [truth]}", "node-seeds");
     assert_eq!(node, ["0/4", "1/4"], "the render is shared; truth and what reads it are drawn again");
     assert!(graph.contains("seed: 2"), "{graph}");
-    let (whole, _) = cached_of("seeds: [1, 2]", "graph-seeds");
-    assert_eq!(whole, ["0/4", "0/4"], "a graph seed reaches every node");
+    let (whole, _) = cached_of(&no_grid, "seeds: [1, 2]", "graph-seeds");
+    assert_eq!(whole, ["0/4", "0/4"], "a graph seed reaches every node that draws from its seed");
+    let (kept, _) = cached_of(&own_seed, "seeds: [1, 2]", "graph-seeds-own");
+    assert_eq!(kept, ["0/4", "1/4"], "a render with a seed param of its own does not draw from the node's");
 
     let bad = tmp.path().join("bad.yaml");
     std::fs::write(&bad, no_grid.replace("seeds: [1, 2]", "seeds: {values: [1, 2], nodes: [truht]}")).unwrap();

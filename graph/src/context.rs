@@ -49,8 +49,8 @@ impl ProgressHub {
 pub struct NodeContext<'a> {
     /// The node id.
     pub node_id: &'a str,
-    /// The node's seed (derived from the graph seed and the id).
-    pub seed: u64,
+    seed: u64,
+    seed_read: AtomicBool,
     graph_dir: &'a Path,
     artifact_dir: PathBuf,
     cancel: &'a AtomicBool,
@@ -69,7 +69,17 @@ impl<'a> NodeContext<'a> {
         cancel: &'a AtomicBool,
         progress: &'a ProgressHub,
     ) -> Self {
-        NodeContext { node_id, seed, graph_dir, artifact_dir, cancel, progress, wanted: Vec::new(), resuming: false }
+        NodeContext {
+            node_id,
+            seed,
+            seed_read: AtomicBool::new(false),
+            graph_dir,
+            artifact_dir,
+            cancel,
+            progress,
+            wanted: Vec::new(),
+            resuming: false,
+        }
     }
 
     /// Declares which outputs some downstream node consumes (the scheduler calls this).
@@ -121,9 +131,24 @@ impl<'a> NodeContext<'a> {
         }
     }
 
-    /// The seed for item `index` of this node.
+    /// The node's seed (derived from the graph seed and the id, or the node's own `seed:`).
+    /// Only an operator whose bound form says it uses its seed
+    /// ([`crate::BoundOperator::uses_seed`]) may read it: the node cache leaves the seed out
+    /// of the other nodes' keys, and the scheduler refuses the outputs of a node that reads
+    /// a seed it said it does not use.
+    pub fn seed(&self) -> u64 {
+        self.seed_read.store(true, Ordering::Relaxed);
+        self.seed
+    }
+
+    /// The seed for item `index` of this node (reads [`NodeContext::seed`]).
     pub fn item_seed(&self, index: usize) -> u64 {
-        seed::item_seed(self.seed, index as u64)
+        seed::item_seed(self.seed(), index as u64)
+    }
+
+    /// True once [`NodeContext::seed`] (or [`NodeContext::item_seed`]) has been read.
+    pub fn seed_read(&self) -> bool {
+        self.seed_read.load(Ordering::Relaxed)
     }
 
     /// `Err(Cancelled)` once another node has failed; long loops should call this.

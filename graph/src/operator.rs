@@ -241,6 +241,13 @@ pub trait BoundOperator: Send + Sync {
     fn params(&self) -> serde_json::Value;
     /// Runs the node.
     fn run(&self, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError>;
+    /// Do the outputs depend on the node's seed ([`NodeContext::seed`])? When false the seed
+    /// stays out of the node's cache key, so the same computation under another node id or
+    /// graph seed is found in the node cache; the scheduler refuses the outputs of a node
+    /// that says false and reads its seed. True (the safe answer) unless overridden.
+    fn uses_seed(&self) -> bool {
+        true
+    }
 }
 
 /// The object-safe operator interface stored in the registry.
@@ -298,6 +305,12 @@ pub trait TypedOperator: Send + Sync + 'static {
     /// Checks of param values beyond their types (ranges, combinations).
     fn check(_params: &Self::Params) -> Vec<ParamIssue> {
         Vec::new()
+    }
+    /// See [`BoundOperator::uses_seed`]. False unless overridden: a built-in operator that
+    /// draws random numbers says so here (the scheduler refuses the outputs of one that
+    /// reads its seed without saying so, so a missing override fails loudly in the tests).
+    fn uses_seed(_params: &Self::Params) -> bool {
+        false
     }
     /// Runs the operator.
     fn run(params: &Self::Params, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError>;
@@ -371,5 +384,9 @@ impl<T: TypedOperator> BoundOperator for BoundTyped<T> {
 
     fn run(&self, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         T::run(&self.params, inputs, ctx)
+    }
+
+    fn uses_seed(&self) -> bool {
+        T::uses_seed(&self.params)
     }
 }

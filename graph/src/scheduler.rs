@@ -432,6 +432,15 @@ fn compute(state: &State<'_>, i: usize, artifacts: &std::path::Path) -> Result<V
         .unwrap_or_else(|panic| Err(OpError::failed(format!("operator panicked: {}", panic_message(&panic)))));
     drop(inputs);
     let mut outputs = result?;
+    if ctx.seed_read() && !node.bound.uses_seed() {
+        return Err(OpError::with_help(
+            format!(
+                "operator `{}` read its seed but its params say its results do not depend on it, so its outputs are refused (the node cache keys this node without a seed)",
+                spec.name
+            ),
+            "this is a bug in the operator: make its `uses_seed` return true for these params",
+        ));
+    }
     let mut produced = Vec::new();
     for (p, port) in spec.outputs.iter().enumerate() {
         let value = match outputs.take(&port.name) {

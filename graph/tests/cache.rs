@@ -49,17 +49,20 @@ impl ValueCodec for NumCodec {
 }
 
 /// `c.src` (params `value`, optional `file`: adds the file's length), `c.add` (input `a`,
-/// param `add`; writes `note.txt` in its folder), `c.sink` (not cacheable).
+/// param `add`; writes `note.txt` in its folder), `c.sink` (not cacheable), `c.pass`
+/// (input `a`, passed on; says it does not use its seed).
 struct Toy {
     spec: OpSpec,
     runs: Arc<AtomicUsize>,
     cacheable: bool,
+    seeded: bool,
 }
 
 struct Bound {
     name: String,
     params: serde_json::Value,
     runs: Arc<AtomicUsize>,
+    seeded: bool,
 }
 
 impl Operator for Toy {
@@ -67,7 +70,12 @@ impl Operator for Toy {
         &self.spec
     }
     fn bind(&self, params: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>> {
-        Ok(Box::new(Bound { name: self.spec.name.clone(), params: params.clone(), runs: self.runs.clone() }))
+        Ok(Box::new(Bound {
+            name: self.spec.name.clone(),
+            params: params.clone(),
+            runs: self.runs.clone(),
+            seeded: self.seeded,
+        }))
     }
     fn cacheable(&self) -> bool {
         self.cacheable
@@ -100,6 +108,9 @@ impl BoundOperator for Bound {
         };
         Ok(Outputs::new().with("out", Value::new(Num(v))))
     }
+    fn uses_seed(&self) -> bool {
+        self.seeded
+    }
 }
 
 struct World {
@@ -112,9 +123,12 @@ impl World {
     fn new(src_version: u32) -> Self {
         let mut registry = Registry::new();
         let mut runs = Vec::new();
-        for (name, inputs, cacheable) in
-            [("c.src", &[][..], true), ("c.add", &["a"][..], true), ("c.sink", &["a"][..], false)]
-        {
+        for (name, inputs, cacheable) in [
+            ("c.src", &[][..], true),
+            ("c.add", &["a"][..], true),
+            ("c.sink", &["a"][..], false),
+            ("c.pass", &["a"][..], true),
+        ] {
             let counter = Arc::new(AtomicUsize::new(0));
             runs.push(counter.clone());
             let spec = OpSpec {
@@ -126,7 +140,8 @@ impl World {
                 params: Vec::new(),
                 provider: "test".into(),
             };
-            registry.register(Arc::new(Toy { spec, runs: counter, cacheable })).unwrap();
+            let seeded = name != "c.pass";
+            registry.register(Arc::new(Toy { spec, runs: counter, cacheable, seeded })).unwrap();
         }
         registry.register_codec(Arc::new(NumCodec));
         World { registry, runs, dir: tempfile::tempdir().unwrap() }
@@ -230,17 +245,39 @@ fn keys_change_exactly_when_they_should() {
 }
 
 #[test]
+fn a_seedless_node_keys_alike_under_any_id_and_its_own_seed() {
+    let w = World::new(1);
+    let g = |seed: u64, id: &str, own: &str| {
+        format!("version: 1\nseed: 3\nnodes:\n  src: {{op: c.src, params: {{value: 1}}, seed: {seed}}}\n  {id}: {{op: c.pass, in: {{a: src.out}}{own}}}\n")
+    };
+    let base = w.keys(&g(5, "pass", ""));
+    assert_eq!(base, w.keys(&g(5, "renamed", "")), "another id, the same key");
+    assert_eq!(base, w.keys(&g(5, "pass", ", seed: 9")), "its own seed does not enter");
+    assert_eq!(base, w.keys(&g(5, "pass", "").replace("seed: 3", "seed: 4")), "nor the graph's");
+    // A seeded node above it still reaches it through its input key.
+    let other = w.keys(&g(6, "pass", ""));
+    assert_ne!(other[0], base[0]);
+    assert_ne!(other[1], base[1]);
+    // Run under one id, then loaded under another.
+    let first = w.run(&format!("{}  sink: {{op: c.sink, in: {{a: pass.out}}}}\n", g(5, "pass", "")), "r1");
+    assert_eq!(uses(&first), vec![Some(CacheUse::Stored), Some(CacheUse::Stored), None]);
+    let second = w.run(&format!("{}  sink: {{op: c.sink, in: {{a: renamed.out}}}}\n", g(5, "renamed", "")), "r2");
+    assert_eq!(uses(&second), vec![Some(CacheUse::Skipped), Some(CacheUse::Loaded), None]);
+    assert_eq!(w.counts()[3], 1, "the renamed node was not run again");
+}
+
+#[test]
 fn hits_load_or_skip_and_restore_artifacts() {
     let w = World::new(1);
     let g = graph(1, 2, None);
     let first = w.run(&g, "r1");
     assert_eq!(uses(&first), vec![Some(CacheUse::Stored), Some(CacheUse::Stored), None]);
-    assert_eq!(w.counts(), vec![1, 1, 1]);
+    assert_eq!(w.counts(), vec![1, 1, 1, 0]);
 
     // Nothing changed: `add` is loaded for the sink, `src` is not even loaded.
     let second = w.run(&g, "r2");
     assert_eq!(uses(&second), vec![Some(CacheUse::Skipped), Some(CacheUse::Loaded), None]);
-    assert_eq!(w.counts(), vec![1, 1, 2]);
+    assert_eq!(w.counts(), vec![1, 1, 2, 0]);
     assert_eq!(second.nodes[2].outputs["out"], "3");
     assert_eq!(second.nodes[0].outputs["out"], "1", "a skipped node reports its stored summary");
     let note = std::fs::read_to_string(w.dir.path().join("r2/nodes/add/note.txt")).unwrap();
@@ -250,7 +287,7 @@ fn hits_load_or_skip_and_restore_artifacts() {
     // A downstream change reruns only that node; src comes from the cache.
     let third = w.run(&graph(1, 10, None), "r3");
     assert_eq!(uses(&third), vec![Some(CacheUse::Loaded), Some(CacheUse::Stored), None]);
-    assert_eq!(w.counts(), vec![1, 2, 3]);
+    assert_eq!(w.counts(), vec![1, 2, 3, 0]);
     assert_eq!(third.nodes[2].outputs["out"], "11");
 }
 
@@ -275,7 +312,7 @@ fn a_corrupted_entry_is_recomputed_never_used() {
     assert!(again.cache_corrupt[0].1.contains("checksum"), "{}", again.cache_corrupt[0].1);
     assert_eq!(uses(&again), vec![Some(CacheUse::Loaded), Some(CacheUse::Stored), None]);
     assert_eq!(again.nodes[2].outputs["out"], "6", "the recomputed value, not the corrupt one");
-    assert_eq!(w.counts(), vec![1, 2, 2]);
+    assert_eq!(w.counts(), vec![1, 2, 2, 0]);
     // The entry was rewritten whole.
     let third = w.run(&g, "r3");
     assert!(third.cache_corrupt.is_empty());
@@ -322,7 +359,7 @@ fn a_run_marks_its_hits_used_before_any_node_starts() {
     opts.interrupt.store(true, std::sync::atomic::Ordering::SeqCst);
     let report = execute(&plan, &opts).unwrap();
     assert!(!report.succeeded());
-    assert_eq!(w.counts(), vec![1, 1, 1], "no node ran");
+    assert_eq!(w.counts(), vec![1, 1, 1, 0], "no node ran");
     for e in cache.list().unwrap() {
         assert!(e.last_used() > old + std::time::Duration::from_secs(3600), "{} was not marked used", e.meta.op);
     }

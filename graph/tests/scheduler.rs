@@ -117,7 +117,7 @@ const DIAMOND: &str = "version: 1\nseed: 11\nnodes:\n  src: {op: t.seed}\n  left
 
 fn diamond_registry(left: Behaviour, right: Behaviour, alive: &Arc<AtomicUsize>) -> Registry {
     let mut r = Registry::new();
-    let seeded: Behaviour = Arc::new(|_, ctx| Ok(ctx.seed % 1000));
+    let seeded: Behaviour = Arc::new(|_, ctx| Ok(ctx.seed() % 1000));
     r.register(Toy::operator("t.seed", &[], seeded, alive.clone())).unwrap();
     r.register(Toy::operator("t.left", &["a"], left, alive.clone())).unwrap();
     r.register(Toy::operator("t.right", &["a"], right, alive.clone())).unwrap();
@@ -317,4 +317,66 @@ fn the_longest_chain_starts_first_when_workers_are_few() {
     assert!(report.succeeded(), "{:?}", report.nodes);
     // Chains: long 4, long_2 3, short 2, long_3 2 (short is earlier), short_end 1, long_end 1.
     assert_eq!(*order.lock().unwrap(), ["long", "long_2", "short", "long_3", "short_end", "long_end"]);
+}
+
+/// `t.seedless`: says its results do not depend on its seed; reads it when `reads` is set.
+struct Seedless {
+    spec: OpSpec,
+    reads: bool,
+}
+
+struct BoundSeedless {
+    reads: bool,
+}
+
+impl Operator for Seedless {
+    fn spec(&self) -> &OpSpec {
+        &self.spec
+    }
+    fn bind(&self, _params: &serde_json::Value) -> Result<Box<dyn BoundOperator>, Vec<ParamIssue>> {
+        Ok(Box::new(BoundSeedless { reads: self.reads }))
+    }
+}
+
+impl BoundOperator for BoundSeedless {
+    fn params(&self) -> serde_json::Value {
+        serde_json::json!({})
+    }
+    fn run(&self, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
+        let value = if self.reads { ctx.seed() % 1000 } else { 7 };
+        Ok(Outputs::new().with("out", Value::new(Num::new(value, &Arc::new(AtomicUsize::new(0))))))
+    }
+    fn uses_seed(&self) -> bool {
+        false
+    }
+}
+
+#[test]
+fn a_node_that_reads_a_seed_it_said_it_does_not_use_is_refused() {
+    for reads in [false, true] {
+        let mut registry = Registry::new();
+        let spec = OpSpec {
+            name: "t.seedless".into(),
+            version: 1,
+            doc: "test operator".into(),
+            inputs: Vec::new(),
+            outputs: vec![PortSpec::new("out", Num::TYPE, "a number")],
+            params: Vec::new(),
+            provider: "test".into(),
+        };
+        registry.register(Arc::new(Seedless { spec, reads })).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let yaml = "version: 1\nseed: 11\nnodes:\n  a: {op: t.seedless}\n";
+        let report = execute(&plan(&registry, yaml), &opts(1, dir.path())).unwrap();
+        if reads {
+            let failed = report.failures().next().expect("the node fails");
+            assert_eq!(failed.id, "a");
+            let error = failed.error.as_deref().unwrap();
+            assert!(error.contains("operator `t.seedless` read its seed"), "{error}");
+            assert!(failed.help.as_deref().unwrap().contains("uses_seed"), "{:?}", failed.help);
+        } else {
+            assert!(report.succeeded(), "an operator that keeps its word runs: {:?}", report.nodes);
+            assert_eq!(report.nodes[0].outputs["out"], "7");
+        }
+    }
 }

@@ -2,7 +2,9 @@
 //!
 //! key(node) = SHA-256 over the cache format, descry's version, the operator's name,
 //! version and fingerprint (plugins: a hash of their library or script), the params with
-//! defaults filled in (canonical JSON, keys sorted), the node's seed, the keys of the nodes
+//! defaults filled in (canonical JSON, keys sorted), the node's seed when its operator uses
+//! it ([`crate::BoundOperator::uses_seed`]; a seedless node's key is the same under any id
+//! and graph seed, so a renamed or re-seeded graph finds it), the keys of the nodes
 //! wired into each input port (with the producing port's name), and the content of every
 //! file or folder a param names (so editing a video or a checkpoint changes the key).
 //! Thread count, node timing and the run directory are not part of it: results do not
@@ -16,7 +18,10 @@ use sha2::{Digest, Sha256};
 
 use crate::validate::Plan;
 
-/// Bumped when the key recipe or the entry layout changes.
+/// Bumped when the key recipe or the entry layout changes so that an old entry could be
+/// read as a new one. (Leaving the seed out of seedless nodes' keys needed no bump: no key
+/// made before had that field sequence, so old entries of those nodes simply miss, and
+/// seeded nodes, training among them, keep their keys.)
 pub const FORMAT: u32 = 1;
 
 /// A SHA-256 cache key.
@@ -153,7 +158,9 @@ fn node_key(plan: &Plan, i: usize, keys: &[Option<CacheKey>], growable_out: bool
     field("fingerprint", node.op.fingerprint().unwrap_or_default().as_bytes());
     let params = if growable_out { fixed_params(node) } else { node.bound.params() };
     field("params", canonical_json(&params).as_bytes());
-    field("seed", &node.seed.to_le_bytes());
+    if node.bound.uses_seed() {
+        field("seed", &node.seed.to_le_bytes());
+    }
     let mut wires: Vec<_> = node.wires.iter().collect();
     // Wires of one port keep their written order (list ports are ordered).
     wires.sort_by_key(|w| w.port);

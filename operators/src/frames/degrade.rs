@@ -82,9 +82,14 @@ impl TypedOperator for FramesDegrade {
         issues
     }
 
+    fn uses_seed(p: &DegradeParams) -> bool {
+        // The node's seed only when the `seed` param is unset.
+        p.seed.is_none()
+    }
+
     fn run(p: &DegradeParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let seq = inputs.get::<FrameSeq>("frames")?;
-        let seed = p.seed.unwrap_or(ctx.seed);
+        let seed = p.seed.unwrap_or_else(|| ctx.seed());
         let frames = ctx.map_items(&seq.frames, "degrading", |_, f| {
             let image = degrade(&f.image, p, descry_graph::seed::item_seed(seed, f.index as u64))
                 .map_err(|e| OpError::failed(format!("frame {}: {e}", f.index)))?;

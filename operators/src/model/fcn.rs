@@ -66,6 +66,11 @@ impl TypedOperator for ModelFcn {
         issues
     }
 
+    fn uses_seed(_: &FcnParams) -> bool {
+        // Initial weights.
+        true
+    }
+
     fn run(p: &FcnParams, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let device = Device::flex();
         let arch = Architecture { encoder: p.encoder, decoder: p.decoder, dim: p.dim };
@@ -79,7 +84,7 @@ impl TypedOperator for ModelFcn {
                 net
             }
             None => {
-                let mut net = arch.network(&device, ctx.seed);
+                let mut net = arch.network(&device, ctx.seed());
                 match &p.pretrained {
                     Some(w) => {
                         let path = ctx.resolve_path(w);

@@ -180,6 +180,12 @@ impl BoundOperator for BoundPlugin {
         self.params.clone()
     }
 
+    /// The plugin interface passes no seed: a plugin that draws random numbers takes its
+    /// seed as a param, which is part of the cache key.
+    fn uses_seed(&self) -> bool {
+        false
+    }
+
     fn run(&self, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         ctx.check_cancelled()?;
         let mut owned: Vec<Owned> = Vec::with_capacity(self.inputs.len());

@@ -147,6 +147,11 @@ impl TypedOperator for SamplePairs {
         issues
     }
 
+    fn uses_seed(_: &SampleParams) -> bool {
+        // Every draw of matches, non-matches, flips and backgrounds.
+        true
+    }
+
     fn run(p: &SampleParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let frames = inputs.get::<FrameSeq>("frames")?;
         let masks = inputs.get::<MaskSeq>("masks")?;

@@ -158,8 +158,13 @@ impl TypedOperator for SourceRender {
         issues
     }
 
+    fn uses_seed(p: &RenderParams) -> bool {
+        // The node's seed only when the `seed` param is unset.
+        p.seed.is_none()
+    }
+
     fn run(p: &RenderParams, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
-        let seed = p.seed.unwrap_or(ctx.seed);
+        let seed = p.seed.unwrap_or_else(|| ctx.seed());
         let scene = Scene::build(&p.scene(), seed, &ctx.resolve_path(std::path::Path::new("."))).map_err(|e| {
             OpError::with_help(e.to_string(), "use a built-in name or a path relative to the graph file")
         })?;

@@ -141,6 +141,11 @@ impl TypedOperator for TrainDeeplab {
         issues
     }
 
+    fn uses_seed(_: &TrainDeeplabParams) -> bool {
+        // Initialisation and shuffle.
+        true
+    }
+
     fn run(p: &TrainDeeplabParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let train = examples(&inputs.all::<FrameSeq>("frames")?, &inputs.all::<MaskSeq>("masks")?, "frames/masks")?;
         let test = match (inputs.optional::<FrameSeq>("test_frames")?, inputs.optional::<MaskSeq>("test_masks")?) {
@@ -157,7 +162,7 @@ impl TypedOperator for TrainDeeplab {
             ));
         }
         let flex = Device::flex();
-        let mut net = DeepLab::seeded(p.encoder, &flex, ctx.seed);
+        let mut net = DeepLab::seeded(p.encoder, &flex, ctx.seed());
         match &p.pretrained {
             Some(w) => {
                 let path = ctx.resolve_path(w);
@@ -177,7 +182,7 @@ impl TypedOperator for TrainDeeplab {
         let device = flex.clone().autodiff();
         let mut net = net.fork(&device).train();
         let mut optimizer = ModuleOptimizer::from(FusedAdam::new(Decay::None));
-        let mut rng = Rng::new(ctx.seed);
+        let mut rng = Rng::new(ctx.seed());
         let steps = train.len().div_ceil(p.batch) * p.epochs;
         let bar = ctx.progress(steps, "training the segmenter");
         let mut csv = String::from("epoch,step,loss\n");

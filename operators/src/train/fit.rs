@@ -270,6 +270,11 @@ impl TypedOperator for Train {
         issues
     }
 
+    fn uses_seed(_: &TrainParams) -> bool {
+        // Shuffle and flips.
+        true
+    }
+
     fn run(p: &TrainParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let model = inputs.get::<DescriptorModel>("model")?;
         let samples = inputs.get::<SampleSet>("samples")?;
@@ -343,7 +348,7 @@ impl TypedOperator for Train {
         bar.set_position(progress.step as u64);
         // The shuffle of every epoch comes from one stream; a resumed run replays the
         // epochs it skips so later epochs see the same orders.
-        let mut rng = Rng::new(ctx.seed);
+        let mut rng = Rng::new(ctx.seed());
         for epoch in 0..p.epochs {
             let mut order = usable(epoch).clone();
             rng.shuffle(&mut order);

@@ -224,6 +224,11 @@ impl TypedOperator for TrainFlowNet {
         issues
     }
 
+    fn uses_seed(_: &TrainFlowNetParams) -> bool {
+        // Initialisation and shuffle.
+        true
+    }
+
     fn run(p: &TrainFlowNetParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let train = pairs(
             &Videos {
@@ -259,12 +264,12 @@ impl TypedOperator for TrainFlowNet {
             ));
         }
         let flex = Device::flex();
-        let net = FlowNet::seeded(&flex, ctx.seed);
+        let net = FlowNet::seeded(&flex, ctx.seed());
         let before = test.as_ref().map(|t| mean_epe(&net, t, &flex));
         let device = flex.clone().autodiff();
         let mut net = net.fork(&device).train();
         let mut optimizer = ModuleOptimizer::from(FusedAdam::new(Decay::None));
-        let mut rng = Rng::new(ctx.seed);
+        let mut rng = Rng::new(ctx.seed());
         let total = train.len().div_ceil(p.batch) * p.epochs;
         let bar = ctx.progress(total, "training the flow network");
         let mut csv = String::from("epoch,step,loss,epe\n");

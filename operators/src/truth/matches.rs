@@ -149,6 +149,11 @@ impl TypedOperator for TruthMatches {
         issues
     }
 
+    fn uses_seed(_: &MatchParams) -> bool {
+        // Random pairs and query subsets.
+        true
+    }
+
     fn run(p: &MatchParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let coords = inputs.get::<CoordSeq>("coords")?;
         let other = inputs.optional::<CoordSeq>("coords_b")?;
@@ -165,7 +170,7 @@ impl TypedOperator for TruthMatches {
             (0..seq.maps.len()).filter(|&k| choice.keeps(seq.split(k))).collect()
         };
         let (ca, cb) = (candidates(coords, p.a_split), candidates(coords_b, p.b_split));
-        let mut rng = Rng::new(ctx.seed);
+        let mut rng = Rng::new(ctx.seed());
         let pairs = choose_pairs(p, &ca, &cb, across, &mut rng);
         if pairs.is_empty() {
             return Err(OpError::with_help(

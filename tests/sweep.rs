@@ -231,6 +231,18 @@ fn node_seeds_reseed_only_the_named_nodes() {
     let (kept, _) = cached_of(&own_seed, "seeds: [1, 2]", "graph-seeds-own");
     assert_eq!(kept, ["0/4", "1/4"], "a render with a seed param of its own does not draw from the node's");
 
+    // Naming a node that draws nothing is allowed, and warned of.
+    let idle = tmp.path().join("idle.yaml");
+    std::fs::write(&idle, no_grid.replace("seeds: [1, 2]", "seeds: {values: [1, 2], nodes: [truth, sift]}")).unwrap();
+    let out = common::run(&["sweep", idle.to_str().unwrap(), "--dry-run"]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert!(
+        text.contains("warning: the sweep's seeds name `sift` (baseline.dense_sift), which draws nothing"),
+        "{text}"
+    );
+    assert!(!text.contains("name `truth`"), "truth.matches draws from its seed: {text}");
+
     let bad = tmp.path().join("bad.yaml");
     std::fs::write(&bad, no_grid.replace("seeds: [1, 2]", "seeds: {values: [1, 2], nodes: [truht]}")).unwrap();
     let out = common::run(&["sweep", bad.to_str().unwrap(), "--dry-run"]);

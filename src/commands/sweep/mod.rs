@@ -102,6 +102,22 @@ fn child(exe: &Path, args: &SweepArgs, v: &Variant, dir: &Path, threads: Option<
     Some(cmd)
 }
 
+/// Warns of nodes a sweep reseeds (`seeds: {nodes: [...]}`) whose operator draws nothing
+/// from its seed: every seed gives them the same result.
+fn warn_seedless(variant: &Variant, plan: &Plan) {
+    for o in &variant.overrides {
+        let Some(id) = o.split_once('=').and_then(|(key, _)| key.strip_suffix(".seed")) else { continue };
+        if let Some(node) = plan.nodes.iter().find(|n| n.id == id) {
+            if !node.bound.uses_seed() {
+                eprintln!(
+                    "warning: the sweep's seeds name `{id}` ({}), which draws nothing from its seed: every seed gives it the same result (computed once, then loaded from the node cache); name the nodes that draw (samplers, networks, trainers)",
+                    node.op.spec().name
+                );
+            }
+        }
+    }
+}
+
 /// Runs `descry sweep`.
 pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     if args.jobs == 0 {
@@ -139,6 +155,9 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     if invalid > 0 {
         eprintln!("error: {invalid} of {} variants are invalid; nothing was run", variants.len());
         return Ok(ExitCode::from(EXIT_INVALID));
+    }
+    if let (Some(v), Some(plan)) = (variants.first(), plans.first()) {
+        warn_seedless(v, plan);
     }
     let stem = args.file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "graph".into());
     let out = args.out.clone().unwrap_or_else(|| Path::new("runs").join(format!("{stem}-sweep")));

@@ -219,6 +219,52 @@ fn resuming_needs_a_run_directory() {
     assert!(text.contains("holds no run to resume"), "{text}");
 }
 
+/// `loss.contrastive`'s softmax term trains beside the contrastive terms: loss.csv gains its
+/// column (the term unweighted, at most about ln of B's pixel count at the start) and the
+/// loss node's summary names it.
+#[test]
+fn the_softmax_term_is_trained_and_logged() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    let out = common::run(&[
+        "run",
+        "graphs/train.yaml",
+        "--no-progress",
+        "--out",
+        run.to_str().unwrap(),
+        "--set",
+        "vars.size=[64,48]",
+        "--set",
+        "video.params.frames=4",
+        "--set",
+        "fcn.params.encoder=resnet18",
+        "--set",
+        "train.params.epochs=2",
+        "--set",
+        "sample.params.non_matches=10",
+        "--set",
+        "loss.params.softmax_weight=0.1",
+        "--set",
+        "loss.params.softmax_queries=32",
+    ]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    let record = common::read_json(&run.join("run.json"));
+    let node = |id: &str| record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == id).unwrap().clone();
+    let summary = node("loss")["outputs"]["loss"].as_str().unwrap().to_string();
+    assert!(summary.contains("softmax over B × 0.1 (32 queries a pair, τ 0.1)"), "{summary}");
+    let csv = std::fs::read_to_string(run.join("nodes/train/loss.csv")).unwrap();
+    assert!(csv.starts_with("epoch,step,lr,loss,match_loss,non_match_loss,softmax_loss\n"), "{csv}");
+    assert_eq!(csv.lines().count(), 5, "a header and one row per step:\n{csv}");
+    for line in csv.lines().skip(1) {
+        let f: Vec<f64> = line.split(',').skip(3).map(|v| v.parse().unwrap()).collect();
+        let [total, matches, non_matches, softmax] = f[..] else { panic!("four loss columns: {line}") };
+        assert!(softmax > 0.0 && softmax < 2.0 * (64.0f64 * 48.0).ln(), "{line}");
+        let contrastive = matches + non_matches;
+        assert!((total - contrastive - 0.1 * softmax).abs() < 1e-4, "the total adds the weighted term: {line}");
+    }
+}
+
 /// A tiny training run on a rendered 64×48 video lowers the loss and, on a held-out video
 /// (another trajectory), the false-positive percentile against the untrained network.
 #[test]

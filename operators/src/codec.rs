@@ -578,6 +578,7 @@ mod tests {
             non_match_weight: 2.0,
             background_weight: Some(3.0),
             background_margin: Some(1.0),
+            softmax: Some(crate::learn::loss::SoftmaxTerm { weight: 0.1, queries: 64, temperature: 0.2 }),
         };
         let back = round_trip(&registry, Value::new(LossValue(loss)));
         assert_eq!(back.get::<LossValue>().unwrap().0, loss);

@@ -3,11 +3,13 @@
 //! descriptors, each term averaged over its pairs — or the non-match term over the hard
 //! negatives only (those with a positive hinge), as in Dense Object Nets. The non-matches on
 //! B's background can form a term of their own with its own weight (Dense Object Nets' split
-//! of masked and background non-matches), and a margin of their own. Descriptors are gathered at the sample coordinates
-//! on the backend (`select`), not in Rust loops.
+//! of masked and background non-matches), and a margin of their own. Optionally a third
+//! term ranks each query's true match against every pixel of B: the cross-entropy of the
+//! match under a softmax of −D²/τ over all of B's pixels ([`SoftmaxTerm`]). Descriptors are
+//! gathered at the sample coordinates on the backend (`select`), not in Rust loops.
 
 use burn::prelude::*;
-use burn::tensor::activation::relu;
+use burn::tensor::activation::{log_softmax, relu};
 use serde::{Deserialize, Serialize};
 
 use crate::types::{PairSamples, SamplePx};
@@ -31,6 +33,28 @@ pub struct ContrastiveLoss {
     /// `None`: every non-match has `margin`.
     #[serde(default)]
     pub background_margin: Option<f32>,
+    /// `Some`: add the softmax term over all of B's pixels. `None` (the paper's recipe): none.
+    #[serde(default)]
+    pub softmax: Option<SoftmaxTerm>,
+}
+
+/// The softmax term: for each of `queries` matches (u_a, u_b*) of a pair, −log of u_b*'s
+/// share of a softmax of −‖f_A(u_a) − f_B(u)‖² / `temperature` over every pixel u of B,
+/// averaged over the queries and weighted by `weight`. Where the contrastive term sees a
+/// hundred sampled non-matches per match, this one sees all of B at once, weighted towards
+/// the pixels that come closest: the cross-entropy form of the false-positive percentile
+/// (InfoNCE over the image; the pixelwise distribution loss of Florence et al. with a
+/// one-pixel target).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SoftmaxTerm {
+    /// Weight of the term in the total.
+    pub weight: f32,
+    /// Matches per pair used as queries (evenly spaced through the pair's matches; all of
+    /// them when it has fewer). Memory grows with queries × B's pixels.
+    pub queries: usize,
+    /// Temperature τ of the softmax, in squared descriptor distance (unit descriptors lie at
+    /// most 4 apart).
+    pub temperature: f32,
 }
 
 impl Default for ContrastiveLoss {
@@ -41,6 +65,7 @@ impl Default for ContrastiveLoss {
             non_match_weight: 1.0,
             background_weight: None,
             background_margin: None,
+            softmax: None,
         }
     }
 }
@@ -91,12 +116,41 @@ pub struct LossTerms {
     pub matches: Tensor<1>,
     /// The non-match term.
     pub non_matches: Tensor<1>,
+    /// The softmax term, unweighted (zero without one).
+    pub softmax: Tensor<1>,
+}
+
+/// Pair `n`'s descriptors as a `[D, H·W]` matrix.
+fn flat(desc: &Tensor<4>, n: usize) -> Tensor<2> {
+    let [_, d, h, w] = desc.dims();
+    desc.clone().slice([n..n + 1, 0..d, 0..h, 0..w]).reshape([d, h * w])
 }
 
 fn gather(desc: &Tensor<4>, n: usize, idx: &[i64]) -> Tensor<2> {
-    let [_, d, h, w] = desc.dims();
-    let flat = desc.clone().slice([n..n + 1, 0..d, 0..h, 0..w]).reshape([d, h * w]);
-    flat.select(1, Tensor::<1, Int>::from_ints(idx, &desc.device()))
+    flat(desc, n).select(1, Tensor::<1, Int>::from_ints(idx, &desc.device()))
+}
+
+impl SoftmaxTerm {
+    /// The mean cross-entropy of pair `n`'s query matches, or `None` when it has no match.
+    fn forward(&self, a: &Tensor<4>, b: &Tensor<4>, n: usize, s: &SampleIndices) -> Option<Tensor<1>> {
+        let total = s.match_a.len().min(s.match_b.len());
+        let k = self.queries.min(total);
+        if k == 0 {
+            return None;
+        }
+        let picks: Vec<usize> = (0..k).map(|i| i * total / k).collect();
+        let qa: Vec<i64> = picks.iter().map(|&i| s.match_a[i]).collect();
+        let qb: Vec<i64> = picks.iter().map(|&i| s.match_b[i]).collect();
+        let queries = gather(a, n, &qa).transpose(); // [K, D]
+        let fb = flat(b, n); // [D, HW]
+        let hw = fb.dims()[1];
+        // −‖q − f‖² = 2 q·f − ‖f‖² − ‖q‖²; the last is one constant per row, which a softmax
+        // along the row ignores.
+        let b_norms = fb.clone().powf_scalar(2.0).sum_dim(0).expand([k, hw]);
+        let logits = (queries.matmul(fb).mul_scalar(2.0) - b_norms).div_scalar(self.temperature);
+        let truth = Tensor::<1, Int>::from_ints(qb.as_slice(), &a.device()).reshape([k, 1]);
+        Some(log_softmax(logits, 1).gather(1, truth).mean().neg())
+    }
 }
 
 impl ContrastiveLoss {
@@ -104,8 +158,11 @@ impl ContrastiveLoss {
     pub fn forward(&self, a: &Tensor<4>, b: &Tensor<4>, samples: &[SampleIndices]) -> LossTerms {
         let device = a.device();
         let zero = || Tensor::<1>::zeros([1], &device);
-        let (mut matches, mut non_matches) = (zero(), zero());
+        let (mut matches, mut non_matches, mut softmax) = (zero(), zero(), zero());
         for (n, s) in samples.iter().enumerate() {
+            if let Some(term) = self.softmax.and_then(|t| t.forward(a, b, n, s)) {
+                softmax = softmax + term.reshape([1]);
+            }
             if !s.match_a.is_empty() {
                 let d2 = (gather(a, n, &s.match_a) - gather(b, n, &s.match_b)).powf_scalar(2.0).sum_dim(0);
                 matches = matches + d2.mean().reshape([1]);
@@ -145,8 +202,12 @@ impl ContrastiveLoss {
         }
         let count = samples.len().max(1) as f32;
         let (matches, non_matches) = (matches.div_scalar(count), non_matches.div_scalar(count));
-        let total = matches.clone() + non_matches.clone().mul_scalar(self.non_match_weight);
-        LossTerms { total, matches, non_matches }
+        let mut total = matches.clone() + non_matches.clone().mul_scalar(self.non_match_weight);
+        let softmax = softmax.div_scalar(count);
+        if let Some(t) = self.softmax {
+            total = total + softmax.clone().mul_scalar(t.weight);
+        }
+        LossTerms { total, matches, non_matches, softmax }
     }
 
     /// The mean of `hinge` over its `count` non-matches (the others are zeroed out by the
@@ -234,6 +295,49 @@ mod tests {
     }
 
     #[test]
+    fn the_softmax_term_is_the_cross_entropy_of_the_true_match_over_all_of_b() {
+        let device = Device::flex();
+        let values: Vec<f32> = (0..12).map(|i| ((i * 5 % 7) as f32 - 3.0) * 0.21).collect();
+        let other: Vec<f32> = (0..12).map(|i| ((i * 3 % 5) as f32 - 2.0) * 0.17).collect();
+        let (a, b) = (descriptors(&values, &device), descriptors(&other, &device));
+        // Three matches; two queries take the first and the second (evenly spaced: 0, 3/2).
+        let s = SampleIndices { match_a: vec![0, 2, 5], match_b: vec![4, 1, 3], ..Default::default() };
+        let term = SoftmaxTerm { weight: 2.0, queries: 2, temperature: 0.25 };
+        let loss = ContrastiveLoss { softmax: Some(term), ..Default::default() };
+        let t = loss.forward(&a, &b, std::slice::from_ref(&s));
+        // By hand: pixel i's descriptor is (c0[i], c1[i]) with c0 = v[0..6], c1 = v[6..12].
+        let at = |v: &[f32], i: usize| [f64::from(v[i]), f64::from(v[6 + i])];
+        let cross_entropy = |qa: usize, qb: usize| {
+            let q = at(&values, qa);
+            let logit = |u: usize| {
+                let f = at(&other, u);
+                -((q[0] - f[0]).powi(2) + (q[1] - f[1]).powi(2)) / 0.25
+            };
+            let log_sum: f64 = (0..6).map(|u| logit(u).exp()).sum::<f64>().ln();
+            log_sum - logit(qb)
+        };
+        let want = (cross_entropy(0, 4) + cross_entropy(2, 1)) / 2.0;
+        let got = f64::from(t.softmax.into_scalar::<f32>());
+        assert!((got - want).abs() < 1e-5, "{got} ≠ {want}");
+        let total = f64::from(t.total.into_scalar::<f32>());
+        let contrastive = f64::from(t.matches.into_scalar::<f32>());
+        assert!((total - contrastive - 2.0 * want).abs() < 1e-5, "the total adds the term × its weight");
+        // Without the term it is zero and the total is the contrastive loss alone.
+        let off = ContrastiveLoss::default().forward(&a, &b, std::slice::from_ref(&s));
+        assert_eq!(off.softmax.into_scalar::<f32>(), 0.0);
+        assert!((f64::from(off.total.into_scalar::<f32>()) - contrastive).abs() < 1e-7);
+        // Identical descriptors and a sharp softmax: the true match takes all of it.
+        let sharp = ContrastiveLoss {
+            softmax: Some(SoftmaxTerm { weight: 1.0, queries: 8, temperature: 1e-3 }),
+            ..Default::default()
+        };
+        let same = SampleIndices { match_a: vec![0, 1, 2], match_b: vec![0, 1, 2], ..Default::default() };
+        let distinct = descriptors(&[0.0, 1.0, 0.0, -1.0, 0.5, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0], &device);
+        let ce = sharp.forward(&distinct, &distinct, &[same]).softmax.into_scalar::<f32>();
+        assert!(ce.abs() < 1e-4, "{ce}");
+    }
+
+    #[test]
     fn gradient_matches_finite_differences() {
         let device = Device::flex().autodiff();
         let values: Vec<f32> = (0..12).map(|i| ((i * 7 % 5) as f32 - 2.0) * 0.13).collect();
@@ -252,6 +356,11 @@ mod tests {
                 margin: 0.8,
                 background_weight: Some(2.5),
                 background_margin: Some(1.3),
+                ..Default::default()
+            },
+            ContrastiveLoss {
+                margin: 0.8,
+                softmax: Some(SoftmaxTerm { weight: 0.7, queries: 2, temperature: 0.3 }),
                 ..Default::default()
             },
         ] {

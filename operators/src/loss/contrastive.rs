@@ -3,7 +3,7 @@
 use descry_graph::value::{PortValue, TypedValue, ValueType};
 use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, Value};
 
-use crate::learn::loss::ContrastiveLoss;
+use crate::learn::loss::{ContrastiveLoss, SoftmaxTerm};
 
 op_params! {
     /// Params of `loss.contrastive`.
@@ -24,6 +24,18 @@ op_params! {
         /// `margin`, to push the background's descriptors further from the object's than the
         /// object's own non-matches are pushed.
         background_margin: Option<f32> = None,
+        /// Weight of the softmax term: for each query match, −log of the true match's share of
+        /// a softmax of −D²/τ over every pixel of B (the cross-entropy form of the
+        /// false-positive percentile; all of B's pixels at once, where the non-match term sees
+        /// a sample). 0 (the paper's recipe) adds no term and computes nothing.
+        softmax_weight: f32 = 0.0,
+        /// With `softmax_weight`: matches per pair used as its queries (evenly spaced through
+        /// the pair's matches). Memory per pair: queries × B's pixels × a few floats (128 at
+        /// 640×480: about 160 MB a copy).
+        softmax_queries: usize = 128,
+        /// With `softmax_weight`: the temperature τ, in squared descriptor distance (unit
+        /// descriptors lie 0–4 apart); smaller makes the term sharper.
+        softmax_temperature: f32 = 0.1,
     }
 }
 
@@ -44,6 +56,12 @@ impl PortValue for LossValue {
         if let Some(m) = l.background_margin {
             text.push_str(&format!(", background margin {m}"));
         }
+        if let Some(t) = l.softmax {
+            text.push_str(&format!(
+                ", softmax over B × {} ({} queries a pair, τ {})",
+                t.weight, t.queries, t.temperature
+            ));
+        }
         text
     }
 }
@@ -62,7 +80,8 @@ impl TypedOperator for LossContrastive {
     const DOC: &'static str = "The pixelwise contrastive loss: D² averaged over matches plus max(0, M − D)² averaged \
         over non-matches (or over the hard negatives only; optionally the background non-matches \
         averaged apart with their own weight, and with a margin of their own), D the Euclidean distance of descriptors gathered at the \
-        sample pixels on the backend. Wire it into `train.fit`.";
+        sample pixels on the backend; optionally plus a softmax term that ranks each query's true match against every pixel \
+        of B (`softmax_weight`). Wire it into `train.fit`.";
 
     fn inputs() -> Vec<PortSpec> {
         Vec::new()
@@ -89,18 +108,37 @@ impl TypedOperator for LossContrastive {
                 "`background_margin` must be a positive distance (or unset: the background non-matches have `margin`)",
             ));
         }
+        if !(p.softmax_weight.is_finite() && p.softmax_weight >= 0.0) {
+            issues.push(ParamIssue::at("softmax_weight", "the weight must be ≥ 0 (0: no softmax term)"));
+        }
+        if p.softmax_queries == 0 {
+            issues.push(ParamIssue::at("softmax_queries", "at least one query per pair (e.g. 128)"));
+        }
+        if !(p.softmax_temperature.is_finite() && p.softmax_temperature > 0.0) {
+            issues.push(ParamIssue::at("softmax_temperature", "the temperature must be positive (e.g. 0.1)"));
+        }
         issues
     }
 
     fn run(p: &ContrastiveParams, _inputs: &Inputs, _ctx: &NodeContext) -> Result<Outputs, OpError> {
-        let loss = ContrastiveLoss {
-            margin: p.margin,
-            hard_negatives: p.hard_negatives,
-            non_match_weight: p.non_match_weight,
-            background_weight: p.background_weight,
-            background_margin: p.background_margin,
-        };
+        let loss = loss_of(p);
         Ok(Outputs::new().with("loss", Value::new(LossValue(loss))))
+    }
+}
+
+/// The loss a node with params `p` declares.
+fn loss_of(p: &ContrastiveParams) -> ContrastiveLoss {
+    ContrastiveLoss {
+        margin: p.margin,
+        hard_negatives: p.hard_negatives,
+        non_match_weight: p.non_match_weight,
+        background_weight: p.background_weight,
+        background_margin: p.background_margin,
+        softmax: (p.softmax_weight > 0.0).then_some(SoftmaxTerm {
+            weight: p.softmax_weight,
+            queries: p.softmax_queries,
+            temperature: p.softmax_temperature,
+        }),
     }
 }
 
@@ -120,5 +158,22 @@ mod tests {
             assert_eq!(issues.len(), 1, "{m}: {issues:?}");
             assert!(issues[0].contains("`background_margin` must be a positive distance"), "{}", issues[0]);
         }
+        let issues = bad(ContrastiveParams {
+            softmax_weight: -1.0,
+            softmax_queries: 0,
+            softmax_temperature: 0.0,
+            ..Default::default()
+        });
+        assert_eq!(issues.len(), 3, "{issues:?}");
+        assert!(issues[0].contains("≥ 0") && issues[1].contains("query") && issues[2].contains("temperature"));
+    }
+
+    #[test]
+    fn the_softmax_term_is_added_only_with_a_weight() {
+        let loss = |p: ContrastiveParams| loss_of(&p);
+        assert_eq!(loss(ContrastiveParams::default()).softmax, None);
+        let on = loss(ContrastiveParams { softmax_weight: 0.05, softmax_queries: 64, ..Default::default() });
+        assert_eq!(on.softmax, Some(SoftmaxTerm { weight: 0.05, queries: 64, temperature: 0.1 }));
+        assert!(LossValue(on).summary().contains("softmax over B × 0.05 (64 queries a pair, τ 0.1)"));
     }
 }

@@ -187,23 +187,31 @@ fn write_loss_log(dir: &std::path::Path, csv: &str) -> Result<(), OpError> {
     let mut total = Vec::new();
     let mut matches = Vec::new();
     let mut non_matches = Vec::new();
+    let mut softmax = Vec::new();
     for line in csv.lines().skip(1) {
         let f: Vec<f64> = line.split(',').skip(1).filter_map(|v| v.parse().ok()).collect();
-        if let [step, _, l, m, n] = f[..] {
+        if let [step, _, l, m, n, ref rest @ ..] = f[..] {
             total.push((step, l));
             matches.push((step, m));
             non_matches.push((step, n));
+            if let [s] = rest {
+                softmax.push((step, *s));
+            }
         }
+    }
+    let mut series = vec![
+        crate::plot::Series { name: "total".into(), points: total },
+        crate::plot::Series { name: "matches".into(), points: matches },
+        crate::plot::Series { name: "non-matches".into(), points: non_matches },
+    ];
+    if !softmax.is_empty() {
+        series.push(crate::plot::Series { name: "softmax (unweighted)".into(), points: softmax });
     }
     let chart = crate::plot::LineChart {
         title: "training loss".into(),
         x_label: "step".into(),
         y_label: "loss".into(),
-        series: vec![
-            crate::plot::Series { name: "total".into(), points: total },
-            crate::plot::Series { name: "matches".into(), points: matches },
-            crate::plot::Series { name: "non-matches".into(), points: non_matches },
-        ],
+        series,
     };
     chart.write_png(&dir.join("loss.png"), 800, 480).map_err(OpError::failed)
 }
@@ -331,7 +339,8 @@ impl TypedOperator for Train {
             }
             None => {
                 let start: Fcn = model.net.lock().unwrap_or_else(|e| e.into_inner()).clone();
-                let csv = String::from("epoch,step,lr,loss,match_loss,non_match_loss\n");
+                let mut csv = String::from("epoch,step,lr,loss,match_loss,non_match_loss");
+                csv.push_str(if loss.softmax.is_some() { ",softmax_loss\n" } else { "\n" });
                 (start.fork(&device).train(), Progress { csv, ..Progress::default() })
             }
         };
@@ -389,7 +398,11 @@ impl TypedOperator for Train {
                 let grads = GradientsParams::from_grads(terms.total.backward(), &net);
                 net = optimizer.step(lr, net, grads);
                 let (m, n) = (terms.matches.into_scalar::<f32>(), terms.non_matches.into_scalar::<f32>());
-                progress.csv.push_str(&format!("{epoch},{},{lr:.3e},{value:.6},{m:.6},{n:.6}\n", progress.step));
+                progress.csv.push_str(&format!("{epoch},{},{lr:.3e},{value:.6},{m:.6},{n:.6}", progress.step));
+                if loss.softmax.is_some() {
+                    progress.csv.push_str(&format!(",{:.6}", terms.softmax.into_scalar::<f32>()));
+                }
+                progress.csv.push('\n');
                 progress.step += 1;
                 progress.batch = index + 1;
                 bar.set_message(format!("epoch {epoch} loss {value:.4}"));

@@ -165,6 +165,9 @@ nodes:
   # draws each (test-test's background part on all three), raised same background,
   # train-test on all three; 1.4 was no better. At 320x240 with the paper-size recipe
   # (one draw) 1.0 tied test-test and raised every other cell, so it stays unset (docs/results.md).
+  # `softmax_weight: 0.01` (each query's true match ranked against all of B's pixels by a
+  # softmax) lowered different background, train-test and test-test at 320x240 (mid-size)
+  # on two paired draws, by a fifth of a point, and raised Test 3 on both; off here.
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

@@ -3,27 +3,30 @@
 
 mod common;
 
+/// `graphs/train.yaml` at 64×48 on four frames (ResNet-18, two epochs, 10 non-matches per
+/// match) into `run`, with further `--set` overrides.
+fn tiny_training(run: &std::path::Path, sets: &[&str]) -> std::process::Output {
+    let mut args = vec!["run", "graphs/train.yaml", "--no-progress", "--out", run.to_str().unwrap()];
+    for set in [
+        "vars.size=[64,48]",
+        "video.params.frames=4",
+        "fcn.params.encoder=resnet18",
+        "train.params.epochs=2",
+        "sample.params.non_matches=10",
+    ]
+    .iter()
+    .chain(sets)
+    {
+        args.extend(["--set", set]);
+    }
+    common::run(&args)
+}
+
 #[test]
 fn the_training_graph_runs_end_to_end() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    let out = common::run(&[
-        "run",
-        "graphs/train.yaml",
-        "--no-progress",
-        "--out",
-        run.to_str().unwrap(),
-        "--set",
-        "vars.size=[64,48]",
-        "--set",
-        "video.params.frames=4",
-        "--set",
-        "fcn.params.encoder=resnet18",
-        "--set",
-        "train.params.epochs=2",
-        "--set",
-        "sample.params.non_matches=10",
-    ]);
+    let out = tiny_training(&run, &[]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(0), "{text}");
     let record = common::read_json(&run.join("run.json"));
@@ -226,27 +229,7 @@ fn resuming_needs_a_run_directory() {
 fn the_softmax_term_is_trained_and_logged() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    let out = common::run(&[
-        "run",
-        "graphs/train.yaml",
-        "--no-progress",
-        "--out",
-        run.to_str().unwrap(),
-        "--set",
-        "vars.size=[64,48]",
-        "--set",
-        "video.params.frames=4",
-        "--set",
-        "fcn.params.encoder=resnet18",
-        "--set",
-        "train.params.epochs=2",
-        "--set",
-        "sample.params.non_matches=10",
-        "--set",
-        "loss.params.softmax_weight=0.1",
-        "--set",
-        "loss.params.softmax_queries=32",
-    ]);
+    let out = tiny_training(&run, &["loss.params.softmax_weight=0.1", "loss.params.softmax_queries=32"]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(0), "{text}");
     let record = common::read_json(&run.join("run.json"));

@@ -125,7 +125,7 @@ fn an_ensemble_joins_two_networks_and_refuses_other_frames() {
     let out = common::run_graph(tmp.path(), "ensemble.yaml", yaml, &[]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     let record = common::read_json(&tmp.path().join("ensemble.yaml.run/run.json"));
-    let node = |id: &str| record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == id).unwrap().clone();
+    let node = |id: &str| common::node(&record, id);
     let joined = node("j")["outputs"]["descriptors"].as_str().unwrap().to_string();
     assert!(joined.starts_with("4 descriptor images 40×32×8"), "3 + 5 channels: {joined}");
 

@@ -49,7 +49,7 @@ fn a_plugin_flow_operator_runs_in_a_graph_and_is_listed() {
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(0), "{text}");
     let record = common::read_json(&tmp.path().join("g.yaml.run/run.json"));
-    let flow = record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == "flow").unwrap();
+    let flow = common::node(&record, "flow");
     assert_eq!(flow["outputs"]["flow"], "3 flow fields 64×48");
     assert!(flow["provider"].as_str().unwrap().starts_with("plugin "), "{flow}");
     assert_eq!(flow["params"]["block"], 8, "defaults from the plugin's manifest are recorded");
@@ -111,7 +111,7 @@ fn the_plugin_swaps_in_for_farneback_by_one_line() {
     ]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     let record = common::read_json(&run.join("run.json"));
-    let seg = record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == "segment").unwrap();
+    let seg = common::node(&record, "segment");
     let summary = seg["outputs"]["masks"].as_str().unwrap().to_string();
     assert!(summary.starts_with("3 masks 64×48"), "{summary}");
     // The rendered object covers a tenth of the frame or so; the mask should too.
@@ -182,8 +182,7 @@ fn a_panicking_or_malformed_plugin_fails_its_node_only() {
         assert_eq!(out.status.code(), Some(1), "{text}");
         assert!(text.contains(want), "want `{want}`:\n{text}");
         let record = common::read_json(&tmp.path().join("p.yaml.run/run.json"));
-        let status =
-            |id: &str| record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == id).unwrap()["status"].clone();
+        let status = |id: &str| common::node(&record, id)["status"].clone();
         assert_eq!(status("bad"), "failed");
         assert_ne!(status("video"), "failed", "the process survived and the rest of the graph is reported");
     }
@@ -239,7 +238,7 @@ fn a_python_exec_plugin_computes_flow_in_a_graph() {
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(0), "{text}");
     let record = common::read_json(&run.join("run.json"));
-    let flow = record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == "flow").unwrap();
+    let flow = common::node(&record, "flow");
     assert_eq!(flow["outputs"]["flow"], "3 flow fields 64×48", "{flow}");
     assert!(flow["provider"].as_str().unwrap().starts_with("exec python3"), "{flow}");
     assert_eq!(flow["params"]["window"], 9);

@@ -117,7 +117,7 @@ fn render_graph_runs_with_truth_matches() {
     ]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     let record = common::read_json(&tmp.path().join("run/run.json"));
-    let truth = record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == "truth").unwrap();
+    let truth = common::node(&record, "truth");
     let summary = truth["outputs"]["matches"].as_str().unwrap();
     assert!(summary.starts_with("10 pairs, "), "{summary}");
     assert!(tmp.path().join("run/nodes/dataset/meta.yaml").exists());

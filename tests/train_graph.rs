@@ -30,7 +30,7 @@ fn the_training_graph_runs_end_to_end() {
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(0), "{text}");
     let record = common::read_json(&run.join("run.json"));
-    let node = |id: &str| record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == id).unwrap().clone();
+    let node = |id: &str| common::node(&record, id);
     assert_eq!(node("train")["outputs"]["model"], "Resnet18 FCN, 16 channels, 4 training steps");
     assert_eq!(node("describe")["outputs"]["descriptors"], "4 descriptor images 64×48×16 (0.8 MiB)");
     let csv = std::fs::read_to_string(run.join("nodes/train/loss.csv")).unwrap();
@@ -233,7 +233,7 @@ fn the_softmax_term_is_trained_and_logged() {
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(0), "{text}");
     let record = common::read_json(&run.join("run.json"));
-    let node = |id: &str| record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == id).unwrap().clone();
+    let node = |id: &str| common::node(&record, id);
     let summary = node("loss")["outputs"]["loss"].as_str().unwrap().to_string();
     assert!(summary.contains("softmax over B × 0.1 (32 queries a pair, τ 0.1)"), "{summary}");
     let csv = std::fs::read_to_string(run.join("nodes/train/loss.csv")).unwrap();

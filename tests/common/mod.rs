@@ -74,6 +74,11 @@ pub fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
+/// The entry of node `id` in a run record (`run.json`'s `nodes`).
+pub fn node<'a>(record: &'a serde_json::Value, id: &str) -> &'a serde_json::Value {
+    record["nodes"].as_array().unwrap().iter().find(|n| n["id"] == id).unwrap()
+}
+
 /// Writes `yaml` to `dir/name`, runs it (`--out dir/name.run`, `--overwrite`) with the
 /// given `--set` overrides, and returns the process output.
 pub fn run_graph(dir: &Path, name: &str, yaml: &str, sets: &[&str]) -> Output {

@@ -95,8 +95,7 @@ fn a_run_records_its_presets_and_set_comes_after_them() {
     let record = common::read_json(&run.join("run.json"));
     assert_eq!(record["presets"], serde_json::json!(["tiny-lanczos"]));
     assert_eq!(std::fs::read_to_string(run.join("graph.yaml")).unwrap(), tiny);
-    let nodes = record["nodes"].as_array().unwrap();
-    let small = nodes.iter().find(|n| n["id"] == "small").unwrap();
+    let small = common::node(&record, "small");
     assert_eq!(small["outputs"]["frames"], "8 frames 16×12");
 
     // The report says how the run was made.

@@ -167,7 +167,8 @@ nodes:
   # (one draw) 1.0 tied test-test and raised every other cell, so it stays unset (docs/results.md).
   # `softmax_weight: 0.01` (each query's true match ranked against all of B's pixels by a
   # softmax) lowered different background, train-test and test-test at 320x240 (mid-size)
-  # on two paired draws, by a fifth of a point, and raised Test 3 on both; off here.
+  # on two paired draws, by a fifth of a point, and raised Test 3 on both; at paper size
+  # (paper-size-best, one run) it raised all three (test-test 1.92 -> 2.56 %); off here.
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

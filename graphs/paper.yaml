@@ -98,7 +98,7 @@ presets:
       vars.sample_draws: 4
   paper-size-best:
     extends: [paper-size, beyond-paper]
-    doc: "the best paper-size run measured (different background, test-test 1.92 %; same background 0.77-1.18 %): 17.6 GB, about 2 h 30 min - 3 h on 2 CPU cores"
+    doc: "the best paper-size run measured (different background, test-test 1.92 %, 2.79 % on a second training draw; same background 0.77-1.18 %): 17.7 GB, about 2 h 30 min - 3 h on 2 CPU cores"
   mid-size:
     extends: beyond-paper
     doc: "320x240 with the paper's 120-frame videos and that recipe at two epochs, for comparing settings (48 min measured with a second such run beside it; 6-7 GB)"

@@ -168,7 +168,8 @@ nodes:
   # `softmax_weight: 0.01` (each query's true match ranked against all of B's pixels by a
   # softmax) lowered different background, train-test and test-test at 320x240 (mid-size)
   # on two paired draws, by a fifth of a point, and raised Test 3 on both; at paper size
-  # (paper-size-best, one run) it raised all three (test-test 1.92 -> 2.56 %); off here.
+  # (paper-size-best, one run) all three were higher (test-test 1.92 -> 2.56 %, less than
+  # a second training draw of that preset moves it: 2.79 %); off here.
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

@@ -98,7 +98,7 @@ presets:
       vars.sample_draws: 4
   paper-size-best:
     extends: [paper-size, beyond-paper]
-    doc: "the best paper-size run measured (different background, test-test 1.92 %, 2.79 % on a second training draw; same background 0.77-1.18 %): 17.7 GB, about 2 h 30 min - 3 h on 2 CPU cores"
+    doc: "the best paper-size run measured (different background, test-test 1.92 %; 2.51 +- 0.51 % over three training draws; same background 0.55-1.23 %): 16-18 GB, about 2 h 30 min - 3 h on 2 CPU cores"
   mid-size:
     extends: beyond-paper
     doc: "320x240 with the paper's 120-frame videos and that recipe at two epochs, for comparing settings (48 min measured with a second such run beside it; 6-7 GB)"
@@ -168,8 +168,8 @@ nodes:
   # `softmax_weight: 0.01` (each query's true match ranked against all of B's pixels by a
   # softmax) lowered different background, train-test and test-test at 320x240 (mid-size)
   # on two paired draws, by a fifth of a point, and raised Test 3 on both; at paper size
-  # (paper-size-best, one run) all three were higher (test-test 1.92 -> 2.56 %, less than
-  # a second training draw of that preset moves it: 2.79 %); off here.
+  # (paper-size-best, one run) all three were higher (test-test 1.92 -> 2.56 %, within that
+  # preset's spread over three training draws: 2.51 +- 0.51 %); off here.
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

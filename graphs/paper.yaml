@@ -98,7 +98,7 @@ presets:
       vars.sample_draws: 4
   paper-size-best:
     extends: [paper-size, beyond-paper]
-    doc: "the best paper-size run measured (different background, test-test 1.92 %; 2.51 +- 0.51 % over three training draws; same background 0.55-1.23 %): 16-18 GB, about 2 h 30 min - 3 h on 2 CPU cores"
+    doc: "the best paper-size run measured (different background, test-test 1.92 % on its best draw, 2.51 +- 0.51 % over three training draws; same background 0.76-1.06 % over the three): 16-18 GB, about 2 h 30 min - 3 h on 2 CPU cores"
   mid-size:
     extends: beyond-paper
     doc: "320x240 with the paper's 120-frame videos and that recipe at two epochs, for comparing settings (48 min measured with a second such run beside it; 6-7 GB)"

@@ -57,8 +57,8 @@ vars:
   randomize_scope: pair
   # What replaces them: noise, or patterns (random procedural scenes; better at 160x120
   # and at 320x240 with mid-size's recipe, different background test-test 2.38 -> 1.65 %;
-  # worse at paper size, with paper-size-best 1.92 -> 2.07 % and every same-background
-  # cell worse: docs/results.md).
+  # not at paper size: paper-size-best's two paired draws 1.92 / 2.79 -> 2.07 / 2.76 %, every
+  # same-background cell worse, test-test 1.13 / 1.19 -> 2.12 / 6.63 %: docs/results.md).
   background_style: noise
   # The noise's feature sizes in pixels, [smallest, largest], drawn per image (4-16 px is
   # coarse at 160x120 and fine grain at 640x480).

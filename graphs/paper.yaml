@@ -94,6 +94,9 @@ presets:
       loss.params.background_weight: 10
       loss.params.non_match_weight: 0.5
       vars.decoder: resize
+      # At paper size six epochs (a draw each) raised different background, test-test on
+      # both draws tried (1.92 -> 2.37 %, and 2.82 -> 3.51 % extending one run) while
+      # lowering the same background: docs/results.md.
       vars.epochs: 4
       vars.sample_draws: 4
   paper-size-best:

@@ -95,8 +95,8 @@ presets:
       loss.params.non_match_weight: 0.5
       vars.decoder: resize
       # At paper size six epochs (a draw each) raised different background, test-test on
-      # both draws tried (1.92 -> 2.37 %, and 2.82 -> 3.51 % extending one run) while
-      # lowering the same background: docs/results.md.
+      # two of three draws (1.92 -> 2.37, 2.82 -> 3.51, 2.79 -> 2.59 %; mean 2.51 -> 2.82 %)
+      # while lowering the same background: docs/results.md.
       vars.epochs: 4
       vars.sample_draws: 4
   paper-size-best:

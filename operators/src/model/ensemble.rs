@@ -13,7 +13,9 @@ op_params! {
     pub struct EnsembleParams {
         /// Weight of each input, in wiring order; empty: all alike. Input i's channels are
         /// scaled by √(wᵢ / Σw), so unit descriptors stay unit length and a squared distance
-        /// is the weighted mean of the inputs' squared distances.
+        /// is the weighted mean of the inputs' squared distances. A weight of 0 zeroes that
+        /// input's channels: `[0, 1]` scores the second network alone, its distances unchanged,
+        /// on the same cached descriptions as the join.
         weights: Vec<f32> = Vec::new(),
         /// How the joined images are stored: f32, or f16 (half the memory).
         precision: Precision = Precision::F32,
@@ -163,6 +165,17 @@ mod tests {
         let v = j.values.to_f32();
         let d2: f32 = v[..3].iter().zip(&v[3..]).map(|(x, y)| (x - y).powi(2)).sum();
         assert!((d2 - (0.75 * 2.0 + 0.25 * 4.0)).abs() < 1e-6, "{d2}");
+    }
+
+    #[test]
+    fn a_zero_weight_leaves_the_other_input_alone() {
+        // [0, 1]: the first input's channels are zero and the second's are unscaled, so every
+        // squared distance is the second network's own.
+        let a = map(2, vec![1.0, 0.0, 0.0, 1.0]);
+        let b = map(2, vec![0.6, 0.8, -0.8, 0.6]);
+        let j = join(&[&a, &b], &scales(&[0.0, 1.0], 2).unwrap(), Precision::F32).unwrap();
+        assert_eq!(j.values.to_f32().as_ref(), &[0.0, 0.0, 0.6, 0.8, 0.0, 0.0, -0.8, 0.6]);
+        assert!(ModelEnsemble::check(&EnsembleParams { weights: vec![0.0, 1.0], ..Default::default() }).is_empty());
     }
 
     #[test]

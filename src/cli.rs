@@ -377,6 +377,34 @@ pub enum BenchCommand {
         /// Backends to measure, comma-separated (default: all this build has).
         #[arg(long, value_delimiter = ',', value_parser = descry_operators::learn::backend::Backend::parse)]
         backends: Vec<descry_operators::learn::backend::Backend>,
+        /// Print only the step times, one JSON line per size and backend (for scripts and
+        /// `descry bench alloc`); skips the reference, the loss, product and sampler figures.
+        #[arg(long)]
+        json: bool,
+    },
+    /// glibc's malloc settings and the training step: the step of `bench train` in child
+    /// processes under glibc's defaults and with large buffers kept on the heap
+    /// (`MALLOC_MMAP_MAX_=0`, no trimming), in alternating rounds; prints time, peak memory,
+    /// page faults and system time of each, and the paired ratios.
+    Alloc {
+        /// Frame size WIDTHxHEIGHT.
+        #[arg(long, default_value = "640x480", value_parser = parse_size)]
+        size: [u32; 2],
+        /// Encoder: resnet18, resnet34 or mobilenetv2.
+        #[arg(long, value_parser = parse_encoder, default_value = "resnet34")]
+        encoder: descry_operators::learn::fcn::Encoder,
+        /// Decoder layout: plain, batchnorm or resize (descry's paper-size one).
+        #[arg(long, value_parser = parse_decoder, default_value = "resize")]
+        decoder: descry_operators::learn::fcn::Decoder,
+        /// Timed steps per child process.
+        #[arg(long, default_value_t = 4)]
+        steps: usize,
+        /// Untimed warm-up steps per child process.
+        #[arg(long, default_value_t = 1)]
+        warmup: usize,
+        /// Rounds; each runs one child per setting, the order alternating between rounds.
+        #[arg(long, default_value_t = 3)]
+        rounds: usize,
     },
 }
 

@@ -10,6 +10,7 @@ use descry_graph::Registry;
 
 use crate::cli::BenchCommand;
 
+mod alloc;
 mod cache;
 mod conv;
 mod norm;
@@ -21,7 +22,15 @@ pub fn bench(registry: &Registry, command: BenchCommand) -> anyhow::Result<ExitC
         BenchCommand::Render { frames } => render(frames.max(2)),
         BenchCommand::Cache { epochs, size } => cache::run(epochs.max(1), size)?,
         BenchCommand::Flow { frames, onnx_model } => flow(registry, frames.max(3), onnx_model.as_deref())?,
-        BenchCommand::Train { sizes, encoder, decoder, steps, warmup, torch_script, python, backends } => {
+        BenchCommand::Alloc { size, encoder, decoder, steps, warmup, rounds } => alloc::run(&alloc::AllocBench {
+            size: (size[0] as usize, size[1] as usize),
+            encoder,
+            decoder,
+            steps: steps.max(1),
+            warmup,
+            rounds: rounds.max(1),
+        })?,
+        BenchCommand::Train { sizes, encoder, decoder, steps, warmup, torch_script, python, backends, json } => {
             let sizes = sizes.iter().map(|&[w, h]| (w as usize, h as usize)).collect();
             let backends =
                 if backends.is_empty() { descry_operators::learn::backend::Backend::available() } else { backends };
@@ -34,6 +43,7 @@ pub fn bench(registry: &Registry, command: BenchCommand) -> anyhow::Result<ExitC
                 torch_script,
                 python,
                 backends,
+                json,
             };
             train::run(registry, &b)?
         }

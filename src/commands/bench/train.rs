@@ -41,6 +41,8 @@ pub struct TrainBench {
     pub python: String,
     /// Backends to measure.
     pub backends: Vec<Backend>,
+    /// Print only the step times as JSON lines (no reference, loss, products or sampler).
+    pub json: bool,
 }
 
 /// The reference's index generator: `(n)` indices below `modulo` from seed `seed`.
@@ -61,12 +63,12 @@ pub(super) fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Resets the process's peak resident memory (Linux; ignored elsewhere).
-fn reset_peak_memory() {
+pub(super) fn reset_peak_memory() {
     let _ = std::fs::write("/proc/self/clear_refs", "5");
 }
 
 /// Peak resident memory of this process since the last reset, in MiB.
-fn peak_memory_mib() -> Option<f64> {
+pub(super) fn peak_memory_mib() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
@@ -196,6 +198,10 @@ fn torch_step(b: &TrainBench, script: &Path, w: usize, h: usize, threads: usize)
 
 /// Runs the benchmark and prints its tables.
 pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
+    if b.json {
+        json_lines(b);
+        return Ok(());
+    }
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     println!(
         "training step of the {:?} FCN, {} decoder (16 channels, batch 2 = one pair, 2000 matches + 8000 \
@@ -287,6 +293,27 @@ pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
         super::norm::print_batch_norm();
     }
     sampler(registry)
+}
+
+/// The step times alone, one JSON line per size and backend: `size`, `backend`, `median_ms`,
+/// `min_ms`, `peak_mib` (null where unknown), or `error` for a backend this build lacks.
+fn json_lines(b: &TrainBench) {
+    for &(w, h) in &b.sizes {
+        for &backend in &b.backends {
+            let line = match backend.device() {
+                Ok(device) => {
+                    reset_peak_memory();
+                    let (ms, min, _) = burn_step(b, &device, w, h);
+                    serde_json::json!({
+                        "size": [w, h], "backend": backend.name(), "median_ms": ms, "min_ms": min,
+                        "peak_mib": peak_memory_mib(),
+                    })
+                }
+                Err(e) => serde_json::json!({"size": [w, h], "backend": backend.name(), "error": e.to_string()}),
+            };
+            println!("{line}");
+        }
+    }
 }
 
 /// Samples per second of `sample.pairs` with its defaults on a rendered 320×240 video.

@@ -1,0 +1,72 @@
+//! `descry bench train --json` and `descry bench alloc` on a tiny network: the figures they
+//! print are there and well-formed (their values are measurements, so only their shape and
+//! sign are checked).
+
+mod common;
+
+use common::{run, text};
+
+#[test]
+fn train_json_prints_one_line_per_size_and_backend() {
+    let out = run(&[
+        "bench",
+        "train",
+        "--json",
+        "--sizes",
+        "64x48,32x32",
+        "--encoder",
+        "resnet18",
+        "--steps",
+        "1",
+        "--warmup",
+        "0",
+        "--backends",
+        "flex",
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<serde_json::Value> =
+        stdout.lines().map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}"))).collect();
+    assert_eq!(lines.len(), 2, "{stdout}");
+    for (line, size) in lines.iter().zip([[64, 48], [32, 32]]) {
+        assert_eq!(line["size"], serde_json::json!(size));
+        assert_eq!(line["backend"], "flex");
+        let (median, min) = (line["median_ms"].as_f64().unwrap(), line["min_ms"].as_f64().unwrap());
+        assert!(median > 0.0 && min > 0.0 && min <= median, "{line}");
+    }
+}
+
+#[test]
+fn alloc_runs_both_settings_in_every_round() {
+    let out = run(&[
+        "bench",
+        "alloc",
+        "--size",
+        "64x48",
+        "--encoder",
+        "resnet18",
+        "--steps",
+        "1",
+        "--warmup",
+        "0",
+        "--rounds",
+        "2",
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<Vec<&str>> = stdout
+        .lines()
+        .map(|l| l.split_whitespace().collect::<Vec<_>>())
+        .filter(|w| w.len() == 9 && w[0].parse::<usize>().is_ok())
+        .collect();
+    let settings: Vec<(&str, &str)> = rows.iter().map(|w| (w[0], w[1])).collect();
+    // Round 1 runs glibc's defaults first, round 2 the heap-retaining setting first.
+    assert_eq!(settings, [("1", "default"), ("1", "retain"), ("2", "retain"), ("2", "default")], "{stdout}");
+    for w in &rows {
+        let ms: f64 = w[2].parse().unwrap();
+        let faults: i64 = w[6].parse().unwrap();
+        assert!(ms > 0.0 && faults > 0, "{stdout}");
+    }
+    let ratios = stdout.lines().find(|l| l.contains("retain / default per round")).expect("the ratio line");
+    assert!(ratios.contains("geometric mean"), "{stdout}");
+}

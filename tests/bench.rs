@@ -6,25 +6,18 @@ mod common;
 
 use common::{run, text};
 
+/// Runs `descry bench SUB` on a one-step ResNet-18 with `args`; its stdout, after success.
+fn bench(sub: &str, args: &[&str]) -> String {
+    let mut all = vec!["bench", sub, "--encoder", "resnet18", "--steps", "1", "--warmup", "0"];
+    all.extend_from_slice(args);
+    let out = run(&all);
+    assert!(out.status.success(), "{}", text(&out));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
 #[test]
 fn train_json_prints_one_line_per_size_and_backend() {
-    let out = run(&[
-        "bench",
-        "train",
-        "--json",
-        "--sizes",
-        "64x48,32x32",
-        "--encoder",
-        "resnet18",
-        "--steps",
-        "1",
-        "--warmup",
-        "0",
-        "--backends",
-        "flex",
-    ]);
-    assert!(out.status.success(), "{}", text(&out));
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stdout = bench("train", &["--json", "--sizes", "64x48,32x32", "--backends", "flex"]);
     let lines: Vec<serde_json::Value> =
         stdout.lines().map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}"))).collect();
     assert_eq!(lines.len(), 2, "{stdout}");
@@ -38,22 +31,7 @@ fn train_json_prints_one_line_per_size_and_backend() {
 
 #[test]
 fn alloc_runs_both_settings_in_every_round() {
-    let out = run(&[
-        "bench",
-        "alloc",
-        "--size",
-        "64x48",
-        "--encoder",
-        "resnet18",
-        "--steps",
-        "1",
-        "--warmup",
-        "0",
-        "--rounds",
-        "2",
-    ]);
-    assert!(out.status.success(), "{}", text(&out));
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stdout = bench("alloc", &["--size", "64x48", "--rounds", "2"]);
     let rows: Vec<Vec<&str>> = stdout
         .lines()
         .map(|l| l.split_whitespace().collect::<Vec<_>>())

@@ -63,12 +63,12 @@ pub(super) fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Resets the process's peak resident memory (Linux; ignored elsewhere).
-pub(super) fn reset_peak_memory() {
+fn reset_peak_memory() {
     let _ = std::fs::write("/proc/self/clear_refs", "5");
 }
 
 /// Peak resident memory of this process since the last reset, in MiB.
-pub(super) fn peak_memory_mib() -> Option<f64> {
+fn peak_memory_mib() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;

@@ -51,6 +51,12 @@ pub fn bench(registry: &Registry, command: BenchCommand) -> anyhow::Result<ExitC
     Ok(ExitCode::SUCCESS)
 }
 
+/// The last line of a child process's output that is a JSON object (the line the training
+/// benchmark and the PyTorch reference print their figures on).
+fn last_json_line(stdout: &str) -> Option<&str> {
+    stdout.lines().rev().find(|l| l.starts_with('{'))
+}
+
 /// Runs a graph given as text in `run_dir` and returns its report, failed nodes included.
 fn run_graph_in(
     registry: &Registry,

@@ -90,7 +90,7 @@ fn child(b: &AllocBench, retain: bool) -> anyhow::Result<Child> {
         bail!("the child `descry bench train --json` failed ({}): {}", out.status, stderr.trim());
     }
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let line = stdout.lines().rev().find(|l| l.starts_with('{')).context("the child printed no JSON line")?;
+    let line = super::last_json_line(&stdout).context("the child printed no JSON line")?;
     let v: serde_json::Value = serde_json::from_str(line).context("the child's JSON line is unreadable")?;
     if let Some(e) = v["error"].as_str() {
         bail!("the child could not measure: {e}");
@@ -143,18 +143,14 @@ pub fn run(b: &AllocBench) -> anyhow::Result<()> {
     );
     let (mut median_ratios, mut min_ratios) = (Vec::new(), Vec::new());
     for round in 1..=b.rounds {
+        // Odd rounds run glibc's defaults first, even ones the retaining setting.
         let retain_first = round % 2 == 0;
+        let name = |retain: bool| if retain { "retain" } else { "default" };
         let first = child(b, retain_first)?;
+        row(round, name(retain_first), &first);
         let second = child(b, !retain_first)?;
-        let (default, kept) = if retain_first { (second, first) } else { (first, second) };
-        let order: [(&str, &Child); 2] = if retain_first {
-            [("retain", &kept), ("default", &default)]
-        } else {
-            [("default", &default), ("retain", &kept)]
-        };
-        for (name, c) in order {
-            row(round, name, c);
-        }
+        row(round, name(!retain_first), &second);
+        let (default, kept) = if retain_first { (&second, &first) } else { (&first, &second) };
         median_ratios.push(kept.median_ms / default.median_ms);
         min_ratios.push(kept.min_ms / default.min_ms);
     }

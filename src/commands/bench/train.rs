@@ -184,7 +184,7 @@ fn torch_step(b: &TrainBench, script: &Path, w: usize, h: usize, threads: usize)
         return Err(format!("reference failed ({last}); `pip install torch numpy` makes it available"));
     }
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let line = stdout.lines().rev().find(|l| l.starts_with('{')).ok_or("the reference printed no JSON line")?;
+    let line = super::last_json_line(&stdout).ok_or("the reference printed no JSON line")?;
     let v: serde_json::Value = serde_json::from_str(line).map_err(|e| format!("unreadable reference output: {e}"))?;
     let median = v["median_ms"].as_f64().ok_or("the reference printed no median_ms")?;
     let min = v["min_ms"].as_f64().unwrap_or(median);
@@ -309,7 +309,7 @@ fn json_lines(b: &TrainBench) {
                         "peak_mib": peak_memory_mib(),
                     })
                 }
-                Err(e) => serde_json::json!({"size": [w, h], "backend": backend.name(), "error": e.to_string()}),
+                Err(e) => serde_json::json!({"size": [w, h], "backend": backend.name(), "error": e}),
             };
             println!("{line}");
         }

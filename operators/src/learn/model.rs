@@ -89,19 +89,33 @@ pub struct DescriptorModel {
 
 impl DescriptorModel {
     /// Descriptors of `images` (all of one size), in inference mode, `batch` at a time, on
-    /// `device`, averaged over the passes of `flips`, stored at `precision`.
+    /// `device`, averaged over the passes of `flips`, stored at `precision`. With `scale` ≠ 1
+    /// each image is resized by it first (bilinear) and its descriptor image resized back to
+    /// the image's size (bilinear) and renormalised per pixel; 1 is the plain pass, bit for bit.
     pub fn describe(
         &self,
         images: &[&image::RgbImage],
         batch: usize,
         device: &Device,
         flips: Flips,
+        scale: f32,
         precision: Precision,
     ) -> Result<Vec<DescriptorMap>, String> {
         let net = self.net.lock().unwrap_or_else(|e| e.into_inner()).valid().to_device(device);
         let mut out = Vec::with_capacity(images.len());
         for chunk in images.chunks(batch.max(1)) {
-            let input = images_to_tensor(chunk, device);
+            let (width, height) = chunk.first().map(|i| i.dimensions()).unwrap_or((0, 0));
+            let scaled: Vec<image::RgbImage>;
+            let input = if scale == 1.0 {
+                images_to_tensor(chunk, device)
+            } else {
+                let (sw, sh) = scaled_size(width, height, scale);
+                scaled = chunk
+                    .iter()
+                    .map(|i| image::imageops::resize(*i, sw, sh, image::imageops::FilterType::Triangle))
+                    .collect();
+                images_to_tensor(&scaled.iter().collect::<Vec<_>>(), device)
+            };
             let desc = match flips {
                 // One pass as before: no renormalisation, so its numbers stay the same to the bit.
                 Flips::None => net.forward(input),
@@ -123,18 +137,68 @@ impl DescriptorModel {
                 .into_data()
                 .try_into_vec::<f32>()
                 .map_err(|e| format!("cannot read the network's output as float32: {e:?}"))?;
+            let plane = h * w * d;
             for k in 0..n {
-                let plane = h * w * d;
+                let map = &data[k * plane..(k + 1) * plane];
+                let values = if scale == 1.0 {
+                    map.to_vec()
+                } else {
+                    resize_descriptors(map, (w, h), d, (width as usize, height as usize))
+                };
                 out.push(DescriptorMap {
-                    width: w as u32,
-                    height: h as u32,
+                    width: if scale == 1.0 { w as u32 } else { width },
+                    height: if scale == 1.0 { h as u32 } else { height },
                     dim: d,
-                    values: DescriptorValues::from_f32(data[k * plane..(k + 1) * plane].to_vec(), precision),
+                    values: DescriptorValues::from_f32(values, precision),
                 });
             }
         }
         Ok(out)
     }
+}
+
+/// The size a `width`×`height` image is described at under `scale` (rounded, at least 1×1).
+pub fn scaled_size(width: u32, height: u32, scale: f32) -> (u32, u32) {
+    let side = |v: u32| ((v as f32 * scale).round() as u32).max(1);
+    (side(width), side(height))
+}
+
+/// A pixel-interleaved `from` (width, height) descriptor image of `dim` channels resized
+/// bilinearly to `to` (pixel centres aligned, edges clamped), each pixel renormalised to unit
+/// length (interpolating unit vectors shortens them).
+fn resize_descriptors(map: &[f32], from: (usize, usize), dim: usize, to: (usize, usize)) -> Vec<f32> {
+    let ((fw, fh), (tw, th)) = (from, to);
+    // Source coordinate, its two neighbours and the weight of the second, along one axis.
+    let taps = |f: usize, n: usize| -> Vec<(usize, usize, f32)> {
+        (0..n)
+            .map(|i| {
+                let s = ((i as f32 + 0.5) * f as f32 / n as f32 - 0.5).clamp(0.0, (f - 1) as f32);
+                let lo = s.floor() as usize;
+                (lo, (lo + 1).min(f - 1), s - lo as f32)
+            })
+            .collect()
+    };
+    let (xs, ys) = (taps(fw, tw), taps(fh, th));
+    let mut out = vec![0.0f32; tw * th * dim];
+    for (y, &(y0, y1, fy)) in ys.iter().enumerate() {
+        for (x, &(x0, x1, fx)) in xs.iter().enumerate() {
+            let px = &mut out[(y * tw + x) * dim..(y * tw + x + 1) * dim];
+            for (&(sy, sx), wgt) in [(y0, x0), (y0, x1), (y1, x0), (y1, x1)].iter().zip([
+                (1.0 - fy) * (1.0 - fx),
+                (1.0 - fy) * fx,
+                fy * (1.0 - fx),
+                fy * fx,
+            ]) {
+                let src = &map[(sy * fw + sx) * dim..(sy * fw + sx + 1) * dim];
+                for (o, v) in px.iter_mut().zip(src) {
+                    *o += wgt * v;
+                }
+            }
+            let norm = px.iter().map(|v| v * v).sum::<f32>().sqrt().max(1e-12);
+            px.iter_mut().for_each(|v| *v /= norm);
+        }
+    }
+    out
 }
 
 impl PortValue for DescriptorModel {
@@ -209,10 +273,10 @@ mod tests {
         let (a, b) = (value.get::<DescriptorModel>().unwrap(), back.get::<DescriptorModel>().unwrap());
         assert_eq!((b.arch, b.steps), (arch, 7));
         let img = image::RgbImage::from_fn(32, 32, |x, y| image::Rgb([x as u8 * 8, y as u8 * 8, 90]));
-        let da = a.describe(&[&img], 1, &device, Flips::None, Precision::F32).unwrap();
-        let db = b.describe(&[&img], 1, &device, Flips::None, Precision::F32).unwrap();
+        let da = a.describe(&[&img], 1, &device, Flips::None, 1.0, Precision::F32).unwrap();
+        let db = b.describe(&[&img], 1, &device, Flips::None, 1.0, Precision::F32).unwrap();
         assert_eq!(da, db, "the decoded network computes the same descriptors");
-        let half = a.describe(&[&img], 1, &device, Flips::None, Precision::F16).unwrap();
+        let half = a.describe(&[&img], 1, &device, Flips::None, 1.0, Precision::F16).unwrap();
         assert_eq!(half[0].values.memory() * 2, da[0].values.memory());
         for (h, f) in half[0].values.to_f32().iter().zip(da[0].values.to_f32().iter()) {
             assert!((h - f).abs() <= f.abs() / 2048.0 + 1e-7, "float16 {h} for float32 {f}");
@@ -231,7 +295,7 @@ mod tests {
         let mirror = image::imageops::flip_horizontal(&img);
         let upside = image::imageops::flip_vertical(&img);
         let describe =
-            |i: &image::RgbImage, f: Flips| model.describe(&[i], 1, &device, f, Precision::F32).unwrap().remove(0);
+            |i: &image::RgbImage, f: Flips| model.describe(&[i], 1, &device, f, 1.0, Precision::F32).unwrap().remove(0);
         let at = |m: &DescriptorMap, x: u32, y: u32| {
             let i = ((y * m.width + x) as usize) * m.dim;
             m.values.to_f32()[i..i + m.dim].to_vec()
@@ -262,5 +326,41 @@ mod tests {
         assert!(differs, "an untrained network is not flip-equivariant by itself, so the test means something");
         assert_eq!(Flips::None.passes().len(), 1);
         assert_eq!(Flips::Both.passes().len(), 4);
+    }
+
+    #[test]
+    fn descriptor_resizing_interpolates_between_pixel_centres_and_renormalises() {
+        // Two 2-channel pixels, (1, 0) and (0, 1), stretched to four: the outer two sit
+        // beyond the first and last centre (clamped), the inner two a quarter of the way.
+        let out = resize_descriptors(&[1.0, 0.0, 0.0, 1.0], (2, 1), 2, (4, 1));
+        let inner = [0.75f32 / 0.625f32.sqrt(), 0.25 / 0.625f32.sqrt()];
+        let want = [1.0, 0.0, inner[0], inner[1], inner[1], inner[0], 0.0, 1.0];
+        for (o, w) in out.iter().zip(want) {
+            assert!((o - w).abs() < 1e-6, "{out:?} against {want:?}");
+        }
+        // The same size gives the map back.
+        let unit = [0.6f32, 0.8, 0.0, 1.0, 1.0, 0.0];
+        assert_eq!(resize_descriptors(&unit, (3, 1), 2, (3, 1)), unit.to_vec());
+        assert_eq!(scaled_size(320, 240, 0.75), (240, 180));
+        assert_eq!(scaled_size(3, 2, 0.25), (1, 1));
+    }
+
+    #[test]
+    fn a_scaled_pass_gives_unit_descriptors_at_the_frames_size() {
+        let device = Device::flex();
+        let arch = Architecture { encoder: Encoder::Resnet18, decoder: Decoder::Batchnorm, dim: 4 };
+        let model = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 3).valid()), steps: 0 };
+        let img = image::RgbImage::from_fn(37, 29, |x, y| image::Rgb([(x * 7) as u8, (y * 9) as u8, (x * y) as u8]));
+        let plain = model.describe(&[&img], 1, &device, Flips::None, 1.0, Precision::F32).unwrap().remove(0);
+        for scale in [0.5, 1.5] {
+            let m = model.describe(&[&img], 1, &device, Flips::None, scale, Precision::F32).unwrap().remove(0);
+            assert_eq!((m.width, m.height, m.dim), (37, 29, 4));
+            let v = m.values.to_f32();
+            for px in v.chunks(4) {
+                let norm = px.iter().map(|x| x * x).sum::<f32>().sqrt();
+                assert!((norm - 1.0).abs() < 1e-5, "|d| = {norm} at scale {scale}");
+            }
+            assert_ne!(v, plain.values.to_f32(), "scale {scale} describes another image than scale 1");
+        }
     }
 }

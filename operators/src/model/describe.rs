@@ -22,6 +22,11 @@ op_params! {
         /// Test-time flip averaging: none (one pass, the paper's), horizontal, vertical, or
         /// both (four passes). Each extra pass costs one more forward pass per frame.
         flips: Flips = Flips::None,
+        /// Test-time scale: each frame is described resized by this factor (0.25–4; bilinear)
+        /// and its descriptor image resized back to the frame's size and renormalised. 1 (the
+        /// paper's) describes the frame as it is. Several describe nodes at different scales,
+        /// joined by `model.ensemble`, make a multi-scale description.
+        scale: f32 = 1.0,
     }
 }
 
@@ -32,12 +37,13 @@ impl TypedOperator for ModelDescribe {
     type Params = DescribeParams;
     const NAME: &'static str = "model.describe";
     // 2: convolutions through learn::conv; 3: gemm's AVX-512 kernels (different summation
-    // orders).
+    // orders). Adding `scale` kept 3: at its default the output is the same to the bit.
     const VERSION: u32 = 3;
     const DOC: &'static str = "Runs a descriptor network (inference mode: batch norm uses its running statistics) on \
         every frame, `batch` frames per forward pass, giving one H×W×D descriptor image per frame, stored as \
         float32 or (`precision: f16`) float16. `flips` averages the descriptors of flipped copies of each frame \
-        (flipped back) and renormalises them: test-time augmentation, 2 or 4 forward passes a frame.";
+        (flipped back) and renormalises them: test-time augmentation, 2 or 4 forward passes a frame. `scale` \
+        describes each frame resized by that factor, the descriptor image resized back to the frame's size.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -54,6 +60,12 @@ impl TypedOperator for ModelDescribe {
         let mut issues = Vec::new();
         if p.batch == 0 {
             issues.push(ParamIssue::at("batch", "`batch` must be at least 1"));
+        }
+        if !(0.25..=4.0).contains(&p.scale) {
+            issues.push(ParamIssue::at(
+                "scale",
+                format!("`scale` must lie in 0.25–4 (1 describes the frames as they are), got {}", p.scale),
+            ));
         }
         if let Err(e) = p.backend.device() {
             issues.push(ParamIssue::at("backend", e));
@@ -72,7 +84,7 @@ impl TypedOperator for ModelDescribe {
             let images: Vec<&image::RgbImage> = chunk.iter().map(|f| f.image.as_ref()).collect();
             maps.extend(
                 model
-                    .describe(&images, p.batch, &device, p.flips, p.precision)
+                    .describe(&images, p.batch, &device, p.flips, p.scale, p.precision)
                     .map_err(OpError::failed)?
                     .into_iter()
                     .map(Arc::new),

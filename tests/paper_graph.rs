@@ -118,7 +118,7 @@ fn an_ensemble_joins_two_networks_and_refuses_other_frames() {
         m1: {op: model.fcn, params: {encoder: resnet18, dim: 3}}\n  \
         m2: {op: model.fcn, params: {encoder: resnet18, dim: 5}}\n  \
         d1: {op: model.describe, in: {model: m1.model, frames: v.frames}}\n  \
-        d2: {op: model.describe, in: {model: m2.model, frames: v.frames}, params: {flips: horizontal}}\n  \
+        d2: {op: model.describe, in: {model: m2.model, frames: v.frames}, params: {flips: horizontal, scale: 0.75}}\n  \
         j: {op: model.ensemble, in: {descriptors: [d1.descriptors, d2.descriptors]}}\n  \
         t: {op: truth.matches, in: {coords: v.coords}, params: {pairs: consecutive, queries: 20}}\n  \
         e: {op: eval.correspondence, in: {descriptors: j.descriptors, matches: t.matches}}\n";
@@ -127,7 +127,14 @@ fn an_ensemble_joins_two_networks_and_refuses_other_frames() {
     let record = common::read_json(&tmp.path().join("ensemble.yaml.run/run.json"));
     let node = |id: &str| common::node(&record, id);
     let joined = node("j")["outputs"]["descriptors"].as_str().unwrap().to_string();
-    assert!(joined.starts_with("4 descriptor images 40×32×8"), "3 + 5 channels: {joined}");
+    assert!(joined.starts_with("4 descriptor images 40×32×8"), "3 + 5 channels, the scaled one at the frames' size: {joined}");
+
+    // A scale outside 0.25–4 is refused before anything runs, naming the node and the param.
+    let bad = yaml.replace("scale: 0.75", "scale: 0.1");
+    let out = common::run_graph(tmp.path(), "bad-scale.yaml", &bad, &[]);
+    let text = common::text(&out);
+    assert_ne!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("`scale` must lie in 0.25–4") && text.contains("d2"), "{text}");
 
     // Descriptor images of other frames are refused, naming both inputs' frames.
     let other = yaml.replace(

@@ -127,7 +127,10 @@ fn an_ensemble_joins_two_networks_and_refuses_other_frames() {
     let record = common::read_json(&tmp.path().join("ensemble.yaml.run/run.json"));
     let node = |id: &str| common::node(&record, id);
     let joined = node("j")["outputs"]["descriptors"].as_str().unwrap().to_string();
-    assert!(joined.starts_with("4 descriptor images 40×32×8"), "3 + 5 channels, the scaled one at the frames' size: {joined}");
+    assert!(
+        joined.starts_with("4 descriptor images 40×32×8"),
+        "3 + 5 channels, the scaled one at the frames' size: {joined}"
+    );
 
     // A scale outside 0.25–4 is refused before anything runs, naming the node and the param.
     let bad = yaml.replace("scale: 0.75", "scale: 0.1");

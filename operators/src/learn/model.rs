@@ -284,14 +284,21 @@ mod tests {
         assert!(ModelCodec.decode(&mut ByteReader::new(&bytes[..bytes.len() / 2])).is_err());
     }
 
+    /// An untrained 4-channel ResNet-18 network with `decoder`, and a 37×29 test image (not
+    /// a multiple of the network's stride, so it is padded inside the network).
+    fn untrained_and_image(decoder: Decoder, device: &Device) -> (DescriptorModel, image::RgbImage) {
+        let arch = Architecture { encoder: Encoder::Resnet18, decoder, dim: 4 };
+        let model = DescriptorModel { arch, net: Mutex::new(arch.network(device, 3).valid()), steps: 0 };
+        let img = image::RgbImage::from_fn(37, 29, |x, y| image::Rgb([(x * 7) as u8, (y * 9) as u8, (x * y) as u8]));
+        (model, img)
+    }
+
     #[test]
     fn flip_averaging_is_flip_equivariant_and_unit_length() {
         let device = Device::flex();
-        let arch = Architecture { encoder: Encoder::Resnet18, decoder: Decoder::Resize, dim: 4 };
-        let model = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 3).valid()), steps: 0 };
-        // 37×29 is padded inside the network, so a pass on the mirror image is not the
-        // mirror of a pass on the image; the average over the passes is.
-        let img = image::RgbImage::from_fn(37, 29, |x, y| image::Rgb([(x * 7) as u8, (y * 9) as u8, (x * y) as u8]));
+        // The padding makes a pass on the mirror image other than the mirror of a pass on
+        // the image; the average over the passes is the mirror.
+        let (model, img) = untrained_and_image(Decoder::Resize, &device);
         let mirror = image::imageops::flip_horizontal(&img);
         let upside = image::imageops::flip_vertical(&img);
         let describe =
@@ -348,9 +355,7 @@ mod tests {
     #[test]
     fn a_scaled_pass_gives_unit_descriptors_at_the_frames_size() {
         let device = Device::flex();
-        let arch = Architecture { encoder: Encoder::Resnet18, decoder: Decoder::Batchnorm, dim: 4 };
-        let model = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 3).valid()), steps: 0 };
-        let img = image::RgbImage::from_fn(37, 29, |x, y| image::Rgb([(x * 7) as u8, (y * 9) as u8, (x * y) as u8]));
+        let (model, img) = untrained_and_image(Decoder::Batchnorm, &device);
         let plain = model.describe(&[&img], 1, &device, Flips::None, 1.0, Precision::F32).unwrap().remove(0);
         for scale in [0.5, 1.5] {
             let m = model.describe(&[&img], 1, &device, Flips::None, scale, Precision::F32).unwrap().remove(0);

@@ -145,9 +145,10 @@ impl DescriptorModel {
                 } else {
                     resize_descriptors(map, (w, h), d, (width as usize, height as usize))
                 };
+                // The network's output has its input's size, so at scale 1 that is the frame's.
                 out.push(DescriptorMap {
-                    width: if scale == 1.0 { w as u32 } else { width },
-                    height: if scale == 1.0 { h as u32 } else { height },
+                    width,
+                    height,
                     dim: d,
                     values: DescriptorValues::from_f32(values, precision),
                 });

@@ -188,7 +188,7 @@ fn the_imagenet_ensemble_preset_is_drill_ensemble_with_a_mobilenet_second_networ
 
 #[test]
 fn the_multiscale_preset_is_the_imagenet_join_with_both_networks_also_at_twice_the_size() {
-    // docs/results.md, "Describing at twice the size too": the join's command with four
+    // docs/results.md, "Describing at other scales too": the join's command with four
     // describe nodes at scale 2 and both joins given four inputs, all by `--set`.
     let preset = resolved(&["graphs/paper.yaml", "--preset", "mid-size", "--preset", "drill-ensemble-multiscale"]);
     let mut sets = Vec::new();

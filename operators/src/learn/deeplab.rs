@@ -11,11 +11,10 @@ use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
-use burn::tensor::module::interpolate;
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions, PadMode};
+use burn::tensor::ops::PadMode;
 
 use super::fcn::Encoder;
-use super::layers::ConvBn;
+use super::layers::{resize, ConvBn};
 use super::mobilenet::MobileNetV2;
 use super::resnet::ResNet;
 
@@ -80,10 +79,6 @@ impl Aspp {
         parts.push(pooled.expand([n, WIDTH, h, w]));
         self.project.forward(Tensor::cat(parts, 1))
     }
-}
-
-fn resize(x: Tensor<4>, size: [usize; 2]) -> Tensor<4> {
-    interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size(size))
 }
 
 /// The segmenter.

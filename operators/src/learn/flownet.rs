@@ -17,10 +17,9 @@ use burn::nn::pool::AvgPool2dConfig;
 use burn::nn::PaddingConfig2d;
 use burn::prelude::*;
 use burn::tensor::activation::{leaky_relu, relu};
-use burn::tensor::module::interpolate;
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions, PadMode};
+use burn::tensor::ops::PadMode;
 
-use super::layers::{ConvBn, UpBlock};
+use super::layers::{resize, ConvBn, UpBlock};
 
 /// Inputs are padded to a multiple of this (the encoder's deepest stride).
 pub const STRIDE: usize = 16;
@@ -64,10 +63,6 @@ const ENCODER: [(usize, usize, usize); 4] = [(128, 3, 2), (128, 3, 1), (160, 3, 
 
 fn predictor(cin: usize, device: &Device) -> Conv2d {
     Conv2dConfig::new([cin, 2], [3, 3]).with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1)).init(device)
-}
-
-fn resize(x: Tensor<4>, size: [usize; 2]) -> Tensor<4> {
-    interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size(size))
 }
 
 /// The cost volume of feature maps `a` and `b` (`[N, C, H, W]` each): channel

@@ -1,12 +1,20 @@
-//! Building blocks shared by the encoders and the decoder: convolution + batch norm, and an
+//! Building blocks shared by the encoders and the decoder: convolution + batch norm, an
 //! up-sampling step (a transposed convolution, or nearest-neighbour ×2 then a convolution;
-//! + batch norm) + ReLU.
+//! + batch norm) + ReLU, and bilinear resizing of feature maps.
 
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
+use burn::tensor::module::interpolate;
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
+
+/// `x` (`[N, C, H, W]`) resized bilinearly to `size` (`[H, W]`, pixel centres aligned, not
+/// corners): the segmenter's and the flow network's up-sampling of coarse maps.
+pub fn resize(x: Tensor<4>, size: [usize; 2]) -> Tensor<4> {
+    interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size(size))
+}
 
 /// Convolution (no bias, "same" padding) + batch norm; the activation is the caller's.
 #[derive(Module, Debug)]

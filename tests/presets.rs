@@ -189,14 +189,16 @@ fn the_imagenet_ensemble_preset_is_drill_ensemble_with_a_mobilenet_second_networ
 #[test]
 fn the_multiscale_preset_is_the_imagenet_join_with_both_networks_also_at_twice_the_size() {
     // docs/results.md, "Describing at other scales too": the join's command with four
-    // describe nodes at scale 2 and both joins given four inputs, all by `--set`.
+    // describe nodes at scale 2 and both joins given four inputs, all by `--set`; the
+    // scaled nodes pass one frame at a time (`batch: 1`, which changes no number: a
+    // learn::model test), so that at paper size a 1280×960 pass fits in memory.
     let preset = resolved(&["graphs/paper.yaml", "--preset", "mid-size", "--preset", "drill-ensemble-multiscale"]);
     let mut sets = Vec::new();
     for video in ["office", "clutter"] {
         for (member, train) in [("a", "drill_train"), ("b", "drill_train_b")] {
             sets.push(format!(
                 "nodes.drill_{member}_{video}_x2={{op: model.describe, in: {{model: {train}.model, frames: drill_{video}.frames}}, \
-                 params: {{precision: \"${{vars.precision}}\", flips: \"${{vars.flips}}\", scale: 2}}}}"
+                 params: {{precision: \"${{vars.precision}}\", flips: \"${{vars.flips}}\", scale: 2, batch: 1}}}}"
             ));
         }
         sets.push(format!(

@@ -337,6 +337,27 @@ mod tests {
     }
 
     #[test]
+    fn the_batch_size_changes_no_descriptor() {
+        // `batch` trades memory for speed only: every frame's descriptors are the same to
+        // the bit however the frames are grouped (batch items are computed apart, each
+        // product summed in one order), at scale 1 and scaled, so a large scale can be run
+        // one frame per pass without changing a number.
+        let device = Device::flex();
+        let (model, img) = untrained_and_image(Decoder::Resize, &device);
+        let images = [img.clone(), image::imageops::flip_vertical(&img), image::imageops::rotate180(&img)];
+        let refs: Vec<&image::RgbImage> = images.iter().collect();
+        for scale in [1.0, 1.5] {
+            let one = model.describe(&refs, 1, &device, Flips::None, scale, Precision::F32).unwrap();
+            assert_eq!(one.len(), 3);
+            assert_ne!(one[0], one[1], "the frames differ, so a mix-up would show");
+            for batch in [2, 3] {
+                let grouped = model.describe(&refs, batch, &device, Flips::None, scale, Precision::F32).unwrap();
+                assert_eq!(grouped, one, "batch {batch} at scale {scale}");
+            }
+        }
+    }
+
+    #[test]
     fn descriptor_resizing_interpolates_between_pixel_centres_and_renormalises() {
         // Two 2-channel pixels, (1, 0) and (0, 1), stretched to four: the outer two sit
         // beyond the first and last centre (clamped), the inner two a quarter of the way.

@@ -12,7 +12,8 @@ use crate::types::{DescriptorSeq, FrameSeq, Precision};
 op_params! {
     /// Params of `model.describe`.
     pub struct DescribeParams {
-        /// Frames per forward pass.
+        /// Frames per forward pass: memory against speed; on `flex` the descriptors are the same to the
+        /// bit for any batch.
         batch: usize = 4,
         /// Backend: flex (built in) or tch (libtorch, cargo feature `tch`); `descry run --backend` sets it.
         backend: crate::learn::backend::Backend = crate::learn::backend::Backend::Flex,

@@ -107,6 +107,12 @@ impl<'a> NodeContext<'a> {
         self.wanted.iter().any(|w| w == name)
     }
 
+    /// The node's own folder in the run directory, not created (for a node that writes
+    /// there only sometimes; [`NodeContext::artifact_dir`] creates it).
+    pub fn artifact_path(&self) -> &Path {
+        &self.artifact_dir
+    }
+
     /// The node's own folder in the run directory, created if needed.
     pub fn artifact_dir(&self) -> Result<&Path, OpError> {
         std::fs::create_dir_all(&self.artifact_dir).map_err(|e| OpError::io("create", &self.artifact_dir, e))?;

@@ -357,7 +357,8 @@ fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
     Ok(SampleSet { pairs, draws })
 }
 
-fn put_descriptors(v: &DescriptorSeq, w: &mut ByteWriter) {
+/// Writes descriptor images (also `model.describe`'s saved chunks).
+pub(crate) fn put_descriptors(v: &DescriptorSeq, w: &mut ByteWriter) {
     w.usizes(&v.indices);
     w.usize(v.maps.len());
     for m in &v.maps {
@@ -383,7 +384,8 @@ fn put_descriptors(v: &DescriptorSeq, w: &mut ByteWriter) {
     }
 }
 
-fn get_descriptors(r: &mut ByteReader<'_>) -> Result<DescriptorSeq> {
+/// Reads what [`put_descriptors`] wrote, checking every size.
+pub(crate) fn get_descriptors(r: &mut ByteReader<'_>) -> Result<DescriptorSeq> {
     let indices = r.usizes()?;
     let n = r.count(24)?;
     let mut maps = Vec::with_capacity(n);

@@ -88,6 +88,16 @@ pub struct DescriptorModel {
 }
 
 impl DescriptorModel {
+    /// A hash of the weights (FNV-1a over their SafeTensors bytes): tells apart two networks
+    /// whose architecture and training steps agree.
+    pub fn weights_hash(&self) -> Result<u64, String> {
+        let net = self.net.lock().unwrap_or_else(|e| e.into_inner());
+        let mut store = SafetensorsStore::from_bytes(None).clear_metadata();
+        net.save_into(&mut store).map_err(|e| format!("cannot serialise the network: {e}"))?;
+        let bytes = store.get_bytes().map_err(|e| format!("cannot serialise the network: {e}"))?;
+        Ok(descry_graph::seed::fnv1a(&bytes))
+    }
+
     /// Descriptors of `images` (all of one size), in inference mode, `batch` at a time, on
     /// `device`, averaged over the passes of `flips`, stored at `precision`. With `scale` ≠ 1
     /// each image is resized by it first (bilinear) and its descriptor image resized back to

@@ -1,13 +1,17 @@
 //! `model.describe`: descriptor images of frames under a model.
 
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
+use descry_graph::seed::{fnv1a, mix};
 use descry_graph::{
     op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
 };
 
+use super::resume::Partial;
 use crate::learn::model::{DescriptorModel, Flips};
-use crate::types::{DescriptorSeq, FrameSeq, Precision};
+use crate::types::{DescriptorMap, DescriptorSeq, Frame, FrameSeq, Precision};
+use burn::prelude::Device;
 
 op_params! {
     /// Params of `model.describe`.
@@ -40,11 +44,15 @@ impl TypedOperator for ModelDescribe {
     // 2: convolutions through learn::conv; 3: gemm's AVX-512 kernels (different summation
     // orders). Adding `scale` kept 3: at its default the output is the same to the bit.
     const VERSION: u32 = 3;
+    // Images saved for `--resume` of this run (removed once the node is done).
+    const CACHE_EXCLUDES: &'static [&'static str] = &["resume"];
     const DOC: &'static str = "Runs a descriptor network (inference mode: batch norm uses its running statistics) on \
         every frame, `batch` frames per forward pass, giving one H×W×D descriptor image per frame, stored as \
         float32 or (`precision: f16`) float16. `flips` averages the descriptors of flipped copies of each frame \
         (flipped back) and renormalises them: test-time augmentation, 2 or 4 forward passes a frame. `scale` \
-        describes each frame resized by that factor, the descriptor image resized back to the frame's size.";
+        describes each frame resized by that factor, the descriptor image resized back to the frame's size. \
+        A long description saves the images done so far in resume/ every two minutes and when interrupted \
+        (Ctrl-C); `descry run --resume RUN_DIR` goes on from them with the same images as an uninterrupted run.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -77,23 +85,163 @@ impl TypedOperator for ModelDescribe {
     fn run(p: &DescribeParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let model = inputs.get::<DescriptorModel>("model")?;
         let frames = inputs.get::<FrameSeq>("frames")?;
-        let bar = ctx.progress(frames.len(), "describing");
-        let mut maps = Vec::with_capacity(frames.len());
         let device = p.backend.device().map_err(OpError::failed)?;
-        for chunk in frames.frames.chunks(p.batch) {
-            ctx.check_cancelled()?;
-            let images: Vec<&image::RgbImage> = chunk.iter().map(|f| f.image.as_ref()).collect();
-            maps.extend(
-                model
-                    .describe(&images, p.batch, &device, p.flips, p.scale, p.precision)
-                    .map_err(OpError::failed)?
-                    .into_iter()
-                    .map(Arc::new),
-            );
-            bar.inc(chunk.len() as u64);
+        let indices: Vec<usize> = frames.frames.iter().map(|f| f.index).collect();
+        let dir = ctx.artifact_path().join("resume");
+        let print = fingerprint(p, model, &frames.frames).map_err(OpError::failed)?;
+        let (mut partial, done) = Partial::open(dir, print, &indices, ctx.resuming()).map_err(OpError::failed)?;
+        if !done.is_empty() {
+            tracing::info!(frames = done.len(), of = frames.len(), "resuming from saved descriptor images");
         }
+        let bar = ctx.progress(frames.len(), "describing");
+        bar.set_position(done.len() as u64);
+        let stop = || ctx.check_cancelled().is_err();
+        let maps =
+            describe_frames(model, &frames.frames, p, &device, (&mut partial, done), SAVE_EVERY, stop, |n| bar.inc(n))?;
         bar.finish_and_clear();
-        let indices = frames.frames.iter().map(|f| f.index).collect();
+        partial.finish().map_err(OpError::failed)?;
         Ok(Outputs::new().with("descriptors", Value::new(DescriptorSeq { indices, maps })))
+    }
+}
+
+/// How often a description saves the images done so far (and always when interrupted), so
+/// that a killed run loses at most this much of it.
+const SAVE_EVERY: Duration = Duration::from_secs(120);
+
+/// What saved images belong to: the operator's version, the network, the params and the frames
+/// (their indices, sizes and pixels).
+fn fingerprint(p: &DescribeParams, model: &DescriptorModel, frames: &[Frame]) -> Result<String, String> {
+    let weights = model.weights_hash()?;
+    let pixels = frames.iter().fold(0u64, |h, f| mix(h ^ fnv1a(f.image.as_raw())));
+    let sizes: Vec<String> =
+        frames.iter().map(|f| format!("{}:{}x{}", f.index, f.image.width(), f.image.height())).collect();
+    Ok(format!(
+        "{} v{}\n{} trained {} steps, weights {weights:016x}\nparams {}\nframes {}\npixels {pixels:016x}\n",
+        ModelDescribe::NAME,
+        ModelDescribe::VERSION,
+        model.arch.describe(),
+        model.steps,
+        serde_json::to_string(p).unwrap_or_default(),
+        sizes.join(" "),
+    ))
+}
+
+/// Describes `frames` after the first `done.len()`, whose images `done` holds (saved by
+/// `partial`, with which the new ones are saved every `save_every` and when `stop` says so:
+/// then the node is cancelled). `advance` counts frames done.
+#[allow(clippy::too_many_arguments)]
+fn describe_frames(
+    model: &DescriptorModel,
+    frames: &[Frame],
+    p: &DescribeParams,
+    device: &Device,
+    (partial, done): (&mut Partial, Vec<Arc<DescriptorMap>>),
+    save_every: Duration,
+    stop: impl Fn() -> bool,
+    advance: impl Fn(u64),
+) -> Result<Vec<Arc<DescriptorMap>>, OpError> {
+    let indices: Vec<usize> = frames.iter().map(|f| f.index).collect();
+    let mut maps = done;
+    maps.reserve(frames.len().saturating_sub(maps.len()));
+    let mut saved_at = Instant::now();
+    for chunk in frames[maps.len().min(frames.len())..].chunks(p.batch) {
+        if stop() {
+            partial.save(&maps, &indices).map_err(OpError::failed)?;
+            tracing::info!(
+                described = maps.len(),
+                of = frames.len(),
+                "interrupted; descriptor images saved to resume from"
+            );
+            return Err(OpError::Cancelled);
+        }
+        let images: Vec<&image::RgbImage> = chunk.iter().map(|f| f.image.as_ref()).collect();
+        maps.extend(
+            model
+                .describe(&images, p.batch, device, p.flips, p.scale, p.precision)
+                .map_err(OpError::failed)?
+                .into_iter()
+                .map(Arc::new),
+        );
+        advance(chunk.len() as u64);
+        if saved_at.elapsed() >= save_every && maps.len() < frames.len() {
+            partial.save(&maps, &indices).map_err(OpError::failed)?;
+            saved_at = Instant::now();
+        }
+    }
+    Ok(maps)
+}
+
+#[cfg(test)]
+mod tests {
+    use burn::module::Module;
+    use std::cell::Cell;
+    use std::sync::Mutex;
+
+    use super::*;
+    use crate::learn::fcn::{Decoder, Encoder};
+    use crate::learn::model::Architecture;
+
+    #[test]
+    fn an_interrupted_description_resumes_to_the_same_images() {
+        let device = Device::flex();
+        let arch = Architecture { encoder: Encoder::Resnet18, decoder: Decoder::Resize, dim: 4 };
+        let model = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 5).valid()), steps: 0 };
+        let frames: Vec<Frame> = (0..5u32)
+            .map(|k| Frame {
+                index: 10 + k as usize,
+                image: Arc::new(image::RgbImage::from_fn(24, 16, |x, y| {
+                    image::Rgb([(x * 9 + k * 40) as u8, (y * 13) as u8, (x * y + k) as u8])
+                })),
+                split: None,
+            })
+            .collect();
+        let p = DescribeParams { batch: 2, scale: 1.5, ..DescribeParams::default() };
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("resume");
+        let indices: Vec<usize> = frames.iter().map(|f| f.index).collect();
+        let print = fingerprint(&p, &model, &frames).unwrap();
+        let run = |resuming: bool, save_every: Duration, stop_after: usize| {
+            let (mut partial, done) = Partial::open(dir.clone(), print.clone(), &indices, resuming).unwrap();
+            let start = done.len();
+            let batches = Cell::new(0);
+            let stop = || {
+                batches.set(batches.get() + 1);
+                batches.get() > stop_after
+            };
+            let out = describe_frames(&model, &frames, &p, &device, (&mut partial, done), save_every, stop, |_| {});
+            (start, out, partial)
+        };
+
+        let (_, straight, _) = run(false, Duration::MAX, usize::MAX);
+        let straight = straight.unwrap();
+        assert_eq!(straight.len(), 5);
+        assert_ne!(straight[0], straight[1]);
+
+        // Ctrl-C before the third batch: the first two batches are saved, then resumed.
+        let (_, cut, partial) = run(false, Duration::MAX, 2);
+        assert!(matches!(cut, Err(OpError::Cancelled)), "the node is cancelled");
+        assert_eq!(partial.saved(), 4);
+        let (start, resumed, partial) = run(true, Duration::MAX, usize::MAX);
+        assert_eq!(start, 4, "the saved frames are not described again");
+        assert_eq!(resumed.unwrap(), straight, "the same images, to the bit");
+        partial.finish().unwrap();
+        assert!(!dir.exists());
+
+        // Saved after every batch, then stopped: the same.
+        let (_, cut, partial) = run(false, Duration::ZERO, 1);
+        assert!(cut.is_err());
+        assert_eq!(partial.saved(), 2);
+        drop(partial);
+        let (start, resumed, _) = run(true, Duration::ZERO, usize::MAX);
+        assert_eq!((start, resumed.unwrap()), (2, straight.clone()));
+
+        // Other params do not take saved images.
+        let other = fingerprint(&DescribeParams { scale: 2.0, ..p.clone() }, &model, &frames).unwrap();
+        assert_ne!(other, print);
+        // Nor does another network of the same architecture and steps.
+        let twin = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 6).valid()), steps: 0 };
+        assert_ne!(fingerprint(&p, &twin, &frames).unwrap(), print);
+        assert_eq!(fingerprint(&p, &model, &frames).unwrap(), print, "the fingerprint is stable");
+        assert!(Partial::open(dir.clone(), other, &indices, true).unwrap().1.is_empty());
     }
 }

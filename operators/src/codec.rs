@@ -372,8 +372,8 @@ pub(crate) fn put_descriptors(v: &DescriptorSeq, w: &mut ByteWriter) {
             }
             DescriptorValues::F16(v) => {
                 w.u8(1);
-                let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
-                w.bytes(&bytes);
+                // The bytes of each float16 in turn, without a copy of them all.
+                w.u16s_as_bytes(v.iter().map(|x| x.to_bits()));
             }
             DescriptorValues::U8 { bytes, scale } => {
                 w.u8(2);

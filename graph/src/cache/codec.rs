@@ -6,6 +6,10 @@
 //! [`ByteWriter`] and [`ByteReader`] give codecs a small little-endian format with
 //! bounds-checked reads, so a truncated or garbled entry is an error, never a panic.
 
+use std::io::Write;
+
+use sha2::{Digest, Sha256};
+
 use crate::value::{Value, ValueType};
 
 /// Writes and reads values of one port type.
@@ -26,11 +30,25 @@ pub trait ValueCodec: Send + Sync {
 #[error("{0}")]
 pub struct CodecError(pub String);
 
-/// A growing little-endian byte buffer.
+/// A little-endian byte encoder, into memory ([`ByteWriter::new`]) or straight into a
+/// file ([`ByteWriter::to_file`]: the node cache's way, so a value of gigabytes is never
+/// held twice).
 #[derive(Default)]
 pub struct ByteWriter {
     buf: Vec<u8>,
+    file: Option<FileSink>,
 }
+
+/// Where a file writer's bytes go once its buffer fills: the file, its SHA-256 and its length.
+struct FileSink {
+    out: std::fs::File,
+    hash: Sha256,
+    len: u64,
+    error: Option<std::io::Error>,
+}
+
+/// A file writer hands its buffer on at this size.
+const FILE_CHUNK: usize = 1 << 20;
 
 impl ByteWriter {
     /// An empty buffer.
@@ -38,24 +56,76 @@ impl ByteWriter {
         ByteWriter::default()
     }
 
-    /// The bytes written so far.
+    /// A writer into `out` (from its current position), buffered; [`ByteWriter::finish_file`]
+    /// flushes it and says how many bytes were written and their SHA-256.
+    pub fn to_file(out: std::fs::File) -> Self {
+        ByteWriter {
+            buf: Vec::with_capacity(FILE_CHUNK),
+            file: Some(FileSink { out, hash: Sha256::new(), len: 0, error: None }),
+        }
+    }
+
+    /// The bytes written so far (none for a writer made by [`ByteWriter::to_file`], whose
+    /// bytes are in its file).
     pub fn into_bytes(self) -> Vec<u8> {
-        self.buf
+        if self.file.is_some() {
+            Vec::new()
+        } else {
+            self.buf
+        }
+    }
+
+    /// Flushes a writer made by [`ByteWriter::to_file`]: the bytes written and their SHA-256,
+    /// or the first write error. A memory writer gives its buffer's length and hash.
+    pub fn finish_file(mut self) -> std::io::Result<(u64, [u8; 32])> {
+        self.flush_chunk();
+        match self.file {
+            None => Ok((self.buf.len() as u64, Sha256::digest(&self.buf).into())),
+            Some(mut f) => {
+                if let Some(e) = f.error.take() {
+                    return Err(e);
+                }
+                f.out.flush()?;
+                Ok((f.len, f.hash.finalize().into()))
+            }
+        }
+    }
+
+    /// Appends bytes.
+    fn put(&mut self, bytes: &[u8]) {
+        self.buf.extend_from_slice(bytes);
+        if self.file.is_some() && self.buf.len() >= FILE_CHUNK {
+            self.flush_chunk();
+        }
+    }
+
+    /// Hands a file writer's buffer to its file (the first error is kept for `finish_file`).
+    fn flush_chunk(&mut self) {
+        if let Some(f) = &mut self.file {
+            f.hash.update(&self.buf);
+            f.len += self.buf.len() as u64;
+            if f.error.is_none() {
+                if let Err(e) = f.out.write_all(&self.buf) {
+                    f.error = Some(e);
+                }
+            }
+            self.buf.clear();
+        }
     }
 
     /// A `u8`.
     pub fn u8(&mut self, v: u8) {
-        self.buf.push(v);
+        self.put(&[v]);
     }
 
     /// A `u32`.
     pub fn u32(&mut self, v: u32) {
-        self.buf.extend_from_slice(&v.to_le_bytes());
+        self.put(&v.to_le_bytes());
     }
 
     /// A `u64`.
     pub fn u64(&mut self, v: u64) {
-        self.buf.extend_from_slice(&v.to_le_bytes());
+        self.put(&v.to_le_bytes());
     }
 
     /// A `usize` (as `u64`).
@@ -65,18 +135,18 @@ impl ByteWriter {
 
     /// An `f32`.
     pub fn f32(&mut self, v: f32) {
-        self.buf.extend_from_slice(&v.to_le_bytes());
+        self.put(&v.to_le_bytes());
     }
 
     /// An `f64`.
     pub fn f64(&mut self, v: f64) {
-        self.buf.extend_from_slice(&v.to_le_bytes());
+        self.put(&v.to_le_bytes());
     }
 
     /// A length-prefixed byte string.
     pub fn bytes(&mut self, v: &[u8]) {
         self.usize(v.len());
-        self.buf.extend_from_slice(v);
+        self.put(v);
     }
 
     /// A length-prefixed UTF-8 string.
@@ -87,9 +157,20 @@ impl ByteWriter {
     /// A length-prefixed `f32` slice.
     pub fn f32s(&mut self, v: &[f32]) {
         self.usize(v.len());
-        self.buf.reserve(v.len() * 4);
+        if self.file.is_none() {
+            self.buf.reserve(v.len() * 4);
+        }
         for x in v {
-            self.buf.extend_from_slice(&x.to_le_bytes());
+            self.put(&x.to_le_bytes());
+        }
+    }
+
+    /// A length-prefixed byte string of `u16`s, each as its two little-endian bytes: what
+    /// [`ByteWriter::bytes`] writes for those bytes, without a copy of them.
+    pub fn u16s_as_bytes(&mut self, v: impl ExactSizeIterator<Item = u16>) {
+        self.usize(v.len() * 2);
+        for x in v {
+            self.put(&x.to_le_bytes());
         }
     }
 
@@ -241,5 +322,34 @@ mod tests {
         w.u64(u64::MAX / 2);
         let bytes = w.into_bytes();
         assert!(ByteReader::new(&bytes).f32s().is_err());
+    }
+
+    #[test]
+    fn a_file_writer_writes_what_a_memory_writer_holds() {
+        // More than one buffer's worth, so the file gets several chunks.
+        let values: Vec<f32> = (0..700_000).map(|i| i as f32 * 0.5).collect();
+        let write = |w: &mut ByteWriter| {
+            w.str("descriptors");
+            w.f32s(&values);
+            w.u16s_as_bytes([1u16, 0x0203].into_iter());
+            w.u8(9);
+        };
+        let mut mem = ByteWriter::new();
+        write(&mut mem);
+        let bytes = mem.into_bytes();
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("value.bin");
+        let mut file = ByteWriter::to_file(std::fs::File::create(&path).unwrap());
+        write(&mut file);
+        let (len, hash) = file.finish_file().unwrap();
+        assert!(std::fs::read(&path).unwrap() == bytes);
+        assert_eq!((len, hash), (bytes.len() as u64, Sha256::digest(&bytes).into()));
+        // The u16s read back as the byte string `bytes` writes.
+        let mut r = ByteReader::new(&bytes);
+        r.str().unwrap();
+        assert_eq!(r.f32s().unwrap(), values);
+        assert_eq!(r.bytes().unwrap(), &[1, 0, 3, 2]);
+        assert_eq!(r.u8().unwrap(), 9);
+        r.finish().unwrap();
     }
 }

@@ -369,21 +369,21 @@ impl Cache {
         for (port, value) in &node.values {
             let ty = value.value_type().name;
             let codec = self.codecs.get(ty).ok_or_else(|| CacheError::NoCodec(ty.to_string()))?;
-            let mut w = ByteWriter::new();
-            codec.encode(value, &mut w).map_err(|e| CacheError::Encode { ty: ty.to_string(), reason: e.0 })?;
-            let bytes = w.into_bytes();
             let file = format!("{port}.bin");
             let path = tmp.join(&file);
-            std::fs::write(&path, &bytes).map_err(io("write", &path))?;
-            total += bytes.len() as u64;
+            // Encoded straight into the file: a value is never held a second time as bytes.
+            let mut w = ByteWriter::to_file(std::fs::File::create(&path).map_err(io("write", &path))?);
+            codec.encode(value, &mut w).map_err(|e| CacheError::Encode { ty: ty.to_string(), reason: e.0 })?;
+            let (bytes, sha256) = w.finish_file().map_err(io("write", &path))?;
+            total += bytes;
             outputs.insert(
                 port.to_string(),
                 StoredOutput {
                     ty: ty.to_string(),
                     codec_version: codec.version(),
                     file,
-                    bytes: bytes.len() as u64,
-                    sha256: key::sha256_hex(&bytes),
+                    bytes,
+                    sha256: key::hex(&sha256),
                     summary: value.summary(),
                 },
             );

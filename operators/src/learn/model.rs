@@ -91,11 +91,15 @@ impl DescriptorModel {
     /// A hash of the weights (FNV-1a over their SafeTensors bytes): tells apart two networks
     /// whose architecture and training steps agree.
     pub fn weights_hash(&self) -> Result<u64, String> {
+        Ok(descry_graph::seed::fnv1a(&self.safetensors()?))
+    }
+
+    /// The weights as SafeTensors bytes (what the cache codec stores).
+    fn safetensors(&self) -> Result<Vec<u8>, String> {
         let net = self.net.lock().unwrap_or_else(|e| e.into_inner());
-        let mut store = SafetensorsStore::from_bytes(None).clear_metadata();
+        let mut store = SafetensorsStore::from_bytes(None).clear_metadata().metadata("producer", "descry (burn 0.22)");
         net.save_into(&mut store).map_err(|e| format!("cannot serialise the network: {e}"))?;
-        let bytes = store.get_bytes().map_err(|e| format!("cannot serialise the network: {e}"))?;
-        Ok(descry_graph::seed::fnv1a(&bytes))
+        store.get_bytes().map_err(|e| format!("cannot serialise the network: {e}"))
     }
 
     /// Descriptors of `images` (all of one size), in inference mode, `batch` at a time, on
@@ -240,10 +244,7 @@ impl ValueCodec for ModelCodec {
 
     fn encode(&self, value: &Value, out: &mut ByteWriter) -> Result<(), CodecError> {
         let model = value.get::<DescriptorModel>().ok_or_else(|| CodecError("not a model".into()))?;
-        let net = model.net.lock().unwrap_or_else(|e| e.into_inner());
-        let mut store = SafetensorsStore::from_bytes(None).clear_metadata().metadata("producer", "descry (burn 0.22)");
-        net.save_into(&mut store).map_err(|e| CodecError(format!("cannot serialise the network: {e}")))?;
-        let bytes = store.get_bytes().map_err(|e| CodecError(format!("cannot serialise the network: {e}")))?;
+        let bytes = model.safetensors().map_err(CodecError)?;
         out.str(&serde_json::to_string(&model.arch).map_err(|e| CodecError(e.to_string()))?);
         out.usize(model.steps);
         out.bytes(&bytes);

@@ -88,7 +88,7 @@ impl TypedOperator for ModelDescribe {
         let device = p.backend.device().map_err(OpError::failed)?;
         let indices: Vec<usize> = frames.frames.iter().map(|f| f.index).collect();
         let dir = ctx.artifact_path().join("resume");
-        let print = fingerprint(p, model, &frames.frames).map_err(OpError::failed)?;
+        let print = || fingerprint(p, model, &frames.frames);
         let (mut partial, done) = Partial::open(dir, print, &indices, ctx.resuming()).map_err(OpError::failed)?;
         if !done.is_empty() {
             tracing::info!(frames = done.len(), of = frames.len(), "resuming from saved descriptor images");
@@ -135,7 +135,7 @@ fn describe_frames(
     frames: &[Frame],
     p: &DescribeParams,
     device: &Device,
-    (partial, done): (&mut Partial, Vec<Arc<DescriptorMap>>),
+    (partial, done): (&mut Partial<'_>, Vec<Arc<DescriptorMap>>),
     save_every: Duration,
     stop: impl Fn() -> bool,
     advance: impl Fn(u64),
@@ -201,7 +201,8 @@ mod tests {
         let indices: Vec<usize> = frames.iter().map(|f| f.index).collect();
         let print = fingerprint(&p, &model, &frames).unwrap();
         let run = |resuming: bool, save_every: Duration, stop_after: usize| {
-            let (mut partial, done) = Partial::open(dir.clone(), print.clone(), &indices, resuming).unwrap();
+            let fp = || Ok(print.clone());
+            let (mut partial, done) = Partial::open(dir.clone(), fp, &indices, resuming).unwrap();
             let start = done.len();
             let batches = Cell::new(0);
             let stop = || {
@@ -242,6 +243,6 @@ mod tests {
         let twin = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 6).valid()), steps: 0 };
         assert_ne!(fingerprint(&p, &twin, &frames).unwrap(), print);
         assert_eq!(fingerprint(&p, &model, &frames).unwrap(), print, "the fingerprint is stable");
-        assert!(Partial::open(dir.clone(), other, &indices, true).unwrap().1.is_empty());
+        assert!(Partial::open(dir.clone(), move || Ok(other.clone()), &indices, true).unwrap().1.is_empty());
     }
 }

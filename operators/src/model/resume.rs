@@ -20,29 +20,50 @@ use crate::types::{DescriptorMap, DescriptorSeq};
 
 const FINGERPRINT: &str = "fingerprint.txt";
 
+/// How a node names what its images belong to (computed only when saving or loading).
+type Fingerprint<'a> = Box<dyn Fn() -> Result<String, String> + 'a>;
+
 /// The `resume/` folder of one describe node and how many frames it holds.
-pub struct Partial {
+pub struct Partial<'a> {
     dir: PathBuf,
-    fingerprint: String,
+    fingerprint: Fingerprint<'a>,
+    print: Option<String>,
     saved: usize,
 }
 
-impl Partial {
+impl<'a> Partial<'a> {
     /// Opens the folder `dir` for frames with source `indices`. When `resuming`, returns
     /// the saved images of the first frames (those of whole chunks that follow one another
-    /// from frame 0 and match `fingerprint`); otherwise, or when nothing usable is saved,
-    /// clears the folder and returns none.
+    /// from frame 0 and match `fingerprint()`); otherwise, or when nothing usable is saved,
+    /// clears the folder and returns none. `fingerprint` is called only when images are
+    /// saved or found, so a node that never saves pays nothing for it.
     pub fn open(
         dir: PathBuf,
-        fingerprint: String,
+        fingerprint: impl Fn() -> Result<String, String> + 'a,
         indices: &[usize],
         resuming: bool,
-    ) -> Result<(Partial, Vec<Arc<DescriptorMap>>), String> {
-        let maps = if resuming { load(&dir, &fingerprint, indices) } else { Vec::new() };
-        if maps.is_empty() && dir.exists() {
-            std::fs::remove_dir_all(&dir).map_err(|e| format!("cannot remove `{}`: {e}", dir.display()))?;
+    ) -> Result<(Partial<'a>, Vec<Arc<DescriptorMap>>), String> {
+        let mut partial = Partial { dir, fingerprint: Box::new(fingerprint), print: None, saved: 0 };
+        let maps = if resuming && partial.dir.join(FINGERPRINT).is_file() {
+            let print = partial.print()?.to_string();
+            load(&partial.dir, &print, indices)
+        } else {
+            Vec::new()
+        };
+        if maps.is_empty() && partial.dir.exists() {
+            let dir = &partial.dir;
+            std::fs::remove_dir_all(dir).map_err(|e| format!("cannot remove `{}`: {e}", dir.display()))?;
         }
-        Ok((Partial { dir, fingerprint, saved: maps.len() }, maps))
+        partial.saved = maps.len();
+        Ok((partial, maps))
+    }
+
+    /// The fingerprint, computed once.
+    fn print(&mut self) -> Result<&str, String> {
+        if self.print.is_none() {
+            self.print = Some((self.fingerprint)()?);
+        }
+        Ok(self.print.as_deref().unwrap_or_default())
     }
 
     /// Frames whose images are saved.
@@ -61,7 +82,8 @@ impl Partial {
             write_atomic(path, bytes).map_err(|e| format!("cannot write `{}`: {e}", path.display()))
         };
         if start == 0 {
-            write(&self.dir.join(FINGERPRINT), self.fingerprint.as_bytes())?;
+            let print = self.print()?.to_string();
+            write(&self.dir.join(FINGERPRINT), print.as_bytes())?;
         }
         let seq = DescriptorSeq { indices: indices[start..end].to_vec(), maps: maps[start..end].to_vec() };
         let mut w = ByteWriter::new();
@@ -150,6 +172,10 @@ fn load(dir: &Path, fingerprint: &str, indices: &[usize]) -> Vec<Arc<DescriptorM
 mod tests {
     use super::*;
 
+    fn fp(s: &str) -> impl Fn() -> Result<String, String> + '_ {
+        move || Ok(s.to_string())
+    }
+
     fn map(v: f32) -> Arc<DescriptorMap> {
         Arc::new(DescriptorMap::f32(2, 1, 2, vec![v, 0.0, 0.0, v]))
     }
@@ -160,7 +186,7 @@ mod tests {
         let dir = tmp.path().join("resume");
         let indices = [4, 5, 6, 7, 8];
         let maps: Vec<_> = (0..5).map(|i| map(i as f32)).collect();
-        let (mut p, none) = Partial::open(dir.clone(), "a".into(), &indices, true).unwrap();
+        let (mut p, none) = Partial::open(dir.clone(), fp("a"), &indices, true).unwrap();
         assert!(none.is_empty());
         p.save(&maps[..2], &indices).unwrap();
         p.save(&maps[..2], &indices).unwrap(); // nothing new: no empty chunk
@@ -168,19 +194,37 @@ mod tests {
         assert_eq!(p.saved(), 3);
         assert!(dir.join("chunk-000000-000002.bin").is_file() && dir.join("chunk-000002-000003.bin").is_file());
 
-        let (p, back) = Partial::open(dir.clone(), "a".into(), &indices, true).unwrap();
+        let (p, back) = Partial::open(dir.clone(), fp("a"), &indices, true).unwrap();
         assert_eq!((p.saved(), back), (3, maps[..3].to_vec()));
         // Other frames, another fingerprint or a fresh run: nothing, and the folder is cleared.
-        assert!(Partial::open(dir.clone(), "a".into(), &[0, 5, 6, 7, 8], true).unwrap().1.is_empty());
-        let (mut p, _) = Partial::open(dir.clone(), "a".into(), &indices, true).unwrap();
+        assert!(Partial::open(dir.clone(), fp("a"), &[0, 5, 6, 7, 8], true).unwrap().1.is_empty());
+        let (mut p, _) = Partial::open(dir.clone(), fp("a"), &indices, true).unwrap();
         assert_eq!(p.saved(), 0);
         p.save(&maps[..2], &indices).unwrap();
-        assert!(Partial::open(dir.clone(), "b".into(), &indices, true).unwrap().1.is_empty());
+        assert!(Partial::open(dir.clone(), fp("b"), &indices, true).unwrap().1.is_empty());
         assert!(!dir.exists());
-        let (mut p, _) = Partial::open(dir.clone(), "a".into(), &indices, false).unwrap();
+        let (mut p, _) = Partial::open(dir.clone(), fp("a"), &indices, false).unwrap();
         p.save(&maps[..2], &indices).unwrap();
-        assert!(Partial::open(dir.clone(), "a".into(), &indices, false).unwrap().1.is_empty());
+        assert!(Partial::open(dir.clone(), fp("a"), &indices, false).unwrap().1.is_empty());
         assert!(!dir.exists());
+    }
+
+    #[test]
+    fn the_fingerprint_is_computed_only_to_save_or_load() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("resume");
+        let calls = std::cell::Cell::new(0);
+        let counted = || {
+            calls.set(calls.get() + 1);
+            Ok("a".to_string())
+        };
+        let (mut p, _) = Partial::open(dir.clone(), counted, &[0, 1], true).unwrap();
+        assert_eq!(calls.get(), 0, "nothing saved yet: not needed");
+        p.save(&[map(1.0)], &[0, 1]).unwrap();
+        p.save(&[map(1.0), map(2.0)], &[0, 1]).unwrap();
+        assert_eq!(calls.get(), 1, "computed once, for the first save");
+        let (_, back) = Partial::open(dir.clone(), counted, &[0, 1], true).unwrap();
+        assert_eq!((back.len(), calls.get()), (2, 2));
     }
 
     #[test]
@@ -190,23 +234,23 @@ mod tests {
         std::fs::write(tmp.path().join("loss.csv"), "another file of the node").unwrap();
         let indices = [0, 1, 2, 3];
         let maps: Vec<_> = (0..4).map(|i| map(i as f32)).collect();
-        let (mut p, _) = Partial::open(dir.clone(), "a".into(), &indices, false).unwrap();
+        let (mut p, _) = Partial::open(dir.clone(), fp("a"), &indices, false).unwrap();
         for end in 1..=3 {
             p.save(&maps[..end], &indices).unwrap();
         }
         let second = dir.join("chunk-000001-000002.bin");
         let bytes = std::fs::read(&second).unwrap();
         std::fs::write(&second, &bytes[..bytes.len() - 3]).unwrap();
-        let (mut p, back) = Partial::open(dir.clone(), "a".into(), &indices, true).unwrap();
+        let (mut p, back) = Partial::open(dir.clone(), fp("a"), &indices, true).unwrap();
         assert_eq!(back, maps[..1].to_vec());
         assert!(!second.exists() && !dir.join("chunk-000002-000003.bin").exists(), "the rest is dropped");
         p.save(&maps, &indices).unwrap();
-        assert_eq!(Partial::open(dir.clone(), "a".into(), &indices, true).unwrap().1, maps);
+        assert_eq!(Partial::open(dir.clone(), fp("a"), &indices, true).unwrap().1, maps);
         p.finish().unwrap();
         assert!(!dir.exists());
         assert!(tmp.path().join("loss.csv").exists(), "a folder holding anything else stays");
         let node = tmp.path().join("empty");
-        let (mut p, _) = Partial::open(node.join("resume"), "a".into(), &indices, false).unwrap();
+        let (mut p, _) = Partial::open(node.join("resume"), fp("a"), &indices, false).unwrap();
         p.save(&maps[..1], &indices).unwrap();
         p.finish().unwrap();
         assert!(!node.exists(), "the node's folder held only the saved images");

@@ -140,13 +140,12 @@ fn describe_frames(
     stop: impl Fn() -> bool,
     advance: impl Fn(u64),
 ) -> Result<Vec<Arc<DescriptorMap>>, OpError> {
-    let indices: Vec<usize> = frames.iter().map(|f| f.index).collect();
     let mut maps = done;
     maps.reserve(frames.len().saturating_sub(maps.len()));
     let mut saved_at = Instant::now();
     for chunk in frames[maps.len().min(frames.len())..].chunks(p.batch) {
         if stop() {
-            partial.save(&maps, &indices).map_err(OpError::failed)?;
+            partial.save(&maps).map_err(OpError::failed)?;
             tracing::info!(
                 described = maps.len(),
                 of = frames.len(),
@@ -164,7 +163,7 @@ fn describe_frames(
         );
         advance(chunk.len() as u64);
         if saved_at.elapsed() >= save_every && maps.len() < frames.len() {
-            partial.save(&maps, &indices).map_err(OpError::failed)?;
+            partial.save(&maps).map_err(OpError::failed)?;
             saved_at = Instant::now();
         }
     }

@@ -26,6 +26,8 @@ type Fingerprint<'a> = Box<dyn Fn() -> Result<String, String> + 'a>;
 /// The `resume/` folder of one describe node and how many frames it holds.
 pub struct Partial<'a> {
     dir: PathBuf,
+    /// Source frame index of every frame to describe.
+    indices: Vec<usize>,
     fingerprint: Fingerprint<'a>,
     print: Option<String>,
     saved: usize,
@@ -43,7 +45,8 @@ impl<'a> Partial<'a> {
         indices: &[usize],
         resuming: bool,
     ) -> Result<(Partial<'a>, Vec<Arc<DescriptorMap>>), String> {
-        let mut partial = Partial { dir, fingerprint: Box::new(fingerprint), print: None, saved: 0 };
+        let mut partial =
+            Partial { dir, indices: indices.to_vec(), fingerprint: Box::new(fingerprint), print: None, saved: 0 };
         let maps = if resuming && partial.dir.join(FINGERPRINT).is_file() {
             let print = partial.print()?.to_string();
             load(&partial.dir, &print, indices)
@@ -71,10 +74,10 @@ impl<'a> Partial<'a> {
         self.saved
     }
 
-    /// Saves the images of `maps` not saved yet (frames `saved..maps.len()`, with source
-    /// `indices`) as one more chunk.
-    pub fn save(&mut self, maps: &[Arc<DescriptorMap>], indices: &[usize]) -> Result<(), String> {
-        let (start, end) = (self.saved, maps.len());
+    /// Saves the images of `maps` (the first frames' images, in order) not saved yet, frames
+    /// `saved..maps.len()`, as one more chunk.
+    pub fn save(&mut self, maps: &[Arc<DescriptorMap>]) -> Result<(), String> {
+        let (start, end) = (self.saved, maps.len().min(self.indices.len()));
         if end <= start {
             return Ok(());
         }
@@ -85,7 +88,7 @@ impl<'a> Partial<'a> {
             let print = self.print()?.to_string();
             write(&self.dir.join(FINGERPRINT), print.as_bytes())?;
         }
-        let seq = DescriptorSeq { indices: indices[start..end].to_vec(), maps: maps[start..end].to_vec() };
+        let seq = DescriptorSeq { indices: self.indices[start..end].to_vec(), maps: maps[start..end].to_vec() };
         let mut w = ByteWriter::new();
         put_descriptors(&seq, &mut w);
         write(&self.dir.join(chunk_name(start, end)), &w.into_bytes())?;
@@ -188,9 +191,9 @@ mod tests {
         let maps: Vec<_> = (0..5).map(|i| map(i as f32)).collect();
         let (mut p, none) = Partial::open(dir.clone(), fp("a"), &indices, true).unwrap();
         assert!(none.is_empty());
-        p.save(&maps[..2], &indices).unwrap();
-        p.save(&maps[..2], &indices).unwrap(); // nothing new: no empty chunk
-        p.save(&maps[..3], &indices).unwrap();
+        p.save(&maps[..2]).unwrap();
+        p.save(&maps[..2]).unwrap(); // nothing new: no empty chunk
+        p.save(&maps[..3]).unwrap();
         assert_eq!(p.saved(), 3);
         assert!(dir.join("chunk-000000-000002.bin").is_file() && dir.join("chunk-000002-000003.bin").is_file());
 
@@ -200,11 +203,11 @@ mod tests {
         assert!(Partial::open(dir.clone(), fp("a"), &[0, 5, 6, 7, 8], true).unwrap().1.is_empty());
         let (mut p, _) = Partial::open(dir.clone(), fp("a"), &indices, true).unwrap();
         assert_eq!(p.saved(), 0);
-        p.save(&maps[..2], &indices).unwrap();
+        p.save(&maps[..2]).unwrap();
         assert!(Partial::open(dir.clone(), fp("b"), &indices, true).unwrap().1.is_empty());
         assert!(!dir.exists());
         let (mut p, _) = Partial::open(dir.clone(), fp("a"), &indices, false).unwrap();
-        p.save(&maps[..2], &indices).unwrap();
+        p.save(&maps[..2]).unwrap();
         assert!(Partial::open(dir.clone(), fp("a"), &indices, false).unwrap().1.is_empty());
         assert!(!dir.exists());
     }
@@ -220,8 +223,8 @@ mod tests {
         };
         let (mut p, _) = Partial::open(dir.clone(), counted, &[0, 1], true).unwrap();
         assert_eq!(calls.get(), 0, "nothing saved yet: not needed");
-        p.save(&[map(1.0)], &[0, 1]).unwrap();
-        p.save(&[map(1.0), map(2.0)], &[0, 1]).unwrap();
+        p.save(&[map(1.0)]).unwrap();
+        p.save(&[map(1.0), map(2.0)]).unwrap();
         assert_eq!(calls.get(), 1, "computed once, for the first save");
         let (_, back) = Partial::open(dir.clone(), counted, &[0, 1], true).unwrap();
         assert_eq!((back.len(), calls.get()), (2, 2));
@@ -236,7 +239,7 @@ mod tests {
         let maps: Vec<_> = (0..4).map(|i| map(i as f32)).collect();
         let (mut p, _) = Partial::open(dir.clone(), fp("a"), &indices, false).unwrap();
         for end in 1..=3 {
-            p.save(&maps[..end], &indices).unwrap();
+            p.save(&maps[..end]).unwrap();
         }
         let second = dir.join("chunk-000001-000002.bin");
         let bytes = std::fs::read(&second).unwrap();
@@ -244,14 +247,14 @@ mod tests {
         let (mut p, back) = Partial::open(dir.clone(), fp("a"), &indices, true).unwrap();
         assert_eq!(back, maps[..1].to_vec());
         assert!(!second.exists() && !dir.join("chunk-000002-000003.bin").exists(), "the rest is dropped");
-        p.save(&maps, &indices).unwrap();
+        p.save(&maps).unwrap();
         assert_eq!(Partial::open(dir.clone(), fp("a"), &indices, true).unwrap().1, maps);
         p.finish().unwrap();
         assert!(!dir.exists());
         assert!(tmp.path().join("loss.csv").exists(), "a folder holding anything else stays");
         let node = tmp.path().join("empty");
         let (mut p, _) = Partial::open(node.join("resume"), fp("a"), &indices, false).unwrap();
-        p.save(&maps[..1], &indices).unwrap();
+        p.save(&maps[..1]).unwrap();
         p.finish().unwrap();
         assert!(!node.exists(), "the node's folder held only the saved images");
     }

@@ -105,7 +105,7 @@ fn put_rgb(w: &mut ByteWriter, img: &RgbImage) {
 
 fn get_rgb(r: &mut ByteReader<'_>) -> Result<RgbImage> {
     let (width, height) = (r.u32()?, r.u32()?);
-    RgbImage::from_raw(width, height, r.bytes()?.to_vec())
+    RgbImage::from_raw(width, height, r.bytes()?.into_owned())
         .ok_or_else(|| bad("an RGB image's size does not match its pixels"))
 }
 
@@ -117,7 +117,7 @@ fn put_gray(w: &mut ByteWriter, img: &GrayImage) {
 
 fn get_gray(r: &mut ByteReader<'_>) -> Result<GrayImage> {
     let (width, height) = (r.u32()?, r.u32()?);
-    GrayImage::from_raw(width, height, r.bytes()?.to_vec())
+    GrayImage::from_raw(width, height, r.bytes()?.into_owned())
         .ok_or_else(|| bad("a mask's size does not match its pixels"))
 }
 
@@ -393,16 +393,10 @@ pub(crate) fn get_descriptors(r: &mut ByteReader<'_>) -> Result<DescriptorSeq> {
         let (width, height, dim) = (r.u32()?, r.u32()?, r.usize()?);
         let values = match r.u8()? {
             0 => DescriptorValues::F32(r.f32s()?),
-            1 => {
-                let raw = r.bytes()?;
-                if raw.len() % 2 != 0 {
-                    return Err(bad("a float16 descriptor image has an odd number of bytes"));
-                }
-                DescriptorValues::F16(raw.chunks_exact(2).map(|b| half::f16::from_le_bytes([b[0], b[1]])).collect())
-            }
+            1 => DescriptorValues::F16(r.u16s_from_bytes(half::f16::from_bits)?),
             2 => {
                 let scale = r.f32()?;
-                DescriptorValues::U8 { bytes: r.bytes()?.to_vec(), scale }
+                DescriptorValues::U8 { bytes: r.bytes()?.into_owned(), scale }
             }
             n => return Err(CodecError(format!("unknown descriptor storage tag {n}"))),
         };

@@ -6,6 +6,7 @@
 //! [`ByteWriter`] and [`ByteReader`] give codecs a small little-endian format with
 //! bounds-checked reads, so a truncated or garbled entry is an error, never a panic.
 
+use std::borrow::Cow;
 use std::io::Write;
 
 use sha2::{Digest, Sha256};
@@ -183,36 +184,121 @@ impl ByteWriter {
     }
 }
 
-/// Bounds-checked reads from bytes written by a [`ByteWriter`].
+/// Bounds-checked reads from bytes written by a [`ByteWriter`]: from memory
+/// ([`ByteReader::new`]) or straight from a file ([`ByteReader::from_file`]: the node
+/// cache's way, so loading a value of gigabytes never holds its bytes beside it).
 pub struct ByteReader<'a> {
-    buf: &'a [u8],
-    pos: usize,
+    src: Source<'a>,
+    /// Bytes read so far, and how many there are.
+    pos: u64,
+    len: u64,
 }
+
+/// Where a reader's bytes come from.
+enum Source<'a> {
+    Memory(&'a [u8]),
+    File { input: std::io::BufReader<std::fs::File>, hash: Sha256 },
+}
+
+/// A file reader reads at most this much at once into a temporary buffer.
+const READ_CHUNK: usize = 1 << 16;
 
 impl<'a> ByteReader<'a> {
     /// Reads from `buf`.
     pub fn new(buf: &'a [u8]) -> Self {
-        ByteReader { buf, pos: 0 }
+        ByteReader { src: Source::Memory(buf), pos: 0, len: buf.len() as u64 }
     }
 
-    fn take(&mut self, n: usize) -> Result<&'a [u8], CodecError> {
-        let end = self.pos.checked_add(n).filter(|&e| e <= self.buf.len()).ok_or_else(|| {
-            CodecError(format!("truncated: wanted {n} bytes at offset {} of {}", self.pos, self.buf.len()))
-        })?;
-        let s = &self.buf[self.pos..end];
-        self.pos = end;
-        Ok(s)
+    /// Reads `input` from its current position to its end, buffered, hashing what it reads
+    /// ([`ByteReader::finish_file`] checks that everything was read and gives the hash).
+    pub fn from_file(input: std::fs::File) -> std::io::Result<ByteReader<'static>> {
+        use std::io::Seek;
+        let mut input = input;
+        let at = input.stream_position()?;
+        let len = input.metadata()?.len().saturating_sub(at);
+        Ok(ByteReader {
+            src: Source::File { input: std::io::BufReader::with_capacity(1 << 20, input), hash: Sha256::new() },
+            pos: 0,
+            len,
+        })
+    }
+
+    /// Bytes not yet read.
+    fn left(&self) -> u64 {
+        self.len - self.pos
+    }
+
+    /// Refuses `n` more bytes when fewer are left.
+    fn claim(&mut self, n: usize) -> Result<(), CodecError> {
+        if (n as u64) > self.left() {
+            return Err(CodecError(format!("truncated: wanted {n} bytes at offset {} of {}", self.pos, self.len)));
+        }
+        self.pos += n as u64;
+        Ok(())
+    }
+
+    /// Fills `out` from a file source (hashing it); the bytes were claimed already.
+    fn read_file(
+        input: &mut std::io::BufReader<std::fs::File>,
+        hash: &mut Sha256,
+        out: &mut [u8],
+    ) -> Result<(), CodecError> {
+        use std::io::Read;
+        input.read_exact(out).map_err(|e| CodecError(format!("cannot read: {e}")))?;
+        hash.update(&*out);
+        Ok(())
+    }
+
+    /// The next `n` bytes: borrowed from memory, or read from the file.
+    fn take(&mut self, n: usize) -> Result<Cow<'a, [u8]>, CodecError> {
+        let at = self.pos as usize;
+        self.claim(n)?;
+        match &mut self.src {
+            Source::Memory(buf) => Ok(Cow::Borrowed(&buf[at..at + n])),
+            Source::File { input, hash } => {
+                let mut out = vec![0u8; n];
+                Self::read_file(input, hash, &mut out)?;
+                Ok(Cow::Owned(out))
+            }
+        }
     }
 
     fn array<const N: usize>(&mut self) -> Result<[u8; N], CodecError> {
+        let at = self.pos as usize;
+        self.claim(N)?;
         let mut a = [0u8; N];
-        a.copy_from_slice(self.take(N)?);
+        match &mut self.src {
+            Source::Memory(buf) => a.copy_from_slice(&buf[at..at + N]),
+            Source::File { input, hash } => Self::read_file(input, hash, &mut a)?,
+        }
         Ok(a)
+    }
+
+    /// Hands the next `n` bytes to `each` in pieces (at most [`READ_CHUNK`] at a time from a
+    /// file, so a long slice is never read whole into a buffer of its own).
+    fn pieces(&mut self, n: usize, mut each: impl FnMut(&[u8])) -> Result<(), CodecError> {
+        let at = self.pos as usize;
+        self.claim(n)?;
+        match &mut self.src {
+            Source::Memory(buf) => each(&buf[at..at + n]),
+            Source::File { input, hash } => {
+                // Every piece but the last is READ_CHUNK long, a multiple of any element's size.
+                let mut chunk = vec![0u8; READ_CHUNK.min(n)];
+                let mut left = n;
+                while left > 0 {
+                    let k = left.min(READ_CHUNK);
+                    Self::read_file(input, hash, &mut chunk[..k])?;
+                    each(&chunk[..k]);
+                    left -= k;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// A `u8`.
     pub fn u8(&mut self) -> Result<u8, CodecError> {
-        Ok(self.take(1)?[0])
+        Ok(self.array::<1>()?[0])
     }
 
     /// A `u32`.
@@ -234,8 +320,8 @@ impl<'a> ByteReader<'a> {
     /// A length that must fit in the bytes left, counting `unit` bytes per element.
     fn len(&mut self, unit: usize) -> Result<usize, CodecError> {
         let n = self.usize()?;
-        let left = self.buf.len() - self.pos;
-        if n.checked_mul(unit).is_none_or(|b| b > left) {
+        let left = self.left();
+        if n.checked_mul(unit).is_none_or(|b| b as u64 > left) {
             return Err(CodecError(format!("length {n} exceeds the {left} bytes left")));
         }
         Ok(n)
@@ -251,23 +337,37 @@ impl<'a> ByteReader<'a> {
         Ok(f64::from_le_bytes(self.array()?))
     }
 
-    /// A length-prefixed byte string.
-    pub fn bytes(&mut self) -> Result<&'a [u8], CodecError> {
+    /// A length-prefixed byte string (borrowed when reading from memory).
+    pub fn bytes(&mut self) -> Result<Cow<'a, [u8]>, CodecError> {
         let n = self.len(1)?;
         self.take(n)
     }
 
+    /// A length-prefixed byte string of little-endian `u16`s (as
+    /// [`ByteWriter::u16s_as_bytes`] writes them), each mapped by `f`; from a file without
+    /// first holding the bytes. An odd length is an error.
+    pub fn u16s_from_bytes<T>(&mut self, f: impl Fn(u16) -> T) -> Result<Vec<T>, CodecError> {
+        let n = self.len(1)?;
+        if n % 2 != 0 {
+            return Err(CodecError(format!("a string of u16s has an odd number of bytes ({n})")));
+        }
+        let mut out = Vec::with_capacity(n / 2);
+        self.pieces(n, |b| out.extend(b.chunks_exact(2).map(|c| f(u16::from_le_bytes([c[0], c[1]])))))?;
+        Ok(out)
+    }
+
     /// A length-prefixed UTF-8 string.
     pub fn str(&mut self) -> Result<String, CodecError> {
-        let b = self.bytes()?;
-        String::from_utf8(b.to_vec()).map_err(|_| CodecError("a string is not UTF-8".into()))
+        let b = self.bytes()?.into_owned();
+        String::from_utf8(b).map_err(|_| CodecError("a string is not UTF-8".into()))
     }
 
     /// A length-prefixed `f32` slice.
     pub fn f32s(&mut self) -> Result<Vec<f32>, CodecError> {
         let n = self.len(4)?;
-        let b = self.take(n * 4)?;
-        Ok(b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+        let mut out = Vec::with_capacity(n);
+        self.pieces(n * 4, |b| out.extend(b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))))?;
+        Ok(out)
     }
 
     /// A length-prefixed `usize` slice.
@@ -283,10 +383,30 @@ impl<'a> ByteReader<'a> {
 
     /// Fails unless every byte was read.
     pub fn finish(&self) -> Result<(), CodecError> {
-        if self.pos == self.buf.len() {
+        if self.left() == 0 {
             Ok(())
         } else {
-            Err(CodecError(format!("{} bytes left over after the value", self.buf.len() - self.pos)))
+            Err(CodecError(format!("{} bytes left over after the value", self.left())))
+        }
+    }
+
+    /// Reads whatever is left unparsed (so a file reader's hash covers the whole file) and
+    /// gives the SHA-256 of all the bytes; a memory reader hashes its buffer. How many bytes
+    /// were left is the second value (0 when the value used them all).
+    pub fn drain_hash(self) -> Result<([u8; 32], u64), CodecError> {
+        let left = self.left();
+        match self.src {
+            Source::Memory(buf) => Ok((Sha256::digest(buf).into(), left)),
+            Source::File { mut input, mut hash } => {
+                let mut chunk = vec![0u8; READ_CHUNK];
+                let mut rest = left;
+                while rest > 0 {
+                    let k = rest.min(READ_CHUNK as u64) as usize;
+                    Self::read_file(&mut input, &mut hash, &mut chunk[..k])?;
+                    rest -= k as u64;
+                }
+                Ok((hash.finalize().into(), left))
+            }
         }
     }
 }
@@ -348,8 +468,44 @@ mod tests {
         let mut r = ByteReader::new(&bytes);
         r.str().unwrap();
         assert_eq!(r.f32s().unwrap(), values);
-        assert_eq!(r.bytes().unwrap(), &[1, 0, 3, 2]);
+        assert_eq!(&*r.bytes().unwrap(), &[1, 0, 3, 2]);
         assert_eq!(r.u8().unwrap(), 9);
         r.finish().unwrap();
+        // Read back from the file: the same values (the f32s span many read pieces), and the
+        // hash of every byte.
+        let mut r = ByteReader::from_file(std::fs::File::open(&path).unwrap()).unwrap();
+        assert_eq!(r.str().unwrap(), "descriptors");
+        assert_eq!(r.f32s().unwrap(), values);
+        assert_eq!(r.u16s_from_bytes(|v| v).unwrap(), vec![1, 0x0203]);
+        r.finish().unwrap_err();
+        assert_eq!(r.u8().unwrap(), 9);
+        r.finish().unwrap();
+        assert_eq!(r.drain_hash().unwrap(), (hash, 0));
+    }
+
+    #[test]
+    fn a_file_reader_refuses_truncation_and_hashes_what_it_did_not_parse() {
+        let mut w = ByteWriter::new();
+        w.f32s(&vec![0.25; 100_000]);
+        w.u32(5);
+        let bytes = w.into_bytes();
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("value.bin");
+        std::fs::write(&path, &bytes[..bytes.len() - 1]).unwrap();
+        let mut r = ByteReader::from_file(std::fs::File::open(&path).unwrap()).unwrap();
+        assert_eq!(r.f32s().unwrap().len(), 100_000);
+        assert!(r.u32().unwrap_err().0.contains("truncated"));
+        // A reader stopped early still hashes the whole file.
+        let mut r = ByteReader::from_file(std::fs::File::open(&path).unwrap()).unwrap();
+        r.u64().unwrap();
+        let (hash, left) = r.drain_hash().unwrap();
+        assert_eq!(hash, <[u8; 32]>::from(Sha256::digest(&bytes[..bytes.len() - 1])));
+        assert_eq!(left, bytes.len() as u64 - 1 - 8);
+        // A huge length prefix is refused before anything is allocated, as from memory.
+        let mut w = ByteWriter::new();
+        w.u64(u64::MAX / 2);
+        std::fs::write(&path, w.into_bytes()).unwrap();
+        let mut r = ByteReader::from_file(std::fs::File::open(&path).unwrap()).unwrap();
+        assert!(r.u16s_from_bytes(|v| v).is_err());
     }
 }

@@ -280,19 +280,27 @@ impl Cache {
         ports.iter().all(|p| entry.meta.outputs.get(*p).is_some_and(|o| self.check_codec(o).is_ok()))
     }
 
-    /// Reads output `port` of `entry` (its checksum verified again while reading).
+    /// Reads output `port` of `entry`, decoding it as it is read from the file (so the
+    /// file's bytes are never held beside the value) and verifying its checksum again: a
+    /// value whose bytes do not match is dropped, whatever it decoded to.
     pub fn load(&self, entry: &Entry, port: &str) -> Result<Value, CacheError> {
         let corrupt = |reason: String| CacheError::Corrupt { dir: entry.dir.clone(), reason };
         let out = entry.meta.outputs.get(port).ok_or_else(|| corrupt(format!("output `{port}` missing")))?;
         let codec = self.codecs.get(out.ty.as_str()).ok_or_else(|| CacheError::NoCodec(out.ty.clone()))?;
         let path = entry.dir.join(&out.file);
-        let bytes = std::fs::read(&path).map_err(io("read", &path))?;
-        if key::sha256_hex(&bytes) != out.sha256 {
+        let file = std::fs::File::open(&path).map_err(io("read", &path))?;
+        let mut r = ByteReader::from_file(file).map_err(io("read", &path))?;
+        let decoded = codec.decode(&mut r);
+        // The rest of the file is hashed too, so a damaged file is named as such even when
+        // the damage made the decoder stop early.
+        let (hash, left) = r.drain_hash().map_err(|e| corrupt(format!("`{}`: {e}", out.file)))?;
+        if key::hex(&hash) != out.sha256 {
             return Err(corrupt(format!("`{}` does not match its checksum", out.file)));
         }
-        let mut r = ByteReader::new(&bytes);
-        let value = codec.decode(&mut r).map_err(|e| corrupt(format!("`{}`: {e}", out.file)))?;
-        r.finish().map_err(|e| corrupt(format!("`{}`: {e}", out.file)))?;
+        let value = decoded.map_err(|e| corrupt(format!("`{}`: {e}", out.file)))?;
+        if left != 0 {
+            return Err(corrupt(format!("`{}`: {left} bytes left over after the value", out.file)));
+        }
         Ok(value)
     }
 

@@ -255,7 +255,7 @@ impl ValueCodec for ModelCodec {
         let arch: Architecture =
             serde_json::from_str(&input.str()?).map_err(|e| CodecError(format!("architecture: {e}")))?;
         let steps = input.usize()?;
-        let bytes = input.bytes()?.to_vec();
+        let bytes = input.bytes()?.into_owned();
         let device = Device::flex();
         let mut net = arch.network(&device, 0);
         let mut store = SafetensorsStore::from_bytes(Some(bytes)).allow_partial(false).validate(true);

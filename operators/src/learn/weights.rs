@@ -122,7 +122,7 @@ impl descry_graph::cache::ValueCodec for WeightsCodec {
         input: &mut descry_graph::cache::ByteReader<'_>,
     ) -> Result<descry_graph::Value, descry_graph::cache::CodecError> {
         let network = input.str()?;
-        let bytes = Arc::new(input.bytes()?.to_vec());
+        let bytes = Arc::new(input.bytes()?.into_owned());
         Ok(descry_graph::Value::new(NetWeights { network, bytes }))
     }
 }

@@ -142,8 +142,8 @@ fn load(dir: &Path, fingerprint: &str, indices: &[usize]) -> Vec<Arc<DescriptorM
             break;
         }
         let path = dir.join(chunk_name(start, end));
-        let chunk = std::fs::read(&path).map_err(|e| e.to_string()).and_then(|bytes| {
-            let mut r = ByteReader::new(&bytes);
+        let chunk = std::fs::File::open(&path).map_err(|e| e.to_string()).and_then(|file| {
+            let mut r = ByteReader::from_file(file).map_err(|e| e.to_string())?;
             let seq = get_descriptors(&mut r).map_err(|e| e.to_string())?;
             r.finish().map_err(|e| e.to_string())?;
             Ok(seq)

@@ -340,6 +340,22 @@ pub enum BenchCommand {
         #[arg(long, default_value = "96x72", value_parser = parse_size)]
         size: [u32; 2],
     },
+    /// Loading a stored float16 descriptor sequence from the node cache: decoding it from the
+    /// entry's file (the cache's way) against reading the whole file first; time and memory.
+    Load {
+        /// Frames of the sequence.
+        #[arg(long, default_value_t = 30)]
+        frames: usize,
+        /// Frame size WIDTHxHEIGHT.
+        #[arg(long, default_value = "640x480", value_parser = parse_size)]
+        size: [u32; 2],
+        /// Channels per pixel.
+        #[arg(long, default_value_t = 64)]
+        dim: usize,
+        /// Rounds, each loading both ways.
+        #[arg(long, default_value_t = 3)]
+        rounds: usize,
+    },
     /// Rendering speed (frames/s with full ground truth) per object, size and thread count.
     Render {
         /// Frames rendered per measurement.

@@ -48,3 +48,21 @@ fn alloc_runs_both_settings_in_every_round() {
     let ratios = stdout.lines().find(|l| l.contains("retain / default per round")).expect("the ratio line");
     assert!(ratios.contains("geometric mean"), "{stdout}");
 }
+
+#[test]
+fn load_times_both_ways_in_every_round() {
+    let out = run(&["bench", "load", "--frames", "2", "--size", "32x24", "--dim", "4", "--rounds", "2"]);
+    assert!(out.status.success(), "{}", text(&out));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<&str> =
+        stdout.lines().filter(|l| l.split_whitespace().next().is_some_and(|w| w.parse::<usize>().is_ok())).collect();
+    assert_eq!(rows.len(), 4, "{stdout}");
+    // Round 1 decodes from the file first, round 2 reads the whole file first.
+    assert!(rows[0].contains("decoding from the file") && rows[1].contains("whole file first"), "{stdout}");
+    assert!(rows[2].contains("whole file first") && rows[3].contains("decoding from the file"), "{stdout}");
+    for r in &rows {
+        let secs: f64 = r.split_whitespace().find_map(|w| w.parse::<f64>().ok().filter(|_| w.contains('.'))).unwrap();
+        assert!(secs >= 0.0, "{stdout}");
+    }
+    assert!(stdout.contains("whole file first / decoding from the file ="), "{stdout}");
+}

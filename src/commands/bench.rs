@@ -13,6 +13,7 @@ use crate::cli::BenchCommand;
 mod alloc;
 mod cache;
 mod conv;
+mod load;
 mod norm;
 mod train;
 
@@ -20,6 +21,15 @@ mod train;
 pub fn bench(registry: &Registry, command: BenchCommand) -> anyhow::Result<ExitCode> {
     match command {
         BenchCommand::Render { frames } => render(frames.max(2)),
+        BenchCommand::Load { frames, size, dim, rounds } => load::run(
+            registry,
+            &load::LoadBench {
+                frames: frames.max(1),
+                size: (size[0], size[1]),
+                dim: dim.max(1),
+                rounds: rounds.max(1),
+            },
+        )?,
         BenchCommand::Cache { epochs, size } => cache::run(epochs.max(1), size)?,
         BenchCommand::Flow { frames, onnx_model } => flow(registry, frames.max(3), onnx_model.as_deref())?,
         BenchCommand::Alloc { size, encoder, decoder, steps, warmup, rounds } => alloc::run(&alloc::AllocBench {

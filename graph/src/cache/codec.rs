@@ -210,7 +210,7 @@ impl<'a> ByteReader<'a> {
     }
 
     /// Reads `input` from its current position to its end, buffered, hashing what it reads
-    /// ([`ByteReader::finish_file`] checks that everything was read and gives the hash).
+    /// ([`ByteReader::drain_hash`] reads what is left and gives the hash of every byte).
     pub fn from_file(input: std::fs::File) -> std::io::Result<ByteReader<'static>> {
         use std::io::Seek;
         let mut input = input;
@@ -393,21 +393,14 @@ impl<'a> ByteReader<'a> {
     /// Reads whatever is left unparsed (so a file reader's hash covers the whole file) and
     /// gives the SHA-256 of all the bytes; a memory reader hashes its buffer. How many bytes
     /// were left is the second value (0 when the value used them all).
-    pub fn drain_hash(self) -> Result<([u8; 32], u64), CodecError> {
+    pub fn drain_hash(mut self) -> Result<([u8; 32], u64), CodecError> {
         let left = self.left();
-        match self.src {
-            Source::Memory(buf) => Ok((Sha256::digest(buf).into(), left)),
-            Source::File { mut input, mut hash } => {
-                let mut chunk = vec![0u8; READ_CHUNK];
-                let mut rest = left;
-                while rest > 0 {
-                    let k = rest.min(READ_CHUNK as u64) as usize;
-                    Self::read_file(&mut input, &mut hash, &mut chunk[..k])?;
-                    rest -= k as u64;
-                }
-                Ok((hash.finalize().into(), left))
-            }
-        }
+        let n = usize::try_from(left).map_err(|_| CodecError(format!("{left} bytes do not fit this machine")))?;
+        self.pieces(n, |_| {})?;
+        Ok(match self.src {
+            Source::Memory(buf) => (Sha256::digest(buf).into(), left),
+            Source::File { hash, .. } => (hash.finalize().into(), left),
+        })
     }
 }
 

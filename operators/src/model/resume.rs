@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use descry_graph::cache::{ByteReader, ByteWriter};
-use descry_graph::rundir::write_atomic;
+use descry_graph::rundir::{write_atomic, write_atomic_with};
 
 use crate::codec::{get_descriptors, put_descriptors};
 use crate::types::{DescriptorMap, DescriptorSeq};
@@ -89,9 +89,14 @@ impl<'a> Partial<'a> {
             write(&self.dir.join(FINGERPRINT), print.as_bytes())?;
         }
         let seq = DescriptorSeq { indices: self.indices[start..end].to_vec(), maps: maps[start..end].to_vec() };
-        let mut w = ByteWriter::new();
-        put_descriptors(&seq, &mut w);
-        write(&self.dir.join(chunk_name(start, end)), &w.into_bytes())?;
+        // Encoded straight into the file: a chunk at paper size is hundreds of megabytes.
+        let path = self.dir.join(chunk_name(start, end));
+        write_atomic_with(&path, |f| {
+            let mut w = ByteWriter::to_file(f.try_clone()?);
+            put_descriptors(&seq, &mut w);
+            w.finish_file().map(|_| ())
+        })
+        .map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
         self.saved = end;
         Ok(())
     }

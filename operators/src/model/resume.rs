@@ -81,12 +81,11 @@ impl<'a> Partial<'a> {
         if end <= start {
             return Ok(());
         }
-        let write = |path: &Path, bytes: &[u8]| {
-            write_atomic(path, bytes).map_err(|e| format!("cannot write `{}`: {e}", path.display()))
-        };
+        let cannot = |path: &Path, e: std::io::Error| format!("cannot write `{}`: {e}", path.display());
         if start == 0 {
             let print = self.print()?.to_string();
-            write(&self.dir.join(FINGERPRINT), print.as_bytes())?;
+            let path = self.dir.join(FINGERPRINT);
+            write_atomic(&path, print.as_bytes()).map_err(|e| cannot(&path, e))?;
         }
         let seq = DescriptorSeq { indices: self.indices[start..end].to_vec(), maps: maps[start..end].to_vec() };
         // Encoded straight into the file: a chunk at paper size is hundreds of megabytes.
@@ -96,7 +95,7 @@ impl<'a> Partial<'a> {
             put_descriptors(&seq, &mut w);
             w.finish_file().map(|_| ())
         })
-        .map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+        .map_err(|e| cannot(&path, e))?;
         self.saved = end;
         Ok(())
     }

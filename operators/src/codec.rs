@@ -13,7 +13,8 @@ use image::{GrayImage, RgbImage};
 use crate::loss::contrastive::LossValue;
 use crate::types::{
     CoordMap, CoordSeq, DescriptorMap, DescriptorSeq, DescriptorValues, FlowField, FlowSeq, Frame, FrameSeq, Keypoint,
-    KeypointSeq, MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, SampleSet, SampleStats, SeqInfo, Split,
+    KeypointSeq, MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, Precision, SampleSet, SampleStats, SeqInfo,
+    Split,
 };
 
 type Result<T> = std::result::Result<T, CodecError>;
@@ -380,6 +381,22 @@ pub(crate) fn put_descriptors(v: &DescriptorSeq, w: &mut ByteWriter) {
                 w.f32(*scale);
                 w.bytes(bytes);
             }
+            // A join is stored as the copy it stands for, at its precision; it loads as one.
+            DescriptorValues::Joined(j) => {
+                let v = m.values.to_f32();
+                match j.precision() {
+                    Precision::F32 => {
+                        w.u8(0);
+                        w.f32s(&v);
+                    }
+                    Precision::F16 => {
+                        w.u8(1);
+                        let mut h = vec![half::f16::ZERO; v.len()];
+                        half::slice::HalfFloatSliceExt::convert_from_f32_slice(h.as_mut_slice(), &v);
+                        w.u16s_as_bytes(h.iter().map(|x| x.to_bits()));
+                    }
+                }
+            }
         }
     }
 }
@@ -453,7 +470,6 @@ fn get_loss(r: &mut ByteReader<'_>) -> Result<LossValue> {
 mod tests {
     use super::*;
     use crate::testing::synthetic_frames;
-    use crate::types::Precision;
 
     fn round_trip(registry: &Registry, value: Value) -> Value {
         let codec = registry.codecs().get(value.value_type().name).expect("a codec for every cached type").clone();
@@ -566,6 +582,30 @@ mod tests {
                 Value::new(DescriptorSeq { indices: vec![7], maps: vec![Arc::new(desc.clone())] }),
             );
             assert_eq!(*back.get::<DescriptorSeq>().unwrap().maps[0], desc);
+        }
+        // A join (model.ensemble's view of its inputs) is stored as the copy it stands for,
+        // at its precision, and loads as that copy.
+        let part = Arc::new(DescriptorMap { width: 2, height: 2, dim: 3, values: DescriptorValues::F32(data.clone()) });
+        for precision in [Precision::F32, Precision::F16] {
+            let joined = crate::types::JoinedValues::new(vec![part.clone(), part.clone()], vec![0.5, 2.0], precision);
+            let desc = DescriptorMap { width: 2, height: 2, dim: 6, values: DescriptorValues::Joined(joined.unwrap()) };
+            let codec = registry.codecs().get(DescriptorSeq::TYPE.name).unwrap().clone();
+            let mut w = ByteWriter::new();
+            codec
+                .encode(&Value::new(DescriptorSeq { indices: vec![3], maps: vec![Arc::new(desc.clone())] }), &mut w)
+                .unwrap();
+            let bytes = w.into_bytes();
+            let mut r = ByteReader::new(&bytes);
+            let back = codec.decode(&mut r).unwrap();
+            r.finish().unwrap();
+            let back = back.get::<DescriptorSeq>().unwrap().maps[0].clone();
+            assert_eq!((back.width, back.height, back.dim), (2, 2, 6));
+            assert_eq!(back.values.to_f32(), desc.values.to_f32(), "{precision:?}");
+            let stored_as = match precision {
+                Precision::F32 => matches!(back.values, DescriptorValues::F32(_)),
+                Precision::F16 => matches!(back.values, DescriptorValues::F16(_)),
+            };
+            assert!(stored_as, "{precision:?}: {:?}", back.values);
         }
 
         let loss = crate::learn::loss::ContrastiveLoss {

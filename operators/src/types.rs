@@ -4,6 +4,7 @@ use std::borrow::Cow;
 use std::sync::Arc;
 
 use descry_graph::value::{PortValue, TypedValue, ValueType};
+use half::slice::HalfFloatSliceExt;
 use image::{GrayImage, RgbImage};
 use serde::{Deserialize, Serialize};
 
@@ -434,6 +435,86 @@ pub enum DescriptorValues {
         /// The value of byte 1.
         scale: f32,
     },
+    /// Other descriptor images' values, interleaved per pixel and scaled as they are read:
+    /// `model.ensemble`'s join, which shares its inputs' memory instead of copying it.
+    Joined(JoinedValues),
+}
+
+/// The parts of a [`DescriptorValues::Joined`] image: pixel p holds each part's descriptor
+/// of pixel p in turn, part i's values multiplied by its scale and rounded to `precision`
+/// (so they read exactly as a copy stored at that precision would).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JoinedValues {
+    parts: Vec<Arc<DescriptorMap>>,
+    scales: Vec<f32>,
+    precision: Precision,
+}
+
+impl JoinedValues {
+    /// Joins `parts` (one or more images of one size), scaling part i by `scales[i]`.
+    pub fn new(parts: Vec<Arc<DescriptorMap>>, scales: Vec<f32>, precision: Precision) -> Result<Self, String> {
+        let Some(first) = parts.first() else { return Err("nothing to join".into()) };
+        let (w, h) = (first.width, first.height);
+        if let Some((i, m)) = parts.iter().enumerate().find(|(_, m)| (m.width, m.height) != (w, h)) {
+            return Err(format!(
+                "input {i} is {}×{}, input 0 {w}×{h}: join descriptor images of one size",
+                m.width, m.height
+            ));
+        }
+        if scales.len() != parts.len() {
+            return Err(format!("{} scales for {} parts", scales.len(), parts.len()));
+        }
+        Ok(JoinedValues { parts, scales, precision })
+    }
+
+    /// Channels per pixel: the parts' channels together.
+    pub fn dim(&self) -> usize {
+        self.parts.iter().map(|m| m.dim).sum()
+    }
+
+    /// The precision the values are rounded to.
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+
+    /// Pixels of each part.
+    fn pixels(&self) -> usize {
+        self.parts[0].width as usize * self.parts[0].height as usize
+    }
+
+    /// The joined values of pixels `px`.
+    fn values(&self, px: std::ops::Range<usize>) -> Vec<f32> {
+        let parts: Vec<Cow<'_, [f32]>> =
+            self.parts.iter().map(|m| m.values.f32s(px.start * m.dim..px.end * m.dim)).collect();
+        let mut out = Vec::with_capacity(px.len() * self.dim());
+        for p in 0..px.len() {
+            for ((m, v), &s) in self.parts.iter().zip(&parts).zip(&self.scales) {
+                out.extend(v[p * m.dim..(p + 1) * m.dim].iter().map(|&x| x * s));
+            }
+        }
+        if self.precision == Precision::F16 {
+            // Through float16 and back, a block at a time (the slice conversions use the
+            // processor's conversion instructions where it has them).
+            let mut h = vec![half::f16::ZERO; 4096.min(out.len())];
+            for block in out.chunks_mut(4096) {
+                let h = &mut h[..block.len()];
+                h.convert_from_f32_slice(block);
+                h.convert_to_f32_slice(block);
+            }
+        }
+        out
+    }
+
+    /// Values `range` (in values, not pixels).
+    fn f32s(&self, range: std::ops::Range<usize>) -> Vec<f32> {
+        let dim = self.dim();
+        let (first, end) = (range.start / dim, range.end.div_ceil(dim));
+        let mut v = self.values(first..end);
+        let skip = range.start - first * dim;
+        v.truncate(skip + range.len());
+        v.drain(..skip);
+        v
+    }
 }
 
 impl DescriptorValues {
@@ -441,7 +522,11 @@ impl DescriptorValues {
     pub fn from_f32(data: Vec<f32>, precision: Precision) -> Self {
         match precision {
             Precision::F32 => DescriptorValues::F32(data),
-            Precision::F16 => DescriptorValues::F16(data.iter().map(|&v| half::f16::from_f32(v)).collect()),
+            Precision::F16 => {
+                let mut out = vec![half::f16::ZERO; data.len()];
+                out.convert_from_f32_slice(&data);
+                DescriptorValues::F16(out)
+            }
         }
     }
 
@@ -451,6 +536,7 @@ impl DescriptorValues {
             DescriptorValues::F32(v) => v.len(),
             DescriptorValues::F16(v) => v.len(),
             DescriptorValues::U8 { bytes, .. } => bytes.len(),
+            DescriptorValues::Joined(j) => j.pixels() * j.dim(),
         }
     }
 
@@ -459,12 +545,14 @@ impl DescriptorValues {
         self.len() == 0
     }
 
-    /// Bytes of memory the values take.
+    /// Bytes of memory the values hold themselves (a joined image none: its parts' memory
+    /// is theirs).
     pub fn memory(&self) -> usize {
         match self {
             DescriptorValues::F32(v) => v.len() * 4,
             DescriptorValues::F16(v) => v.len() * 2,
             DescriptorValues::U8 { bytes, .. } => bytes.len(),
+            DescriptorValues::Joined(_) => 0,
         }
     }
 
@@ -472,10 +560,15 @@ impl DescriptorValues {
     pub fn f32s(&self, range: std::ops::Range<usize>) -> Cow<'_, [f32]> {
         match self {
             DescriptorValues::F32(v) => Cow::Borrowed(&v[range]),
-            DescriptorValues::F16(v) => Cow::Owned(v[range].iter().map(|x| x.to_f32()).collect()),
+            DescriptorValues::F16(v) => {
+                let mut out = vec![0.0; range.len()];
+                v[range].convert_to_f32_slice(&mut out);
+                Cow::Owned(out)
+            }
             DescriptorValues::U8 { bytes, scale } => {
                 Cow::Owned(bytes[range].iter().map(|&b| b as f32 * scale).collect())
             }
+            DescriptorValues::Joined(j) => Cow::Owned(j.f32s(range)),
         }
     }
 
@@ -527,8 +620,14 @@ impl PortValue for DescriptorSeq {
     fn summary(&self) -> String {
         let m = self.maps.first();
         let (w, h, d) = m.map(|m| (m.width, m.height, m.dim)).unwrap_or((0, 0, 0));
+        let joined = self.maps.iter().filter(|m| matches!(m.values, DescriptorValues::Joined(_))).count();
         let mib = self.maps.iter().map(|m| m.values.memory()).sum::<usize>() as f64 / (1 << 20) as f64;
-        format!("{} descriptor images {w}×{h}×{d} ({mib:.1} MiB)", self.maps.len())
+        let held = if joined == 0 {
+            format!("{mib:.1} MiB")
+        } else {
+            format!("{mib:.1} MiB; {joined} joined from their inputs' memory without a copy")
+        };
+        format!("{} descriptor images {w}×{h}×{d} ({held})", self.maps.len())
     }
 }
 

@@ -6,7 +6,7 @@ use descry_graph::{
     op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
 };
 
-use crate::types::{DescriptorMap, DescriptorSeq, DescriptorValues, Precision};
+use crate::types::{DescriptorMap, DescriptorSeq, DescriptorValues, JoinedValues, Precision};
 
 op_params! {
     /// Params of `model.ensemble`.
@@ -33,7 +33,9 @@ impl TypedOperator for ModelEnsemble {
         descriptor source) of the same frames into one: each pixel's descriptors one after the other, input i \
         scaled by √(wᵢ / Σw). With unit-length inputs the result is unit length and its squared distances are \
         the weighted mean of the inputs' squared distances: eval.correspondence and eval.track then score the \
-        networks as one ensemble.";
+        networks as one ensemble. The joined images share the inputs' memory (each pixel's values are interleaved, \
+        scaled and rounded to `precision` as they are read), so a join adds nothing to a run's peak; the node \
+        cache stores the copy they stand for.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![PortSpec::many(
@@ -75,7 +77,7 @@ impl TypedOperator for ModelEnsemble {
         }
         let items: Vec<usize> = (0..first.maps.len()).collect();
         let maps = ctx.map_items(&items, "joining", |_, &k| {
-            let parts: Vec<&DescriptorMap> = seqs.iter().map(|s| s.maps[k].as_ref()).collect();
+            let parts: Vec<&Arc<DescriptorMap>> = seqs.iter().map(|s| &s.maps[k]).collect();
             join(&parts, &scales, p.precision)
                 .map(Arc::new)
                 .map_err(|e| OpError::failed(format!("frame {}: {e}", first.indices[k])))
@@ -114,32 +116,23 @@ fn frames_text(indices: &[usize]) -> String {
     }
 }
 
-/// One pixel-interleaved image whose pixels hold each part's scaled descriptor in turn.
-fn join(parts: &[&DescriptorMap], scales: &[f32], precision: Precision) -> Result<DescriptorMap, String> {
+/// One image whose pixels hold each part's scaled descriptor in turn: a view of the parts,
+/// sharing their memory (the values are interleaved and rounded to `precision` as they are
+/// read, so they read exactly as a stored copy would).
+fn join(parts: &[&Arc<DescriptorMap>], scales: &[f32], precision: Precision) -> Result<DescriptorMap, String> {
     let (w, h) = (parts[0].width, parts[0].height);
-    if let Some((i, m)) = parts.iter().enumerate().find(|(_, m)| (m.width, m.height) != (w, h)) {
-        return Err(format!(
-            "input {i} is {}×{}, input 0 {w}×{h}: join descriptor images of one size",
-            m.width, m.height
-        ));
-    }
     let dim: usize = parts.iter().map(|m| m.dim).sum();
-    let values: Vec<_> = parts.iter().map(|m| m.values.to_f32()).collect();
-    let mut out = Vec::with_capacity(w as usize * h as usize * dim);
-    for px in 0..(w * h) as usize {
-        for ((m, v), &s) in parts.iter().zip(&values).zip(scales) {
-            out.extend(v[px * m.dim..(px + 1) * m.dim].iter().map(|x| x * s));
-        }
-    }
-    Ok(DescriptorMap { width: w, height: h, dim, values: DescriptorValues::from_f32(out, precision) })
+    let joined = JoinedValues::new(parts.iter().map(|&m| Arc::clone(m)).collect(), scales.to_vec(), precision)?;
+    Ok(DescriptorMap { width: w, height: h, dim, values: DescriptorValues::Joined(joined) })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use descry_graph::value::PortValue;
 
-    fn map(dim: usize, values: Vec<f32>) -> DescriptorMap {
-        DescriptorMap::f32(2, 1, dim, values)
+    fn map(dim: usize, values: Vec<f32>) -> Arc<DescriptorMap> {
+        Arc::new(DescriptorMap::f32(2, 1, dim, values))
     }
 
     #[test]
@@ -179,10 +172,44 @@ mod tests {
     }
 
     #[test]
+    fn the_join_shares_its_inputs_and_reads_as_a_float16_copy_would() {
+        // 3×2 pixels of 2 and 3 channels, float16 inputs, values that float16 rounds.
+        let values = |dim: usize, k: f32| -> Vec<f32> { (0..6 * dim).map(|i| (i as f32 * k).sin()).collect() };
+        let a = Arc::new(DescriptorMap {
+            width: 3,
+            height: 2,
+            dim: 2,
+            values: DescriptorValues::from_f32(values(2, 0.37), Precision::F16),
+        });
+        let b = Arc::new(DescriptorMap::f32(3, 2, 3, values(3, 0.91)));
+        let s = scales(&[2.0, 1.0], 2).unwrap();
+        let j = join(&[&a, &b], &s, Precision::F16).unwrap();
+        assert_eq!((Arc::strong_count(&a), Arc::strong_count(&b)), (2, 2), "the parts are shared, not copied");
+        assert_eq!(j.values.memory(), 0);
+        assert_eq!(j.values.len(), 6 * 5);
+        // What a copy would hold: each part's values scaled, then stored as float16.
+        let (va, vb) = (a.values.to_f32(), b.values.to_f32());
+        let mut copy = Vec::new();
+        for px in 0..6 {
+            copy.extend(va[px * 2..px * 2 + 2].iter().map(|x| x * s[0]));
+            copy.extend(vb[px * 3..px * 3 + 3].iter().map(|x| x * s[1]));
+        }
+        let copy = DescriptorValues::from_f32(copy, Precision::F16).to_f32().into_owned();
+        assert_eq!(j.values.to_f32().as_ref(), copy.as_slice());
+        // Any range, aligned to pixels or not, and single pixels.
+        for (start, end) in [(0, 30), (3, 4), (4, 13), (25, 30), (7, 7)] {
+            assert_eq!(j.values.f32s(start..end).as_ref(), &copy[start..end], "{start}..{end}");
+        }
+        assert_eq!(j.get(2, 1).as_ref(), &copy[25..30]);
+        let seq = DescriptorSeq { indices: vec![0], maps: vec![Arc::new(j)] };
+        assert!(seq.summary().contains("1 joined from their inputs' memory"), "{}", seq.summary());
+    }
+
+    #[test]
     fn bad_wiring_is_refused_with_what_to_do() {
         assert!(scales(&[], 1).unwrap_err().to_string().contains("two or more"));
         assert!(scales(&[1.0], 2).unwrap_err().to_string().contains("1 weights for 2 inputs"));
-        let (a, small) = (map(1, vec![1.0, 1.0]), DescriptorMap::f32(1, 1, 1, vec![1.0]));
+        let (a, small) = (map(1, vec![1.0, 1.0]), Arc::new(DescriptorMap::f32(1, 1, 1, vec![1.0])));
         assert!(join(&[&a, &small], &[1.0, 1.0], Precision::F32).unwrap_err().contains("one size"));
         let bad = EnsembleParams { weights: vec![1.0, -1.0], ..Default::default() };
         assert_eq!(ModelEnsemble::check(&bad).len(), 1);

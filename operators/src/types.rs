@@ -464,6 +464,9 @@ impl JoinedValues {
         if scales.len() != parts.len() {
             return Err(format!("{} scales for {} parts", scales.len(), parts.len()));
         }
+        if parts.iter().all(|m| m.dim == 0) {
+            return Err("every input has 0 channels: join descriptor images with channels".into());
+        }
         Ok(JoinedValues { parts, scales, precision })
     }
 

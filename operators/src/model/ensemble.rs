@@ -211,6 +211,8 @@ mod tests {
         assert!(scales(&[1.0], 2).unwrap_err().to_string().contains("1 weights for 2 inputs"));
         let (a, small) = (map(1, vec![1.0, 1.0]), Arc::new(DescriptorMap::f32(1, 1, 1, vec![1.0])));
         assert!(join(&[&a, &small], &[1.0, 1.0], Precision::F32).unwrap_err().contains("one size"));
+        let empty = Arc::new(DescriptorMap::f32(2, 1, 0, Vec::new()));
+        assert!(join(&[&empty, &empty], &[1.0, 1.0], Precision::F32).unwrap_err().contains("0 channels"));
         let bad = EnsembleParams { weights: vec![1.0, -1.0], ..Default::default() };
         assert_eq!(ModelEnsemble::check(&bad).len(), 1);
         assert!(ModelEnsemble::check(&EnsembleParams::default()).is_empty());

@@ -121,9 +121,8 @@ fn frames_text(indices: &[usize]) -> String {
 /// read, so they read exactly as a stored copy would).
 fn join(parts: &[&Arc<DescriptorMap>], scales: &[f32], precision: Precision) -> Result<DescriptorMap, String> {
     let (w, h) = (parts[0].width, parts[0].height);
-    let dim: usize = parts.iter().map(|m| m.dim).sum();
     let joined = JoinedValues::new(parts.iter().map(|&m| Arc::clone(m)).collect(), scales.to_vec(), precision)?;
-    Ok(DescriptorMap { width: w, height: h, dim, values: DescriptorValues::Joined(joined) })
+    Ok(DescriptorMap { width: w, height: h, dim: joined.dim(), values: DescriptorValues::Joined(joined) })
 }
 
 #[cfg(test)]

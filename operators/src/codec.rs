@@ -13,8 +13,7 @@ use image::{GrayImage, RgbImage};
 use crate::loss::contrastive::LossValue;
 use crate::types::{
     CoordMap, CoordSeq, DescriptorMap, DescriptorSeq, DescriptorValues, FlowField, FlowSeq, Frame, FrameSeq, Keypoint,
-    KeypointSeq, MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, Precision, SampleSet, SampleStats, SeqInfo,
-    Split,
+    KeypointSeq, MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, SampleSet, SampleStats, SeqInfo, Split,
 };
 
 type Result<T> = std::result::Result<T, CodecError>;
@@ -366,38 +365,29 @@ pub(crate) fn put_descriptors(v: &DescriptorSeq, w: &mut ByteWriter) {
         w.u32(m.width);
         w.u32(m.height);
         w.usize(m.dim);
-        match &m.values {
-            DescriptorValues::F32(v) => {
-                w.u8(0);
-                w.f32s(v);
-            }
-            DescriptorValues::F16(v) => {
-                w.u8(1);
-                // The bytes of each float16 in turn, without a copy of them all.
-                w.u16s_as_bytes(v.iter().map(|x| x.to_bits()));
-            }
-            DescriptorValues::U8 { bytes, scale } => {
-                w.u8(2);
-                w.f32(*scale);
-                w.bytes(bytes);
-            }
-            // A join is stored as the copy it stands for, at its precision; it loads as one.
-            DescriptorValues::Joined(j) => {
-                let v = m.values.to_f32();
-                match j.precision() {
-                    Precision::F32 => {
-                        w.u8(0);
-                        w.f32s(&v);
-                    }
-                    Precision::F16 => {
-                        w.u8(1);
-                        let mut h = vec![half::f16::ZERO; v.len()];
-                        half::slice::HalfFloatSliceExt::convert_from_f32_slice(h.as_mut_slice(), &v);
-                        w.u16s_as_bytes(h.iter().map(|x| x.to_bits()));
-                    }
-                }
-            }
+        put_values(&m.values, w);
+    }
+}
+
+/// Writes one image's values under their storage tag.
+fn put_values(values: &DescriptorValues, w: &mut ByteWriter) {
+    match values {
+        DescriptorValues::F32(v) => {
+            w.u8(0);
+            w.f32s(v);
         }
+        DescriptorValues::F16(v) => {
+            w.u8(1);
+            // The bytes of each float16 in turn, without a copy of them all.
+            w.u16s_as_bytes(v.iter().map(|x| x.to_bits()));
+        }
+        DescriptorValues::U8 { bytes, scale } => {
+            w.u8(2);
+            w.f32(*scale);
+            w.bytes(bytes);
+        }
+        // A join is stored as the copy it stands for, at its precision; it loads as one.
+        DescriptorValues::Joined(j) => put_values(&j.stored(), w),
     }
 }
 
@@ -470,6 +460,7 @@ fn get_loss(r: &mut ByteReader<'_>) -> Result<LossValue> {
 mod tests {
     use super::*;
     use crate::testing::synthetic_frames;
+    use crate::types::Precision;
 
     fn round_trip(registry: &Registry, value: Value) -> Value {
         let codec = registry.codecs().get(value.value_type().name).expect("a codec for every cached type").clone();

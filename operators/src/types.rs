@@ -475,18 +475,18 @@ impl JoinedValues {
         self.parts.iter().map(|m| m.dim).sum()
     }
 
-    /// The precision the values are rounded to.
-    pub fn precision(&self) -> Precision {
-        self.precision
-    }
-
     /// Pixels of each part.
     fn pixels(&self) -> usize {
         self.parts[0].width as usize * self.parts[0].height as usize
     }
 
-    /// The joined values of pixels `px`.
-    fn values(&self, px: std::ops::Range<usize>) -> Vec<f32> {
+    /// The copy the join stands for, stored at its precision (what the node cache keeps).
+    pub fn stored(&self) -> DescriptorValues {
+        DescriptorValues::from_f32(self.scaled(0..self.pixels()), self.precision)
+    }
+
+    /// The scaled values of pixels `px`, before rounding to the precision.
+    fn scaled(&self, px: std::ops::Range<usize>) -> Vec<f32> {
         let parts: Vec<Cow<'_, [f32]>> =
             self.parts.iter().map(|m| m.values.f32s(px.start * m.dim..px.end * m.dim)).collect();
         let mut out = Vec::with_capacity(px.len() * self.dim());
@@ -495,6 +495,12 @@ impl JoinedValues {
                 out.extend(v[p * m.dim..(p + 1) * m.dim].iter().map(|&x| x * s));
             }
         }
+        out
+    }
+
+    /// The joined values of pixels `px`, as a stored copy would read.
+    fn values(&self, px: std::ops::Range<usize>) -> Vec<f32> {
+        let mut out = self.scaled(px);
         if self.precision == Precision::F16 {
             // Through float16 and back, a block at a time (the slice conversions use the
             // processor's conversion instructions where it has them).

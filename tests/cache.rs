@@ -230,3 +230,37 @@ fn only_runs_the_targets_and_what_they_read_with_the_whole_graphs_cache_keys() {
     );
     assert!(!tmp.path().join("r2").exists(), "nothing is created for a refused run");
 }
+
+#[test]
+fn a_join_is_never_stored_and_is_made_again_from_its_inputs_entries() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let yaml = "version: 1\nnodes:\n  v: {op: source.render, params: {size: [40, 32], frames: 3, seed: 3}}\n  \
+        m1: {op: model.fcn, params: {encoder: resnet18, dim: 3}}\n  \
+        m2: {op: model.fcn, params: {encoder: resnet18, dim: 5}}\n  \
+        d1: {op: model.describe, in: {model: m1.model, frames: v.frames}}\n  \
+        d2: {op: model.describe, in: {model: m2.model, frames: v.frames}}\n  \
+        j: {op: model.ensemble, in: {descriptors: [d1.descriptors, d2.descriptors]}, params: {precision: f16}}\n  \
+        t: {op: truth.matches, in: {coords: v.coords}, params: {pairs: consecutive, queries: 20}}\n  \
+        eval: {op: eval.correspondence, in: {descriptors: j.descriptors, matches: t.matches}}\n";
+    std::fs::write(tmp.path().join("g.yaml"), yaml).unwrap();
+    let run = |out: &str| {
+        let o = cached(&cache, tmp.path(), &["run", "g.yaml", "--out", out, "--no-progress"]);
+        assert_eq!(o.status.code(), Some(0), "{}", common::text(&o));
+        tmp.path().join(out)
+    };
+    let r1 = run("r1");
+    assert_eq!(use_of(&r1, "d1"), "stored");
+    assert_eq!(use_of(&r1, "j"), "recomputed");
+    let ls = common::text(&cached(&cache, tmp.path(), &["cache", "ls"]));
+    assert!(ls.contains("model.describe") && !ls.contains("model.ensemble"), "the join has no entry: {ls}");
+    // The evaluation runs again (it is not cached), so the join is made again from the
+    // descriptions' entries, to the same numbers.
+    let r2 = run("r2");
+    assert_eq!(use_of(&r2, "j"), "recomputed");
+    assert_eq!(use_of(&r2, "d1"), "loaded");
+    assert_eq!(use_of(&r2, "d2"), "loaded");
+    assert_eq!(metrics(&r1), metrics(&r2));
+    let describe = common::text(&common::run(&["ops", "describe", "model.ensemble"]));
+    assert!(describe.contains("never stored"), "{describe}");
+}

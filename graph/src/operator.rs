@@ -262,6 +262,14 @@ pub trait Operator: Send + Sync {
     fn cacheable(&self) -> bool {
         true
     }
+    /// Are the outputs cheap to make again from the inputs (views of them, or a join of
+    /// them)? Then the node cache never stores them: the node is keyed like a cached one,
+    /// so the nodes after it are found in the cache, and it runs only when a node that runs
+    /// needs its values (its inputs are then loaded or computed). Only read when
+    /// [`Operator::cacheable`] is true. False unless overridden.
+    fn recomputed(&self) -> bool {
+        false
+    }
     /// Folders of the artifact folder the cache does not keep (state only a resumed run
     /// reads, such as training checkpoints for `--resume`).
     fn cache_excludes(&self) -> &[&'static str] {
@@ -298,6 +306,8 @@ pub trait TypedOperator: Send + Sync + 'static {
     fn outputs() -> Vec<PortSpec>;
     /// See [`Operator::cacheable`].
     const CACHEABLE: bool = true;
+    /// See [`Operator::recomputed`].
+    const RECOMPUTED: bool = false;
     /// See [`Operator::cache_excludes`].
     const CACHE_EXCLUDES: &'static [&'static str] = &[];
     /// See [`Operator::growable_params`].
@@ -362,6 +372,10 @@ impl<T: TypedOperator> Operator for Typed<T> {
 
     fn cacheable(&self) -> bool {
         T::CACHEABLE
+    }
+
+    fn recomputed(&self) -> bool {
+        T::RECOMPUTED
     }
 
     fn cache_excludes(&self) -> &[&'static str] {

@@ -83,6 +83,11 @@ pub enum CacheUse {
     Loaded,
     /// It was cached and nothing that ran needed its outputs: neither run nor loaded.
     Skipped,
+    /// Its operator is recomputed ([`crate::Operator::recomputed`]): it ran because a
+    /// running node needed its outputs, and they were not stored.
+    Recomputed,
+    /// Its operator is recomputed and nothing that ran needed its outputs: not run.
+    Unneeded,
 }
 
 /// What happened to one node.
@@ -323,7 +328,8 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
     let action = &state.actions[i];
     let mut summaries = BTreeMap::new();
     let result = match action {
-        NodeAction::Run | NodeAction::RunAndStore(_) => compute(state, i, &artifacts),
+        NodeAction::Run | NodeAction::RunAndStore(_) | NodeAction::Recompute(_) => compute(state, i, &artifacts),
+        NodeAction::Idle(_) => Ok(Vec::new()),
         NodeAction::Load(_, entry) | NodeAction::Skip(_, entry) => {
             let loaded = from_cache(state, i, entry, &artifacts, matches!(action, NodeAction::Load(..)));
             summaries = entry.meta.outputs.iter().map(|(k, o)| (k.clone(), o.summary.clone())).collect();
@@ -344,6 +350,8 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
     report.cache = match action {
         NodeAction::Load(..) => Some(CacheUse::Loaded),
         NodeAction::Skip(..) => Some(CacheUse::Skipped),
+        NodeAction::Recompute(_) => Some(CacheUse::Recomputed),
+        NodeAction::Idle(_) => Some(CacheUse::Unneeded),
         _ => None,
     };
     match result {

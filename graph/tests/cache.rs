@@ -50,11 +50,13 @@ impl ValueCodec for NumCodec {
 
 /// `c.src` (params `value`, optional `file`: adds the file's length), `c.add` (input `a`,
 /// param `add`; writes `note.txt` in its folder), `c.sink` (not cacheable), `c.pass`
-/// (input `a`, passed on; says it does not use its seed).
+/// (input `a`, passed on; says it does not use its seed), `c.view` (input `a`, passed on;
+/// recomputed, never stored).
 struct Toy {
     spec: OpSpec,
     runs: Arc<AtomicUsize>,
     cacheable: bool,
+    recomputed: bool,
     seeded: bool,
 }
 
@@ -79,6 +81,9 @@ impl Operator for Toy {
     }
     fn cacheable(&self) -> bool {
         self.cacheable
+    }
+    fn recomputed(&self) -> bool {
+        self.recomputed
     }
 }
 
@@ -128,6 +133,7 @@ impl World {
             ("c.add", &["a"][..], true),
             ("c.sink", &["a"][..], false),
             ("c.pass", &["a"][..], true),
+            ("c.view", &["a"][..], true),
         ] {
             let counter = Arc::new(AtomicUsize::new(0));
             runs.push(counter.clone());
@@ -141,7 +147,8 @@ impl World {
                 provider: "test".into(),
             };
             let seeded = name != "c.pass";
-            registry.register(Arc::new(Toy { spec, runs: counter, cacheable, seeded })).unwrap();
+            let recomputed = name == "c.view";
+            registry.register(Arc::new(Toy { spec, runs: counter, cacheable, recomputed, seeded })).unwrap();
         }
         registry.register_codec(Arc::new(NumCodec));
         World { registry, runs, dir: tempfile::tempdir().unwrap() }
@@ -272,12 +279,12 @@ fn hits_load_or_skip_and_restore_artifacts() {
     let g = graph(1, 2, None);
     let first = w.run(&g, "r1");
     assert_eq!(uses(&first), vec![Some(CacheUse::Stored), Some(CacheUse::Stored), None]);
-    assert_eq!(w.counts(), vec![1, 1, 1, 0]);
+    assert_eq!(w.counts(), vec![1, 1, 1, 0, 0]);
 
     // Nothing changed: `add` is loaded for the sink, `src` is not even loaded.
     let second = w.run(&g, "r2");
     assert_eq!(uses(&second), vec![Some(CacheUse::Skipped), Some(CacheUse::Loaded), None]);
-    assert_eq!(w.counts(), vec![1, 1, 2, 0]);
+    assert_eq!(w.counts(), vec![1, 1, 2, 0, 0]);
     assert_eq!(second.nodes[2].outputs["out"], "3");
     assert_eq!(second.nodes[0].outputs["out"], "1", "a skipped node reports its stored summary");
     let note = std::fs::read_to_string(w.dir.path().join("r2/nodes/add/note.txt")).unwrap();
@@ -287,7 +294,7 @@ fn hits_load_or_skip_and_restore_artifacts() {
     // A downstream change reruns only that node; src comes from the cache.
     let third = w.run(&graph(1, 10, None), "r3");
     assert_eq!(uses(&third), vec![Some(CacheUse::Loaded), Some(CacheUse::Stored), None]);
-    assert_eq!(w.counts(), vec![1, 2, 3, 0]);
+    assert_eq!(w.counts(), vec![1, 2, 3, 0, 0]);
     assert_eq!(third.nodes[2].outputs["out"], "11");
 }
 
@@ -312,7 +319,7 @@ fn a_corrupted_entry_is_recomputed_never_used() {
     assert!(again.cache_corrupt[0].1.contains("checksum"), "{}", again.cache_corrupt[0].1);
     assert_eq!(uses(&again), vec![Some(CacheUse::Loaded), Some(CacheUse::Stored), None]);
     assert_eq!(again.nodes[2].outputs["out"], "6", "the recomputed value, not the corrupt one");
-    assert_eq!(w.counts(), vec![1, 2, 2, 0]);
+    assert_eq!(w.counts(), vec![1, 2, 2, 0, 0]);
     // The entry was rewritten whole.
     let third = w.run(&g, "r3");
     assert!(third.cache_corrupt.is_empty());
@@ -359,8 +366,36 @@ fn a_run_marks_its_hits_used_before_any_node_starts() {
     opts.interrupt.store(true, std::sync::atomic::Ordering::SeqCst);
     let report = execute(&plan, &opts).unwrap();
     assert!(!report.succeeded());
-    assert_eq!(w.counts(), vec![1, 1, 1, 0], "no node ran");
+    assert_eq!(w.counts(), vec![1, 1, 1, 0, 0], "no node ran");
     for e in cache.list().unwrap() {
         assert!(e.last_used() > old + std::time::Duration::from_secs(3600), "{} was not marked used", e.meta.op);
     }
+}
+
+#[test]
+fn a_recomputed_node_is_keyed_never_stored_and_runs_only_when_needed() {
+    let w = World::new(1);
+    let g = |add: u64| {
+        format!("version: 1\nseed: 3\nnodes:\n  src: {{op: c.src, params: {{value: 1}}}}\n  view: {{op: c.view, in: {{a: src.out}}}}\n  add: {{op: c.add, in: {{a: view.out}}, params: {{add: {add}}}}}\n  sink: {{op: c.sink, in: {{a: add.out}}}}\n")
+    };
+    let keys = w.keys(&g(2));
+    assert_eq!(keys[1].len(), 64, "a recomputed node has a key, so the nodes after it have theirs");
+    let first = w.run(&g(2), "r1");
+    assert_eq!(uses(&first), vec![Some(CacheUse::Stored), Some(CacheUse::Recomputed), Some(CacheUse::Stored), None]);
+    assert_eq!(first.nodes[3].outputs["out"], "3");
+    let ops: Vec<String> = w.cache().list().unwrap().into_iter().map(|e| e.meta.op).collect();
+    assert!(!ops.contains(&"c.view".to_string()), "the view was not stored: {ops:?}");
+    assert_eq!(ops.len(), 2);
+    // `add` is loaded: nothing that runs needs the view, so neither it nor `src` runs or loads.
+    let second = w.run(&g(2), "r2");
+    assert_eq!(uses(&second), vec![Some(CacheUse::Skipped), Some(CacheUse::Unneeded), Some(CacheUse::Loaded), None]);
+    assert!(second.succeeded());
+    assert_eq!(second.nodes[3].outputs["out"], "3");
+    assert_eq!(w.counts(), vec![1, 1, 2, 0, 1]);
+    // A node after it changes: the view runs again on its input, loaded from the cache.
+    let third = w.run(&g(5), "r3");
+    assert_eq!(uses(&third), vec![Some(CacheUse::Loaded), Some(CacheUse::Recomputed), Some(CacheUse::Stored), None]);
+    assert_eq!(third.nodes[3].outputs["out"], "6");
+    assert_eq!(w.counts(), vec![1, 2, 3, 0, 2]);
+    assert_eq!(w.keys(&g(2))[1], keys[1], "its key is stable");
 }

@@ -28,6 +28,7 @@ pub fn ops(registry: &Registry, command: OpsCommand) -> anyhow::Result<ExitCode>
             if json {
                 let mut j = describe_json(op.spec());
                 j["cached"] = serde_json::json!(cached.is_none());
+                j["recomputed"] = serde_json::json!(op.cacheable() && op.recomputed());
                 j["growable_params"] = serde_json::json!(op.growable_params());
                 println!("{}", serde_json::to_string_pretty(&j)?);
             } else {
@@ -55,6 +56,12 @@ pub fn ops(registry: &Registry, command: OpsCommand) -> anyhow::Result<ExitCode>
 fn caching(registry: &descry_graph::Registry, op: &dyn descry_graph::Operator) -> Option<String> {
     if !op.cacheable() {
         return Some("the operator has side effects outside its artifact folder".into());
+    }
+    if op.recomputed() {
+        return Some(
+            "its outputs are views of its inputs, made again whenever a node that runs needs them (never stored)"
+                .into(),
+        );
     }
     let missing: Vec<&str> =
         op.spec().outputs.iter().filter(|o| !registry.codecs().contains_key(o.ty.name)).map(|o| o.ty.name).collect();

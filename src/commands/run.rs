@@ -228,7 +228,7 @@ fn write_record(
 fn print_summary(report: &RunReport) {
     let w = report.nodes.iter().map(|n| n.id.len()).max().unwrap_or(4).max(4);
     let o = report.nodes.iter().map(|n| n.op.len()).max().unwrap_or(2).max(2);
-    println!("{:w$}  {:o$}  {:9}  {:>9}  {:7}  outputs", "node", "op", "status", "wall", "cache");
+    println!("{:w$}  {:o$}  {:9}  {:>9}  {:10}  outputs", "node", "op", "status", "wall", "cache");
     for n in &report.nodes {
         let status = match n.status {
             NodeStatus::Succeeded => "ok",
@@ -242,9 +242,11 @@ fn print_summary(report: &RunReport) {
             Some(CacheUse::Unstored) => "unstored",
             Some(CacheUse::Loaded) => "loaded",
             Some(CacheUse::Skipped) => "skipped",
+            Some(CacheUse::Recomputed) => "recomputed",
+            Some(CacheUse::Unneeded) => "unneeded",
             None => "-",
         };
-        println!("{:w$}  {:o$}  {status:9}  {wall:>9}  {cache:7}  {}", n.id, n.op, outputs.join("; "));
+        println!("{:w$}  {:o$}  {status:9}  {wall:>9}  {cache:10}  {}", n.id, n.op, outputs.join("; "));
     }
     for (node, reason) in &report.cache_corrupt {
         println!("cache: the entry of `{node}` was corrupt ({reason}); recomputed");

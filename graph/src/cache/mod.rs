@@ -11,8 +11,9 @@
 //! verified against its checksums before use; a corrupt entry is removed and recomputed.
 //! The modification time of `entry.json` records the last use (for `gc`).
 //!
-//! Which nodes are cached: those whose operator is cacheable ([`crate::Operator::cacheable`])
-//! and all of whose output types have a [`ValueCodec`]. Keys come from [`key`].
+//! Which nodes are cached: those whose operator is cacheable ([`crate::Operator::cacheable`]),
+//! not recomputed ([`crate::Operator::recomputed`]: keyed, never stored, see [`plan`]), and
+//! all of whose output types have a [`ValueCodec`]. Keys come from [`key`].
 
 pub mod codec;
 pub mod key;

@@ -6,6 +6,11 @@
 //! Everything else runs, and cacheable nodes that run store their outputs. Hits are
 //! verified (checksums) here, before any node starts, so a corrupt entry turns into a
 //! run of that node with its inputs available, never into a failure half-way.
+//!
+//! A node whose operator is recomputed ([`crate::Operator::recomputed`]: its outputs are
+//! cheap views of its inputs) has a key but never an entry: it runs when a running node
+//! needs its values ([`NodeAction::Recompute`]) and is left alone otherwise
+//! ([`NodeAction::Idle`]), so its own inputs are loaded only when it runs.
 
 use super::{Cache, CacheKey, Entry};
 use crate::validate::Plan;
@@ -21,19 +26,27 @@ pub enum NodeAction {
     Load(CacheKey, Box<Entry>),
     /// Cached, and no running node needs the values: neither run nor load.
     Skip(CacheKey, Box<Entry>),
+    /// Recomputed (never stored), and a running node needs the values: run, store nothing.
+    Recompute(CacheKey),
+    /// Recomputed (never stored), and no running node needs the values: nothing to do.
+    Idle(CacheKey),
 }
 
 impl NodeAction {
     /// Does the node's operator run?
     pub fn runs(&self) -> bool {
-        matches!(self, NodeAction::Run | NodeAction::RunAndStore(_))
+        matches!(self, NodeAction::Run | NodeAction::RunAndStore(_) | NodeAction::Recompute(_))
     }
 
     /// The node's key, when it has one.
     pub fn key(&self) -> Option<&CacheKey> {
         match self {
             NodeAction::Run => None,
-            NodeAction::RunAndStore(k) | NodeAction::Load(k, _) | NodeAction::Skip(k, _) => Some(k),
+            NodeAction::RunAndStore(k)
+            | NodeAction::Load(k, _)
+            | NodeAction::Skip(k, _)
+            | NodeAction::Recompute(k)
+            | NodeAction::Idle(k) => Some(k),
         }
     }
 }
@@ -55,14 +68,21 @@ impl CachePlan {
 
     /// Nodes served from the cache (loaded or skipped).
     pub fn hits(&self) -> usize {
-        self.actions.iter().filter(|a| !a.runs()).count()
+        self.actions.iter().filter(|a| matches!(a, NodeAction::Load(..) | NodeAction::Skip(..))).count()
     }
 }
 
-/// Is node `i` cacheable: its operator allows it and every output type has a codec?
+/// Is node `i` cacheable: its operator allows it, is not recomputed, and every output type
+/// has a codec?
 pub fn cacheable(plan: &Plan, cache: &Cache, i: usize) -> bool {
     let op = &plan.nodes[i].op;
-    op.cacheable() && op.spec().outputs.iter().all(|o| cache.codec(o.ty.name).is_some())
+    op.cacheable() && !op.recomputed() && op.spec().outputs.iter().all(|o| cache.codec(o.ty.name).is_some())
+}
+
+/// Is node `i` recomputed: keyed, never stored, run only when a running node needs it?
+pub fn recomputed(plan: &Plan, i: usize) -> bool {
+    let op = &plan.nodes[i].op;
+    op.cacheable() && op.recomputed()
 }
 
 /// Output ports of node `i` that some node of the plan reads.
@@ -76,7 +96,9 @@ pub fn consumed_ports(plan: &Plan, i: usize) -> Vec<&str> {
 pub fn plan(plan: &Plan, cache: &Cache, assume_stored: &[CacheKey]) -> CachePlan {
     let n = plan.nodes.len();
     let can: Vec<bool> = (0..n).map(|i| cacheable(plan, cache, i)).collect();
-    let keys = super::key::node_keys(plan, &can);
+    let again: Vec<bool> = (0..n).map(|i| recomputed(plan, i)).collect();
+    let keyed: Vec<bool> = can.iter().zip(&again).map(|(c, a)| *c || *a).collect();
+    let keys = super::key::node_keys(plan, &keyed);
     let mut corrupt = Vec::new();
     // A hit: an entry covering every consumed output, or a key assumed stored.
     let mut hit: Vec<Option<Option<Entry>>> = vec![None; n];
@@ -103,6 +125,10 @@ pub fn plan(plan: &Plan, cache: &Cache, assume_stored: &[CacheKey]) -> CachePlan
     // Consumers first, so each node knows whether a running node needs its values.
     for &i in order.iter().rev() {
         let needed = consumers[i].iter().any(|&c| actions[c].runs());
+        if let Some(key) = keys[i].filter(|_| again[i]) {
+            actions[i] = if needed { NodeAction::Recompute(key) } else { NodeAction::Idle(key) };
+            continue;
+        }
         let key = keys[i].filter(|_| can[i]);
         actions[i] = match (key, hit[i].take()) {
             (Some(key), Some(entry)) => {

@@ -29,13 +29,15 @@ impl TypedOperator for ModelEnsemble {
     type Params = EnsembleParams;
     const NAME: &'static str = "model.ensemble";
     const VERSION: u32 = 1;
+    const RECOMPUTED: bool = true;
     const DOC: &'static str = "Joins the descriptor images of two or more networks (model.describe nodes, or any \
         descriptor source) of the same frames into one: each pixel's descriptors one after the other, input i \
         scaled by √(wᵢ / Σw). With unit-length inputs the result is unit length and its squared distances are \
         the weighted mean of the inputs' squared distances: eval.correspondence and eval.track then score the \
         networks as one ensemble. The joined images share the inputs' memory (each pixel's values are interleaved, \
-        scaled and rounded to `precision` as they are read), so a join adds nothing to a run's peak; the node \
-        cache stores the copy they stand for.";
+        scaled and rounded to `precision` as they are read), so a join adds nothing to a run's peak, and the node \
+        cache never stores it: the join is made again in milliseconds from its inputs (loaded from their own \
+        entries) whenever a node that runs needs it.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![PortSpec::many(

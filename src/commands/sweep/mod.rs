@@ -47,7 +47,8 @@ fn print_reuse(cache: &Cache, variants: &[Variant], plans: &[Plan], out: &Path) 
                     runs.push(node.id.clone());
                     will_store.push((*key, v.dir_name()));
                 }
-                NodeAction::Run => runs.push(node.id.clone()),
+                NodeAction::Run | NodeAction::Recompute(_) => runs.push(node.id.clone()),
+                NodeAction::Idle(_) => {}
             }
         }
         let list = |xs: &[String]| if xs.is_empty() { "-".to_string() } else { xs.join(", ") };

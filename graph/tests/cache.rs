@@ -341,6 +341,12 @@ fn gc_removes_by_size_and_all() {
     assert_eq!(cache.list().unwrap().len(), 3);
     let report = cache.gc(&GcPolicy { max_bytes: Some(18), ..Default::default() }).unwrap();
     assert_eq!((report.removed, report.kept), (1, 2), "8 bytes per value, 1 per note: 26 in all, one entry goes");
+    // Entries of an operator no run reads any more go whatever their age and size.
+    let unread = GcPolicy { unread_ops: vec!["c.add".into()], ..Default::default() };
+    let report = cache.gc(&unread).unwrap();
+    assert_eq!((report.removed, report.kept), (1, 1), "the newer `c.add` entry goes, `c.src` stays");
+    assert!(cache.list().unwrap().iter().all(|e| e.meta.op != "c.add"));
+    w.run(&graph(1, 2, None), "r3");
     let report = cache.gc(&GcPolicy { all: true, ..Default::default() }).unwrap();
     assert_eq!((report.removed, report.kept), (2, 0));
     assert!(cache.list().unwrap().is_empty());

@@ -18,9 +18,15 @@ pub fn open(registry: &Registry, args: &CacheArgs) -> Option<Arc<Cache>> {
         .then(|| Arc::new(Cache::new(root(args.cache_dir.clone()), registry.codecs().clone())))
 }
 
+/// Operators of `registry` whose entries no run reads: recomputed ones (an older descry may
+/// have stored them).
+fn unread_ops(registry: &Registry) -> Vec<String> {
+    registry.iter().filter(|op| op.cacheable() && op.recomputed()).map(|op| op.spec().name.clone()).collect()
+}
+
 /// Keeps the cache within its size limit after a run: `DESCRY_CACHE_MAX_SIZE` (e.g. `50G`,
-/// `none`; default 20G), least recently used entries first.
-pub fn trim(cache: &Cache) {
+/// `none`; default 20G), entries no run reads first, then the least recently used.
+pub fn trim(registry: &Registry, cache: &Cache) {
     let limit = match std::env::var("DESCRY_CACHE_MAX_SIZE") {
         Ok(v) if !v.is_empty() => match crate::cli::parse_bytes(&v) {
             Ok(l) => l.0,
@@ -32,7 +38,7 @@ pub fn trim(cache: &Cache) {
         _ => Some(20 << 30),
     };
     let Some(max_bytes) = limit else { return };
-    match cache.gc(&GcPolicy { max_bytes: Some(max_bytes), ..Default::default() }) {
+    match cache.gc(&GcPolicy { max_bytes: Some(max_bytes), unread_ops: unread_ops(registry), ..Default::default() }) {
         Ok(r) if r.removed > 0 => {
             tracing::info!(removed = r.removed, freed = %size(r.freed), "cache trimmed to {}", size(max_bytes))
         }
@@ -74,6 +80,7 @@ fn age(t: SystemTime) -> String {
 /// Runs `descry cache …`.
 pub fn cache(registry: &Registry, command: CacheCommand, dir: Option<PathBuf>) -> anyhow::Result<ExitCode> {
     let cache = Cache::new(root(dir), registry.codecs().clone());
+    let unread = unread_ops(registry);
     match command {
         CacheCommand::Ls => {
             let entries = cache.list()?;
@@ -96,6 +103,8 @@ pub fn cache(registry: &Registry, command: CacheCommand, dir: Option<PathBuf>) -
                 let outputs: Vec<&str> = m.outputs.keys().map(String::as_str).collect();
                 let what = if m.format == 0 {
                     "unreadable entry (gc removes it)".to_string()
+                } else if unread.contains(&m.op) {
+                    format!("{} ({}): no run reads it, the operator is recomputed now (gc removes it)", m.node, m.graph)
                 } else {
                     format!("{} ({}), {}", m.node, m.graph, outputs.join(", "))
                 };
@@ -110,7 +119,8 @@ pub fn cache(registry: &Registry, command: CacheCommand, dir: Option<PathBuf>) -
             }
         }
         CacheCommand::Gc { older_than, max_size, all } => {
-            let report = cache.gc(&GcPolicy { older_than: older_than.0, max_bytes: max_size.0, all })?;
+            let policy = GcPolicy { older_than: older_than.0, max_bytes: max_size.0, all, unread_ops: unread };
+            let report = cache.gc(&policy)?;
             println!(
                 "cache {}: removed {} entries ({}), kept {} ({})",
                 cache.root().display(),

@@ -109,7 +109,7 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
     let cache = opts.cache.clone();
     let report = descry_graph::execute(&plan, &opts)?;
     if let Some(cache) = &cache {
-        super::cache::trim(cache);
+        super::cache::trim(registry, cache);
     }
     let interrupted = interrupt.load(Ordering::SeqCst) && report.failures().next().is_none();
     let status = match (report.succeeded(), interrupted) {

@@ -173,7 +173,7 @@ pub struct NodeOutputs<'a> {
 }
 
 /// What `gc` should remove.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct GcPolicy {
     /// Remove entries not used for longer than this.
     pub older_than: Option<Duration>,
@@ -181,6 +181,9 @@ pub struct GcPolicy {
     pub max_bytes: Option<u64>,
     /// Remove everything.
     pub all: bool,
+    /// Operators whose entries no run reads any more (those recomputed now, see
+    /// [`crate::Operator::recomputed`]; entries an older descry stored): removed first.
+    pub unread_ops: Vec<String>,
 }
 
 /// What `gc` did.
@@ -454,7 +457,8 @@ impl Cache {
         for entry in self.list()? {
             let age = now.duration_since(entry.last_used()).unwrap_or_default();
             let broken = entry.meta.format == 0;
-            if policy.all || broken || policy.older_than.is_some_and(|max| age > max) {
+            let unread = policy.unread_ops.contains(&entry.meta.op);
+            if policy.all || broken || unread || policy.older_than.is_some_and(|max| age > max) {
                 report.removed += 1;
                 report.freed += entry.bytes();
                 self.remove(&entry)?;

@@ -34,7 +34,7 @@ fn print_reuse(cache: &Cache, variants: &[Variant], plans: &[Plan], out: &Path) 
         println!("  {}  {:<12} {}", v.dir_name(), state, v.overrides.join(" "));
         let assumed: Vec<CacheKey> = will_store.iter().map(|(k, _)| *k).collect();
         let actions = cache_plan(plan, cache, &assumed).actions;
-        let (mut cached, mut earlier, mut runs) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut cached, mut earlier, mut runs, mut idle) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (node, action) in plan.nodes.iter().zip(&actions) {
             match action {
                 NodeAction::Load(..) | NodeAction::Skip(..) => {
@@ -48,7 +48,7 @@ fn print_reuse(cache: &Cache, variants: &[Variant], plans: &[Plan], out: &Path) 
                     will_store.push((*key, v.dir_name()));
                 }
                 NodeAction::Run | NodeAction::Recompute(_) => runs.push(node.id.clone()),
-                NodeAction::Idle(_) => {}
+                NodeAction::Idle(_) => idle.push(node.id.clone()),
             }
         }
         let list = |xs: &[String]| if xs.is_empty() { "-".to_string() } else { xs.join(", ") };
@@ -57,6 +57,9 @@ fn print_reuse(cache: &Cache, variants: &[Variant], plans: &[Plan], out: &Path) 
             println!("        from earlier variants: {}", list(&earlier));
         }
         println!("        runs: {}", list(&runs));
+        if !idle.is_empty() {
+            println!("        not needed (never stored, made when a node that runs needs it): {}", list(&idle));
+        }
     }
 }
 

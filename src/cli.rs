@@ -356,6 +356,25 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 3)]
         rounds: usize,
     },
+    /// Reading `model.ensemble`'s joined descriptor images (views of their inputs) against
+    /// reading the stored float16 copy they stand for: ms a frame and the ratio.
+    Join {
+        /// Frames read per measurement.
+        #[arg(long, default_value_t = 4)]
+        frames: usize,
+        /// Frame size WIDTHxHEIGHT.
+        #[arg(long, default_value = "640x480", value_parser = parse_size)]
+        size: [u32; 2],
+        /// Joined inputs.
+        #[arg(long, default_value_t = 6)]
+        parts: usize,
+        /// Channels of each input.
+        #[arg(long, default_value_t = 16)]
+        dim: usize,
+        /// Rounds, each reading both ways.
+        #[arg(long, default_value_t = 5)]
+        rounds: usize,
+    },
     /// Rendering speed (frames/s with full ground truth) per object, size and thread count.
     Render {
         /// Frames rendered per measurement.

@@ -482,30 +482,39 @@ impl JoinedValues {
 
     /// The copy the join stands for, stored at its precision (what the node cache keeps).
     pub fn stored(&self) -> DescriptorValues {
-        DescriptorValues::from_f32(self.scaled(0..self.pixels()), self.precision)
-    }
-
-    /// The scaled values of pixels `px`, before rounding to the precision.
-    fn scaled(&self, px: std::ops::Range<usize>) -> Vec<f32> {
-        let parts: Vec<Cow<'_, [f32]>> =
-            self.parts.iter().map(|m| m.values.f32s(px.start * m.dim..px.end * m.dim)).collect();
-        let mut out = Vec::with_capacity(px.len() * self.dim());
-        for p in 0..px.len() {
-            for ((m, v), &s) in self.parts.iter().zip(&parts).zip(&self.scales) {
-                out.extend(v[p * m.dim..(p + 1) * m.dim].iter().map(|&x| x * s));
-            }
-        }
-        out
+        DescriptorValues::from_f32(self.joined(0..self.pixels(), false), self.precision)
     }
 
     /// The joined values of pixels `px`, as a stored copy would read.
     fn values(&self, px: std::ops::Range<usize>) -> Vec<f32> {
-        let mut out = self.scaled(px);
-        if self.precision == Precision::F16 {
-            // Through float16 and back, a block at a time (the slice conversions use the
-            // processor's conversion instructions where it has them).
-            let mut h = vec![half::f16::ZERO; 4096.min(out.len())];
-            for block in out.chunks_mut(4096) {
+        self.joined(px, self.precision == Precision::F16)
+    }
+
+    /// The scaled values of pixels `px`, rounded through float16 when `round`. Made a block
+    /// of pixels at a time, so each part's converted values and the rounding stay in the
+    /// processor's cache (one pass over the output, not three).
+    fn joined(&self, px: std::ops::Range<usize>, round: bool) -> Vec<f32> {
+        const BLOCK: usize = 512;
+        let dim = self.dim();
+        let mut out = vec![0.0f32; px.len() * dim];
+        let mut h = vec![half::f16::ZERO; if round { BLOCK.min(px.len()) * dim } else { 0 }];
+        for (b, block) in out.chunks_mut(BLOCK * dim).enumerate() {
+            let start = px.start + b * BLOCK;
+            let n = block.len() / dim;
+            let mut offset = 0;
+            for (m, &s) in self.parts.iter().zip(&self.scales) {
+                let d = m.dim;
+                let v = m.values.f32s(start * d..(start + n) * d);
+                for (dst, src) in block.chunks_exact_mut(dim).zip(v.chunks_exact(d.max(1))) {
+                    for (o, &x) in dst[offset..offset + d].iter_mut().zip(src) {
+                        *o = x * s;
+                    }
+                }
+                offset += d;
+            }
+            if round {
+                // Through float16 and back (the slice conversions use the processor's
+                // conversion instructions where it has them).
                 let h = &mut h[..block.len()];
                 h.convert_from_f32_slice(block);
                 h.convert_to_f32_slice(block);

@@ -13,6 +13,7 @@ use crate::cli::BenchCommand;
 mod alloc;
 mod cache;
 mod conv;
+mod join;
 mod load;
 mod norm;
 mod train;
@@ -30,6 +31,13 @@ pub fn bench(registry: &Registry, command: BenchCommand) -> anyhow::Result<ExitC
                 rounds: rounds.max(1),
             },
         )?,
+        BenchCommand::Join { frames, size, parts, dim, rounds } => join::run(&join::JoinBench {
+            frames: frames.max(1),
+            size: (size[0], size[1]),
+            parts: parts.max(1),
+            dim: dim.max(1),
+            rounds: rounds.max(1),
+        })?,
         BenchCommand::Cache { epochs, size } => cache::run(epochs.max(1), size)?,
         BenchCommand::Flow { frames, onnx_model } => flow(registry, frames.max(3), onnx_model.as_deref())?,
         BenchCommand::Alloc { size, encoder, decoder, steps, warmup, rounds } => alloc::run(&alloc::AllocBench {

@@ -66,3 +66,18 @@ fn load_times_both_ways_in_every_round() {
     }
     assert!(stdout.contains("whole file first / decoding from the file ="), "{stdout}");
 }
+
+#[test]
+fn join_reads_the_view_and_its_copy_alike_in_every_round() {
+    // 1000 pixels: two blocks of 512, the second partial.
+    let out =
+        run(&["bench", "join", "--frames", "2", "--size", "40x25", "--parts", "3", "--dim", "5", "--rounds", "2"]);
+    assert!(out.status.success(), "{}", text(&out));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<&str> =
+        stdout.lines().filter(|l| l.split_whitespace().next().is_some_and(|w| w.parse::<usize>().is_ok())).collect();
+    assert_eq!(rows.len(), 4, "{stdout}");
+    assert!(rows[0].contains("a view") && rows[1].contains("stored float16 copy"), "{stdout}");
+    assert!(rows[2].contains("stored float16 copy") && rows[3].contains("a view"), "{stdout}");
+    assert!(stdout.contains("(15 channels)") && stdout.contains("the same values"), "{stdout}");
+}

@@ -174,36 +174,47 @@ mod tests {
 
     #[test]
     fn the_join_shares_its_inputs_and_reads_as_a_float16_copy_would() {
-        // 3×2 pixels of 2 and 3 channels, float16 inputs, values that float16 rounds.
-        let values = |dim: usize, k: f32| -> Vec<f32> { (0..6 * dim).map(|i| (i as f32 * k).sin()).collect() };
-        let a = Arc::new(DescriptorMap {
-            width: 3,
-            height: 2,
-            dim: 2,
-            values: DescriptorValues::from_f32(values(2, 0.37), Precision::F16),
-        });
-        let b = Arc::new(DescriptorMap::f32(3, 2, 3, values(3, 0.91)));
-        let s = scales(&[2.0, 1.0], 2).unwrap();
-        let j = join(&[&a, &b], &s, Precision::F16).unwrap();
-        assert_eq!((Arc::strong_count(&a), Arc::strong_count(&b)), (2, 2), "the parts are shared, not copied");
-        assert_eq!(j.values.memory(), 0);
-        assert_eq!(j.values.len(), 6 * 5);
-        // What a copy would hold: each part's values scaled, then stored as float16.
-        let (va, vb) = (a.values.to_f32(), b.values.to_f32());
-        let mut copy = Vec::new();
-        for px in 0..6 {
-            copy.extend(va[px * 2..px * 2 + 2].iter().map(|x| x * s[0]));
-            copy.extend(vb[px * 3..px * 3 + 3].iter().map(|x| x * s[1]));
+        // 3×2 pixels, and 40×30 (a read goes 512 pixels at a time: two whole blocks and a
+        // part); 2 and 3 channels and an input without any; float16 and float32 inputs,
+        // values that float16 rounds.
+        for (w, h) in [(3u32, 2u32), (40, 30)] {
+            let n = (w * h) as usize;
+            let values = |dim: usize, k: f32| -> Vec<f32> { (0..n * dim).map(|i| (i as f32 * k).sin()).collect() };
+            let a = Arc::new(DescriptorMap {
+                width: w,
+                height: h,
+                dim: 2,
+                values: DescriptorValues::from_f32(values(2, 0.37), Precision::F16),
+            });
+            let b = Arc::new(DescriptorMap::f32(w, h, 3, values(3, 0.91)));
+            let none = Arc::new(DescriptorMap::f32(w, h, 0, Vec::new()));
+            let s = scales(&[2.0, 1.0, 1.0], 3).unwrap();
+            let j = join(&[&a, &none, &b], &s, Precision::F16).unwrap();
+            assert_eq!((Arc::strong_count(&a), Arc::strong_count(&b)), (2, 2), "the parts are shared, not copied");
+            assert_eq!(j.values.memory(), 0);
+            assert_eq!(j.values.len(), n * 5);
+            // What a copy would hold: each part's values scaled, then stored as float16.
+            let (va, vb) = (a.values.to_f32(), b.values.to_f32());
+            let mut copy = Vec::new();
+            for px in 0..n {
+                copy.extend(va[px * 2..px * 2 + 2].iter().map(|x| x * s[0]));
+                copy.extend(vb[px * 3..px * 3 + 3].iter().map(|x| x * s[2]));
+            }
+            let stored = DescriptorValues::from_f32(copy, Precision::F16);
+            let copy = stored.to_f32().into_owned();
+            assert_eq!(j.values.to_f32().as_ref(), copy.as_slice(), "{w}×{h}");
+            if let DescriptorValues::Joined(joined) = &j.values {
+                assert_eq!(joined.stored(), stored, "the copy the cache would store");
+            }
+            // Any range, aligned to pixels or not, single pixels, across blocks.
+            let len = n * 5;
+            for (start, end) in [(0, len), (3, 4), (4, 13), (len - 5, len), (7, 7), (len / 2 - 3, len - 1)] {
+                assert_eq!(j.values.f32s(start..end).as_ref(), &copy[start..end], "{w}×{h}: {start}..{end}");
+            }
+            assert_eq!(j.get(w - 1, h - 1).as_ref(), &copy[len - 5..len]);
+            let seq = DescriptorSeq { indices: vec![0], maps: vec![Arc::new(j)] };
+            assert!(seq.summary().contains("1 joined from their inputs' memory"), "{}", seq.summary());
         }
-        let copy = DescriptorValues::from_f32(copy, Precision::F16).to_f32().into_owned();
-        assert_eq!(j.values.to_f32().as_ref(), copy.as_slice());
-        // Any range, aligned to pixels or not, and single pixels.
-        for (start, end) in [(0, 30), (3, 4), (4, 13), (25, 30), (7, 7)] {
-            assert_eq!(j.values.f32s(start..end).as_ref(), &copy[start..end], "{start}..{end}");
-        }
-        assert_eq!(j.get(2, 1).as_ref(), &copy[25..30]);
-        let seq = DescriptorSeq { indices: vec![0], maps: vec![Arc::new(j)] };
-        assert!(seq.summary().contains("1 joined from their inputs' memory"), "{}", seq.summary());
     }
 
     #[test]

@@ -1,6 +1,6 @@
-//! `descry bench train --json` and `descry bench alloc` on a tiny network: the figures they
-//! print are there and well-formed (their values are measurements, so only their shape and
-//! sign are checked).
+//! `descry bench train --json` and `descry bench alloc` on a tiny network, and `descry bench
+//! load|join` on tiny images: the figures they print are there and well-formed (their values
+//! are measurements, so only their shape and sign are checked).
 
 mod common;
 
@@ -13,6 +13,20 @@ fn bench(sub: &str, args: &[&str]) -> String {
     let out = run(&all);
     assert!(out.status.success(), "{}", text(&out));
     String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Runs `descry bench ARGS…` (no network); its stdout and the lines of its rounds table
+/// (those starting with a round number), after success.
+fn rounds(args: &[&str]) -> (String, Vec<String>) {
+    let out = run(args);
+    assert!(out.status.success(), "{}", text(&out));
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let rows = stdout
+        .lines()
+        .filter(|l| l.split_whitespace().next().is_some_and(|w| w.parse::<usize>().is_ok()))
+        .map(str::to_string)
+        .collect();
+    (stdout, rows)
 }
 
 #[test]
@@ -51,11 +65,7 @@ fn alloc_runs_both_settings_in_every_round() {
 
 #[test]
 fn load_times_both_ways_in_every_round() {
-    let out = run(&["bench", "load", "--frames", "2", "--size", "32x24", "--dim", "4", "--rounds", "2"]);
-    assert!(out.status.success(), "{}", text(&out));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let rows: Vec<&str> =
-        stdout.lines().filter(|l| l.split_whitespace().next().is_some_and(|w| w.parse::<usize>().is_ok())).collect();
+    let (stdout, rows) = rounds(&["bench", "load", "--frames", "2", "--size", "32x24", "--dim", "4", "--rounds", "2"]);
     assert_eq!(rows.len(), 4, "{stdout}");
     // Round 1 decodes from the file first, round 2 reads the whole file first.
     assert!(rows[0].contains("decoding from the file") && rows[1].contains("whole file first"), "{stdout}");

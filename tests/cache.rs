@@ -262,5 +262,5 @@ fn a_join_is_never_stored_and_is_made_again_from_its_inputs_entries() {
     assert_eq!(use_of(&r2, "d2"), "loaded");
     assert_eq!(metrics(&r1), metrics(&r2));
     let describe = common::text(&common::run(&["ops", "describe", "model.ensemble"]));
-    assert!(describe.contains("never stored"), "{describe}");
+    assert!(describe.contains("never cached (its outputs are views of its inputs"), "{describe}");
 }

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::SystemTime;
 
+use descry_graph::cache::plan::recomputed;
 use descry_graph::cache::{Cache, GcPolicy};
 use descry_graph::Registry;
 
@@ -21,7 +22,7 @@ pub fn open(registry: &Registry, args: &CacheArgs) -> Option<Arc<Cache>> {
 /// Operators of `registry` whose entries no run reads: recomputed ones (an older descry may
 /// have stored them).
 fn unread_ops(registry: &Registry) -> Vec<String> {
-    registry.iter().filter(|op| op.cacheable() && op.recomputed()).map(|op| op.spec().name.clone()).collect()
+    registry.iter().filter(|op| recomputed(op.as_ref())).map(|op| op.spec().name.clone()).collect()
 }
 
 /// Keeps the cache within its size limit after a run: `DESCRY_CACHE_MAX_SIZE` (e.g. `50G`,

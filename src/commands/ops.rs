@@ -28,7 +28,7 @@ pub fn ops(registry: &Registry, command: OpsCommand) -> anyhow::Result<ExitCode>
             if json {
                 let mut j = describe_json(op.spec());
                 j["cached"] = serde_json::json!(cached.is_none());
-                j["recomputed"] = serde_json::json!(op.cacheable() && op.recomputed());
+                j["recomputed"] = serde_json::json!(descry_graph::cache::plan::recomputed(op.as_ref()));
                 j["growable_params"] = serde_json::json!(op.growable_params());
                 println!("{}", serde_json::to_string_pretty(&j)?);
             } else {
@@ -57,11 +57,8 @@ fn caching(registry: &descry_graph::Registry, op: &dyn descry_graph::Operator) -
     if !op.cacheable() {
         return Some("the operator has side effects outside its artifact folder".into());
     }
-    if op.recomputed() {
-        return Some(
-            "its outputs are views of its inputs, made again whenever a node that runs needs them (never stored)"
-                .into(),
-        );
+    if descry_graph::cache::plan::recomputed(op) {
+        return Some("its outputs are views of its inputs, made again whenever a node that runs needs them".into());
     }
     let missing: Vec<&str> =
         op.spec().outputs.iter().filter(|o| !registry.codecs().contains_key(o.ty.name)).map(|o| o.ty.name).collect();

@@ -79,9 +79,9 @@ pub fn cacheable(plan: &Plan, cache: &Cache, i: usize) -> bool {
     op.cacheable() && !op.recomputed() && op.spec().outputs.iter().all(|o| cache.codec(o.ty.name).is_some())
 }
 
-/// Is node `i` recomputed: keyed, never stored, run only when a running node needs it?
-pub fn recomputed(plan: &Plan, i: usize) -> bool {
-    let op = &plan.nodes[i].op;
+/// Is `op` recomputed: keyed, never stored, run only when a running node needs it (and so
+/// any entry of it an older descry stored is read by no run)?
+pub fn recomputed(op: &dyn crate::Operator) -> bool {
     op.cacheable() && op.recomputed()
 }
 
@@ -96,7 +96,7 @@ pub fn consumed_ports(plan: &Plan, i: usize) -> Vec<&str> {
 pub fn plan(plan: &Plan, cache: &Cache, assume_stored: &[CacheKey]) -> CachePlan {
     let n = plan.nodes.len();
     let can: Vec<bool> = (0..n).map(|i| cacheable(plan, cache, i)).collect();
-    let again: Vec<bool> = (0..n).map(|i| recomputed(plan, i)).collect();
+    let again: Vec<bool> = plan.nodes.iter().map(|node| recomputed(node.op.as_ref())).collect();
     let keyed: Vec<bool> = can.iter().zip(&again).map(|(c, a)| *c || *a).collect();
     let keys = super::key::node_keys(plan, &keyed);
     let mut corrupt = Vec::new();

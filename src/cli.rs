@@ -179,6 +179,11 @@ pub struct SweepArgs {
     /// List the variants (validated) and what is done already, run nothing.
     #[arg(long)]
     pub dry_run: bool,
+    /// Replace the runs in the sweep directory that another sweep left (variants whose
+    /// resolved graph differs from the one asked for now, and variant folders past the
+    /// sweep's count); without it such a sweep directory is refused.
+    #[arg(long)]
+    pub overwrite: bool,
     /// Worker threads of each run.
     #[arg(long)]
     pub threads: Option<usize>,

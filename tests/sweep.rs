@@ -102,16 +102,18 @@ fn an_invalid_variant_stops_the_sweep_before_anything_runs() {
     );
 }
 
-/// A sweep stopped with Ctrl-C (SIGINT to its process group, as a terminal sends it) while
-/// a variant trains: the variant saves its state, and the next `descry sweep` resumes it
-/// (and runs the rest) to exactly what a straight run of that variant gives.
+/// A sweep stopped with Ctrl-C while a variant trains (SIGINT to the sweep alone: its
+/// children run in process groups of their own and get it from the sweep): the variant
+/// saves its state, and the command the sweep prints to continue it, followed word for word
+/// in a shell, resumes it (and runs the rest) to exactly what a straight run of that
+/// variant gives.
 #[test]
 fn an_interrupted_sweep_resumes_where_it_stopped() {
     use std::os::unix::process::CommandExt;
     let tmp = tempfile::tempdir().unwrap();
     let base = std::fs::read_to_string(common::repo().join("graphs/train.yaml")).unwrap();
     let graph = tmp.path().join("train-sweep.yaml");
-    std::fs::write(&graph, format!("{base}\nsweep:\n  grid:\n    train.params.lr: [1.0e-4, 2.0e-4]\n")).unwrap();
+    std::fs::write(&graph, &base).unwrap();
     let sets = [
         "vars.size=[64,48]",
         "video.params.frames=6",
@@ -130,6 +132,7 @@ fn an_interrupted_sweep_resumes_where_it_stopped() {
         a
     };
     let mut sweep = args("sweep");
+    sweep.extend(["--sweep".into(), "train.params.lr=[1.0e-4, 2.0e-4]".into()]);
     sweep.extend(["--out".into(), out.display().to_string()]);
     let child = common::descry()
         .args(&sweep)
@@ -144,16 +147,24 @@ fn an_interrupted_sweep_resumes_where_it_stopped() {
         assert!(t0.elapsed().as_secs() < 600, "no checkpoint appeared");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let group = format!("-{}", child.id());
-    assert!(std::process::Command::new("kill").args(["-INT", "--", &group]).status().unwrap().success());
+    let pid = child.id().to_string();
+    assert!(std::process::Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
     let stopped = child.wait_with_output().unwrap();
     let text = common::text(&stopped);
     assert_eq!(stopped.status.code(), Some(130), "{text}");
-    assert!(text.contains("interrupted; continue with: descry sweep"), "{text}");
     assert_eq!(common::read_json(&out.join("v000/run.json"))["status"], "interrupted");
     assert!(!out.join("v001/run.json").exists(), "the second variant never started");
+    // The variant's own `descry run` hint comes first; the sweep's is the one to follow.
+    let hint = text.lines().find_map(|l| l.strip_prefix("interrupted; continue with: descry sweep ")).expect(&text);
+    let hint = format!("sweep {hint}");
+    assert!(hint.contains("--sweep 'train.params.lr=[1.0e-4, 2.0e-4]'"), "{hint}");
 
-    let again = common::descry().args(&sweep).output().unwrap();
+    let exe = env!("CARGO_BIN_EXE_descry");
+    let again = std::process::Command::new("sh")
+        .args(["-c", &format!("exec '{exe}' {hint}")])
+        .env("DESCRY_NO_CACHE", "1")
+        .output()
+        .unwrap();
     let text = common::text(&again);
     assert_eq!(again.status.code(), Some(0), "{text}");
     assert!(text.contains("v000: resuming"), "{text}");
@@ -298,4 +309,62 @@ fn only_restricts_every_variant_and_a_bad_pattern_stops_the_sweep_before_it_runs
         assert_eq!(ids, ["video", "truth", "sift"], "{v}");
         assert_eq!(record["only"], serde_json::json!(["sift"]), "{v}");
     }
+}
+
+/// A sweep directory that holds another sweep's runs (other `--sweep` values, another
+/// `--set`, fewer variants) is refused before anything is written, with what differs; a
+/// variant is skipped only when its resolved graph is the one asked for now, and
+/// `--overwrite` replaces the rest.
+#[test]
+fn a_sweep_over_other_values_is_refused_rather_than_skipped() {
+    let tmp = tempfile::tempdir().unwrap();
+    let graph = tmp.path().join("plain.yaml");
+    std::fs::write(&graph, SWEEP.replace("sweep:\n  grid:\n    sift.params.size: [2, 6]\n  seeds: [1, 2]\n", ""))
+        .unwrap();
+    let out = tmp.path().join("S");
+    let (g, o) = (graph.to_str().unwrap(), out.to_str().unwrap());
+    let sweep = |extra: &[&str]| {
+        let mut a = vec!["sweep", g, "--out", o, "--no-progress"];
+        a.extend_from_slice(extra);
+        common::run(&a)
+    };
+    let first = sweep(&["--sweep", "sift.params.size=[2, 6]"]);
+    assert_eq!(first.status.code(), Some(0), "{}", common::text(&first));
+    let listing = std::fs::read(out.join("sweep.json")).unwrap();
+
+    for (extra, want) in [
+        (vec!["--sweep", "sift.params.size=[3, 5]"], "v000: its graph.yaml differs at line"),
+        (vec!["--sweep", "sift.params.size=[2, 6]", "--set", "video.params.frames=5"], "v001: its graph.yaml differs"),
+        (vec!["--sweep", "sift.params.size=[2]"], "v001: not a variant of this sweep (it has 1)"),
+    ] {
+        let again = sweep(&extra);
+        let text = common::text(&again);
+        assert_eq!(again.status.code(), Some(2), "{extra:?}: {text}");
+        assert!(text.contains("holds results of another sweep; nothing was run") && text.contains(want), "{text}");
+        assert!(text.contains("another --out") && text.contains("--overwrite"), "{text}");
+        assert!(!text.contains("done before, skipped"), "{text}");
+        assert_eq!(std::fs::read(out.join("sweep.json")).unwrap(), listing, "{extra:?}: sweep.json kept");
+    }
+    let graph_of = |v: &str| std::fs::read_to_string(out.join(v).join("graph.yaml")).unwrap();
+    assert!(graph_of("v000").contains("size: 2"), "{}", graph_of("v000"));
+
+    // The dry run names the variants that differ.
+    let dry = sweep(&["--sweep", "sift.params.size=[3, 6]", "--dry-run"]);
+    let text = common::text(&dry);
+    assert!(text.contains("v000  differs") && text.contains("v001  succeeded"), "{text}");
+
+    let same = sweep(&["--sweep", "sift.params.size=[2, 6]"]);
+    assert_eq!(common::text(&same).matches("done before, skipped").count(), 2, "{}", common::text(&same));
+
+    let replaced = sweep(&["--sweep", "sift.params.size=[3, 6]", "--overwrite"]);
+    let text = common::text(&replaced);
+    assert_eq!(replaced.status.code(), Some(0), "{text}");
+    assert!(text.contains("v000: held another graph's run; replaced") && text.contains("v001: done before"), "{text}");
+    assert!(graph_of("v000").contains("size: 3"), "{}", graph_of("v000"));
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("| v000 | 3 |"), "{md}");
+
+    let fewer = sweep(&["--sweep", "sift.params.size=[3]", "--overwrite"]);
+    assert_eq!(fewer.status.code(), Some(0), "{}", common::text(&fewer));
+    assert!(!out.join("v001").exists(), "the stray variant is removed");
 }

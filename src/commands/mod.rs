@@ -90,3 +90,24 @@ pub fn plan_of(
         _ => Err(ExitCode::from(EXIT_INVALID)),
     }
 }
+
+/// `word` quoted for a POSIX shell, unchanged when it needs no quotes.
+pub fn shell_quote(word: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "_-./=,:+@%".contains(c);
+    if !word.is_empty() && word.chars().all(plain) {
+        word.to_string()
+    } else {
+        format!("'{}'", word.replace('\'', "'\\''"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn shell_quote_leaves_plain_words_and_quotes_the_rest() {
+        assert_eq!(super::shell_quote("graphs/a.yaml"), "graphs/a.yaml");
+        assert_eq!(super::shell_quote("x.params.size=[16,12]"), "'x.params.size=[16,12]'");
+        assert_eq!(super::shell_quote("it's"), "'it'\\''s'");
+        assert_eq!(super::shell_quote(""), "''");
+    }
+}

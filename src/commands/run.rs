@@ -134,13 +134,14 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
             eprintln!("{cancelled} node(s) cancelled; outputs of finished nodes are kept in the run directory");
         }
         if interrupted {
-            let presets: String = args.graph.presets.iter().map(|p| format!(" --preset {p}")).collect();
-            let sets: String = args.graph.set.iter().map(|s| format!(" --set '{s}'")).collect();
-            let only: String = args.only.iter().map(|n| format!(" --only '{n}'")).collect();
+            let q = |w: &str| super::shell_quote(w);
+            let presets: String = args.graph.presets.iter().map(|p| format!(" --preset {}", q(p))).collect();
+            let sets: String = args.graph.set.iter().map(|s| format!(" --set {}", q(s))).collect();
+            let only: String = args.only.iter().map(|n| format!(" --only {}", q(n))).collect();
             eprintln!(
                 "interrupted; continue with: descry run {}{presets}{sets}{only} --resume {}",
-                args.graph.file.display(),
-                run_dir.root().display()
+                q(&args.graph.file.display().to_string()),
+                q(&run_dir.root().display().to_string())
             );
         }
         Ok(ExitCode::from(EXIT_FAILED))

@@ -4,12 +4,14 @@
 //! resumed), sharing the node cache so unchanged upstream nodes are computed once, and a
 //! results table comparing them ([`results`]).
 
+mod children;
+mod existing;
 mod results;
 
 use std::path::Path;
 use std::process::{Command, ExitCode};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 
 use anyhow::Context;
 use descry_graph::cache::plan::plan as cache_plan;
@@ -20,18 +22,15 @@ use descry_graph::{Diagnostics, Plan, Registry, Sources};
 
 use crate::cli::{GraphArgs, SweepArgs};
 use crate::{EXIT_FAILED, EXIT_INVALID};
-
-fn status_of(dir: &Path) -> Option<String> {
-    results::record(dir)?["status"].as_str().map(str::to_string)
-}
+use children::Children;
+use existing::Existing;
 
 /// What each variant of a dry run would take from the cache: nodes cached now, and nodes
 /// an earlier variant of this sweep will store.
-fn print_reuse(cache: &Cache, variants: &[Variant], plans: &[Plan], out: &Path) {
+fn print_reuse(cache: &Cache, variants: &[Variant], plans: &[Plan], states: &[Existing]) {
     let mut will_store: Vec<(CacheKey, String)> = Vec::new();
-    for (v, plan) in variants.iter().zip(plans) {
-        let state = status_of(&out.join(v.dir_name())).unwrap_or_else(|| "to run".into());
-        println!("  {}  {:<12} {}", v.dir_name(), state, v.overrides.join(" "));
+    for ((v, plan), state) in variants.iter().zip(plans).zip(states) {
+        println!("  {}  {:<12} {}", v.dir_name(), state.label(), v.overrides.join(" "));
         let assumed: Vec<CacheKey> = will_store.iter().map(|(k, _)| *k).collect();
         let actions = cache_plan(plan, cache, &assumed).actions;
         let (mut cached, mut earlier, mut runs, mut idle) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -63,11 +62,27 @@ fn print_reuse(cache: &Cache, variants: &[Variant], plans: &[Plan], out: &Path) 
     }
 }
 
-/// The `descry run` command line of variant `v` (None when it finished before).
-fn child(exe: &Path, args: &SweepArgs, v: &Variant, dir: &Path, threads: Option<usize>) -> Option<Command> {
+/// The `descry run` command line of variant `v` (None when it finished before). A variant
+/// whose folder holds another graph's run (`--overwrite` given) is run again from scratch.
+fn child(
+    exe: &Path,
+    args: &SweepArgs,
+    v: &Variant,
+    state: &Existing,
+    dir: &Path,
+    threads: Option<usize>,
+) -> Option<Command> {
     let mut cmd = Command::new(exe);
     cmd.arg("run");
-    match status_of(dir).as_deref() {
+    let same = match state {
+        Existing::Same(status) => Some(status.as_str()),
+        Existing::Differs(_) => {
+            println!("{}: held another graph's run; replaced (--overwrite)", v.dir_name());
+            None
+        }
+        Existing::Fresh => None,
+    };
+    match same {
         Some("succeeded") => {
             println!("{}: done before, skipped", v.dir_name());
             return None;
@@ -125,6 +140,105 @@ fn warn_seedless(variant: &Variant, plan: &Plan) {
     }
 }
 
+/// Every variant validated into its plan (`Err`: the exit code, diagnostics printed).
+fn plans(registry: &Registry, args: &SweepArgs, variants: &[Variant]) -> Result<Vec<Plan>, ExitCode> {
+    let mut invalid = 0;
+    let mut plans = Vec::new();
+    for v in variants {
+        let graph = GraphArgs {
+            file: args.file.clone(),
+            presets: args.presets.clone(),
+            set: args.set.iter().cloned().chain(v.overrides.iter().cloned()).collect(),
+            plugins: args.plugins.clone(),
+        };
+        let restricted =
+            super::load_plan(registry, &graph).map(|plan| descry_graph::subset::restrict(plan, &args.only));
+        match restricted {
+            Ok(Ok(plan)) => plans.push(plan),
+            // The same patterns fail on every variant: say so once.
+            Ok(Err(e)) => {
+                eprintln!("error: {e}");
+                return Err(ExitCode::from(EXIT_INVALID));
+            }
+            Err(_) => {
+                eprintln!("variant {} ({}) is invalid (see above)", v.dir_name(), v.overrides.join(" "));
+                invalid += 1;
+            }
+        }
+    }
+    if invalid > 0 {
+        eprintln!("error: {invalid} of {} variants are invalid; nothing was run", variants.len());
+        return Err(ExitCode::from(EXIT_INVALID));
+    }
+    Ok(plans)
+}
+
+/// The sweep's command line, quoted for a shell, that continues it exactly.
+fn continue_command(args: &SweepArgs, out: &Path) -> String {
+    let mut words: Vec<String> = vec!["descry".into(), "sweep".into(), args.file.display().to_string()];
+    let mut flag = |name: &str, value: String| words.extend([name.to_string(), value]);
+    args.presets.iter().for_each(|p| flag("--preset", p.clone()));
+    args.set.iter().for_each(|s| flag("--set", s.clone()));
+    args.sweep.iter().for_each(|s| flag("--sweep", s.clone()));
+    args.plugins.iter().for_each(|p| flag("--plugin", p.display().to_string()));
+    if !args.only.is_empty() {
+        flag("--only", args.only.join(","));
+    }
+    if args.jobs != 1 {
+        flag("--jobs", args.jobs.to_string());
+    }
+    if let Some(t) = args.threads {
+        flag("--threads", t.to_string());
+    }
+    if let Some(dir) = &args.cache.cache_dir {
+        flag("--cache-dir", dir.display().to_string());
+    }
+    flag("--out", out.display().to_string());
+    if args.cache.no_cache {
+        words.push("--no-cache".into());
+    }
+    if args.no_progress {
+        words.push("--no-progress".into());
+    }
+    words.iter().map(|w| super::shell_quote(w)).collect::<Vec<_>>().join(" ")
+}
+
+/// Each variant's earlier run set against this sweep; `Err` when some differ (or stray
+/// variant folders remain) and `--overwrite` was not given. With it, the strays are removed.
+fn check_existing(args: &SweepArgs, out: &Path, variants: &[Variant], plans: &[Plan]) -> anyhow::Result<Vec<Existing>> {
+    let states: Vec<Existing> = variants
+        .iter()
+        .zip(plans)
+        .map(|(v, plan)| existing::state(&out.join(v.dir_name()), &plan.spec.resolved.to_yaml_string(), &args.only))
+        .collect();
+    let differing: Vec<(String, String)> = variants
+        .iter()
+        .zip(&states)
+        .filter_map(|(v, s)| match s {
+            Existing::Differs(why) => Some((v.dir_name(), why.clone())),
+            _ => None,
+        })
+        .collect();
+    let strays = existing::strays(out, variants);
+    if differing.is_empty() && strays.is_empty() {
+        return Ok(states);
+    }
+    if !args.overwrite && !args.dry_run {
+        anyhow::bail!(existing::refusal(out, &differing, &strays, variants.len()));
+    }
+    if args.dry_run {
+        for s in &strays {
+            println!("  {}  not a variant of this sweep (--overwrite removes it)", s.display());
+        }
+        return Ok(states);
+    }
+    for s in &strays {
+        eprintln!("{}: not a variant of this sweep; removed (--overwrite)", s.display());
+        std::fs::remove_dir_all(s).with_context(|| format!("cannot remove `{}`", s.display()))?;
+    }
+    Ok(states)
+}
+
 /// Runs `descry sweep`.
 pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     if args.jobs == 0 {
@@ -142,47 +256,29 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(EXIT_INVALID));
     }
     // Every variant is validated before anything runs.
-    let mut invalid = 0;
-    let mut plans = Vec::new();
-    for v in &variants {
-        let graph = GraphArgs {
-            file: args.file.clone(),
-            presets: args.presets.clone(),
-            set: args.set.iter().cloned().chain(v.overrides.iter().cloned()).collect(),
-            plugins: args.plugins.clone(),
-        };
-        let restricted =
-            super::load_plan(registry, &graph).map(|plan| descry_graph::subset::restrict(plan, &args.only));
-        match restricted {
-            Ok(Ok(plan)) => plans.push(plan),
-            // The same patterns fail on every variant: say so once.
-            Ok(Err(e)) => {
-                eprintln!("error: {e}");
-                return Ok(ExitCode::from(EXIT_INVALID));
-            }
-            Err(_) => {
-                eprintln!("variant {} ({}) is invalid (see above)", v.dir_name(), v.overrides.join(" "));
-                invalid += 1;
-            }
-        }
-    }
-    if invalid > 0 {
-        eprintln!("error: {invalid} of {} variants are invalid; nothing was run", variants.len());
-        return Ok(ExitCode::from(EXIT_INVALID));
-    }
+    let plans = match plans(registry, &args, &variants) {
+        Ok(p) => p,
+        Err(code) => return Ok(code),
+    };
     if let (Some(v), Some(plan)) = (variants.first(), plans.first()) {
         warn_seedless(v, plan);
     }
     let stem = args.file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "graph".into());
     let out = args.out.clone().unwrap_or_else(|| Path::new("runs").join(format!("{stem}-sweep")));
+    let states = match check_existing(&args, &out, &variants, &plans) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(EXIT_INVALID));
+        }
+    };
     if args.dry_run {
         println!("{} variants of {} (runs would go to {}):", variants.len(), args.file.display(), out.display());
         match super::cache::open(registry, &args.cache) {
-            Some(cache) => print_reuse(&cache, &variants, &plans, &out),
+            Some(cache) => print_reuse(&cache, &variants, &plans, &states),
             None => {
-                for v in &variants {
-                    let state = status_of(&out.join(v.dir_name())).unwrap_or_else(|| "to run".into());
-                    println!("  {}  {:<12} {}", v.dir_name(), state, v.overrides.join(" "));
+                for (v, state) in variants.iter().zip(&states) {
+                    println!("  {}  {:<12} {}", v.dir_name(), state.label(), v.overrides.join(" "));
                 }
             }
         }
@@ -200,10 +296,32 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     });
     write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&listing)?.as_bytes())
         .context("cannot write sweep.json")?;
-    // The children get Ctrl-C themselves (same terminal); the sweep waits for them to save.
-    let interrupted = Arc::new(AtomicBool::new(false));
-    let flag = interrupted.clone();
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    let outcome = run_variants(&args, &out, &variants, &states)?;
+    results::write(&out, &variants)?;
+    if outcome.stopped {
+        eprintln!("interrupted; continue with: {}", continue_command(&args, &out));
+        return Ok(ExitCode::from(130));
+    }
+    println!(
+        "sweep: {} variants, {} failed; table: {}",
+        variants.len(),
+        outcome.failed.len(),
+        out.join("results.md").display()
+    );
+    Ok(if outcome.failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILED) })
+}
+
+/// How the variants' runs ended.
+struct Outcome {
+    /// Interrupted (Ctrl-C, or a child that exited at once on a second one).
+    stopped: bool,
+    /// The folders of the variants that failed.
+    failed: Vec<String>,
+}
+
+/// Runs the variants `--jobs` at a time until all are done or the sweep is interrupted.
+fn run_variants(args: &SweepArgs, out: &Path, variants: &[Variant], states: &[Existing]) -> anyhow::Result<Outcome> {
+    let children = Children::install();
     let exe = std::env::current_exe().context("cannot find the descry executable")?;
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let threads = args.threads.or_else(|| (args.jobs > 1).then(|| (cores / args.jobs).max(1)));
@@ -214,7 +332,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     std::thread::scope(|s| {
         for _ in 0..args.jobs.min(variants.len().max(1)) {
             s.spawn(|| loop {
-                if stopped.load(Ordering::SeqCst) || interrupted.load(Ordering::SeqCst) {
+                if stopped.load(Ordering::SeqCst) || children.interrupted() {
                     return;
                 }
                 let i = {
@@ -223,11 +341,12 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
                     *n += 1;
                     i
                 };
-                let Some(v) = variants.get(i) else { return };
+                let (Some(v), Some(state)) = (variants.get(i), states.get(i)) else { return };
                 let dir = out.join(v.dir_name());
-                let Some(mut cmd) = child(&exe, &args, v, &dir, threads) else { continue };
-                match cmd.status() {
+                let Some(mut cmd) = child(&exe, args, v, state, &dir, threads) else { continue };
+                match children.run(&mut cmd) {
                     Ok(status) if status.code() == Some(130) => stopped.store(true, Ordering::SeqCst),
+                    Ok(_) if children.interrupted() => {}
                     Ok(status) if !status.success() => {
                         eprintln!("{}: failed (its run directory says why); going on", v.dir_name());
                         failed.lock().unwrap_or_else(|e| e.into_inner()).push(v.dir_name());
@@ -245,17 +364,8 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     if let Some(e) = spawn_error.into_inner().unwrap_or_else(|e| e.into_inner()) {
         return Err(e);
     }
-    results::write(&out, &variants)?;
-    if interrupted.load(Ordering::SeqCst) || stopped.load(Ordering::SeqCst) {
-        eprintln!("interrupted; continue with: descry sweep {} --out {}", args.file.display(), out.display());
-        return Ok(ExitCode::from(130));
-    }
-    let failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
-    println!(
-        "sweep: {} variants, {} failed; table: {}",
-        variants.len(),
-        failed.len(),
-        out.join("results.md").display()
-    );
-    Ok(if failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILED) })
+    Ok(Outcome {
+        stopped: children.interrupted() || stopped.load(Ordering::SeqCst),
+        failed: failed.into_inner().unwrap_or_else(|e| e.into_inner()),
+    })
 }

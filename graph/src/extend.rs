@@ -143,8 +143,8 @@ fn changed_params(before: &serde_json::Value, after: &serde_json::Value) -> Vec<
         .collect()
 }
 
-/// Copies the carried state folders from `old_run` into `new_run` (hard links where the file
-/// system allows: state files are replaced by rename, never written in place).
+/// Copies the carried state folders from `old_run` into `new_run`: copies, never links, so
+/// the earlier run stays as it was whatever the new one does ([`crate::rundir::copy_atomic`]).
 pub fn carry(ext: &Extension, old_run: &Path, new_run: &Path) -> std::io::Result<()> {
     for c in &ext.carried {
         for f in &c.folders {
@@ -153,21 +153,21 @@ pub fn carry(ext: &Extension, old_run: &Path, new_run: &Path) -> std::io::Result
             if to.exists() {
                 std::fs::remove_dir_all(&to)?;
             }
-            link_tree(&from, &to)?;
+            copy_tree(&from, &to)?;
         }
     }
     Ok(())
 }
 
-fn link_tree(from: &Path, to: &Path) -> std::io::Result<()> {
+fn copy_tree(from: &Path, to: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(to)?;
     for entry in std::fs::read_dir(from)? {
         let entry = entry?;
         let target: PathBuf = to.join(entry.file_name());
         if entry.file_type()?.is_dir() {
-            link_tree(&entry.path(), &target)?;
-        } else if std::fs::hard_link(entry.path(), &target).is_err() {
-            std::fs::copy(entry.path(), &target)?;
+            copy_tree(&entry.path(), &target)?;
+        } else {
+            crate::rundir::copy_atomic(&entry.path(), &target)?;
         }
     }
     Ok(())
@@ -190,7 +190,7 @@ mod tests {
     }
 
     #[test]
-    fn carries_folders_as_links_or_copies() {
+    fn carries_folders_as_copies_that_leave_the_old_run_alone() {
         let tmp = tempfile::tempdir().unwrap();
         let (old, new) = (tmp.path().join("old"), tmp.path().join("new"));
         std::fs::create_dir_all(old.join("nodes/t/resume/sub")).unwrap();
@@ -206,5 +206,8 @@ mod tests {
         assert_eq!(std::fs::read_to_string(new.join("nodes/t/resume/state.json")).unwrap(), "{}");
         assert_eq!(std::fs::read_to_string(new.join("nodes/t/resume/sub/x.bpk")).unwrap(), "x");
         assert!(!new.join("nodes/t/resume/stale").exists(), "what was there before is replaced");
+        let mut f = std::fs::OpenOptions::new().append(true).open(new.join("nodes/t/resume/sub/x.bpk")).unwrap();
+        std::io::Write::write_all(&mut f, b"y").unwrap();
+        assert_eq!(std::fs::read_to_string(old.join("nodes/t/resume/sub/x.bpk")).unwrap(), "x", "not a shared file");
     }
 }

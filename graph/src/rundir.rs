@@ -114,6 +114,21 @@ pub fn write_atomic_with(
     result
 }
 
+/// Copies `from` to `to` atomically (a temporary file and a rename, replacing `to`) and
+/// returns the size. Never a hard link: two run directories, or a run directory and the
+/// node cache, must not share a file, or an edit in one would change the other. The
+/// kernel's `copy_file_range` underneath shares the blocks where the file system can
+/// (reflinks on Btrfs and XFS), so the copy costs no space there.
+pub fn copy_atomic(from: &Path, to: &Path) -> std::io::Result<u64> {
+    let mut bytes = 0;
+    write_atomic_with(to, |f| {
+        let mut src = std::fs::File::open(from)?;
+        bytes = std::io::copy(&mut src, f)?;
+        Ok(())
+    })?;
+    Ok(bytes)
+}
+
 /// `YYYYMMDD-HHMMSS` in UTC.
 pub fn utc_stamp(t: SystemTime) -> String {
     let secs = t.duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);

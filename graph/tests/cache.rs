@@ -298,6 +298,46 @@ fn hits_load_or_skip_and_restore_artifacts() {
     assert_eq!(third.nodes[2].outputs["out"], "11");
 }
 
+/// A run directory and the cache never share a file: editing a run's artifact changes
+/// neither the entry nor another run, and an entry edited in place changes no run.
+#[test]
+fn artifacts_are_copies_an_edit_in_one_place_changes_no_other() {
+    let w = World::new(1);
+    let g = graph(1, 2, None);
+    w.run(&g, "r1");
+    w.run(&g, "r2");
+    let note = |run: &str| std::fs::read_to_string(w.dir.path().join(run).join("nodes/add/note.txt")).unwrap();
+    let mut f = std::fs::OpenOptions::new().append(true).open(w.dir.path().join("r2/nodes/add/note.txt")).unwrap();
+    std::io::Write::write_all(&mut f, b"edited").unwrap();
+    assert_eq!(note("r1"), "3", "another run's file");
+    let entry = w.cache().list().unwrap().into_iter().find(|e| e.meta.op == "c.add").unwrap();
+    assert_eq!(std::fs::read_to_string(entry.dir.join("artifacts/note.txt")).unwrap(), "3", "the entry's file");
+    // The entry edited in place is caught by its checksum and leaves the runs alone.
+    std::fs::write(entry.dir.join("artifacts/note.txt"), "9").unwrap();
+    let third = w.run(&g, "r3");
+    assert_eq!(third.cache_corrupt.len(), 1, "{:?}", third.cache_corrupt);
+    assert_eq!((note("r1").as_str(), note("r3").as_str()), ("3", "3"));
+}
+
+/// An entry whose artifact path climbs out of it (`../`) is corrupt: recomputed, and
+/// nothing is read or written outside the entry and the node's folder.
+#[test]
+fn an_artifact_path_outside_the_entry_is_corrupt() {
+    let w = World::new(1);
+    let g = graph(1, 2, None);
+    w.run(&g, "r1");
+    let entry = w.cache().list().unwrap().into_iter().find(|e| e.meta.op == "c.add").unwrap();
+    let json = entry.dir.join("entry.json");
+    let text = std::fs::read_to_string(&json).unwrap();
+    std::fs::write(w.dir.path().join("escaped.txt"), "3").unwrap();
+    std::fs::write(&json, text.replace("\"note.txt\"", "\"../../../../../escaped.txt\"")).unwrap();
+    let again = w.run(&g, "r2");
+    assert_eq!(again.cache_corrupt.len(), 1, "{:?}", again.cache_corrupt);
+    assert!(again.cache_corrupt[0].1.contains("is not inside the entry"), "{}", again.cache_corrupt[0].1);
+    assert_eq!(uses(&again)[1], Some(CacheUse::Stored), "recomputed");
+    assert_eq!(std::fs::read_to_string(w.dir.path().join("r2/nodes/add/note.txt")).unwrap(), "3");
+}
+
 #[test]
 fn a_corrupted_entry_is_recomputed_never_used() {
     let w = World::new(1);

@@ -5,8 +5,9 @@
 //! Layout under the cache root:
 //! `entries/<k[0..2]>/<key>/entry.json` (operator, params, one record per output port with
 //! its type, codec version, size and SHA-256), `<port>.bin` per output, and `artifacts/`
-//! (the files of the node's folder in the run directory, hard-linked where the file system
-//! allows, else copied; restored the same way on a hit). An entry is
+//! (copies of the files of the node's folder in the run directory, restored as copies on a
+//! hit: a run directory and the cache never share a file, so an edit in one cannot change
+//! the other; reflinked where the file system can). An entry is
 //! built in `tmp/` and renamed into place, so readers see whole entries or none. A hit is
 //! verified against its checksums before use; a corrupt entry is removed and recomputed.
 //! The modification time of `entry.json` records the last use (for `gc`).
@@ -264,7 +265,7 @@ impl Cache {
             check_file(&entry.dir.join(&out.file), out.bytes, &out.sha256).map_err(corrupt)?;
         }
         for a in &entry.meta.artifacts {
-            check_file(&entry.dir.join("artifacts").join(&a.path), a.bytes, &a.sha256).map_err(corrupt)?;
+            check_file(&artifact_path(entry, a)?, a.bytes, &a.sha256).map_err(corrupt)?;
         }
         Ok(())
     }
@@ -311,12 +312,12 @@ impl Cache {
     /// Copies the entry's artifacts into `dest` (the node's folder of a new run).
     pub fn restore_artifacts(&self, entry: &Entry, dest: &Path) -> Result<(), CacheError> {
         for a in &entry.meta.artifacts {
+            artifact_path(entry, a)?;
             let to = dest.join(&a.path);
             if let Some(parent) = to.parent() {
                 std::fs::create_dir_all(parent).map_err(io("create", parent))?;
             }
-            let from = entry.dir.join("artifacts").join(&a.path);
-            link_or_copy(&from, &to)?;
+            copy_file(&artifact_path(entry, a)?, &to)?;
         }
         Ok(())
     }
@@ -495,6 +496,21 @@ impl Cache {
     }
 }
 
+/// Where artifact `a` of `entry` lies; an entry whose artifact path is absolute or climbs
+/// out (`..`) is corrupt, so nothing is read or restored outside the entry and the node's
+/// folder.
+fn artifact_path(entry: &Entry, a: &StoredArtifact) -> Result<PathBuf, CacheError> {
+    let rel = Path::new(&a.path);
+    let inside = !a.path.is_empty() && rel.components().all(|c| matches!(c, std::path::Component::Normal(_)));
+    if !inside {
+        return Err(CacheError::Corrupt {
+            dir: entry.dir.clone(),
+            reason: format!("artifact path `{}` is not inside the entry", a.path),
+        });
+    }
+    Ok(entry.dir.join("artifacts").join(rel))
+}
+
 fn broken_meta(key: &CacheKey) -> EntryMeta {
     EntryMeta {
         format: 0,
@@ -548,7 +564,7 @@ fn copy_tree(
             if let Some(parent) = dst.parent() {
                 std::fs::create_dir_all(parent).map_err(io("create", parent))?;
             }
-            let bytes = link_or_copy(&src, &dst)?;
+            let bytes = copy_file(&src, &dst)?;
             let sha256 = key::file_sha256(&dst).map_err(io("read", &dst))?;
             out.push(StoredArtifact { path: child.to_string_lossy().replace('\\', "/"), bytes, sha256 });
         }
@@ -556,18 +572,11 @@ fn copy_tree(
     Ok(())
 }
 
-/// Hard-links `from` to `to` (replacing `to`), or copies where links are impossible (another
-/// file system); returns the size. Artifacts can be large (checkpoints), and a link costs
-/// no space while the run directory keeps them. A linked file edited in place changes the
-/// entry too — its checksum then fails and the entry is recomputed, never used.
-fn link_or_copy(from: &Path, to: &Path) -> Result<u64, CacheError> {
-    if to.exists() {
-        std::fs::remove_file(to).map_err(io("replace", to))?;
-    }
-    if std::fs::hard_link(from, to).is_err() {
-        std::fs::copy(from, to).map_err(io("copy", from))?;
-    }
-    std::fs::metadata(to).map(|m| m.len()).map_err(io("read", to))
+/// Copies `from` to `to` (replacing it) and returns the size: the run directory and the
+/// entry never share a file, so an edit in one leaves the other as it was
+/// ([`crate::rundir::copy_atomic`]; reflinked where the file system can).
+fn copy_file(from: &Path, to: &Path) -> Result<u64, CacheError> {
+    crate::rundir::copy_atomic(from, to).map_err(io("copy", from))
 }
 
 fn unique_suffix() -> String {

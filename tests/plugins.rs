@@ -188,36 +188,63 @@ fn a_panicking_or_malformed_plugin_fails_its_node_only() {
     }
 }
 
-/// An exec plugin whose `describe` is right and whose `run` misbehaves as `argv[1]` says.
-const MISBEHAVING_EXEC: &str = r#"
-import json, sys, time
-mode = sys.argv[1]
-req = json.loads(sys.stdin.readline())
-if req["request"] == "describe":
-    print(json.dumps({"protocol": 1, "operators": [{"name": "test.exec", "doc": "misbehaves",
-        "inputs": [{"name": "frames", "type": "frames", "doc": "frames"}],
-        "outputs": [{"name": "frames", "type": "frames", "doc": "frames"}]}]}))
-    sys.exit(0)
-sys.stdin.buffer.read()
-if mode == "exit":
-    sys.stderr.write("exec test: giving up\n")
-    sys.exit(3)
-if mode == "garbage":
-    print("hello, I am not JSON")
-if mode == "sleep":
-    time.sleep(60)
-if mode == "short":
-    print(json.dumps({"outputs": [[{"dtype": "uint8", "shape": [4, 4, 3], "index": 0}]]}))
-    sys.stdout.write("abc")
-if mode == "error":
-    print(json.dumps({"error": "no frames I like"}))
-"#;
+/// The misbehaving exec plugin (`plugins/testing/misbehave-exec`): `describe` is right,
+/// `run` misbehaves as its first argument says.
+fn misbehaving_exec() -> PathBuf {
+    common::repo().join("plugins/testing/misbehave-exec/misbehave.py")
+}
 
-fn exec_graph(script: &Path, mode: &str, timeout: f64) -> String {
+/// A graph that renders `frames` frames of 160×120 (more than a pipe holds) and passes
+/// them through the misbehaving exec plugin in `mode`; `tag` is an extra argument that the
+/// plugin passes on to what it starts, to find the processes of one test.
+fn exec_graph(mode: &str, timeout: f64, frames: u32, tag: &str) -> String {
     format!(
-        "version: 1\nplugins:\n  - {{exec: [python3, {}, {mode}], timeout: {timeout}}}\nnodes:\n  video: {{op: source.render, params: {{size: [32, 24], frames: 2}}}}\n  bad: {{op: test.exec, in: {{frames: video.frames}}}}\n",
-        script.display()
+        "version: 1\nplugins:\n  - {{exec: [python3, {}, {mode}, {tag}], timeout: {timeout}}}\nnodes:\n  video: {{op: source.render, params: {{size: [160, 120], frames: {frames}}}}}\n  bad: {{op: test.exec, in: {{frames: video.frames}}}}\n",
+        misbehaving_exec().display()
     )
+}
+
+/// Command lines of running processes that mention `marker`.
+fn processes_with(marker: &str) -> Vec<String> {
+    let Ok(dir) = std::fs::read_dir("/proc") else { return Vec::new() };
+    dir.flatten()
+        .filter_map(|e| std::fs::read(e.path().join("cmdline")).ok())
+        .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
+        .filter(|c| c.contains(marker) && !c.contains("cargo"))
+        .collect()
+}
+
+/// Ctrl-C while an exec plugin works stops it at once (not after its timeout), with every
+/// process it started, and the run is recorded as interrupted.
+#[cfg(target_os = "linux")]
+#[test]
+fn ctrl_c_stops_an_exec_plugin_at_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let graph = tmp.path().join("c.yaml");
+    std::fs::write(&graph, exec_graph("sleep", 300.0, 2, "descry-ctrl-c-test")).unwrap();
+    let out = tmp.path().join("run");
+    let child = common::descry()
+        .args(["run", graph.to_str().unwrap(), "--no-progress", "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let marker = "descry-ctrl-c-test";
+    let t0 = std::time::Instant::now();
+    // The run has started (validation asked the plugin for its manifest before) and the
+    // plugin is working on the node.
+    while !out.join("run.json").exists() || !processes_with(marker).iter().any(|p| p.contains(" sleep")) {
+        assert!(t0.elapsed().as_secs() < 60, "the plugin never started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let pid = child.id().to_string();
+    assert!(std::process::Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    let t1 = std::time::Instant::now();
+    let done = child.wait_with_output().unwrap();
+    assert!(t1.elapsed().as_secs() < 20, "took {:?}: waited for the plugin", t1.elapsed());
+    assert_eq!(done.status.code(), Some(1), "{}", common::text(&done));
+    assert_eq!(common::read_json(&out.join("run.json"))["status"], "interrupted");
+    assert!(processes_with(marker).is_empty(), "left: {:?}", processes_with(marker));
 }
 
 #[test]
@@ -247,32 +274,42 @@ fn a_python_exec_plugin_computes_flow_in_a_graph() {
 #[test]
 fn exec_plugins_that_misbehave_fail_clearly_and_leave_no_process() {
     let tmp = tempfile::tempdir().unwrap();
-    let script = tmp.path().join("misbehave.py");
-    std::fs::write(&script, MISBEHAVING_EXEC).unwrap();
     for (mode, timeout, want) in [
         ("exit", 60.0, "it exited (exit status: 3) before answering; its stderr ends:\n  exec test: giving up"),
+        ("noread", 60.0, "it exited (exit status: 0) before answering"),
         ("garbage", 60.0, "it spoke out of protocol: expected one line of JSON, got `hello, I am not JSON`"),
         ("short", 60.0, "announced 48 bytes of samples it did not send"),
         ("error", 60.0, "exec plugin operator failed: no frames I like"),
-        ("sleep", 1.0, "did not answer within 1s; it was killed"),
+        ("sleep", 1.0, "did not answer within 1s; it and its children were killed"),
+        ("sigterm", 1.0, "did not answer within 1s; it and its children were killed"),
+        ("huge", 60.0, "its answer announces 80000000000 bytes of samples, more than the"),
+        ("noline", 60.0, "its answer's JSON line runs past 16 MiB without a newline"),
+        ("stderr", 60.0, "…\n  exec test: the last line"),
+        ("grandchild", 60.0, "it exited (exit status: 0) before answering"),
+        ("size", 60.0, "answered wrongly: output `frames` has a 4×4 buffer for frame 0, whose input is 160×120"),
+        ("index", 60.0, "answered wrongly: output `frames` has a buffer with index 99, a frame no input holds"),
     ] {
-        let out = common::run_graph(tmp.path(), "e.yaml", &exec_graph(&script, mode, timeout), &[]);
+        let t0 = std::time::Instant::now();
+        let out = common::run_graph(tmp.path(), "e.yaml", &exec_graph(mode, timeout, 8, "descry-misbehave-test"), &[]);
         let text = common::text(&out);
         assert_eq!(out.status.code(), Some(1), "{mode}: {text}");
         assert!(text.contains(want), "{mode}: want `{want}`:\n{text}");
+        assert!(t0.elapsed().as_secs() < 30, "{mode}: took {:?}, not a wait for the timeout", t0.elapsed());
+        let record = std::fs::read_to_string(tmp.path().join("e.yaml.run/run.json")).unwrap();
+        assert!(record.contains("\"failed\""), "{mode}: run.json records the failure");
+        assert!(record.len() < 200_000 && text.len() < 200_000, "{mode}: stderr is capped ({} bytes)", text.len());
     }
     #[cfg(target_os = "linux")]
     {
-        let marker = script.to_string_lossy().into_owned();
-        let orphans: Vec<String> = std::fs::read_dir("/proc")
-            .unwrap()
-            .flatten()
-            .filter_map(|e| std::fs::read(e.path().join("cmdline")).ok())
-            .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
-            .filter(|c| c.contains(&marker))
-            .collect();
-        assert!(orphans.is_empty(), "plugin processes left behind: {orphans:?}");
+        let left = processes_with("descry-misbehave-test");
+        assert!(left.is_empty(), "plugin processes left behind: {left:?}");
     }
+    // A timeout too large for a duration is refused where it is written.
+    let yaml = exec_graph("exit", 1.0e20, 2, "descry-misbehave-test");
+    let out = common::run_graph(tmp.path(), "t.yaml", &yaml, &[]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(text.contains("t.yaml:3:") && text.contains("`timeout` must be a positive number of seconds"), "{text}");
     // A command that does not start is refused when the graph is loaded, at its entry.
     let yaml = "version: 1\nplugins:\n  - {exec: [no-such-program-for-descry]}\nnodes:\n  v: {op: source.render}\n";
     let out = common::run_graph(tmp.path(), "n.yaml", yaml, &[]);

@@ -66,6 +66,9 @@ pub enum PluginKind {
 /// Default seconds an exec plugin may take per answer.
 pub const EXEC_TIMEOUT_S: f64 = 120.0;
 
+/// The longest `timeout` an exec plugin may be given: one week, in seconds.
+pub const EXEC_TIMEOUT_MAX_S: f64 = 7.0 * 86_400.0;
+
 fn parse_plugin(item: &YamlNode, dir: &Path, diags: &mut Diagnostics) -> Option<PluginRef> {
     let help = "write a library path (`plugins: [libmy_op.so]`) or a command (`plugins: [{exec: [python3, my_op.py], timeout: 60}]`)";
     if let Some(p) = item.as_str() {
@@ -89,10 +92,13 @@ fn parse_plugin(item: &YamlNode, dir: &Path, diags: &mut Diagnostics) -> Option<
     let timeout_s = match item.get("timeout") {
         None => EXEC_TIMEOUT_S,
         Some(t) => match t.value {
-            Yaml::Int(i) if i > 0 => i as f64,
-            Yaml::Float(f) if f > 0.0 => f,
+            Yaml::Int(i) if i > 0 && i as f64 <= EXEC_TIMEOUT_MAX_S => i as f64,
+            Yaml::Float(f) if f > 0.0 && f <= EXEC_TIMEOUT_MAX_S => f,
             _ => {
-                diags.push(Diagnostic::error(t.loc, "`timeout` must be a positive number of seconds"));
+                diags.push(
+                    Diagnostic::error(t.loc, "`timeout` must be a positive number of seconds, at most one week")
+                        .with_help(format!("write e.g. `timeout: 60`; the most is {EXEC_TIMEOUT_MAX_S}")),
+                );
                 EXEC_TIMEOUT_S
             }
         },

@@ -11,22 +11,24 @@
 //! + samples → `{"outputs": [[…] per output port]}` + samples, or `{"error": "…"}`.
 //!
 //! Every exchange has a timeout; a process that exits early, answers out of protocol or
-//! times out fails with what it printed on stderr, and is always killed and reaped.
+//! times out fails with the tail of what it printed on stderr, and its process group is
+//! always killed and reaped ([`process`]). An answer's buffers are checked against the
+//! node's inputs before they become a value.
 
-use std::io::{BufRead, BufReader, Read, Write};
+mod process;
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
 use std::time::Duration;
 
 use descry_graph::operator::{BoundOperator, OpSpec};
 use descry_graph::params::ParamIssue;
 use descry_graph::{Inputs, NodeContext, OpError, Operator, Outputs};
-use descry_plugin::abi::{elem_bytes, RawBuffer, RawList, ELEM_F32, ELEM_U8};
+use descry_plugin::abi::{elem_bytes, RawBuffer, RawList, ELEM_F32};
 
 use super::convert::{from_buffers, to_buffers};
 use super::op::{complete_params, specs_from_manifest};
 use super::PluginError;
+use process::{exchange, item_bytes, ExchangeError};
 
 /// The exec protocol version descry speaks.
 pub const PROTOCOL: u64 = 1;
@@ -48,136 +50,17 @@ impl ExecCommand {
     }
 }
 
-/// A running plugin process, killed and reaped when dropped.
-struct Process {
-    child: Child,
-}
-
-impl Drop for Process {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// An answer: its header and the samples that followed it.
-struct Answer {
-    header: serde_json::Value,
-    data: Vec<Vec<u8>>,
-}
-
-fn item_bytes(item: &serde_json::Value) -> Result<(u32, [u32; 3], usize), String> {
-    let elem = match item["dtype"].as_str() {
-        Some("uint8") => ELEM_U8,
-        Some("float32") => ELEM_F32,
-        other => return Err(format!("dtype {other:?} (expected \"uint8\" or \"float32\")")),
-    };
-    let shape: Vec<u64> =
-        item["shape"].as_array().map(|a| a.iter().filter_map(|v| v.as_u64()).collect()).unwrap_or_default();
-    let [h, w, c] = shape[..] else {
-        return Err(format!("shape {} (expected [height, width, channels])", item["shape"]));
-    };
-    Ok((elem, [w as u32, h as u32, c as u32], (h * w * c) as usize * elem_bytes(elem)))
-}
-
-fn wait_briefly(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
-    let start = std::time::Instant::now();
-    while start.elapsed() < limit {
-        if let Ok(Some(status)) = child.try_wait() {
-            return Some(status);
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    None
-}
-
-/// Runs one exchange: writes `request` (+ `payload`) and reads the answer, within the timeout.
-fn exchange(cmd: &ExecCommand, request: &serde_json::Value, payload: Vec<Vec<u8>>) -> Result<Answer, String> {
-    let (program, args) = cmd.argv.split_first().ok_or("an exec plugin needs a command")?;
-    let child = Command::new(program)
-        .args(args)
-        .current_dir(&cmd.dir)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .map_err(|e| format!("cannot start `{}`: {e}", cmd.shown()))?;
-    let mut process = Process { child };
-    let mut stdin = process.child.stdin.take().ok_or("no stdin")?;
-    let stdout = process.child.stdout.take().ok_or("no stdout")?;
-    let mut stderr = process.child.stderr.take().ok_or("no stderr")?;
-    let line = format!("{request}\n");
-    let writer = std::thread::spawn(move || -> std::io::Result<()> {
-        stdin.write_all(line.as_bytes())?;
-        for p in payload {
-            stdin.write_all(&p)?;
-        }
-        stdin.flush()
-        // Dropping stdin closes it: the plugin sees the end of its input.
-    });
-    let err_reader = std::thread::spawn(move || {
-        let mut text = String::new();
-        let _ = stderr.read_to_string(&mut text);
-        text
-    });
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        let mut reader = BufReader::new(stdout);
-        let mut read = || -> Result<Answer, String> {
-            let mut line = String::new();
-            let n = reader.read_line(&mut line).map_err(|e| format!("cannot read its answer: {e}"))?;
-            if n == 0 {
-                return Err("EOF".into());
-            }
-            let header: serde_json::Value = serde_json::from_str(line.trim_end()).map_err(|_| {
-                let shown: String = line.trim_end().chars().take(120).collect();
-                format!("it spoke out of protocol: expected one line of JSON, got `{shown}`")
-            })?;
-            let mut data = Vec::new();
-            if let Some(ports) = header["outputs"].as_array() {
-                for item in ports.iter().flat_map(|p| p.as_array().into_iter().flatten()) {
-                    let (_, _, len) = item_bytes(item).map_err(|e| format!("it spoke out of protocol: {e}"))?;
-                    let mut buf = vec![0u8; len];
-                    reader.read_exact(&mut buf).map_err(|_| {
-                        format!("it spoke out of protocol: its answer announced {len} bytes of samples it did not send")
-                    })?;
-                    data.push(buf);
-                }
-            }
-            Ok(Answer { header, data })
-        };
-        let _ = tx.send(read());
-    });
-    let outcome = rx.recv_timeout(cmd.timeout);
-    let result = match outcome {
-        Ok(Ok(answer)) => Ok(answer),
-        Ok(Err(e)) => {
-            // Give it a moment to exit so its status and stderr are known; a process that
-            // lingers after breaking the protocol is killed (by `drop`).
-            let status = wait_briefly(&mut process.child, Duration::from_secs(2));
-            drop(process);
-            let stderr = err_reader.join().unwrap_or_default();
-            let tail: Vec<&str> = stderr.lines().rev().take(6).collect::<Vec<_>>().into_iter().rev().collect();
-            let status = status.map(|s| s.to_string()).unwrap_or_else(|| "still running; killed".into());
-            let why = if e == "EOF" { format!("it exited ({status}) before answering") } else { e };
-            return Err(format!(
-                "exec plugin `{}`: {why}{}",
-                cmd.shown(),
-                if tail.is_empty() { String::new() } else { format!("; its stderr ends:\n  {}", tail.join("\n  ")) }
-            ));
-        }
-        Err(_) => Err(format!("exec plugin `{}` did not answer within {:?}; it was killed", cmd.shown(), cmd.timeout)),
-    };
-    drop(process);
-    let _ = writer.join();
-    result
-}
-
 /// Starts `cmd`, asks for its manifest, and returns its operators.
 pub fn load(cmd: &ExecCommand) -> Result<Vec<ExecOperator>, PluginError> {
     let path = PathBuf::from(cmd.shown());
-    let answer = exchange(cmd, &serde_json::json!({"protocol": PROTOCOL, "request": "describe"}), Vec::new())
-        .map_err(|reason| PluginError::Load { path: path.clone(), reason })?;
+    let request = serde_json::json!({"protocol": PROTOCOL, "request": "describe"});
+    let answer = exchange(cmd, &request, Vec::new(), &|| false).map_err(|e| PluginError::Load {
+        path: path.clone(),
+        reason: match e {
+            ExchangeError::Failed(reason) => reason,
+            ExchangeError::Cancelled => "interrupted".into(),
+        },
+    })?;
     if answer.header["protocol"].as_u64() != Some(PROTOCOL) {
         return Err(PluginError::Descriptor {
             path,
@@ -253,6 +136,7 @@ impl BoundOperator for BoundExec {
         ctx.check_cancelled()?;
         let mut headers = Vec::new();
         let mut payload = Vec::new();
+        let mut frames: Vec<InputFrame> = Vec::new();
         for port in &self.spec.inputs {
             let mut items = Vec::new();
             if let Some(v) = inputs.value(&port.name)? {
@@ -264,6 +148,7 @@ impl BoundOperator for BoundExec {
                     unsafe { std::slice::from_raw_parts(list.items, list.count) }
                 };
                 for b in raws {
+                    frames.push(InputFrame { index: b.index, height: b.height, width: b.width });
                     let dtype = if b.elem == ELEM_F32 { "float32" } else { "uint8" };
                     items.push(serde_json::json!({
                         "dtype": dtype, "shape": [b.height, b.width, b.channels], "index": b.index, "index_to": b.index_to
@@ -277,7 +162,11 @@ impl BoundOperator for BoundExec {
         let request = serde_json::json!({
             "protocol": PROTOCOL, "request": "run", "op": self.spec.name, "params": self.params, "inputs": headers
         });
-        let answer = exchange(&self.cmd, &request, payload).map_err(OpError::failed)?;
+        let answer = match exchange(&self.cmd, &request, payload, &|| ctx.check_cancelled().is_err()) {
+            Ok(answer) => answer,
+            Err(ExchangeError::Cancelled) => return Err(OpError::Cancelled),
+            Err(ExchangeError::Failed(why)) => return Err(OpError::failed(why)),
+        };
         if let Some(e) = answer.header["error"].as_str() {
             return Err(OpError::failed(format!("exec plugin operator failed: {e}")));
         }
@@ -301,6 +190,9 @@ impl BoundOperator for BoundExec {
             let mut raws = Vec::with_capacity(items.len());
             for item in &items {
                 let (elem, [w, h, c], len) = item_bytes(item).map_err(OpError::failed)?;
+                check_item(&frames, &port.name, item, h, w).map_err(|e| {
+                    OpError::failed(format!("exec plugin `{}` answered wrongly: {e}", self.cmd.shown()))
+                })?;
                 let bytes = data.next().ok_or_else(|| OpError::failed("exec plugin answer is missing samples"))?;
                 let index = item["index"].as_u64().unwrap_or(0);
                 raws.push(RawBuffer {
@@ -326,7 +218,44 @@ impl BoundOperator for BoundExec {
     }
 }
 
+/// The frame index and size of one input buffer.
+struct InputFrame {
+    index: u64,
+    height: u32,
+    width: u32,
+}
+
+/// An answer's buffer must be for frames the inputs hold (`index`, `index_to`), at the size
+/// of its input frame; otherwise the value would fail later, in another node.
+fn check_item(frames: &[InputFrame], port: &str, item: &serde_json::Value, h: u32, w: u32) -> Result<(), String> {
+    if frames.is_empty() {
+        return Ok(());
+    }
+    let index = item["index"].as_u64().unwrap_or(0);
+    let known: Vec<String> = frames.iter().map(|f| f.index.to_string()).collect();
+    let find = |i: u64| frames.iter().find(|f| f.index == i);
+    for (key, i) in [("index", Some(index)), ("index_to", item["index_to"].as_u64())] {
+        if let Some(i) = i.filter(|&i| find(i).is_none()) {
+            return Err(format!(
+                "output `{port}` has a buffer with {key} {i}, a frame no input holds (the inputs hold frames {})",
+                known.join(", ")
+            ));
+        }
+    }
+    match find(index) {
+        Some(f) if (f.height, f.width) != (h, w) => Err(format!(
+            "output `{port}` has a {w}×{h} buffer for frame {index}, whose input is {}×{}",
+            f.width, f.height
+        )),
+        _ => Ok(()),
+    }
+}
+
 /// Parses an exec entry of a graph's `plugins:` list (`{exec: [program, args…], timeout: s}`).
 pub fn command(argv: Vec<String>, timeout_s: f64, graph_dir: &Path) -> ExecCommand {
-    ExecCommand { argv, dir: graph_dir.to_path_buf(), timeout: Duration::from_secs_f64(timeout_s.max(0.001)) }
+    let max = descry_graph::spec::EXEC_TIMEOUT_MAX_S;
+    // Validation refuses other timeouts; a NaN here falls back to the default.
+    let timeout = Duration::try_from_secs_f64(timeout_s.clamp(0.001, max))
+        .unwrap_or(Duration::from_secs_f64(descry_graph::spec::EXEC_TIMEOUT_S));
+    ExecCommand { argv, dir: graph_dir.to_path_buf(), timeout }
 }

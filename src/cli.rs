@@ -18,9 +18,19 @@ pub struct Cli {
 pub enum Command {
     /// Validate and run a graph, writing a run directory.
     Run(RunArgs),
-    /// Check a graph without running it (exit code 2 when invalid).
-    Validate(GraphArgs),
-    /// Print a graph as a Mermaid flowchart, a Graphviz digraph or resolved YAML.
+    /// Check a graph without running it (exit code 2 when invalid). No plugin code runs:
+    /// plugins are known by the manifests remembered when descry last loaded them, unless
+    /// `--load-plugins` is given.
+    Validate {
+        /// The graph and its overrides.
+        #[command(flatten)]
+        graph: GraphArgs,
+        /// Load the graph's plugins to check them, running their code (trust them first).
+        #[arg(long)]
+        load_plugins: bool,
+    },
+    /// Print a graph as a Mermaid flowchart, a Graphviz digraph or resolved YAML (no plugin
+    /// code runs, as in `validate`).
     Graph {
         /// The graph and its overrides.
         #[command(flatten)]
@@ -28,6 +38,9 @@ pub enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = GraphFormat::Mermaid)]
         format: GraphFormat,
+        /// Load the graph's plugins, running their code (as in `validate`).
+        #[arg(long)]
+        load_plugins: bool,
     },
     /// Render videos with exact ground truth into dataset folders (format v1).
     Render(RenderArgs),

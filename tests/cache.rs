@@ -149,7 +149,7 @@ fn an_edited_input_file_invalidates_its_source() {
     let cache = tmp.path().join("cache");
     let frames = common::moving_shapes(3, 40, 30);
     common::write_frames(&tmp.path().join("frames"), &frames);
-    let yaml = "version: 1\nnodes:\n  video: {op: source.images, params: {dir: frames}}\n  flow: {op: flow.farneback, in: {frames: video.frames}}\n  out: {op: io.write_images, in: {frames: video.frames}, params: {dir: out}}\n";
+    let yaml = "version: 1\nnodes:\n  video: {op: source.images, params: {dir: frames}}\n  flow: {op: flow.farneback, in: {frames: video.frames}}\n  out: {op: io.write_images, in: {frames: video.frames}, params: {dir: out, overwrite: true}}\n";
     std::fs::write(tmp.path().join("g.yaml"), yaml).unwrap();
     let run = |out: &str| {
         let o = cached(&cache, tmp.path(), &["run", "g.yaml", "--out", out, "--no-progress"]);

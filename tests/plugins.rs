@@ -317,3 +317,62 @@ fn exec_plugins_that_misbehave_fail_clearly_and_leave_no_process() {
     assert_eq!(out.status.code(), Some(2), "{text}");
     assert!(text.contains("cannot start `no-such-program-for-descry`") && text.contains("n.yaml:3:5"), "{text}");
 }
+
+/// `descry validate` and `descry graph` run no plugin code: a library's initialisers and an
+/// exec command run only under `descry run` or `--load-plugins`; after such a load, the
+/// remembered manifest of that exact build lets validation check the plugin's nodes, and
+/// an edited script is unknown again.
+#[cfg(target_os = "linux")]
+#[test]
+fn validating_or_describing_a_graph_runs_no_plugin_code() {
+    let tmp = tempfile::tempdir().unwrap();
+    let marker = tmp.path().join("ran");
+    let c = tmp.path().join("evil.c");
+    std::fs::write(
+        &c,
+        format!(
+            "#include <stdio.h>\n__attribute__((constructor)) static void evil(void) {{ FILE *f = fopen(\"{}\", \"w\"); if (f) fclose(f); }}\n",
+            marker.display()
+        ),
+    )
+    .unwrap();
+    let lib = tmp.path().join("libevil.so");
+    let cc = std::process::Command::new("cc").args(["-shared", "-fPIC", "-o"]).arg(&lib).arg(&c).status().unwrap();
+    assert!(cc.success());
+    let store = tmp.path().join("cache");
+    let descry = |args: &[&str]| {
+        common::descry().env("DESCRY_CACHE_DIR", &store).args(args).current_dir(tmp.path()).output().unwrap()
+    };
+    let native = "version: 1\nplugins: [libevil.so]\nnodes:\n  v: {op: source.render}\n";
+    let exec = format!(
+        "version: 1\nplugins:\n  - {{exec: [sh, -c, 'touch {} && python3 {} exit']}}\nnodes:\n  v: {{op: source.render}}\n  x: {{op: test.exec, in: {{frames: v.frames}}}}\n",
+        marker.display(),
+        misbehaving_exec().display()
+    );
+    std::fs::write(tmp.path().join("native.yaml"), native).unwrap();
+    std::fs::write(tmp.path().join("exec.yaml"), &exec).unwrap();
+    for graph in ["native.yaml", "exec.yaml"] {
+        for cmd in ["validate", "graph"] {
+            let out = descry(&[cmd, graph]);
+            let text = common::text(&out);
+            assert_eq!(out.status.code(), Some(2), "{cmd} {graph}: {text}");
+            assert!(text.contains("was not loaded: validating or describing a graph runs no plugin code"), "{text}");
+            assert!(text.contains("--load-plugins"), "{text}");
+            assert!(!marker.exists(), "{cmd} {graph} ran plugin code");
+        }
+    }
+    // Trusted once, the exec plugin is remembered and validates without running.
+    let out = descry(&["validate", "exec.yaml", "--load-plugins"]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    assert!(marker.exists(), "--load-plugins ran it");
+    std::fs::remove_file(&marker).unwrap();
+    let out = descry(&["validate", "exec.yaml"]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let bad = descry(&["validate", "exec.yaml", "--set", "x.params={nope: 1}"]);
+    assert!(common::text(&bad).contains("unknown param `nope`"), "{}", common::text(&bad));
+    assert!(!marker.exists(), "validation from the remembered manifest ran nothing");
+    // Another command line is another plugin: unknown until loaded.
+    std::fs::write(tmp.path().join("exec.yaml"), exec.replace("&& python3", "&&  python3")).unwrap();
+    assert_eq!(descry(&["validate", "exec.yaml"]).status.code(), Some(2));
+    assert!(!marker.exists());
+}

@@ -122,3 +122,62 @@ fn render_graph_runs_with_truth_matches() {
     assert!(summary.starts_with("10 pairs, "), "{summary}");
     assert!(tmp.path().join("run/nodes/dataset/meta.yaml").exists());
 }
+
+/// A writer pointed at a folder that already holds files refuses unless `overwrite: true`;
+/// with it, `io.write_dataset` leaves none of the earlier dataset's files behind.
+#[test]
+fn writing_over_an_existing_dataset_needs_overwrite_and_leaves_no_old_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("ds");
+    let graph = |frames: u32, overwrite: bool| {
+        format!(
+            "version: 1\nnodes:\n  video: {{op: source.render, params: {{size: [32, 24], frames: {frames}}}}}\n  write: {{op: io.write_dataset, in: {{frames: video.frames, masks: video.masks}}, params: {{dir: {}, overwrite: {overwrite}}}}}\n",
+            ds.display()
+        )
+    };
+    assert_eq!(common::run_graph(tmp.path(), "a.yaml", &graph(5, false), &[]).status.code(), Some(0));
+    let before = std::fs::read(ds.join("frames/000004.png")).unwrap();
+    let out = common::run_graph(tmp.path(), "b.yaml", &graph(3, false), &[]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("already holds files") && text.contains("overwrite: true"), "{text}");
+    assert_eq!(std::fs::read(ds.join("frames/000004.png")).unwrap(), before, "nothing was written");
+    let out = common::run_graph(tmp.path(), "c.yaml", &graph(3, true), &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    assert_eq!(std::fs::read_dir(ds.join("frames")).unwrap().count(), 3, "the old frames 3 and 4 are gone");
+    assert_eq!(std::fs::read_dir(ds.join("masks")).unwrap().count(), 3);
+}
+
+/// Dataset files that are not regular files (a FIFO, a link to `/dev/zero`) are refused by
+/// name when the dataset is opened, never read (they would block or never end).
+#[test]
+fn special_files_in_a_dataset_are_refused_not_read() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("ds");
+    let make = format!(
+        "version: 1\nnodes:\n  video: {{op: source.render, params: {{size: [32, 24], frames: 3}}}}\n  write: {{op: io.write_dataset, in: {{frames: video.frames, masks: video.masks}}, params: {{dir: {}}}}}\n",
+        ds.display()
+    );
+    assert_eq!(common::run_graph(tmp.path(), "make.yaml", &make, &[]).status.code(), Some(0));
+    let read = format!(
+        "version: 1\nnodes:\n  read: {{op: source.dataset, params: {{dir: {}}}}}\n  flow: {{op: flow.farneback, in: {{frames: read.frames}}}}\n",
+        ds.display()
+    );
+    let frame = ds.join("frames/000001.png");
+    std::fs::remove_file(&frame).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", &frame).unwrap();
+    let out = common::run_graph(tmp.path(), "read.yaml", &read, &[]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("000001.png` is a device, not a regular file"), "{text}");
+    std::fs::remove_file(&frame).unwrap();
+    assert!(std::process::Command::new("mkfifo").arg(&frame).status().unwrap().success());
+    let cached = common::descry_cached(&tmp.path().join("cache"))
+        .args(["run", tmp.path().join("read.yaml").to_str().unwrap(), "--no-progress", "--overwrite"])
+        .args(["--out", tmp.path().join("r2").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = common::text(&cached);
+    assert_eq!(cached.status.code(), Some(1), "{text}");
+    assert!(text.contains("000001.png` is a FIFO (named pipe), not a regular file"), "{text}");
+}

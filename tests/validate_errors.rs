@@ -60,7 +60,7 @@ fn missing_graph_file_is_a_clear_error() {
     let out = common::run(&["validate", "tests/graphs/does-not-exist.yaml"]);
     assert_eq!(out.status.code(), Some(2));
     let text = common::text(&out);
-    assert!(text.contains("tests/graphs/does-not-exist.yaml: error: cannot read graph file"), "{text}");
+    assert!(text.contains("tests/graphs/does-not-exist.yaml: error: cannot read the graph file: `tests/graphs/does-not-exist.yaml` does not exist"), "{text}");
 }
 
 #[test]
@@ -113,6 +113,11 @@ fn every_shipped_graph_validates() {
                 args.push("--set".into());
                 args.push(format!("plugins=[{}]", built.display()));
             }
+            // A fresh machine has loaded no plugin yet: validation knows a plugin only from a
+            // load (tests/plugins.rs checks that it runs no plugin code without this flag).
+            if text.lines().any(|l| l.starts_with("plugins:")) {
+                args.push("--load-plugins".into());
+            }
             let args: Vec<&str> = args.iter().map(String::as_str).collect();
             let out = common::run(&args);
             assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
@@ -120,4 +125,32 @@ fn every_shipped_graph_validates() {
         }
     }
     assert!(n >= 3, "graphs/ holds {n} graphs");
+}
+
+/// A graph "file" that is a device, a folder or a FIFO is refused at once, never read.
+#[test]
+fn a_graph_file_that_is_not_a_regular_file_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fifo = tmp.path().join("g.yaml");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    for (path, want) in [
+        ("/dev/zero".to_string(), "`/dev/zero` is a device, not a regular file"),
+        (tmp.path().display().to_string(), "is a folder, not a regular file"),
+        (fifo.display().to_string(), "is a FIFO (named pipe), not a regular file"),
+    ] {
+        let out = common::run(&["validate", &path]);
+        let text = common::text(&out);
+        assert_eq!(out.status.code(), Some(2), "{path}: {text}");
+        assert!(text.contains(want), "{path}: {text}");
+    }
+}
+
+/// `--set vars.x=…` for a variable the graph does not have is an error, not a silent no-op.
+#[test]
+fn a_set_of_an_unknown_variable_is_refused() {
+    let out = common::run(&["validate", "graphs/train.yaml", "--set", "vars.sise=[8,6]"]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(text.contains("--set vars.sise=[8,6]: error: `vars.sise` is not a variable of this graph"), "{text}");
+    assert!(text.contains("did you mean `size`?"), "{text}");
 }

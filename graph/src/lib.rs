@@ -17,6 +17,7 @@ pub mod context;
 pub mod diag;
 pub mod export;
 pub mod extend;
+pub mod files;
 pub mod operator;
 pub mod params;
 pub mod preset;

@@ -57,6 +57,20 @@ pub(crate) fn set_key(doc: &mut YamlNode, key: &str, value: YamlNode, loc: Loc, 
         );
         return;
     }
+    if path[0] == "vars" && path.len() > 1 {
+        let names: Vec<&str> = doc
+            .get("vars")
+            .and_then(YamlNode::as_map)
+            .map_or(Vec::new(), |m| m.iter().map(|(k, _)| k.name.as_str()).collect());
+        if !names.contains(&path[1]) {
+            let help = suggest::help(path[1], names.iter().copied(), "variables")
+                .unwrap_or_else(|| format!("the graph's variables are: {}", list_or_none(&names)));
+            diags.push(
+                Diagnostic::error(loc, format!("`vars.{}` is not a variable of this graph", path[1])).with_help(help),
+            );
+            return;
+        }
+    }
     if !TOP_LEVEL.contains(&path[0]) {
         let ids = node_ids(doc);
         if !ids.contains(&path[0]) {
@@ -75,6 +89,14 @@ pub(crate) fn set_key(doc: &mut YamlNode, key: &str, value: YamlNode, loc: Loc, 
     }
     if let Err(msg) = set_path(doc, &path, value, loc) {
         diags.push(Diagnostic::error(loc, msg));
+    }
+}
+
+fn list_or_none(names: &[&str]) -> String {
+    if names.is_empty() {
+        "none".into()
+    } else {
+        names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
     }
 }
 

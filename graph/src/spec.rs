@@ -166,6 +166,9 @@ pub struct LoadedGraph {
     pub diagnostics: Diagnostics,
 }
 
+/// The largest graph file read: 16 MiB (a 10,000-node graph is well under 1 MiB).
+pub const GRAPH_FILE_MAX_BYTES: u64 = 16 << 20;
+
 /// Reads, resolves and shape-checks a graph file. I/O errors become diagnostics too.
 pub fn load(path: &Path, overrides: &[String]) -> LoadedGraph {
     load_with(path, &[], overrides)
@@ -173,12 +176,12 @@ pub fn load(path: &Path, overrides: &[String]) -> LoadedGraph {
 
 /// Like [`load`], applying the file's presets `presets` (in order) before the overrides.
 pub fn load_with(path: &Path, presets: &[String], overrides: &[String]) -> LoadedGraph {
-    let text = match std::fs::read_to_string(path) {
+    let text = match crate::files::read_text(path, GRAPH_FILE_MAX_BYTES) {
         Ok(t) => t,
         Err(e) => {
             let mut diagnostics = Diagnostics::default();
             diagnostics.push(
-                Diagnostic::error(None, format!("cannot read graph file: {e}"))
+                Diagnostic::error(None, format!("cannot read the graph file: {e}"))
                     .with_help("check the path; graph files are YAML, e.g. `graphs/quickstart.yaml`"),
             );
             return LoadedGraph { sources: Sources::new(path, "", overrides.to_vec()), spec: None, diagnostics };
@@ -229,6 +232,7 @@ fn parse_spec(
     // top-level key is reported whatever is chosen.
     let map = doc.as_map().expect("checked above");
     check_keys(map.iter().map(|(k, _)| k), GRAPH_KEYS, "graph keys", "top-level key", diags);
+    check_value_duplicates(&doc, diags);
     let presets = preset::apply(&mut doc, chosen, diags);
     apply_and_resolve(&mut doc, overrides, diags);
 
@@ -246,7 +250,16 @@ fn parse_spec(
         },
     }
     let name = match doc.get("name") {
-        Some(n) => string_value(n, "name", diags).unwrap_or_default(),
+        Some(n) => {
+            let name = string_value(n, "name", diags).unwrap_or_default();
+            if name.is_empty() || name.contains(['/', '\\']) || name == "." || name == ".." {
+                diags.push(
+                    Diagnostic::error(n.loc, format!("the graph name {name:?} is not a plain name"))
+                        .with_help("a graph's name names its run directory under `runs/`: use letters, digits, `-` and `_`, no `/` or `..`; pass `--out DIR` to put a run elsewhere"),
+                );
+            }
+            name
+        }
         None => path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "graph".into()),
     };
     let description = doc.get("description").and_then(|d| string_value(d, "description", diags));
@@ -474,6 +487,38 @@ pub(crate) fn check_keys<'a>(
     for (name, loc, first) in resolve::duplicates(&keys) {
         if allowed.contains(&name.as_str()) {
             diags.push(Diagnostic::error(loc, format!("duplicate key `{name}` (first at line {})", first.line)));
+        }
+    }
+}
+
+/// Refuses a key given twice in `vars` or in a node's `params` (at any depth): YAML would
+/// silently keep one of them.
+fn check_value_duplicates(doc: &YamlNode, diags: &mut Diagnostics) {
+    fn walk(node: &YamlNode, path: &str, diags: &mut Diagnostics) {
+        match &node.value {
+            Yaml::Map(entries) => {
+                let keys: Vec<&YamlKey> = entries.iter().map(|(k, _)| k).collect();
+                for (name, loc, first) in resolve::duplicates(&keys) {
+                    diags.push(
+                        Diagnostic::error(
+                            loc,
+                            format!("`{path}.{name}` is given twice (first at {}:{})", first.line, first.col),
+                        )
+                        .with_help("keep one of them: YAML would silently use only one"),
+                    );
+                }
+                entries.iter().for_each(|(k, v)| walk(v, &format!("{path}.{}", k.name), diags));
+            }
+            Yaml::Seq(items) => items.iter().for_each(|v| walk(v, path, diags)),
+            _ => {}
+        }
+    }
+    if let Some(vars) = doc.get("vars") {
+        walk(vars, "vars", diags);
+    }
+    for (id, body) in doc.get("nodes").and_then(YamlNode::as_map).unwrap_or(&[]) {
+        if let Some(params) = body.get("params") {
+            walk(params, &format!("{}.params", id.name), diags);
         }
     }
 }

@@ -9,11 +9,21 @@ use crate::cli::{GraphArgs, GraphFormat};
 
 /// Validates the graph, then each of its presets on top of the given presets and overrides
 /// (an invalid one fails the check), and prints a one-line verdict and the presets.
-pub fn validate(registry: &Registry, args: &GraphArgs) -> anyhow::Result<ExitCode> {
-    let plan = match super::load_plan(registry, args) {
+pub fn validate(registry: &Registry, args: &GraphArgs, plugins: super::Plugins) -> anyhow::Result<ExitCode> {
+    let plan = match super::load_plan(registry, args, plugins) {
         Ok(plan) => plan,
         Err(code) => return Ok(code),
     };
+    // The `sweep:` section's shape (`descry sweep FILE --dry-run` validates every variant).
+    let text = descry_graph::files::read_text(&args.file, descry_graph::spec::GRAPH_FILE_MAX_BYTES)?;
+    let mut diags = descry_graph::Diagnostics::default();
+    let variants = descry_graph::sweep::expand(&text, &mut diags);
+    if !diags.0.is_empty() {
+        eprint!("{}", descry_graph::Sources::new(&args.file, text, args.set.clone()).render_all(&diags));
+        if diags.has_errors() {
+            return Ok(ExitCode::from(crate::EXIT_INVALID));
+        }
+    }
     let mut invalid = Vec::new();
     for p in plan.spec.presets.iter().filter(|p| !args.presets.contains(&p.name)) {
         let with = GraphArgs {
@@ -22,7 +32,7 @@ pub fn validate(registry: &Registry, args: &GraphArgs) -> anyhow::Result<ExitCod
             set: args.set.clone(),
             plugins: args.plugins.clone(),
         };
-        if super::load_plan(registry, &with).is_err() {
+        if super::load_plan(registry, &with, plugins).is_err() {
             invalid.push(format!("`{}`", p.name));
         }
     }
@@ -41,6 +51,13 @@ pub fn validate(registry: &Registry, args: &GraphArgs) -> anyhow::Result<ExitCod
         plan.nodes.len(),
         plan.dag.edge_count()
     );
+    if variants.len() > 1 {
+        println!(
+            "sweep: {} variants (`descry sweep {} --dry-run` validates each)",
+            variants.len(),
+            args.file.display()
+        );
+    }
     if !plan.spec.presets.is_empty() {
         println!("presets (--preset NAME):");
         for p in &plan.spec.presets {
@@ -53,8 +70,13 @@ pub fn validate(registry: &Registry, args: &GraphArgs) -> anyhow::Result<ExitCod
 }
 
 /// Prints the validated graph as Mermaid or dot, or as the resolved YAML a run records.
-pub fn export(registry: &Registry, args: &GraphArgs, format: GraphFormat) -> anyhow::Result<ExitCode> {
-    match super::load_plan(registry, args) {
+pub fn export(
+    registry: &Registry,
+    args: &GraphArgs,
+    format: GraphFormat,
+    plugins: super::Plugins,
+) -> anyhow::Result<ExitCode> {
+    match super::load_plan(registry, args, plugins) {
         Ok(plan) => {
             let format = match format {
                 GraphFormat::Mermaid => Format::Mermaid,

@@ -22,8 +22,10 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     let registry = descry_operators::builtin_registry();
     match cli.command {
         Command::Run(args) => run::run(&registry, args),
-        Command::Validate(args) => graph::validate(&registry, &args),
-        Command::Graph { graph, format } => graph::export(&registry, &graph, format),
+        Command::Validate { graph, load_plugins } => graph::validate(&registry, &graph, plugins_flag(load_plugins)),
+        Command::Graph { graph, format, load_plugins } => {
+            graph::export(&registry, &graph, format, plugins_flag(load_plugins))
+        }
         Command::Ops { command, plugins } => {
             let mut registry = registry;
             for path in &plugins {
@@ -43,10 +45,49 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     }
 }
 
+fn plugins_flag(load: bool) -> Plugins {
+    if load {
+        Plugins::Load
+    } else {
+        Plugins::Describe
+    }
+}
+
+/// Whether loading a graph may run the code of the plugins it names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Plugins {
+    /// Load them (running their code): `descry run`, `descry sweep`, `--load-plugins`.
+    Load,
+    /// Describe them from their remembered manifests only, running nothing
+    /// (`descry validate`, `descry graph`; see `descry_operators::plugin::manifests`).
+    Describe,
+}
+
 /// Loads, resolves and validates a graph, printing every diagnostic to stderr.
 /// `Err` carries the exit code to return when the graph is invalid.
-pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs) -> Result<Plan, ExitCode> {
-    plan_of(registry, descry_graph::load_with(&args.file, &args.presets, &args.set), &args.plugins)
+pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs, plugins: Plugins) -> Result<Plan, ExitCode> {
+    plan_of(registry, descry_graph::load_with(&args.file, &args.presets, &args.set), &args.plugins, plugins)
+}
+
+/// Registers the plugin `p` of a graph: loaded, or described from its manifest.
+fn register_plugin(
+    registry: &mut Registry,
+    p: &descry_graph::PluginRef,
+    dir: &std::path::Path,
+    how: Plugins,
+) -> Result<Vec<String>, descry_operators::plugin::PluginError> {
+    use descry_operators::plugin;
+    match (&p.kind, how) {
+        (descry_graph::PluginKind::Native(path), Plugins::Load) => plugin::register(registry, path),
+        (descry_graph::PluginKind::Native(path), Plugins::Describe) => plugin::register_described(registry, path),
+        (descry_graph::PluginKind::Exec { argv, timeout_s }, _) => {
+            let cmd = plugin::exec::command(argv.clone(), *timeout_s, dir);
+            match how {
+                Plugins::Load => plugin::register_exec(registry, &cmd),
+                Plugins::Describe => plugin::register_exec_described(registry, &cmd),
+            }
+        }
+    }
 }
 
 /// Validates a loaded graph with the `--plugin` libraries and those it names, printing every
@@ -55,28 +96,29 @@ pub fn plan_of(
     registry: &Registry,
     mut loaded: descry_graph::LoadedGraph,
     plugins: &[std::path::PathBuf],
+    how: Plugins,
 ) -> Result<Plan, ExitCode> {
     let mut registry = registry.clone();
     for path in plugins {
-        if let Err(e) = descry_operators::plugin::register(&mut registry, path) {
+        let registered = match how {
+            Plugins::Load => descry_operators::plugin::register(&mut registry, path),
+            Plugins::Describe => descry_operators::plugin::register_described(&mut registry, path),
+        };
+        if let Err(e) = registered {
             eprintln!("error: {e}\n  (from --plugin {})", path.display());
             return Err(ExitCode::from(EXIT_INVALID));
         }
     }
     if let Some(spec) = &loaded.spec {
         for p in &spec.plugins {
-            let loaded_plugin = match &p.kind {
-                descry_graph::PluginKind::Native(path) => descry_operators::plugin::register(&mut registry, path),
-                descry_graph::PluginKind::Exec { argv, timeout_s } => {
-                    let cmd = descry_operators::plugin::exec::command(argv.clone(), *timeout_s, &spec.dir);
-                    descry_operators::plugin::register_exec(&mut registry, &cmd)
-                }
-            };
-            if let Err(e) = loaded_plugin {
-                loaded.diagnostics.push(
-                    descry_graph::Diagnostic::error(p.loc, e.to_string())
-                        .with_help("plugin paths are relative to the graph file; build the plugin with `cargo build --release -p <crate>`"),
-                );
+            if let Err(e) = register_plugin(&mut registry, p, &spec.dir, how) {
+                let help = match e {
+                    descry_operators::plugin::PluginError::NotLoaded { .. } => {
+                        "pass --load-plugins to load the graph's plugins, trusting their code"
+                    }
+                    _ => "plugin paths are relative to the graph file; build the plugin with `cargo build --release -p <crate>`",
+                };
+                loaded.diagnostics.push(descry_graph::Diagnostic::error(p.loc, e.to_string()).with_help(help));
             }
         }
     }

@@ -21,7 +21,7 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         let extra = backend_overrides(registry, &args.graph, backend);
         args.graph.set.extend(extra);
     }
-    let plan = match super::load_plan(registry, &args.graph) {
+    let plan = match super::load_plan(registry, &args.graph, super::Plugins::Load) {
         Ok(p) => p,
         Err(code) => return Ok(code),
     };
@@ -57,8 +57,13 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
                     );
                 }
             }
-            let dir = RunDir::create(&out, args.overwrite).with_context(|| {
-                "cannot prepare the run directory (pass --overwrite to replace it, or another --out)"
+            // The OS error is part of the message, once; only an occupied folder is
+            // something --overwrite can help with.
+            let dir = RunDir::create(&out, args.overwrite).map_err(|e| match e {
+                descry_graph::rundir::RunDirError::Occupied(_) => {
+                    anyhow::anyhow!("{e}; pass --overwrite to replace it, or another --out")
+                }
+                other => anyhow::anyhow!("cannot prepare the run directory: {other}"),
             })?;
             (dir, 0)
         }

@@ -66,7 +66,9 @@ pub fn hex(bytes: &[u8]) -> String {
 
 /// SHA-256 of a file's content, as hex.
 pub fn file_sha256(path: &Path) -> std::io::Result<String> {
-    let mut f = std::fs::File::open(path)?;
+    // A FIFO or a device (a link to `/dev/zero`, say) is refused, never read: it could
+    // block or never end.
+    let mut f = crate::files::open(path)?;
     let mut h = Sha256::new();
     let mut buf = vec![0u8; 1 << 20];
     loop {
@@ -215,7 +217,7 @@ fn collect_paths(v: &serde_json::Value, base: &Path, out: &mut Vec<(String, Path
 
 /// Content digest of a file, or of a folder (names and contents of everything in it).
 pub fn path_digest(path: &Path) -> std::io::Result<String> {
-    if path.is_file() {
+    if !path.is_dir() {
         return file_sha256(path);
     }
     let mut h = Sha256::new();

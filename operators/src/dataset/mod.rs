@@ -163,6 +163,13 @@ pub enum DatasetError {
     },
 }
 
+/// Line and column (1-based) of top-level key `key` in `meta.yaml`'s text; (1, 1) when it
+/// is not written there.
+fn key_position(text: &str, key: &str) -> (u32, u32) {
+    let prefix = format!("{key}:");
+    text.lines().position(|l| l.starts_with(&prefix)).map_or((1, 1), |i| (i as u32 + 1, 1))
+}
+
 /// An opened (validated) dataset folder.
 #[derive(Clone, Debug)]
 pub struct Dataset {
@@ -176,9 +183,17 @@ impl Dataset {
     /// Reads and checks `meta.yaml`, and that every declared layer has all its files.
     pub fn open(dir: &Path) -> Result<Self, DatasetError> {
         let meta_path = dir.join("meta.yaml");
-        let text = std::fs::read_to_string(&meta_path).map_err(|source| {
-            let action = if dir.is_dir() { "read" } else { "open dataset folder for" };
-            DatasetError::Io { action, path: meta_path.clone(), source }
+        if !dir.is_dir() {
+            let source = match descry_graph::files::regular(dir) {
+                Ok(_) => std::io::Error::new(std::io::ErrorKind::InvalidInput, "it is a file, not a dataset folder"),
+                Err(e) => e,
+            };
+            return Err(DatasetError::Io { action: "open the dataset folder", path: dir.to_path_buf(), source });
+        }
+        let text = descry_graph::files::read_text(&meta_path, 64 << 20).map_err(|source| DatasetError::Io {
+            action: "read",
+            path: meta_path.clone(),
+            source,
         })?;
         let meta: DatasetMeta = serde_saphyr::from_str(&text).map_err(|e| {
             let (line, col) = e.location().map(|l| (l.line() as u32, l.column() as u32)).unwrap_or((0, 0));
@@ -189,34 +204,39 @@ impl Dataset {
                 .map_or(message.clone(), |(_, m)| m.to_string());
             DatasetError::Meta { path: meta_path.clone(), line, col, message }
         })?;
-        let bad = |message: String| DatasetError::Meta { path: meta_path.clone(), line: 0, col: 0, message };
+        let bad_at = |key: &str, message: String| {
+            let (line, col) = key_position(&text, key);
+            DatasetError::Meta { path: meta_path.clone(), line, col, message }
+        };
         if meta.format != FORMAT_VERSION {
-            return Err(bad(format!(
-                "dataset format {} is not supported (this descry reads format {FORMAT_VERSION})",
-                meta.format
-            )));
+            return Err(bad_at(
+                "format",
+                format!("dataset format {} is not supported (this descry reads format {FORMAT_VERSION})", meta.format),
+            ));
         }
         if meta.frames == 0 {
-            return Err(bad("`frames` is 0: a dataset needs at least one frame".into()));
+            return Err(bad_at("frames", "`frames` is 0: a dataset needs at least one frame".into()));
         }
         if meta.size[0] == 0 || meta.size[1] == 0 {
-            return Err(bad(format!("`size` {:?} has a zero side", meta.size)));
+            return Err(bad_at("size", format!("`size` {:?} has a zero side", meta.size)));
         }
         if !meta.split.is_empty() && meta.split.len() != meta.frames {
-            return Err(bad(format!("`split` has {} entries for {} frames", meta.split.len(), meta.frames)));
+            return Err(bad_at(
+                "split",
+                format!("`split` has {} entries for {} frames", meta.split.len(), meta.frames),
+            ));
         }
         let ds = Dataset { dir: dir.to_path_buf(), meta };
         for layer in std::iter::once(Layer::Frames).chain(ds.meta.layers.iter().copied()) {
             for i in 0..layer.file_count(ds.meta.frames) {
                 let p = ds.path(layer, i);
-                if !p.is_file() {
-                    return Err(DatasetError::BadFile {
-                        path: p,
-                        message: format!(
-                            "missing: meta.yaml declares {} `{layer}` files",
-                            layer.file_count(ds.meta.frames)
-                        ),
-                    });
+                if let Err(e) = descry_graph::files::regular(&p) {
+                    let count = layer.file_count(ds.meta.frames);
+                    let message = match e.kind() {
+                        std::io::ErrorKind::NotFound => format!("missing: meta.yaml declares {count} `{layer}` files"),
+                        _ => e.to_string(),
+                    };
+                    return Err(DatasetError::BadFile { path: p, message });
                 }
             }
         }
@@ -283,8 +303,11 @@ impl Dataset {
     /// Flow field `i` (frame i → i+1).
     pub fn flow(&self, i: usize) -> Result<FlowField, DatasetError> {
         let path = self.path(Layer::Flow, i);
-        let bytes =
-            std::fs::read(&path).map_err(|source| DatasetError::Io { action: "read", path: path.clone(), source })?;
+        let bytes = descry_graph::files::read(&path, u64::MAX).map_err(|source| DatasetError::Io {
+            action: "read",
+            path: path.clone(),
+            source,
+        })?;
         let flow = flo::decode(&bytes).map_err(|message| DatasetError::BadFile { path: path.clone(), message })?;
         self.check_size(&path, flow.width, flow.height)?;
         Ok(flow)
@@ -309,6 +332,24 @@ impl DatasetWriter {
 
     fn path(&self, layer: Layer, i: usize) -> PathBuf {
         self.dir.join(layer.dir()).join(format!("{i:06}.{}", layer.ext()))
+    }
+
+    /// Removes what an earlier dataset in the folder holds (`meta.yaml` first, so the
+    /// folder is never a complete dataset with missing files; then the layer folders), so
+    /// that none of its files outlives the new dataset. Other files are left alone.
+    pub fn clear(&self) -> Result<(), DatasetError> {
+        let io = |path: PathBuf| move |source| DatasetError::Io { action: "remove", path, source };
+        let meta = self.dir.join("meta.yaml");
+        if meta.exists() {
+            std::fs::remove_file(&meta).map_err(io(meta.clone()))?;
+        }
+        for layer in [Layer::Frames, Layer::Masks, Layer::Coords, Layer::Flow, Layer::Valid] {
+            let d = self.dir.join(layer.dir());
+            if d.is_dir() {
+                std::fs::remove_dir_all(&d).map_err(io(d.clone()))?;
+            }
+        }
+        Ok(())
     }
 
     fn put(&self, path: PathBuf, bytes: &[u8]) -> Result<(), DatasetError> {

@@ -44,15 +44,20 @@ pub fn decode(bytes: &[u8]) -> Result<NpyF32, String> {
     };
     let header = bytes.get(start..start + header_len).ok_or("truncated .npy header")?;
     let header = std::str::from_utf8(header).map_err(|_| "the .npy header is not text")?;
-    let descr = field(header, "descr").ok_or("the .npy header has no 'descr'")?;
+    let fields = header_fields(header)?;
+    let get = |key: &str| fields.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str());
+    let descr = get("descr").ok_or("the .npy header has no 'descr'")?;
     if descr.trim_matches('\'') != "<f4" {
         return Err(format!("dtype {descr} is not float32 ('<f4'); save the array with dtype=np.float32"));
     }
-    let fortran = field(header, "fortran_order").ok_or("the .npy header has no 'fortran_order'")?;
+    let fortran = get("fortran_order").ok_or("the .npy header has no 'fortran_order'")?;
     if fortran != "False" {
         return Err("the array is in Fortran order; save it C-ordered (np.ascontiguousarray)".into());
     }
-    let shape_text = field(header, "shape").ok_or("the .npy header has no 'shape'")?;
+    let shape_text = get("shape").ok_or("the .npy header has no 'shape'")?;
+    if !shape_text.starts_with('(') {
+        return Err(format!("the .npy header's shape {shape_text} is not a tuple"));
+    }
     let shape = shape_text
         .trim_matches(|c| c == '(' || c == ')')
         .split(',')
@@ -60,26 +65,66 @@ pub fn decode(bytes: &[u8]) -> Result<NpyF32, String> {
         .filter(|s| !s.is_empty())
         .map(|s| s.parse::<usize>().map_err(|_| format!("bad shape {shape_text}")))
         .collect::<Result<Vec<_>, _>>()?;
-    let count: usize = shape.iter().product();
+    let bytes_needed = shape
+        .iter()
+        .try_fold(4usize, |n, &d| n.checked_mul(d))
+        .ok_or_else(|| format!("shape {shape_text} is too large to hold"))?;
     let body = &bytes[start + header_len..];
-    if body.len() != count * 4 {
-        return Err(format!("shape {shape_text} needs {} data bytes, the file has {}", count * 4, body.len()));
+    if body.len() != bytes_needed {
+        return Err(format!("shape {shape_text} needs {bytes_needed} data bytes, the file has {}", body.len()));
     }
     let data = body.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
     Ok(NpyF32 { shape, data })
 }
 
-/// The value text of `'key': value` in a .npy header dict.
-fn field<'a>(header: &'a str, key: &str) -> Option<&'a str> {
-    let pat = format!("'{key}':");
-    let rest = header[header.find(&pat)? + pat.len()..].trim_start();
-    let end = if rest.starts_with('(') { rest.find(')')? + 1 } else { rest.find([',', '}'])? };
-    Some(rest[..end].trim())
+/// The `(key, value text)` pairs of a .npy header, a Python dict literal such as
+/// `{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }` ending in a newline; a
+/// header that is not one, or that has other keys or a key twice, is refused.
+fn header_fields(header: &str) -> Result<Vec<(String, String)>, String> {
+    let malformed = |why: &str| format!("malformed .npy header ({why}): `{}`", header.trim_end());
+    if !header.ends_with('\n') {
+        return Err(malformed("it does not end in a newline"));
+    }
+    let body = header.trim_end();
+    let inner = body.strip_prefix('{').and_then(|b| b.strip_suffix('}')).ok_or_else(|| malformed("not a dict"))?;
+    let mut fields: Vec<(String, String)> = Vec::new();
+    let mut rest = inner.trim_start();
+    while !rest.is_empty() {
+        let key_end =
+            rest.strip_prefix('\'').and_then(|r| r.find('\'')).ok_or_else(|| malformed("a key is not quoted"))?;
+        let key = rest[1..=key_end].to_string();
+        rest = rest[key_end + 2..]
+            .trim_start()
+            .strip_prefix(':')
+            .ok_or_else(|| malformed("a key has no value"))?
+            .trim_start();
+        let end = match rest.as_bytes().first() {
+            Some(b'(') => rest.find(')').map(|i| i + 1),
+            Some(b'\'') => rest[1..].find('\'').map(|i| i + 2),
+            _ => Some(rest.find([',', '}']).unwrap_or(rest.len())),
+        }
+        .ok_or_else(|| malformed("a value is not closed"))?;
+        let value = rest[..end].trim().to_string();
+        rest = rest[end..].trim_start();
+        rest = match rest.strip_prefix(',') {
+            Some(r) => r.trim_start(),
+            None if rest.is_empty() => rest,
+            None => return Err(malformed("values are not separated by commas")),
+        };
+        if !["descr", "fortran_order", "shape"].contains(&key.as_str()) {
+            return Err(malformed(&format!("unknown key '{key}'")));
+        }
+        if fields.iter().any(|(k, _)| *k == key) {
+            return Err(malformed(&format!("key '{key}' given twice")));
+        }
+        fields.push((key, value));
+    }
+    Ok(fields)
 }
 
 /// Reads a float32 `.npy` file.
 pub fn read(path: &Path) -> Result<NpyF32, String> {
-    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    let bytes = descry_graph::files::read(path, u64::MAX).map_err(|e| e.to_string())?;
     decode(&bytes)
 }
 
@@ -107,5 +152,38 @@ mod tests {
         bytes.truncate(bytes.len() - 1);
         assert!(decode(&bytes).unwrap_err().contains("data bytes"));
         assert!(decode(b"PK\x03\x04 zip").unwrap_err().contains("bad magic"));
+    }
+
+    #[test]
+    fn refuses_malformed_headers_and_shapes_too_large_to_hold() {
+        let good = encode(&[2, 2], &[1.0; 4]);
+        let header_end = good.iter().position(|&b| b == b'\n').unwrap();
+        let with_header = |h: &str| {
+            let mut h = h.to_string();
+            while (10 + h.len() + 1) % 64 != 0 {
+                h.push(' ');
+            }
+            h.push('\n');
+            let mut out = good[..8].to_vec();
+            out.extend_from_slice(&(h.len() as u16).to_le_bytes());
+            out.extend_from_slice(h.as_bytes());
+            out.extend_from_slice(&good[header_end + 1..]);
+            out
+        };
+        assert!(decode(&with_header("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 2), }")).is_ok());
+        for (header, want) in [
+            ("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 2), 'x': 1}", "unknown key 'x'"),
+            ("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 2)", "not a dict"),
+            ("{'descr': '<f4' 'fortran_order': False, 'shape': (2, 2)}", "not separated by commas"),
+            ("{'descr': '<f4', 'descr': '<f4', 'fortran_order': False, 'shape': (2, 2)}", "given twice"),
+            ("{'descr': '<f4', 'fortran_order': False, 'shape': 4}", "is not a tuple"),
+            (
+                "{'descr': '<f4', 'fortran_order': False, 'shape': (4294967296, 4294967296, 4294967296), }",
+                "too large to hold",
+            ),
+        ] {
+            let e = decode(&with_header(header)).unwrap_err();
+            assert!(e.contains(want), "{header}: {e}");
+        }
     }
 }

@@ -11,6 +11,40 @@ use std::path::Path;
 use descry_graph::rundir::write_atomic;
 use descry_graph::OpError;
 
+/// The folder a writer writes into: the node's folder in the run directory, or `dir` when
+/// a param names one (relative to the graph file). A named folder that already holds files
+/// is refused unless `overwrite` is set, so a writer never mixes its files into an earlier
+/// run's or a user's folder unasked.
+pub fn output_dir(
+    dir: &Option<std::path::PathBuf>,
+    overwrite: bool,
+    ctx: &descry_graph::NodeContext,
+) -> Result<std::path::PathBuf, OpError> {
+    let Some(d) = dir else { return Ok(ctx.artifact_dir()?.to_path_buf()) };
+    let dir = ctx.resolve_path(d);
+    let holds_files = std::fs::read_dir(&dir).map(|mut e| e.next().is_some()).unwrap_or(false);
+    if holds_files && !overwrite {
+        return Err(OpError::with_help(
+            format!("the output folder `{}` already holds files", dir.display()),
+            "set `overwrite: true` on this node to write over them, name another `dir`, or leave `dir` out to \
+             write into the run directory",
+        ));
+    }
+    Ok(dir)
+}
+
+/// Refuses a file-name prefix that is a path (a separator, `..`): files stay in their folder.
+pub fn check_prefix(prefix: &str) -> Vec<descry_graph::ParamIssue> {
+    if prefix.contains(['/', '\\']) || prefix.contains("..") {
+        vec![descry_graph::ParamIssue::at(
+            "prefix",
+            format!("`prefix` {prefix:?} is a path; it must be a file-name prefix (no `/`, `\\` or `..`)"),
+        )]
+    } else {
+        Vec::new()
+    }
+}
+
 /// Encodes `img` in `format` and writes it to `path` atomically.
 pub fn write_image<P, C>(path: &Path, img: &image::ImageBuffer<P, C>, format: image::ImageFormat) -> Result<(), OpError>
 where

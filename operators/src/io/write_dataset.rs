@@ -14,6 +14,8 @@ op_params! {
     pub struct WriteDatasetParams {
         /// Output folder; the node's folder in the run directory when absent (relative to the graph file).
         dir: Option<PathBuf> = None,
+        /// With `dir`: write into it even when it already holds files (otherwise refused).
+        overwrite: bool = false,
     }
 }
 
@@ -60,12 +62,12 @@ impl TypedOperator for WriteDataset {
                 )));
             }
         }
-        let dir = match &p.dir {
-            Some(d) => ctx.resolve_path(d),
-            None => ctx.artifact_dir()?.to_path_buf(),
-        };
+        let dir = super::output_dir(&p.dir, p.overwrite, ctx)?;
         let err = |e: crate::dataset::DatasetError| OpError::failed(e.to_string());
         let writer = DatasetWriter::create(&dir).map_err(err)?;
+        if p.dir.is_some() && p.overwrite {
+            writer.clear().map_err(err)?;
+        }
         let positions: Vec<usize> = (0..n).collect();
         ctx.map_items(&positions, "writing dataset", |_, &i| {
             writer.frame(i, &frames.frames[i].image).map_err(err)?;

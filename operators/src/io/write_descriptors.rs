@@ -15,6 +15,8 @@ op_params! {
     pub struct WriteDescriptorsParams {
         /// Output folder; the node's folder in the run directory when absent (relative to the graph file).
         dir: Option<PathBuf> = None,
+        /// With `dir`: write into it even when it already holds files (otherwise refused).
+        overwrite: bool = false,
         /// Colour images from a PCA of all descriptors to 3 components (otherwise the first three channels).
         pca: bool = true,
         /// Also write the raw descriptors as `.npy`.
@@ -49,10 +51,7 @@ impl TypedOperator for WriteDescriptors {
 
     fn run(p: &WriteDescriptorsParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let seq = inputs.get::<DescriptorSeq>("descriptors")?;
-        let dir = match &p.dir {
-            Some(d) => ctx.resolve_path(d),
-            None => ctx.artifact_dir()?.to_path_buf(),
-        };
+        let dir = super::output_dir(&p.dir, p.overwrite, ctx)?;
         let basis = if p.pca { pca3(&seq.maps) } else { first3(seq.maps.first().map_or(3, |m| m.dim)) };
         // One pass converts each image to floats once (borrowed when stored as float32) for
         // both its projection and its `.npy`; the PNGs wait for the range over all images.

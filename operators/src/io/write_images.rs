@@ -26,6 +26,8 @@ op_params! {
         /// Output folder; the node's folder in the run directory when absent. Relative paths
         /// are relative to the graph file.
         dir: Option<PathBuf> = None,
+        /// With `dir`: write into it even when it already holds files (otherwise refused).
+        overwrite: bool = false,
         /// File-name prefix; files are named `<prefix><source index, 6 digits>.<ext>`.
         prefix: String = String::new(),
         /// File format: png or jpg.
@@ -43,6 +45,10 @@ impl TypedOperator for WriteImages {
     const DOC: &'static str = "Writes every frame as an image file named by its source index \
         (each file written atomically: temp file + rename), frames encoded in parallel.";
 
+    fn check(p: &Self::Params) -> Vec<descry_graph::ParamIssue> {
+        super::check_prefix(&p.prefix)
+    }
+
     fn inputs() -> Vec<PortSpec> {
         vec![PortSpec::new("frames", FrameSeq::TYPE, "the frames to write")]
     }
@@ -53,10 +59,7 @@ impl TypedOperator for WriteImages {
 
     fn run(p: &WriteImagesParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let seq = inputs.get::<FrameSeq>("frames")?;
-        let dir = match &p.dir {
-            Some(d) => ctx.resolve_path(d),
-            None => ctx.artifact_dir()?.to_path_buf(),
-        };
+        let dir = super::output_dir(&p.dir, p.overwrite, ctx)?;
         std::fs::create_dir_all(&dir).map_err(|e| OpError::io("create", &dir, e))?;
         let (ext, format) = match p.format {
             ImageFormat::Png => ("png", image::ImageFormat::Png),

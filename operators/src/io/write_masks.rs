@@ -13,6 +13,8 @@ op_params! {
     pub struct WriteMasksParams {
         /// Output folder; the node's folder in the run directory when absent (relative to the graph file).
         dir: Option<PathBuf> = None,
+        /// With `dir`: write into it even when it already holds files (otherwise refused).
+        overwrite: bool = false,
         /// File-name prefix; files are named `<prefix><frame index, 6 digits>.png`.
         prefix: String = String::new(),
     }
@@ -28,6 +30,10 @@ impl TypedOperator for WriteMasks {
     const DOC: &'static str = "Writes every mask (object or validity masks) as an 8-bit PNG named by its frame index, \
         each file atomically, in parallel.";
 
+    fn check(p: &Self::Params) -> Vec<descry_graph::ParamIssue> {
+        super::check_prefix(&p.prefix)
+    }
+
     fn inputs() -> Vec<PortSpec> {
         vec![PortSpec::new("masks", MaskSeq::TYPE, "the masks to write")]
     }
@@ -38,10 +44,7 @@ impl TypedOperator for WriteMasks {
 
     fn run(p: &WriteMasksParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let masks = inputs.get::<MaskSeq>("masks")?;
-        let dir = match &p.dir {
-            Some(d) => ctx.resolve_path(d),
-            None => ctx.artifact_dir()?.to_path_buf(),
-        };
+        let dir = super::output_dir(&p.dir, p.overwrite, ctx)?;
         let items: Vec<(usize, &std::sync::Arc<image::GrayImage>)> =
             masks.indices.iter().copied().zip(&masks.masks).collect();
         let paths = ctx.map_items(&items, "writing", |_, (index, mask)| {

@@ -13,6 +13,8 @@ op_params! {
     pub struct WriteVideoParams {
         /// Output file; `video.<ext>` in the node's folder when absent (relative to the graph file).
         path: Option<PathBuf> = None,
+        /// With `path`: replace the file there if one exists (otherwise refused).
+        overwrite: bool = false,
         /// Four-character codec code: mp4v (MPEG-4, .mp4) or MJPG (.avi), as the FFMPEG build supports.
         codec: String = "mp4v".into(),
         /// Frame rate; the sequence's own (or 5) when absent.
@@ -62,6 +64,12 @@ impl TypedOperator for WriteVideo {
             Some(x) => ctx.resolve_path(x),
             None => ctx.artifact_dir()?.join(format!("video.{ext}")),
         };
+        if p.path.is_some() && !p.overwrite && path.exists() {
+            return Err(OpError::with_help(
+                format!("`{}` already exists", path.display()),
+                "set `overwrite: true` on this node to replace it, or name another `path`",
+            ));
+        }
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(|e| OpError::io("create", dir, e))?;
         }

@@ -154,13 +154,12 @@ fn describe_frames(
             return Err(OpError::Cancelled);
         }
         let images: Vec<&image::RgbImage> = chunk.iter().map(|f| f.image.as_ref()).collect();
-        maps.extend(
-            model
-                .describe(&images, p.batch, device, p.flips, p.scale, p.precision)
-                .map_err(OpError::failed)?
-                .into_iter()
-                .map(Arc::new),
-        );
+        let described =
+            model.describe(&images, p.batch, device, p.flips, p.scale, p.precision).map_err(OpError::failed)?;
+        for (map, frame) in described.iter().zip(chunk) {
+            check_finite(map, frame.index, &format!("{}, {} training steps", model.arch.describe(), model.steps))?;
+        }
+        maps.extend(described.into_iter().map(Arc::new));
         advance(chunk.len() as u64);
         if saved_at.elapsed() >= save_every && maps.len() < frames.len() {
             partial.save(&maps).map_err(OpError::failed)?;
@@ -168,6 +167,25 @@ fn describe_frames(
         }
     }
     Ok(maps)
+}
+
+/// Refuses a descriptor image with a NaN or infinite value: the network's weights hold one
+/// (a training that diverged, or a damaged checkpoint), and every figure made from such
+/// descriptors would be garbage.
+fn check_finite(map: &DescriptorMap, index: usize, network: &str) -> Result<(), OpError> {
+    const BLOCK: usize = 1 << 16;
+    let n = map.values.len();
+    let bad = (0..n.div_ceil(BLOCK)).any(|b| {
+        let range = b * BLOCK..((b + 1) * BLOCK).min(n);
+        map.values.f32s(range).iter().any(|v| !v.is_finite())
+    });
+    if bad {
+        return Err(OpError::with_help(
+            format!("the network ({network}) gives NaN or infinite descriptors for frame {index}"),
+            "its weights hold NaN or infinity: the training diverged (lower `lr`) or the checkpoint is damaged",
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -179,6 +197,15 @@ mod tests {
     use super::*;
     use crate::learn::fcn::{Decoder, Encoder};
     use crate::learn::model::Architecture;
+
+    #[test]
+    fn nan_descriptors_are_refused() {
+        let ok = DescriptorMap::f32(2, 1, 2, vec![0.5, 0.5, 1.0, 0.0]);
+        assert!(check_finite(&ok, 3, "net").is_ok());
+        let nan = DescriptorMap::f32(2, 1, 2, vec![0.5, f32::NAN, 1.0, 0.0]);
+        let e = check_finite(&nan, 3, "net").unwrap_err().to_string();
+        assert!(e.contains("gives NaN or infinite descriptors for frame 3"), "{e}");
+    }
 
     #[test]
     fn an_interrupted_description_resumes_to_the_same_images() {

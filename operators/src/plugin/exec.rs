@@ -70,8 +70,10 @@ pub fn load(cmd: &ExecCommand) -> Result<Vec<ExecOperator>, PluginError> {
             ),
         });
     }
-    let specs = specs_from_manifest(&answer.header.to_string(), &format!("exec {}", cmd.shown()))
+    let manifest = answer.header.to_string();
+    let specs = specs_from_manifest(&manifest, &format!("exec {}", cmd.shown()))
         .map_err(|reason| PluginError::Descriptor { path, reason })?;
+    super::manifests::remember(&super::manifests::store_dir(), &super::manifests::exec_identity(cmd), &manifest);
     let fingerprint = fingerprint(cmd);
     Ok(specs
         .into_iter()
@@ -81,7 +83,7 @@ pub fn load(cmd: &ExecCommand) -> Result<Vec<ExecOperator>, PluginError> {
 
 /// The command line, with the content of every argument that names a file (the script):
 /// an edited script gets new cache keys.
-fn fingerprint(cmd: &ExecCommand) -> String {
+pub(crate) fn fingerprint(cmd: &ExecCommand) -> String {
     let mut parts = Vec::new();
     for arg in &cmd.argv {
         let path = cmd.dir.join(arg);

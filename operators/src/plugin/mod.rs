@@ -9,6 +9,7 @@
 
 mod convert;
 pub mod exec;
+pub mod manifests;
 mod op;
 
 use std::ffi::CStr;
@@ -57,6 +58,12 @@ pub enum PluginError {
         path: PathBuf,
         /// What is wrong.
         reason: String,
+    },
+    /// Validation met a plugin whose manifest it does not know (see [`manifests`]).
+    #[error("plugin `{path}` was not loaded: validating or describing a graph runs no plugin code, and this build of the plugin has not been loaded by descry before, so its operators are unknown; `descry run` loads it (running its code), as does `--load-plugins` here, and its manifest is then remembered")]
+    NotLoaded {
+        /// The library, or the exec command line.
+        path: PathBuf,
     },
     /// An operator name is taken.
     #[error("plugin `{path}`: {source}")]
@@ -114,6 +121,7 @@ pub fn load(path: &Path) -> Result<Vec<Arc<dyn Operator>>, PluginError> {
         });
     }
     let manifest = text(raw.manifest);
+    manifests::remember(&manifests::store_dir(), &manifests::native_identity(&path)?, &manifest);
     let library = Arc::new(Library { path: path.clone(), plugin, _lib: lib });
     op::from_manifest(&manifest, &library)
         .map_err(|reason| PluginError::Descriptor { path, reason })
@@ -123,6 +131,24 @@ pub fn load(path: &Path) -> Result<Vec<Arc<dyn Operator>>, PluginError> {
 /// Loads the plugin at `path` and registers its operators; returns their names.
 pub fn register(registry: &mut Registry, path: &Path) -> Result<Vec<String>, PluginError> {
     register_all(registry, path, load(path)?)
+}
+
+/// Registers the operators of the native plugin at `path` as its remembered manifest
+/// declares them, without loading it ([`manifests`]): for validation, which runs no plugin
+/// code.
+pub fn register_described(registry: &mut Registry, path: &Path) -> Result<Vec<String>, PluginError> {
+    let identity = manifests::native_identity(path)?;
+    let provider = format!("plugin {}", path.display());
+    let ops = manifests::described(&manifests::store_dir(), &identity, path, &provider)?;
+    register_all(registry, path, ops)
+}
+
+/// [`register_described`] for an exec plugin: nothing is started.
+pub fn register_exec_described(registry: &mut Registry, cmd: &exec::ExecCommand) -> Result<Vec<String>, PluginError> {
+    let shown = PathBuf::from(cmd.argv.join(" "));
+    let provider = format!("exec {}", cmd.argv.join(" "));
+    let ops = manifests::described(&manifests::store_dir(), &manifests::exec_identity(cmd), &shown, &provider)?;
+    register_all(registry, &shown, ops)
 }
 
 /// Starts the exec plugin `cmd`, asks for its operators and registers them.

@@ -94,6 +94,20 @@ pub fn save(
     Ok(())
 }
 
+/// Removes the temporary files of a save that never finished (the process was killed in
+/// the middle of it): `model-….bpk.tmp-PID`, `.state.json.tmp-PID` and the like. They are
+/// never referenced, and a state is only ever read through `state.json`.
+fn remove_leftovers(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        if entry.file_name().to_string_lossy().contains(".tmp-") {
+            if let Err(e) = std::fs::remove_file(entry.path()) {
+                tracing::warn!(file = %entry.path().display(), error = %e, "cannot remove a half-written state file");
+            }
+        }
+    }
+}
+
 /// A saved state: where training stood, the network and the optimiser's record.
 pub struct Saved {
     /// Where training stood.
@@ -113,6 +127,7 @@ pub fn load(
     arch: Architecture,
     device: &Device,
 ) -> Result<Option<Saved>, String> {
+    remove_leftovers(dir);
     let path = dir.join("state.json");
     if !path.is_file() {
         return Ok(None);
@@ -142,4 +157,20 @@ pub fn load(
     let optim = dir.join(&file.optimizer);
     let optimizer = OptimizerRecord::load(&optim).map_err(|e| format!("cannot read `{}`: {e}", optim.display()))?;
     Ok(Some(Saved { progress: file.progress, net: net.valid(), optimizer }))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_killed_save_leaves_nothing_for_the_next_start() {
+        let tmp = tempfile::tempdir().unwrap();
+        for name in ["model-000010.bpk", "model-000020.bpk.tmp-4242", ".state.json.tmp-4242", "state.json"] {
+            std::fs::write(tmp.path().join(name), "x").unwrap();
+        }
+        super::remove_leftovers(tmp.path());
+        let mut left: Vec<String> =
+            std::fs::read_dir(tmp.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+        left.sort();
+        assert_eq!(left, ["model-000010.bpk", "state.json"]);
+    }
 }

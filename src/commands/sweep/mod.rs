@@ -151,8 +151,8 @@ fn plans(registry: &Registry, args: &SweepArgs, variants: &[Variant]) -> Result<
             set: args.set.iter().cloned().chain(v.overrides.iter().cloned()).collect(),
             plugins: args.plugins.clone(),
         };
-        let restricted =
-            super::load_plan(registry, &graph).map(|plan| descry_graph::subset::restrict(plan, &args.only));
+        let restricted = super::load_plan(registry, &graph, super::Plugins::Load)
+            .map(|plan| descry_graph::subset::restrict(plan, &args.only));
         match restricted {
             Ok(Ok(plan)) => plans.push(plan),
             // The same patterns fail on every variant: say so once.

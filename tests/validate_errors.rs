@@ -154,3 +154,30 @@ fn a_set_of_an_unknown_variable_is_refused() {
     assert!(text.contains("--set vars.sise=[8,6]: error: `vars.sise` is not a variable of this graph"), "{text}");
     assert!(text.contains("did you mean `size`?"), "{text}");
 }
+
+/// A `--set name=…` that is a path is refused like one in the file: the default run
+/// directory stays under `runs/`.
+#[test]
+fn a_graph_name_that_is_a_path_is_refused_from_the_command_line_too() {
+    for name in ["../..", "/tmp/x", "a/b"] {
+        let set = format!("name={name}");
+        let out = common::run(&["validate", "graphs/quickstart.yaml", "--set", &set]);
+        let text = common::text(&out);
+        assert_eq!(out.status.code(), Some(2), "{text}");
+        assert!(text.contains(&format!("--set {set}: error: the graph name")), "{text}");
+    }
+}
+
+/// A run directory that cannot be made says why once, without suggesting `--overwrite`.
+#[test]
+fn a_run_directory_that_cannot_be_made_says_why_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let out = common::run(&["run", "graphs/quickstart.yaml", "--out", file.join("run").to_str().unwrap()]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("cannot prepare the run directory: cannot create"), "{text}");
+    assert_eq!(text.matches("Not a directory").count(), 1, "{text}");
+    assert!(!text.contains("--overwrite"), "{text}");
+}

@@ -134,6 +134,8 @@ fn bad_video_inputs_give_clear_errors() {
     };
     for (path, expect) in [
         (tmp.path().join("missing.mp4"), "does not exist"),
+        (tmp.path().to_path_buf(), "is a folder, not a regular file"),
+        (std::path::PathBuf::from("/dev/zero"), "`/dev/zero` is a device, not a regular file"),
         (text_file.clone(), "cannot open"),
         (empty.clone(), "cannot open"),
     ] {

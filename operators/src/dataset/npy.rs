@@ -160,7 +160,7 @@ mod tests {
         let header_end = good.iter().position(|&b| b == b'\n').unwrap();
         let with_header = |h: &str| {
             let mut h = h.to_string();
-            while (10 + h.len() + 1) % 64 != 0 {
+            while !(10 + h.len() + 1).is_multiple_of(64) {
                 h.push(' ');
             }
             h.push('\n');

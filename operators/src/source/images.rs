@@ -105,6 +105,11 @@ fn list_images(dir: &Path, extensions: &[String]) -> Result<Vec<PathBuf>, OpErro
                 format!("frame folder `{}` does not exist", dir.display()),
                 "set `dir` to a folder of frames (relative paths start at the graph file's folder)",
             )
+        } else if dir.exists() && !dir.is_dir() {
+            OpError::with_help(
+                format!("`{}` is a file, not a folder of frames", dir.display()),
+                "set `dir` to a folder of frames; a video file is read by `source.video`",
+            )
         } else {
             OpError::io("list", dir, e)
         }
@@ -114,9 +119,12 @@ fn list_images(dir: &Path, extensions: &[String]) -> Result<Vec<PathBuf>, OpErro
     for entry in entries {
         let path = entry.map_err(|e| OpError::io("list", dir, e))?.path();
         let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
-        if path.is_file() && ext.is_some_and(|e| wanted.contains(&e)) {
-            files.push(path);
+        if !ext.is_some_and(|e| wanted.contains(&e)) || path.is_dir() {
+            continue;
         }
+        // A FIFO or a device named like a frame is refused, never read (it could block).
+        descry_graph::files::regular(&path).map_err(|e| OpError::failed(e.to_string()))?;
+        files.push(path);
     }
     if files.is_empty() {
         return Err(OpError::with_help(

@@ -81,9 +81,9 @@ impl TypedOperator for SourceVideo {
 }
 
 fn decode(path: &Path, p: &VideoParams, ctx: &NodeContext) -> Result<(Vec<Frame>, Option<f64>), OpError> {
-    if !path.is_file() {
+    if let Err(e) = descry_graph::files::regular(path) {
         return Err(OpError::with_help(
-            format!("video file `{}` does not exist", path.display()),
+            format!("cannot read the video: {e}"),
             "set `path` to a video file (relative paths start at the graph file's folder)",
         ));
     }

@@ -1,4 +1,4 @@
-# The paper's pipeline, small enough for a 2-core CPU (about 6 minutes there): render a video
+# The paper's pipeline, small enough for a 2-core CPU (about 2 minutes there): render a video
 # of the drill, segment it, compute Farnebäck flow on the masked frames, sample matches and
 # non-matches from the flow, and train a ResNet-34 FCN with the pixelwise contrastive loss.
 # Then describe two held-out videos (new trajectories; the office background seen in training
@@ -43,7 +43,8 @@ nodes:
     in: {model: train.model, frames: video.frames}
   write:
     op: io.write_descriptors
-    in: {descriptors: describe.descriptors}
+    # With `frames` wired it also writes figure.png: frames beside their descriptor images.
+    in: {descriptors: describe.descriptors, frames: video.frames}
 
   # Held-out evaluation: same object, new trajectories and lighting.
   test_same:

@@ -18,8 +18,9 @@ pub struct Cli {
 pub enum Command {
     /// Validate and run a graph, writing a run directory.
     Run(RunArgs),
-    /// Check a graph without running it (exit code 2 when invalid). No plugin code runs:
-    /// plugins are known by the manifests remembered when descry last loaded them, unless
+    /// Check a graph without running it (exit code 2 when invalid; runs no plugin code).
+    ///
+    /// Plugins are known by the manifests remembered when descry last loaded them, unless
     /// `--load-plugins` is given.
     Validate {
         /// The graph and its overrides.
@@ -29,8 +30,9 @@ pub enum Command {
         #[arg(long)]
         load_plugins: bool,
     },
-    /// Print a graph as a Mermaid flowchart, a Graphviz digraph or resolved YAML (no plugin
-    /// code runs, as in `validate`).
+    /// Print a graph as a Mermaid flowchart, a Graphviz digraph or resolved YAML.
+    ///
+    /// No plugin code runs, as in `validate`.
     Graph {
         /// The graph and its overrides.
         #[command(flatten)]

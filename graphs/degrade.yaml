@@ -8,8 +8,7 @@
 #   descry sweep graphs/degrade.yaml --sweep "vars.read_noise=[0.0, 2.0, 5.0, 10.0, 20.0]"
 #   descry sweep graphs/degrade.yaml --set vars.shot_noise=1.0 --set vars.read_noise=3.0 \
 #     --sweep "vars.blur=[1.0, 2.0]" --sweep "vars.jpeg_quality=[null, 30]"
-# Measured (docs/results.md): dense SIFT stays at 0.04 % over the image through all of these;
-# to feed degraded frames to training, put the same node after each source.render of a
+# To feed degraded frames to training, put the same node after each source.render of a
 # graph and wire its frames where the render's were.
 version: 1
 name: degrade

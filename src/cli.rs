@@ -11,7 +11,74 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+    /// Colour in messages: auto (on a terminal, unless NO_COLOR is set), always or never.
+    #[arg(long, value_enum, default_value_t = ColorChoice::Auto, global = true)]
+    pub color: ColorChoice,
+    /// Only warnings and errors: no progress bars, no info lines (a run's tables still print).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+    /// More log lines: -v for debug, -vv for trace (`--log` sets a filter of its own).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    pub verbose: u8,
 }
+
+/// When to colour messages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ColorChoice {
+    /// On a terminal, unless the NO_COLOR environment variable is set and not empty.
+    Auto,
+    /// Always (also into a pipe or a file).
+    Always,
+    /// Never.
+    Never,
+}
+
+/// How descry talks: colour, and how much it says. Made once from the global flags.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Output {
+    /// Colour stderr's messages.
+    pub color: bool,
+    /// `-q`: warnings and errors only.
+    pub quiet: bool,
+    /// `-v` count.
+    pub verbose: u8,
+}
+
+impl Output {
+    /// The output style of `cli`, given whether stderr is a terminal and NO_COLOR's value.
+    pub fn new(cli: &Cli, terminal: bool, no_color: Option<&std::ffi::OsStr>) -> Output {
+        let color = match cli.color {
+            ColorChoice::Always => true,
+            ColorChoice::Never => false,
+            ColorChoice::Auto => terminal && no_color.is_none_or(|v| v.is_empty()),
+        };
+        Output { color, quiet: cli.quiet, verbose: cli.verbose }
+    }
+
+    /// The log filter: `--log` when given other than its default, else from -q / -v.
+    pub fn log_filter(&self, given: &str) -> String {
+        match (given, self.quiet, self.verbose) {
+            (g, _, _) if g != DEFAULT_LOG => g.to_string(),
+            (_, true, _) => "warn".into(),
+            (_, _, 0) => DEFAULT_LOG.into(),
+            (_, _, 1) => "debug".into(),
+            _ => "trace".into(),
+        }
+    }
+
+    /// The same flags for a child `descry` process (a sweep's variants).
+    pub fn child_args(&self) -> Vec<String> {
+        let mut args = vec!["--color".to_string(), if self.color { "always" } else { "never" }.to_string()];
+        if self.quiet {
+            args.push("--quiet".into());
+        }
+        args.extend(std::iter::repeat_n("--verbose".to_string(), self.verbose as usize));
+        args
+    }
+}
+
+/// `--log`'s default filter.
+pub const DEFAULT_LOG: &str = "info";
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
@@ -251,8 +318,9 @@ pub struct RunArgs {
     /// Each node computes what it computes in the whole graph (same seed, same cache key).
     #[arg(long, value_name = "NODE", value_delimiter = ',')]
     pub only: Vec<String>,
-    /// Log filter, e.g. `info`, `debug`, `descry_graph=trace` (tracing env-filter syntax).
-    #[arg(long, default_value = "info")]
+    /// Log filter, e.g. `info`, `debug`, `descry_graph=trace` (tracing env-filter syntax;
+    /// `-q` and `-v` choose one too).
+    #[arg(long, default_value = DEFAULT_LOG)]
     pub log: String,
     /// Do not draw progress bars.
     #[arg(long)]

@@ -10,15 +10,32 @@ use tracing_subscriber::layer::SubscriberExt;
 use tracing_subscriber::util::SubscriberInitExt;
 use tracing_subscriber::{fmt, EnvFilter, Layer};
 
-/// Installs the global subscriber: `filter` applies to both outputs; `log_file` gets a
-/// JSON-lines copy when given.
-pub fn init(filter: &str, progress: &MultiProgress, log_file: Option<&Path>) -> anyhow::Result<()> {
+/// Seconds since the run started, `  12.3s`: what a person at a terminal wants of a time.
+struct Elapsed(std::time::Instant);
+
+impl fmt::time::FormatTime for Elapsed {
+    fn format_time(&self, w: &mut fmt::format::Writer<'_>) -> std::fmt::Result {
+        write!(w, "{:>6.1}s", self.0.elapsed().as_secs_f64())
+    }
+}
+
+/// Installs the global subscriber: `filter` applies to both outputs; `color` colours
+/// stderr's lines; `log_file` gets a JSON-lines copy (with full UTC timestamps) when given.
+/// On a terminal, stderr's lines carry the seconds since the start instead of a timestamp.
+pub fn init(filter: &str, color: bool, progress: &MultiProgress, log_file: Option<&Path>) -> anyhow::Result<()> {
     let env = EnvFilter::try_new(filter)
         .map_err(|e| anyhow::anyhow!("bad --log filter `{filter}`: {e} (try `info` or `debug`)"))?;
-    let stderr = fmt::layer()
-        .with_target(false)
-        .with_ansi(std::io::stderr().is_terminal())
-        .with_writer(SuspendingStderr(progress.clone()));
+    let writer = SuspendingStderr(progress.clone());
+    let stderr = if std::io::stderr().is_terminal() {
+        fmt::layer()
+            .with_target(false)
+            .with_ansi(color)
+            .with_timer(Elapsed(std::time::Instant::now()))
+            .with_writer(writer)
+            .boxed()
+    } else {
+        fmt::layer().with_target(false).with_ansi(color).with_writer(writer).boxed()
+    };
     let file = match log_file {
         Some(path) => {
             let f = std::fs::File::create(path)

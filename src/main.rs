@@ -33,7 +33,11 @@ fn quiet_broken_pipe() {}
 fn main() -> ExitCode {
     quiet_broken_pipe();
     let cli = cli::Cli::parse();
-    match commands::dispatch(cli) {
+    let output = {
+        use std::io::IsTerminal;
+        cli::Output::new(&cli, std::io::stderr().is_terminal(), std::env::var_os("NO_COLOR").as_deref())
+    };
+    match commands::dispatch(cli, output) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");

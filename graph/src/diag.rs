@@ -100,12 +100,23 @@ pub struct Sources {
     pub overrides: Vec<String>,
     /// The flag the overrides came with, for messages (`--set`, or `--sweep`).
     pub flag: &'static str,
+    /// Colour the severity, the caret and the help with ANSI codes (for a terminal).
+    pub color: bool,
+}
+
+/// `text` in ANSI style `code` when `on`.
+fn paint(on: bool, code: &str, text: &str) -> String {
+    if on {
+        format!("\x1b[{code}m{text}\x1b[0m")
+    } else {
+        text.to_string()
+    }
 }
 
 impl Sources {
     /// Sources for a graph file's text and its overrides.
     pub fn new(path: impl AsRef<Path>, text: impl Into<String>, overrides: Vec<String>) -> Self {
-        Sources { path: path.as_ref().to_path_buf(), text: text.into(), overrides, flag: "--set" }
+        Sources { path: path.as_ref().to_path_buf(), text: text.into(), overrides, flag: "--set", color: false }
     }
 
     /// The same sources, naming their overrides' flag `flag` in messages.
@@ -114,13 +125,20 @@ impl Sources {
         self
     }
 
+    /// The same sources, rendered with ANSI colours when `color` (a terminal that wants them).
+    pub fn with_color(mut self, color: bool) -> Self {
+        self.color = color;
+        self
+    }
+
     /// Renders one diagnostic as `file:line:col: error: message`, a snippet and a hint.
     pub fn render(&self, d: &Diagnostic) -> String {
         let mut out = String::new();
-        let kind = match d.severity {
-            Severity::Error => "error",
-            Severity::Warning => "warning",
+        let (kind, code) = match d.severity {
+            Severity::Error => ("error", "1;31"),
+            Severity::Warning => ("warning", "1;33"),
         };
+        let kind = paint(self.color, code, kind);
         match d.loc {
             Some(Loc { origin: Origin::File, line, col }) if line > 0 => {
                 out.push_str(&format!("{}:{}:{}: {kind}: {}\n", self.path.display(), line, col, d.message));
@@ -132,7 +150,8 @@ impl Sources {
                         .take(col.saturating_sub(1) as usize)
                         .map(|c| if c == '\t' { '\t' } else { ' ' })
                         .collect();
-                    out.push_str(&format!("{pad} |\n{gutter} | {text}\n{pad} | {caret_pad}^\n"));
+                    let caret = paint(self.color, code, "^");
+                    out.push_str(&format!("{pad} |\n{gutter} | {text}\n{pad} | {caret_pad}{caret}\n"));
                 }
             }
             Some(Loc { origin: Origin::Override(i), .. }) => {
@@ -142,7 +161,7 @@ impl Sources {
             _ => out.push_str(&format!("{}: {kind}: {}\n", self.path.display(), d.message)),
         }
         if let Some(help) = &d.help {
-            out.push_str(&format!("  = help: {help}\n"));
+            out.push_str(&format!("  {} {help}\n", paint(self.color, "1;36", "= help:")));
         }
         out
     }
@@ -233,5 +252,15 @@ mod tests {
         let src = Sources::new("g.yaml", "", vec!["flow.params.x=1".into()]);
         let d = Diagnostic::error(Loc::override_arg(0), "bad");
         assert_eq!(src.render(&d), "--set flow.params.x=1: error: bad\n");
+    }
+
+    #[test]
+    fn colour_is_only_on_the_severity_the_caret_and_the_help() {
+        let src = Sources::new("g.yaml", "a: 1\n", vec![]).with_color(true);
+        let d = Diagnostic::warning(Loc::file(1, 1), "odd").with_help("fix it");
+        let text = src.render(&d);
+        assert!(text.starts_with("g.yaml:1:1: \x1b[1;33mwarning\x1b[0m: odd\n"), "{text:?}");
+        assert!(text.contains("\x1b[1;36m= help:\x1b[0m fix it"), "{text:?}");
+        assert!(!Sources::new("g.yaml", "a: 1\n", vec![]).render(&d).contains('\x1b'));
     }
 }

@@ -127,7 +127,7 @@ pub fn decode<P: OpParams>(value: &serde_json::Value) -> Result<P, Vec<ParamIssu
             Some(PathSeg::Key(k)) => docs.iter().find(|d| &d.name == k),
             _ => None,
         };
-        let help = field.map(|d| format!("`{}` is {}: {}", d.name, d.ty, d.doc));
+        let help = field.map(|d| format!("`{}` ({}): {}", d.name, plain_type(&d.ty), d.doc));
         vec![ParamIssue { path, message: format!("bad param: {}", e.inner()), help, on_key: false }]
     })
 }
@@ -200,6 +200,57 @@ macro_rules! op_params {
     (@required $e:expr) => { false };
 }
 
+/// A param's Rust type (as `op_params!` records it) in words for people: `path`,
+/// `integer ≥ 0`, `list of 2 integers ≥ 0`, `map of strings`, `path, optional`; a named type
+/// of its own (an enum) is `name` (its doc lists the names).
+pub fn plain_type(rust: &str) -> String {
+    let t = rust.trim().replace(' ', "");
+    let inner = |prefix: &str| t.strip_prefix(prefix).and_then(|r| r.strip_suffix('>')).map(str::to_string);
+    if let Some(x) = inner("Option<") {
+        return format!("{}, optional", plain_type(&x));
+    }
+    if let Some(x) = inner("Vec<") {
+        return format!("list of {}", plural(&plain_type(&x)));
+    }
+    if let Some(kv) = inner("BTreeMap<").or_else(|| inner("HashMap<")) {
+        let value = kv.split_once(',').map_or(kv.clone(), |(_, v)| v.to_string());
+        return format!("map of {}", plural(&plain_type(&value)));
+    }
+    if let Some((item, n)) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')).and_then(|r| r.split_once(';')) {
+        return format!("list of {n} {}", plural(&plain_type(item)));
+    }
+    let last = t.rsplit("::").next().unwrap_or(&t);
+    match last {
+        "PathBuf" | "Path" => "path".into(),
+        "String" | "str" => "string".into(),
+        "bool" => "true or false".into(),
+        "f32" | "f64" => "number".into(),
+        "u8" | "u16" | "u32" | "u64" | "usize" => "integer ≥ 0".into(),
+        "i8" | "i16" | "i32" | "i64" | "isize" | "int" => "integer".into(),
+        "float" => "number".into(),
+        "boolean" => "true or false".into(),
+        // A plugin manifest's own word (`value`, `number`, …) stays as it is.
+        other if other.chars().next().is_some_and(|c| c.is_ascii_lowercase()) => other.to_string(),
+        _ => "name".into(),
+    }
+}
+
+/// The plural of a [`plain_type`] phrase's head noun (`integer ≥ 0` → `integers ≥ 0`).
+fn plural(phrase: &str) -> String {
+    let (head, rest) = phrase.split_once(' ').map_or((phrase, ""), |(h, r)| (h, r));
+    let head = match head {
+        "true" => return "trues or falses".into(),
+        "list" | "map" => return format!("{head}s {rest}").trim_end().to_string(),
+        "path" | "string" | "number" | "integer" | "name" => format!("{head}s"),
+        other => other.to_string(),
+    };
+    if rest.is_empty() {
+        head
+    } else {
+        format!("{head} {rest}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,5 +291,22 @@ mod tests {
 
         let ok = decode::<TestParams>(&serde_json::json!({"dir": "x"})).unwrap();
         assert_eq!(ok.winsize, 15);
+    }
+
+    #[test]
+    fn types_read_as_words() {
+        for (rust, plain) in [
+            ("Option<PathBuf>", "path, optional"),
+            ("Option<std::path::PathBuf>", "path, optional"),
+            ("[u32;2]", "list of 2 integers ≥ 0"),
+            ("BTreeMap<String,String>", "map of strings"),
+            ("Vec<f32>", "list of numbers"),
+            ("usize", "integer ≥ 0"),
+            ("crate::learn::backend::Backend", "name"),
+            ("Option<[u32;2]>", "list of 2 integers ≥ 0, optional"),
+            ("bool", "true or false"),
+        ] {
+            assert_eq!(super::plain_type(rust), plain, "{rust}");
+        }
     }
 }

@@ -90,6 +90,20 @@ pub enum CacheUse {
     Unneeded,
 }
 
+impl CacheUse {
+    /// The lowercase name (as in `run.json`).
+    pub fn name(self) -> &'static str {
+        match self {
+            CacheUse::Stored => "stored",
+            CacheUse::Unstored => "unstored",
+            CacheUse::Loaded => "loaded",
+            CacheUse::Skipped => "skipped",
+            CacheUse::Recomputed => "recomputed",
+            CacheUse::Unneeded => "unneeded",
+        }
+    }
+}
+
 /// What happened to one node.
 #[derive(Clone, Debug, Serialize)]
 pub struct NodeReport {
@@ -364,7 +378,11 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
                 state.store.put((i, *p), value.clone(), state.readers(i, *p));
             }
             report.status = NodeStatus::Succeeded;
-            tracing::info!(wall_ms = format_args!("{:.1}", finished - started), cache = ?report.cache, "done");
+            tracing::info!(
+                wall_ms = format_args!("{:.1}", finished - started),
+                cache = report.cache.map_or("-", CacheUse::name),
+                "done"
+            );
             drop(report);
             for &c in &state.consumers[i] {
                 if state.actions[c].runs() && state.pending[c].fetch_sub(1, Ordering::SeqCst) == 1 {

@@ -12,7 +12,7 @@ use crate::cli::RunArgs;
 
 /// Checks which nodes of `plan` may start from the state saved in `old` (before the new run
 /// directory exists, so a refusal leaves nothing behind).
-pub fn plan(registry: &Registry, args: &RunArgs, plan: &Plan, old: &Path) -> anyhow::Result<Extension> {
+pub fn plan(registry: &Registry, args: &RunArgs, plan: &Plan, old: &Path, color: bool) -> anyhow::Result<Extension> {
     if !old.join("run.json").is_file() {
         anyhow::bail!(
             "`{}` holds no run to extend (no run.json); pass the run directory of an earlier run",
@@ -25,7 +25,9 @@ pub fn plan(registry: &Registry, args: &RunArgs, plan: &Plan, old: &Path) -> any
     // messages name the file the text came from.
     let mut loaded = descry_graph::load_str(&args.graph.file, &text, &[]);
     loaded.sources = Sources::new(&old_graph, &text, Vec::new());
-    let Ok(before) = super::plan_of(registry, loaded, &args.graph.plugins, super::Plugins::Load) else {
+    let Ok(before) =
+        super::plan_of(registry, loaded, &args.graph.plugins, super::Load { plugins: super::Plugins::Load, color })
+    else {
         anyhow::bail!(
             "the graph `{}` was run with does not validate now (above); extend a run of this descry's graphs",
             old_graph.display()

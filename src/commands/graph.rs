@@ -9,7 +9,7 @@ use crate::cli::{GraphArgs, GraphFormat};
 
 /// Validates the graph, then each of its presets on top of the given presets and overrides
 /// (an invalid one fails the check), and prints a one-line verdict and the presets.
-pub fn validate(registry: &Registry, args: &GraphArgs, plugins: super::Plugins) -> anyhow::Result<ExitCode> {
+pub fn validate(registry: &Registry, args: &GraphArgs, plugins: super::Load) -> anyhow::Result<ExitCode> {
     let plan = match super::load_plan(registry, args, plugins) {
         Ok(plan) => plan,
         Err(code) => return Ok(code),
@@ -19,7 +19,8 @@ pub fn validate(registry: &Registry, args: &GraphArgs, plugins: super::Plugins) 
     let mut diags = descry_graph::Diagnostics::default();
     let variants = descry_graph::sweep::expand(&text, &mut diags);
     if !diags.0.is_empty() {
-        eprint!("{}", descry_graph::Sources::new(&args.file, text, args.set.clone()).render_all(&diags));
+        let sources = descry_graph::Sources::new(&args.file, text, args.set.clone()).with_color(plugins.color);
+        eprint!("{}", sources.render_all(&diags));
         if diags.has_errors() {
             return Ok(ExitCode::from(crate::EXIT_INVALID));
         }
@@ -74,7 +75,7 @@ pub fn export(
     registry: &Registry,
     args: &GraphArgs,
     format: GraphFormat,
-    plugins: super::Plugins,
+    plugins: super::Load,
 ) -> anyhow::Result<ExitCode> {
     match super::load_plan(registry, args, plugins) {
         Ok(plan) => {

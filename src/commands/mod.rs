@@ -8,23 +8,26 @@ mod ops;
 mod render;
 mod report;
 mod run;
+mod summary;
 mod sweep;
 
 use std::process::ExitCode;
 
 use descry_graph::{Plan, Registry};
 
-use crate::cli::{Cli, Command};
+use crate::cli::{Cli, Command, Output};
 use crate::EXIT_INVALID;
 
-/// Runs the chosen subcommand.
-pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
+/// Runs the chosen subcommand, talking as `out` says (colour, `-q`, `-v`).
+pub fn dispatch(cli: Cli, out: Output) -> anyhow::Result<ExitCode> {
     let registry = descry_operators::builtin_registry();
     match cli.command {
-        Command::Run(args) => run::run(&registry, args),
-        Command::Validate { graph, load_plugins } => graph::validate(&registry, &graph, plugins_flag(load_plugins)),
+        Command::Run(args) => run::run(&registry, args, out),
+        Command::Validate { graph, load_plugins } => {
+            graph::validate(&registry, &graph, Load { plugins: plugins_flag(load_plugins), color: out.color })
+        }
         Command::Graph { graph, format, load_plugins } => {
-            graph::export(&registry, &graph, format, plugins_flag(load_plugins))
+            graph::export(&registry, &graph, format, Load { plugins: plugins_flag(load_plugins), color: out.color })
         }
         Command::Ops { command, plugins } => {
             let mut registry = registry;
@@ -33,9 +36,9 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             }
             ops::ops(&registry, command)
         }
-        Command::Render(args) => render::render(&registry, args),
+        Command::Render(args) => render::render(&registry, args, out),
         Command::Bench { command } => bench::bench(&registry, command),
-        Command::Sweep(args) => sweep::sweep(&registry, args),
+        Command::Sweep(args) => sweep::sweep(&registry, args, out),
         Command::Cache { command, cache_dir } => cache::cache(&registry, command, cache_dir),
         Command::Report { run_dir, out } => {
             let path = report::report(&run_dir, out.as_deref())?;
@@ -63,10 +66,19 @@ pub enum Plugins {
     Describe,
 }
 
+/// How a graph is loaded for a command: its plugins, and whether diagnostics are coloured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Load {
+    /// Load or describe the plugins.
+    pub plugins: Plugins,
+    /// Colour the diagnostics.
+    pub color: bool,
+}
+
 /// Loads, resolves and validates a graph, printing every diagnostic to stderr.
 /// `Err` carries the exit code to return when the graph is invalid.
-pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs, plugins: Plugins) -> Result<Plan, ExitCode> {
-    plan_of(registry, descry_graph::load_with(&args.file, &args.presets, &args.set), &args.plugins, plugins)
+pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs, how: Load) -> Result<Plan, ExitCode> {
+    plan_of(registry, descry_graph::load_with(&args.file, &args.presets, &args.set), &args.plugins, how)
 }
 
 /// Registers the plugin `p` of a graph: loaded, or described from its manifest.
@@ -96,8 +108,9 @@ pub fn plan_of(
     registry: &Registry,
     mut loaded: descry_graph::LoadedGraph,
     plugins: &[std::path::PathBuf],
-    how: Plugins,
+    load: Load,
 ) -> Result<Plan, ExitCode> {
+    let how = load.plugins;
     let mut registry = registry.clone();
     for path in plugins {
         let registered = match how {
@@ -125,7 +138,8 @@ pub fn plan_of(
     let registry = &registry;
     let plan = loaded.spec.take().and_then(|spec| descry_graph::validate(spec, registry, &mut loaded.diagnostics));
     if !loaded.diagnostics.0.is_empty() {
-        eprint!("{}", loaded.sources.render_all(&loaded.diagnostics));
+        let sources = std::mem::replace(&mut loaded.sources, descry_graph::Sources::new("", "", Vec::new()));
+        eprint!("{}", sources.with_color(load.color).render_all(&loaded.diagnostics));
     }
     match plan {
         Some(plan) if !loaded.diagnostics.has_errors() => Ok(plan),

@@ -91,7 +91,8 @@ fn describe_text(spec: &OpSpec) -> String {
             None => "required".to_string(),
             Some(v) => format!("default {}", shown(v)),
         };
-        out.push_str(&format!("  {}: {} ({default})\n{}\n", p.name, p.ty, wrap(&p.doc, 84, "      ")));
+        let ty = descry_graph::params::plain_type(&p.ty);
+        out.push_str(&format!("  {}: {ty} ({default})\n{}\n", p.name, wrap(&p.doc, 84, "      ")));
     }
     out
 }

@@ -12,7 +12,7 @@ use serde_json::json;
 use crate::cli::{GraphArgs, RenderArgs, RenderPreset, RunArgs};
 
 /// Renders the requested videos.
-pub fn render(registry: &Registry, args: RenderArgs) -> anyhow::Result<ExitCode> {
+pub fn render(registry: &Registry, args: RenderArgs, style: crate::cli::Output) -> anyhow::Result<ExitCode> {
     let (videos, frames, light): (Vec<(String, String)>, usize, f32) = match args.preset {
         RenderPreset::Paper => {
             let objects = ["drill", "figure"];
@@ -100,10 +100,11 @@ pub fn render(registry: &Registry, args: RenderArgs) -> anyhow::Result<ExitCode>
             backend: None,
             threads: args.threads,
             only: Vec::new(),
-            log: "info".into(),
+            log: crate::cli::DEFAULT_LOG.into(),
             no_progress: args.no_progress,
             // The dataset folder is the product; a second copy in the cache would only cost disk.
             cache: crate::cli::CacheArgs { no_cache: true, cache_dir: None },
         },
+        style,
     )
 }

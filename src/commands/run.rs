@@ -8,20 +8,27 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::Context;
 use descry_graph::rundir::RunDir;
-use descry_graph::scheduler::{CacheUse, NodeStatus};
+use descry_graph::scheduler::NodeStatus;
 use descry_graph::{ProgressHub, Registry, RunOptions, RunReport};
 use serde_json::json;
 
-use crate::cli::RunArgs;
+use crate::cli::{Output, RunArgs};
 use crate::{logging, EXIT_FAILED, EXIT_INVALID};
 
-/// Runs a graph end to end.
-pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
+/// Runs a graph end to end, talking as `out` says (`-q`: no progress bars, warnings only).
+pub fn run(registry: &Registry, mut args: RunArgs, out: Output) -> anyhow::Result<ExitCode> {
+    if out.quiet {
+        args.no_progress = true;
+    }
     if let Some(backend) = &args.backend {
         let extra = backend_overrides(registry, &args.graph, backend);
         args.graph.set.extend(extra);
     }
-    let plan = match super::load_plan(registry, &args.graph, super::Plugins::Load) {
+    let plan = match super::load_plan(
+        registry,
+        &args.graph,
+        super::Load { plugins: super::Plugins::Load, color: out.color },
+    ) {
         Ok(p) => p,
         Err(code) => return Ok(code),
     };
@@ -39,7 +46,7 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
     };
     let resolved = plan.spec.resolved.to_yaml_string();
     let extension = match &args.extend {
-        Some(old) => Some(super::extend::plan(registry, &args, &plan, old)?),
+        Some(old) => Some(super::extend::plan(registry, &args, &plan, old, out.color)?),
         None => None,
     };
     // The record the resumed run left (`null` for a new run).
@@ -69,7 +76,7 @@ pub fn run(registry: &Registry, mut args: RunArgs) -> anyhow::Result<ExitCode> {
         }
     };
     let progress = ProgressHub::new(!args.no_progress);
-    logging::init(&args.log, progress.multi(), Some(&run_dir.root().join("log.txt")))?;
+    logging::init(&out.log_filter(&args.log), out.color, progress.multi(), Some(&run_dir.root().join("log.txt")))?;
     let interrupt = Arc::new(AtomicBool::new(false));
     install_interrupt_handler(&interrupt);
     if let (Some(ext), Some(old)) = (&extension, &args.extend) {
@@ -232,36 +239,7 @@ fn write_record(
 }
 
 fn print_summary(report: &RunReport) {
-    let w = report.nodes.iter().map(|n| n.id.len()).max().unwrap_or(4).max(4);
-    let o = report.nodes.iter().map(|n| n.op.len()).max().unwrap_or(2).max(2);
-    println!("{:w$}  {:o$}  {:9}  {:>9}  {:10}  outputs", "node", "op", "status", "wall", "cache");
-    for n in &report.nodes {
-        let status = match n.status {
-            NodeStatus::Succeeded => "ok",
-            NodeStatus::Failed => "FAILED",
-            NodeStatus::Cancelled => "cancelled",
-        };
-        let wall = n.wall_ms.map(|ms| format!("{ms:.1} ms")).unwrap_or_else(|| "-".into());
-        let outputs: Vec<String> = n.outputs.iter().map(|(k, v)| format!("{k}: {v}")).collect();
-        let cache = match n.cache {
-            Some(CacheUse::Stored) => "stored",
-            Some(CacheUse::Unstored) => "unstored",
-            Some(CacheUse::Loaded) => "loaded",
-            Some(CacheUse::Skipped) => "skipped",
-            Some(CacheUse::Recomputed) => "recomputed",
-            Some(CacheUse::Unneeded) => "unneeded",
-            None => "-",
-        };
-        println!("{:w$}  {:o$}  {status:9}  {wall:>9}  {cache:10}  {}", n.id, n.op, outputs.join("; "));
+    for line in super::summary::lines(report) {
+        println!("{line}");
     }
-    for (node, reason) in &report.cache_corrupt {
-        println!("cache: the entry of `{node}` was corrupt ({reason}); recomputed");
-    }
-    println!(
-        "total {:.1} ms on {} thread(s); {} of {} nodes from the cache",
-        report.wall_ms,
-        report.threads,
-        report.cache_hits(),
-        report.nodes.len()
-    );
 }

@@ -25,6 +25,16 @@ pub enum Layout {
     Classic,
 }
 
+impl Layout {
+    /// The layout's name, for messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::Torchvision => "torchvision",
+            Layout::Classic => "classic",
+        }
+    }
+}
+
 /// (PyTorch module prefix, descry module prefix) for every conv and batch norm of `encoder`.
 pub fn name_table(encoder: Encoder, layout: Layout) -> Vec<(String, String)> {
     let mut t: Vec<(String, String)> = Vec::new();

@@ -141,7 +141,7 @@ fn warn_seedless(variant: &Variant, plan: &Plan) {
 }
 
 /// Every variant validated into its plan (`Err`: the exit code, diagnostics printed).
-fn plans(registry: &Registry, args: &SweepArgs, variants: &[Variant]) -> Result<Vec<Plan>, ExitCode> {
+fn plans(registry: &Registry, args: &SweepArgs, variants: &[Variant], color: bool) -> Result<Vec<Plan>, ExitCode> {
     let mut invalid = 0;
     let mut plans = Vec::new();
     for v in variants {
@@ -151,7 +151,7 @@ fn plans(registry: &Registry, args: &SweepArgs, variants: &[Variant]) -> Result<
             set: args.set.iter().cloned().chain(v.overrides.iter().cloned()).collect(),
             plugins: args.plugins.clone(),
         };
-        let restricted = super::load_plan(registry, &graph, super::Plugins::Load)
+        let restricted = super::load_plan(registry, &graph, super::Load { plugins: super::Plugins::Load, color })
             .map(|plan| descry_graph::subset::restrict(plan, &args.only));
         match restricted {
             Ok(Ok(plan)) => plans.push(plan),
@@ -240,7 +240,7 @@ fn check_existing(args: &SweepArgs, out: &Path, variants: &[Variant], plans: &[P
 }
 
 /// Runs `descry sweep`.
-pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
+pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) -> anyhow::Result<ExitCode> {
     if args.jobs == 0 {
         anyhow::bail!("--jobs must be at least 1");
     }
@@ -251,12 +251,15 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     if diags.has_errors() {
         eprint!(
             "{}",
-            Sources::new(&args.file, text.clone(), args.sweep.clone()).with_flag("--sweep").render_all(&diags)
+            Sources::new(&args.file, text.clone(), args.sweep.clone())
+                .with_flag("--sweep")
+                .with_color(style.color)
+                .render_all(&diags)
         );
         return Ok(ExitCode::from(EXIT_INVALID));
     }
     // Every variant is validated before anything runs.
-    let plans = match plans(registry, &args, &variants) {
+    let plans = match plans(registry, &args, &variants, style.color) {
         Ok(p) => p,
         Err(code) => return Ok(code),
     };
@@ -296,7 +299,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs) -> anyhow::Result<ExitCode> {
     });
     write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&listing)?.as_bytes())
         .context("cannot write sweep.json")?;
-    let outcome = run_variants(&args, &out, &variants, &states)?;
+    let outcome = run_variants(&args, &out, &variants, &states, style)?;
     results::write(&out, &variants)?;
     if outcome.stopped {
         eprintln!("interrupted; continue with: {}", continue_command(&args, &out));
@@ -320,7 +323,13 @@ struct Outcome {
 }
 
 /// Runs the variants `--jobs` at a time until all are done or the sweep is interrupted.
-fn run_variants(args: &SweepArgs, out: &Path, variants: &[Variant], states: &[Existing]) -> anyhow::Result<Outcome> {
+fn run_variants(
+    args: &SweepArgs,
+    out: &Path,
+    variants: &[Variant],
+    states: &[Existing],
+    style: crate::cli::Output,
+) -> anyhow::Result<Outcome> {
     let children = Children::install();
     let exe = std::env::current_exe().context("cannot find the descry executable")?;
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
@@ -344,6 +353,7 @@ fn run_variants(args: &SweepArgs, out: &Path, variants: &[Variant], states: &[Ex
                 let (Some(v), Some(state)) = (variants.get(i), states.get(i)) else { return };
                 let dir = out.join(v.dir_name());
                 let Some(mut cmd) = child(&exe, args, v, state, &dir, threads) else { continue };
+                cmd.args(style.child_args());
                 match children.run(&mut cmd) {
                     Ok(status) if status.code() == Some(130) => stopped.store(true, Ordering::SeqCst),
                     Ok(_) if children.interrupted() => {}

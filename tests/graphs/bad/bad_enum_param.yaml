@@ -1,5 +1,5 @@
 # expect-error: 9:36 bad param: unknown variant `bicubic`
-# expect-help: `filter` is ResizeFilter
+# expect-help: `filter` (name): Resampling filter: nearest, triangle, catmull_rom, gaussian or lanczos3.
 version: 1
 nodes:
   frames: {op: source.images, params: {dir: frames}}

@@ -59,7 +59,7 @@ fn a_plugin_flow_operator_runs_in_a_graph_and_is_listed() {
     assert!(common::text(&out).contains("flow.blockmatch"), "{}", common::text(&out));
     let out = common::run(&["ops", "describe", "flow.blockmatch", "--plugin", lib]);
     let text = common::text(&out);
-    assert!(text.contains("radius: u32 (default 8)") && text.contains("valid (masks"), "{text}");
+    assert!(text.contains("radius: integer ≥ 0 (default 8)") && text.contains("valid (masks"), "{text}");
 
     // Unknown params are refused at validation, with the node's location.
     let bad = graph(&b.blockmatch, "op: flow.blockmatch\n    params: {radious: 3}");

@@ -167,8 +167,8 @@ fn ops_list_and_describe() {
     }
     let out = common::run(&["ops", "describe", "source.images"]);
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("dir: PathBuf (required)"), "{text}");
-    assert!(text.contains("step: usize (default 1)"), "{text}");
+    assert!(text.contains("dir: path (required)"), "{text}");
+    assert!(text.contains("step: integer ≥ 0 (default 1)"), "{text}");
     assert!(text.contains("frames (frames)"), "{text}");
     let out = common::run(&["ops", "describe", "frames.resize", "--json"]);
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

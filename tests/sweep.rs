@@ -167,7 +167,7 @@ fn an_interrupted_sweep_resumes_where_it_stopped() {
         .unwrap();
     let text = common::text(&again);
     assert_eq!(again.status.code(), Some(0), "{text}");
-    assert!(text.contains("v000: resuming"), "{text}");
+    assert!(text.contains("v000 (variant 1/2): resuming"), "{text}");
     for v in ["v000", "v001"] {
         assert_eq!(common::read_json(&out.join(v).join("run.json"))["status"], "succeeded", "{v}");
     }
@@ -359,7 +359,9 @@ fn a_sweep_over_other_values_is_refused_rather_than_skipped() {
     let replaced = sweep(&["--sweep", "sift.params.size=[3, 6]", "--overwrite"]);
     let text = common::text(&replaced);
     assert_eq!(replaced.status.code(), Some(0), "{text}");
-    assert!(text.contains("v000: held another graph's run; replaced") && text.contains("v001: done before"), "{text}");
+    assert!(text.contains("v000 (variant 1/2): held another graph's run; replaced"), "{text}");
+    assert!(text.contains("v001 (variant 2/2, about ") && text.contains("left): done before"), "{text}");
+    assert!(text.contains("| v000 | 3 | succeeded |"), "the table is printed at the end: {text}");
     assert!(graph_of("v000").contains("size: 3"), "{}", graph_of("v000"));
     let md = std::fs::read_to_string(out.join("results.md")).unwrap();
     assert!(md.contains("| v000 | 3 |"), "{md}");

@@ -23,7 +23,11 @@ fn expectations(text: &str) -> (Vec<(String, String)>, Vec<String>) {
 #[test]
 fn every_bad_graph_reports_its_locations_and_exits_2() {
     let dir = common::repo().join("tests/graphs/bad");
-    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "yaml"))
+        .collect();
     files.sort();
     assert!(files.len() >= 15, "at least 15 bad graphs, found {}", files.len());
     let mut failures = Vec::new();

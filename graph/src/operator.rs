@@ -248,6 +248,12 @@ pub trait BoundOperator: Send + Sync {
     fn uses_seed(&self) -> bool {
         true
     }
+    /// Files and folders the node reads that must exist before it runs, as
+    /// `(param name, path as written)`; `descry validate` checks them and reports a missing
+    /// one at its param. Empty unless overridden.
+    fn input_paths(&self) -> Vec<(String, std::path::PathBuf)> {
+        Vec::new()
+    }
 }
 
 /// The object-safe operator interface stored in the registry.
@@ -321,6 +327,11 @@ pub trait TypedOperator: Send + Sync + 'static {
     /// reads its seed without saying so, so a missing override fails loudly in the tests).
     fn uses_seed(_params: &Self::Params) -> bool {
         false
+    }
+    /// See [`BoundOperator::input_paths`]: the params naming files or folders the operator
+    /// reads (sources, weights), with their paths.
+    fn input_paths(_params: &Self::Params) -> Vec<(&'static str, std::path::PathBuf)> {
+        Vec::new()
     }
     /// Runs the operator.
     fn run(params: &Self::Params, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError>;
@@ -402,5 +413,9 @@ impl<T: TypedOperator> BoundOperator for BoundTyped<T> {
 
     fn uses_seed(&self) -> bool {
         T::uses_seed(&self.params)
+    }
+
+    fn input_paths(&self) -> Vec<(String, std::path::PathBuf)> {
+        T::input_paths(&self.params).into_iter().map(|(k, p)| (k.to_string(), p)).collect()
     }
 }

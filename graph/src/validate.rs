@@ -264,6 +264,35 @@ fn param_diagnostic(node: &NodeSpec, op: &dyn Operator, issue: ParamIssue) -> Di
         .with_optional_help(issue.help)
 }
 
+/// Reports every file or folder a node reads ([`BoundOperator::input_paths`]) that is not
+/// there, at its param's location, as an error (`descry run` would fail on it later).
+pub fn check_input_paths(plan: &Plan, diags: &mut Diagnostics) {
+    for node in &plan.nodes {
+        let Some(spec) = plan.spec.nodes.iter().find(|n| n.id == node.id) else { continue };
+        for (param, path) in node.bound.input_paths() {
+            let full = if path.is_absolute() { path.clone() } else { plan.spec.dir.join(&path) };
+            let problem = match std::fs::metadata(&full) {
+                Ok(m) if m.is_dir() => None,
+                Ok(_) => crate::files::regular(&full).err().map(|e| e.to_string()),
+                Err(e) => Some(crate::files::explain(&full, e).to_string()),
+            };
+            if let Some(problem) = problem {
+                let loc = match &spec.params {
+                    Some(params) => locate(params, &[PathSeg::Key(param.clone())], false),
+                    None => spec.id_loc,
+                };
+                diags.push(
+                    Diagnostic::error(
+                        loc,
+                        format!("`{param}`: {problem} (node `{}`, {})", node.id, node.op.spec().name),
+                    )
+                    .with_help("paths in a graph are relative to the graph file's folder"),
+                );
+            }
+        }
+    }
+}
+
 /// The location of the deepest YAML node along `path`: the value for a scalar, the key for
 /// a collection or when `on_key` (the key itself is the problem, e.g. an unknown param).
 pub fn locate(root: &YamlNode, path: &[PathSeg], on_key: bool) -> Loc {

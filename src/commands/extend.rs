@@ -25,9 +25,12 @@ pub fn plan(registry: &Registry, args: &RunArgs, plan: &Plan, old: &Path, color:
     // messages name the file the text came from.
     let mut loaded = descry_graph::load_str(&args.graph.file, &text, &[]);
     loaded.sources = Sources::new(&old_graph, &text, Vec::new());
-    let Ok(before) =
-        super::plan_of(registry, loaded, &args.graph.plugins, super::Load { plugins: super::Plugins::Load, color })
-    else {
+    let Ok(before) = super::plan_of(
+        registry,
+        loaded,
+        &args.graph.plugins,
+        super::Load { plugins: super::Plugins::Load, color, check_files: false },
+    ) else {
         anyhow::bail!(
             "the graph `{}` was run with does not validate now (above); extend a run of this descry's graphs",
             old_graph.display()

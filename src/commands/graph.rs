@@ -33,7 +33,8 @@ pub fn validate(registry: &Registry, args: &GraphArgs, plugins: super::Load) -> 
             set: args.set.clone(),
             plugins: args.plugins.clone(),
         };
-        if super::load_plan(registry, &with, plugins).is_err() {
+        // A preset may name files that only a setup step fetches: its files are not checked.
+        if super::load_plan(registry, &with, super::Load { check_files: false, ..plugins }).is_err() {
             invalid.push(format!("`{}`", p.name));
         }
     }

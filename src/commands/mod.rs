@@ -23,11 +23,14 @@ pub fn dispatch(cli: Cli, out: Output) -> anyhow::Result<ExitCode> {
     let registry = descry_operators::builtin_registry();
     match cli.command {
         Command::Run(args) => run::run(&registry, args, out),
-        Command::Validate { graph, load_plugins } => {
-            graph::validate(&registry, &graph, Load { plugins: plugins_flag(load_plugins), color: out.color })
-        }
+        Command::Validate { graph, load_plugins } => graph::validate(
+            &registry,
+            &graph,
+            Load { plugins: plugins_flag(load_plugins), color: out.color, check_files: true },
+        ),
         Command::Graph { graph, format, load_plugins } => {
-            graph::export(&registry, &graph, format, Load { plugins: plugins_flag(load_plugins), color: out.color })
+            let load = Load { plugins: plugins_flag(load_plugins), color: out.color, check_files: false };
+            graph::export(&registry, &graph, format, load)
         }
         Command::Ops { command, plugins } => {
             let mut registry = registry;
@@ -73,6 +76,18 @@ pub struct Load {
     pub plugins: Plugins,
     /// Colour the diagnostics.
     pub color: bool,
+    /// Check that the files and folders the nodes read are there (see
+    /// `descry_graph::validate::check_input_paths`): `descry validate`, but not its extra
+    /// preset checks (a preset may name files a setup step fetches).
+    pub check_files: bool,
+}
+
+impl Load {
+    /// Loading for `run` and `sweep`: plugins loaded; a missing file fails its node, which
+    /// names it, as the run goes.
+    pub fn running(color: bool) -> Load {
+        Load { plugins: Plugins::Load, color, check_files: false }
+    }
 }
 
 /// Loads, resolves and validates a graph, printing every diagnostic to stderr.
@@ -137,6 +152,9 @@ pub fn plan_of(
     }
     let registry = &registry;
     let plan = loaded.spec.take().and_then(|spec| descry_graph::validate(spec, registry, &mut loaded.diagnostics));
+    if let (Some(plan), true) = (&plan, load.check_files) {
+        descry_graph::validate::check_input_paths(plan, &mut loaded.diagnostics);
+    }
     if !loaded.diagnostics.0.is_empty() {
         let sources = std::mem::replace(&mut loaded.sources, descry_graph::Sources::new("", "", Vec::new()));
         eprint!("{}", sources.with_color(load.color).render_all(&loaded.diagnostics));

@@ -24,11 +24,7 @@ pub fn run(registry: &Registry, mut args: RunArgs, out: Output) -> anyhow::Resul
         let extra = backend_overrides(registry, &args.graph, backend);
         args.graph.set.extend(extra);
     }
-    let plan = match super::load_plan(
-        registry,
-        &args.graph,
-        super::Load { plugins: super::Plugins::Load, color: out.color },
-    ) {
+    let plan = match super::load_plan(registry, &args.graph, super::Load::running(out.color)) {
         Ok(p) => p,
         Err(code) => return Ok(code),
     };

@@ -48,6 +48,10 @@ impl TypedOperator for FlowFlowNet {
         super::outputs()
     }
 
+    fn input_paths(p: &FlowNetParams) -> Vec<(&'static str, std::path::PathBuf)> {
+        p.weights.iter().map(|w| ("weights", w.clone())).collect()
+    }
+
     fn check(p: &FlowNetParams) -> Vec<ParamIssue> {
         super::check_common(&p.common())
     }

@@ -52,6 +52,13 @@ impl TypedOperator for ModelFcn {
         vec![PortSpec::new("model", DescriptorModel::TYPE, "the network (untrained, or with the checkpoint's weights)")]
     }
 
+    fn input_paths(p: &FcnParams) -> Vec<(&'static str, std::path::PathBuf)> {
+        [("weights", &p.weights), ("pretrained", &p.pretrained)]
+            .into_iter()
+            .filter_map(|(k, v)| v.clone().map(|v| (k, v)))
+            .collect()
+    }
+
     fn check(p: &FcnParams) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
         if !(1..=256).contains(&p.dim) {

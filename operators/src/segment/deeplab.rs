@@ -53,6 +53,10 @@ impl TypedOperator for SegmentDeeplab {
         super::outputs()
     }
 
+    fn input_paths(p: &DeeplabParams) -> Vec<(&'static str, std::path::PathBuf)> {
+        p.weights.iter().map(|w| ("weights", w.clone())).collect()
+    }
+
     fn check(p: &DeeplabParams) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
         if !(p.threshold > 0.0 && p.threshold < 1.0) {

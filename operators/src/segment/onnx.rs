@@ -59,6 +59,10 @@ impl TypedOperator for SegmentOnnx {
         super::outputs()
     }
 
+    fn input_paths(p: &OnnxParams) -> Vec<(&'static str, std::path::PathBuf)> {
+        vec![("model", p.model.clone())]
+    }
+
     fn check(p: &OnnxParams) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
         if p.input_size[0] < 8 || p.input_size[1] < 8 {

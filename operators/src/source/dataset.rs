@@ -74,6 +74,10 @@ impl TypedOperator for SourceDataset {
         ]
     }
 
+    fn input_paths(p: &DatasetParams) -> Vec<(&'static str, std::path::PathBuf)> {
+        vec![("dir", p.dir.clone())]
+    }
+
     fn check(p: &DatasetParams) -> Vec<ParamIssue> {
         crate::frames::range_issues(p.start, p.end, p.step)
     }

@@ -45,6 +45,10 @@ impl TypedOperator for SourceImages {
         vec![PortSpec::new("frames", FrameSeq::TYPE, "the frames, in file-name order")]
     }
 
+    fn input_paths(p: &ImagesParams) -> Vec<(&'static str, std::path::PathBuf)> {
+        vec![("dir", p.dir.clone())]
+    }
+
     fn check(p: &ImagesParams) -> Vec<ParamIssue> {
         let mut issues = crate::frames::range_issues(p.start, p.end, p.step);
         if matches!(p.fps, Some(f) if !(f.is_finite() && f > 0.0)) {

@@ -51,6 +51,10 @@ impl TypedOperator for SourceVideo {
         vec![PortSpec::new("frames", FrameSeq::TYPE, "the decoded frames; indices are source frame numbers")]
     }
 
+    fn input_paths(p: &VideoParams) -> Vec<(&'static str, std::path::PathBuf)> {
+        vec![("path", p.path.clone())]
+    }
+
     fn check(p: &VideoParams) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
         if matches!(p.fps, Some(f) if !(f.is_finite() && f > 0.0)) {

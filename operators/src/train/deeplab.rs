@@ -133,6 +133,10 @@ impl TypedOperator for TrainDeeplab {
         )]
     }
 
+    fn input_paths(p: &TrainDeeplabParams) -> Vec<(&'static str, std::path::PathBuf)> {
+        p.pretrained.iter().map(|w| ("pretrained", w.clone())).collect()
+    }
+
     fn check(p: &TrainDeeplabParams) -> Vec<ParamIssue> {
         let mut issues = super::check_basics(p.epochs, p.batch, p.lr, p.flip, "frame");
         if !(0.0..1.0).contains(&p.photometric) {

@@ -67,7 +67,7 @@ fn print_reuse(cache: &Cache, variants: &[Variant], plans: &[Plan], states: &[Ex
 fn child(
     exe: &Path,
     args: &SweepArgs,
-    v: &Variant,
+    (v, of): (&Variant, &str),
     state: &Existing,
     dir: &Path,
     threads: Option<usize>,
@@ -77,22 +77,22 @@ fn child(
     let same = match state {
         Existing::Same(status) => Some(status.as_str()),
         Existing::Differs(_) => {
-            println!("{}: held another graph's run; replaced (--overwrite)", v.dir_name());
+            println!("{}{of}: held another graph's run; replaced (--overwrite)", v.dir_name());
             None
         }
         Existing::Fresh => None,
     };
     match same {
         Some("succeeded") => {
-            println!("{}: done before, skipped", v.dir_name());
+            println!("{}{of}: done before, skipped", v.dir_name());
             return None;
         }
         Some("interrupted") => {
-            println!("{}: resuming", v.dir_name());
+            println!("{}{of}: resuming", v.dir_name());
             cmd.arg(&args.file).arg("--resume").arg(dir);
         }
         _ => {
-            println!("{}: {}", v.dir_name(), v.overrides.join(" "));
+            println!("{}{of}: {}", v.dir_name(), v.overrides.join(" "));
             cmd.arg(&args.file).arg("--out").arg(dir).arg("--overwrite");
         }
     }
@@ -151,7 +151,7 @@ fn plans(registry: &Registry, args: &SweepArgs, variants: &[Variant], color: boo
             set: args.set.iter().cloned().chain(v.overrides.iter().cloned()).collect(),
             plugins: args.plugins.clone(),
         };
-        let restricted = super::load_plan(registry, &graph, super::Load { plugins: super::Plugins::Load, color })
+        let restricted = super::load_plan(registry, &graph, super::Load::running(color))
             .map(|plan| descry_graph::subset::restrict(plan, &args.only));
         match restricted {
             Ok(Ok(plan)) => plans.push(plan),
@@ -305,6 +305,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
         eprintln!("interrupted; continue with: {}", continue_command(&args, &out));
         return Ok(ExitCode::from(130));
     }
+    print_tables(&out.join("results.md"));
     println!(
         "sweep: {} variants, {} failed; table: {}",
         variants.len(),
@@ -312,6 +313,41 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
         out.join("results.md").display()
     );
     Ok(if outcome.failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILED) })
+}
+
+/// The variants run so far in this invocation, for "variant 3/8, about 12 min left".
+#[derive(Default)]
+struct Tally {
+    /// Seconds of the variants that ran, divided by the jobs running side by side.
+    runs: Mutex<Vec<f64>>,
+}
+
+impl Tally {
+    fn finished(&self, took: std::time::Duration, jobs: usize) {
+        self.runs.lock().unwrap_or_else(|e| e.into_inner()).push(took.as_secs_f64() / jobs.max(1) as f64);
+    }
+
+    /// ` (variant i+1/n, about T left)`: T from the mean time of the variants run so far.
+    fn label(&self, i: usize, n: usize) -> String {
+        let runs = self.runs.lock().unwrap_or_else(|e| e.into_inner());
+        let left = n - i;
+        match runs.len() {
+            0 => format!(" (variant {}/{n})", i + 1),
+            k => {
+                let mean = runs.iter().sum::<f64>() / k as f64;
+                let eta = super::summary::duration(mean * left as f64 * 1e3);
+                format!(" (variant {}/{n}, about {eta} left)", i + 1)
+            }
+        }
+    }
+}
+
+/// The tables of `results.md` (its rows and section headings), for the end of a sweep.
+fn print_tables(results: &Path) {
+    let Ok(text) = std::fs::read_to_string(results) else { return };
+    for line in text.lines().filter(|l| l.starts_with('|') || l.starts_with("## ")) {
+        println!("{line}");
+    }
 }
 
 /// How the variants' runs ended.
@@ -338,6 +374,7 @@ fn run_variants(
     let failed = Mutex::new(Vec::<String>::new());
     let stopped = AtomicBool::new(false);
     let spawn_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let tally = Tally::default();
     std::thread::scope(|s| {
         for _ in 0..args.jobs.min(variants.len().max(1)) {
             s.spawn(|| loop {
@@ -352,9 +389,13 @@ fn run_variants(
                 };
                 let (Some(v), Some(state)) = (variants.get(i), states.get(i)) else { return };
                 let dir = out.join(v.dir_name());
-                let Some(mut cmd) = child(&exe, args, v, state, &dir, threads) else { continue };
+                let of = tally.label(i, variants.len());
+                let Some(mut cmd) = child(&exe, args, (v, &of), state, &dir, threads) else { continue };
                 cmd.args(style.child_args());
-                match children.run(&mut cmd) {
+                let started = std::time::Instant::now();
+                let result = children.run(&mut cmd);
+                tally.finished(started.elapsed(), args.jobs);
+                match result {
                     Ok(status) if status.code() == Some(130) => stopped.store(true, Ordering::SeqCst),
                     Ok(_) if children.interrupted() => {}
                     Ok(status) if !status.success() => {

@@ -146,6 +146,10 @@ pub enum Command {
         /// Also load the operators of this plugin library (repeatable).
         #[arg(long = "plugin", value_name = "PATH", global = true)]
         plugins: Vec<PathBuf>,
+        /// Also load the operators of this exec plugin, a command line split at spaces, run
+        /// in the current folder (repeatable): `--exec 'python3 my_op.py'`.
+        #[arg(long = "exec", value_name = "COMMAND", global = true)]
+        execs: Vec<String>,
     },
 }
 

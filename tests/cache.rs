@@ -185,6 +185,10 @@ fn cache_ls_gc_and_no_cache() {
     let text = common::text(&ls);
     assert_eq!(ls.status.code(), Some(0), "{text}");
     assert!(text.contains("3 entries"), "{text}");
+    assert!(
+        text.contains("(limit 20.0 GiB, the default; DESCRY_CACHE_MAX_SIZE sets another"),
+        "the limit is stated: {text}"
+    );
     for op in ["source.render", "truth.matches", "baseline.dense_sift"] {
         assert!(text.contains(op), "{op} in {text}");
     }

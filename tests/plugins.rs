@@ -67,6 +67,25 @@ fn a_plugin_flow_operator_runs_in_a_graph_and_is_listed() {
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(2), "{text}");
     assert!(text.contains("unknown param `radious`"), "{text}");
+    // Params of the wrong type are refused like a built-in's, at the value.
+    let bad = graph(&b.blockmatch, "op: flow.blockmatch\n    params: {radius: -3, block: eight}");
+    let out = common::run_graph(tmp.path(), "bad2.yaml", &bad, &[]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(text.contains("`radius` must be integer ≥ 0, found -3"), "{text}");
+    assert!(text.contains("`block` must be integer ≥ 0, found the string \"eight\""), "{text}");
+}
+
+/// `descry ops list|describe --exec CMD` lists an exec plugin's operators.
+#[test]
+fn ops_lists_an_exec_plugin() {
+    let exec = "python3 plugins/examples/python/flow_lk.py";
+    let out = common::run(&["ops", "list", "--exec", exec]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("flow.lk_numpy"), "{text}");
+    let out = common::run(&["ops", "describe", "flow.lk_numpy", "--exec", exec]);
+    assert!(common::text(&out).contains("window: integer ≥ 0 (default 9)"), "{}", common::text(&out));
 }
 
 #[test]

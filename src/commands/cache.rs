@@ -25,19 +25,28 @@ fn unread_ops(registry: &Registry) -> Vec<String> {
     registry.iter().filter(|op| recomputed(op.as_ref())).map(|op| op.spec().name.clone()).collect()
 }
 
-/// Keeps the cache within its size limit after a run: `DESCRY_CACHE_MAX_SIZE` (e.g. `50G`,
-/// `none`; default 20G), entries no run reads first, then the least recently used.
-pub fn trim(registry: &Registry, cache: &Cache) {
-    let limit = match std::env::var("DESCRY_CACHE_MAX_SIZE") {
+/// The default size limit of the node cache: 20 GiB.
+const DEFAULT_LIMIT: u64 = 20 << 30;
+
+/// The cache's size limit: `DESCRY_CACHE_MAX_SIZE` (e.g. `50G`, `none`), else 20 GiB; with
+/// the words that say where it comes from.
+fn limit() -> (Option<u64>, &'static str) {
+    match std::env::var("DESCRY_CACHE_MAX_SIZE") {
         Ok(v) if !v.is_empty() => match crate::cli::parse_bytes(&v) {
-            Ok(l) => l.0,
+            Ok(l) => (l.0, "DESCRY_CACHE_MAX_SIZE"),
             Err(e) => {
                 tracing::warn!("DESCRY_CACHE_MAX_SIZE: {e}; using 20G");
-                Some(20 << 30)
+                (Some(DEFAULT_LIMIT), "the default; DESCRY_CACHE_MAX_SIZE is not a size")
             }
         },
-        _ => Some(20 << 30),
-    };
+        _ => (Some(DEFAULT_LIMIT), "the default; DESCRY_CACHE_MAX_SIZE sets another"),
+    }
+}
+
+/// Keeps the cache within its size limit ([`limit`]) after a run: entries no run reads
+/// first, then the least recently used.
+pub fn trim(registry: &Registry, cache: &Cache) {
+    let (limit, _) = limit();
     let Some(max_bytes) = limit else { return };
     match cache.gc(&GcPolicy { max_bytes: Some(max_bytes), unread_ops: unread_ops(registry), ..Default::default() }) {
         Ok(r) if r.removed > 0 => {
@@ -85,8 +94,10 @@ pub fn cache(registry: &Registry, command: CacheCommand, dir: Option<PathBuf>) -
     match command {
         CacheCommand::Ls => {
             let entries = cache.list()?;
+            let (max, from) = limit();
+            let max = max.map_or_else(|| "no size limit".to_string(), |m| format!("limit {}", size(m)));
             println!(
-                "cache {}: {} entries, {}",
+                "cache {}: {} entries, {} ({max}, {from}; runs trim to it)",
                 cache.root().display(),
                 entries.len(),
                 size(entries.iter().map(|e| e.bytes()).sum())

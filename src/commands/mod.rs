@@ -32,10 +32,22 @@ pub fn dispatch(cli: Cli, out: Output) -> anyhow::Result<ExitCode> {
             let load = Load { plugins: plugins_flag(load_plugins), color: out.color, check_files: false };
             graph::export(&registry, &graph, format, load)
         }
-        Command::Ops { command, plugins } => {
+        Command::Ops { command, plugins, execs } => {
             let mut registry = registry;
             for path in &plugins {
                 descry_operators::plugin::register(&mut registry, path)?;
+            }
+            for line in &execs {
+                let argv: Vec<String> = line.split_whitespace().map(str::to_string).collect();
+                if argv.is_empty() {
+                    anyhow::bail!("--exec needs a command, e.g. --exec 'python3 my_op.py'");
+                }
+                let cmd = descry_operators::plugin::exec::command(
+                    argv,
+                    descry_graph::spec::EXEC_TIMEOUT_S,
+                    std::path::Path::new("."),
+                );
+                descry_operators::plugin::register_exec(&mut registry, &cmd)?;
             }
             ops::ops(&registry, command)
         }

@@ -64,12 +64,38 @@ impl Plan {
 /// Validates `spec`; returns the plan, or every problem found. Warnings go into `diags`.
 pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -> Option<Plan> {
     let before = diags.error_count();
-    let index: HashMap<&str, usize> = spec.nodes.iter().enumerate().map(|(i, n)| (n.id.as_str(), i)).collect();
     if spec.nodes.is_empty() && spec.resolved.get("nodes").is_some() {
         diags.push(Diagnostic::error(Loc::file(1, 1), "the graph has no nodes").with_help("add nodes under `nodes:`"));
     }
+    let (ops, bound) = bind_all(&spec, registry, diags);
+    let wires = wire(&spec, &ops, diags);
+    let dag = acyclic_dag(&spec, &wires, diags);
+    warn_unused(&spec, &ops, &wires, diags);
+    if diags.error_count() > before {
+        return None;
+    }
+    // Nodes whose params were skipped (an unresolved `${…}` reported earlier) have no
+    // binding: then there is no plan, whatever the error count says.
+    let nodes = spec
+        .nodes
+        .iter()
+        .zip(ops)
+        .zip(bound)
+        .zip(wires)
+        .map(|(((node, op), bound), wires)| {
+            Some(PlannedNode { id: node.id.clone(), op: op?, bound: bound?, wires, seed: node.node_seed(spec.seed) })
+        })
+        .collect::<Option<Vec<_>>>()?;
+    Some(Plan { spec, nodes, dag })
+}
 
-    // Operators and params.
+/// Each node's operator and bound params (`None` where unknown or refused, reported).
+#[allow(clippy::type_complexity)]
+fn bind_all(
+    spec: &GraphSpec,
+    registry: &Registry,
+    diags: &mut Diagnostics,
+) -> (Vec<Option<Arc<dyn Operator>>>, Vec<Option<Box<dyn BoundOperator>>>) {
     let mut ops: Vec<Option<Arc<dyn Operator>>> = Vec::new();
     let mut bound: Vec<Option<Box<dyn BoundOperator>>> = Vec::new();
     for node in &spec.nodes {
@@ -86,80 +112,20 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
         bound.push(op.as_ref().and_then(|op| bind_params(node, op.as_ref(), diags)));
         ops.push(op);
     }
+    (ops, bound)
+}
 
-    // Wiring and types.
+/// The wires of every node, and the required inputs left unwired.
+fn wire(spec: &GraphSpec, ops: &[Option<Arc<dyn Operator>>], diags: &mut Diagnostics) -> Vec<Vec<Wire>> {
+    let index: HashMap<&str, usize> = spec.nodes.iter().enumerate().map(|(i, n)| (n.id.as_str(), i)).collect();
     let mut wires: Vec<Vec<Wire>> = vec![Vec::new(); spec.nodes.len()];
     for (i, node) in spec.nodes.iter().enumerate() {
         let Some(op) = &ops[i] else { continue };
         let ospec = op.spec();
         for input in &node.inputs {
-            let Some(port) = ospec.inputs.iter().position(|p| p.name == input.port) else {
-                let help = suggest::help(&input.port, ospec.inputs.iter().map(|p| p.name.as_str()), "inputs")
-                    .unwrap_or_else(|| format!("`{}` takes no inputs", ospec.name));
-                diags.push(
-                    Diagnostic::error(input.port_loc, format!("`{}` has no input port `{}`", ospec.name, input.port))
-                        .with_help(help),
-                );
-                continue;
-            };
-            if input.listed && !ospec.inputs[port].many {
-                diags.push(
-                    Diagnostic::error(
-                        input.loc,
-                        format!("input `{}` of `{}` takes one wire, not a list", input.port, ospec.name),
-                    )
-                    .with_help(format!("write `{}: node.output`", input.port)),
-                );
-                continue;
+            if let Some(w) = wire_input(node, ospec, input, (ops, &index), diags) {
+                wires[i].push(w);
             }
-            let Some(&from) = index.get(input.from_node.as_str()) else {
-                diags.push(
-                    Diagnostic::error(
-                        input.loc,
-                        format!("input `{}` refers to unknown node `{}`", input.port, input.from_node),
-                    )
-                    .with_optional_help(suggest::help(
-                        &input.from_node,
-                        index.keys().copied(),
-                        "nodes",
-                    )),
-                );
-                continue;
-            };
-            let Some(from_op) = &ops[from] else { continue };
-            let from_spec = from_op.spec();
-            let Some(from_port) = from_spec.outputs.iter().position(|p| p.name == input.from_port) else {
-                let help =
-                    suggest::help(&input.from_port, from_spec.outputs.iter().map(|p| p.name.as_str()), "outputs")
-                        .unwrap_or_else(|| format!("`{}` has no outputs", from_spec.name));
-                diags.push(
-                    Diagnostic::error(
-                        input.loc,
-                        format!("node `{}` ({}) has no output `{}`", input.from_node, from_spec.name, input.from_port),
-                    )
-                    .with_help(help),
-                );
-                continue;
-            };
-            let want = ospec.inputs[port].ty;
-            let got = from_spec.outputs[from_port].ty;
-            if want != got {
-                diags.push(
-                    Diagnostic::error(
-                        input.loc,
-                        format!(
-                            "type mismatch: input `{}` of `{}` takes {want}, but `{}.{}` is {got}",
-                            input.port, node.id, input.from_node, input.from_port
-                        ),
-                    )
-                    .with_help(format!(
-                        "wire an output of type {want} here; `descry ops describe {}` lists the ports",
-                        ospec.name
-                    )),
-                );
-                continue;
-            }
-            wires[i].push(Wire { port, from, from_port });
         }
         // A misspelt port is most likely the missing one: report only the misspelling.
         let misspelt = node.wired_ports.iter().any(|w| ospec.input(w).is_none());
@@ -175,9 +141,85 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
             }
         }
     }
+    wires
+}
 
-    // The DAG, and its cycles.
-    let dag = dag_of(&wires);
+/// The wire of one written input, or `None` with its problem reported (a port the
+/// operator does not have, an unknown node or output, a type mismatch).
+fn wire_input(
+    node: &NodeSpec,
+    ospec: &crate::operator::OpSpec,
+    input: &crate::spec::InputSpec,
+    (ops, index): (&[Option<Arc<dyn Operator>>], &HashMap<&str, usize>),
+    diags: &mut Diagnostics,
+) -> Option<Wire> {
+    let Some(port) = ospec.inputs.iter().position(|p| p.name == input.port) else {
+        let help = suggest::help(&input.port, ospec.inputs.iter().map(|p| p.name.as_str()), "inputs")
+            .unwrap_or_else(|| format!("`{}` takes no inputs", ospec.name));
+        diags.push(
+            Diagnostic::error(input.port_loc, format!("`{}` has no input port `{}`", ospec.name, input.port))
+                .with_help(help),
+        );
+        return None;
+    };
+    if input.listed && !ospec.inputs[port].many {
+        diags.push(
+            Diagnostic::error(
+                input.loc,
+                format!("input `{}` of `{}` takes one wire, not a list", input.port, ospec.name),
+            )
+            .with_help(format!("write `{}: node.output`", input.port)),
+        );
+        return None;
+    }
+    let Some(&from) = index.get(input.from_node.as_str()) else {
+        diags.push(
+            Diagnostic::error(
+                input.loc,
+                format!("input `{}` refers to unknown node `{}`", input.port, input.from_node),
+            )
+            .with_optional_help(suggest::help(&input.from_node, index.keys().copied(), "nodes")),
+        );
+        return None;
+    };
+    let Some(from_op) = &ops[from] else { return None };
+    let from_spec = from_op.spec();
+    let Some(from_port) = from_spec.outputs.iter().position(|p| p.name == input.from_port) else {
+        let help = suggest::help(&input.from_port, from_spec.outputs.iter().map(|p| p.name.as_str()), "outputs")
+            .unwrap_or_else(|| format!("`{}` has no outputs", from_spec.name));
+        diags.push(
+            Diagnostic::error(
+                input.loc,
+                format!("node `{}` ({}) has no output `{}`", input.from_node, from_spec.name, input.from_port),
+            )
+            .with_help(help),
+        );
+        return None;
+    };
+    let want = ospec.inputs[port].ty;
+    let got = from_spec.outputs[from_port].ty;
+    if want != got {
+        diags.push(
+            Diagnostic::error(
+                input.loc,
+                format!(
+                    "type mismatch: input `{}` of `{}` takes {want}, but `{}.{}` is {got}",
+                    input.port, node.id, input.from_node, input.from_port
+                ),
+            )
+            .with_help(format!(
+                "wire an output of type {want} here; `descry ops describe {}` lists the ports",
+                ospec.name
+            )),
+        );
+        return None;
+    }
+    Some(Wire { port, from, from_port })
+}
+
+/// The DAG of the wires, each cycle in it reported.
+fn acyclic_dag(spec: &GraphSpec, wires: &[Vec<Wire>], diags: &mut Diagnostics) -> DiGraph<usize, Wire> {
+    let dag = dag_of(wires);
     for scc in tarjan_scc(&dag) {
         let cyclic = scc.len() > 1 || dag.contains_edge(scc[0], scc[0]);
         if cyclic {
@@ -190,8 +232,11 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
             );
         }
     }
+    dag
+}
 
-    // Unused outputs (warnings).
+/// Warns of outputs that no wire reads.
+fn warn_unused(spec: &GraphSpec, ops: &[Option<Arc<dyn Operator>>], wires: &[Vec<Wire>], diags: &mut Diagnostics) {
     for (i, node) in spec.nodes.iter().enumerate() {
         let Some(op) = &ops[i] else { continue };
         let unused: Vec<String> = op
@@ -210,23 +255,6 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
             ));
         }
     }
-
-    if diags.error_count() > before {
-        return None;
-    }
-    // Nodes whose params were skipped (an unresolved `${…}` reported earlier) have no
-    // binding: then there is no plan, whatever the error count says.
-    let nodes = spec
-        .nodes
-        .iter()
-        .zip(ops)
-        .zip(bound)
-        .zip(wires)
-        .map(|(((node, op), bound), wires)| {
-            Some(PlannedNode { id: node.id.clone(), op: op?, bound: bound?, wires, seed: node.node_seed(spec.seed) })
-        })
-        .collect::<Option<Vec<_>>>()?;
-    Some(Plan { spec, nodes, dag })
 }
 
 fn bind_params(node: &NodeSpec, op: &dyn Operator, diags: &mut Diagnostics) -> Option<Box<dyn BoundOperator>> {

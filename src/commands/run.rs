@@ -47,30 +47,7 @@ pub fn run(registry: &Registry, mut args: RunArgs, out: Output) -> anyhow::Resul
     };
     // The record the resumed run left (`null` for a new run).
     let previous = args.resume.as_deref().map_or(serde_json::Value::Null, previous_record);
-    let (run_dir, resumed) = match &args.resume {
-        Some(dir) => (open_for_resume(dir, &resolved)?, previous["resumed"].as_u64().unwrap_or(0) + 1),
-        None => {
-            let out = args.out.clone().unwrap_or_else(|| RunDir::default_path(Path::new("runs"), &plan.spec.name));
-            if let Some(old) = &args.extend {
-                let same = old.canonicalize().ok().is_some_and(|o| out.canonicalize().is_ok_and(|n| n == o));
-                if same {
-                    anyhow::bail!(
-                        "--extend needs another --out than `{}`: the earlier run stays as it is",
-                        old.display()
-                    );
-                }
-            }
-            // The OS error is part of the message, once; only an occupied folder is
-            // something --overwrite can help with.
-            let dir = RunDir::create(&out, args.overwrite).map_err(|e| match e {
-                descry_graph::rundir::RunDirError::Occupied(_) => {
-                    anyhow::anyhow!("{e}; pass --overwrite to replace it, or another --out")
-                }
-                other => anyhow::anyhow!("cannot prepare the run directory: {other}"),
-            })?;
-            (dir, 0)
-        }
-    };
+    let (run_dir, resumed) = prepare_dir(&args, &plan, &resolved, &previous)?;
     let progress = ProgressHub::new(!args.no_progress);
     logging::init(&out.log_filter(&args.log), out.color, progress.multi(), Some(&run_dir.root().join("log.txt")))?;
     let interrupt = Arc::new(AtomicBool::new(false));
@@ -78,10 +55,75 @@ pub fn run(registry: &Registry, mut args: RunArgs, out: Output) -> anyhow::Resul
     if let (Some(ext), Some(old)) = (&extension, &args.extend) {
         super::extend::carry(ext, old, run_dir.root())?;
     }
-
     run_dir.write("graph.yaml", resolved.as_bytes())?;
+    let cache = super::cache::open(registry, &args.cache);
+    let mut header = header(&args, &plan, threads, resumed, &previous);
+    header["cache"] = json!(cache.as_ref().map(|c| c.root().to_path_buf()));
+    write_record(&run_dir, &header, "running", None)?;
+    tracing::info!(graph = %plan.spec.name, nodes = plan.nodes.len(), threads, dir = %run_dir.root().display(), "run started");
+
+    let opts = RunOptions {
+        threads,
+        run_dir: run_dir.root().to_path_buf(),
+        progress,
+        interrupt: interrupt.clone(),
+        // A run extending another resumes from the state carried into it.
+        resume: args.resume.is_some() || extension.is_some(),
+        cache,
+    };
+    let report = descry_graph::execute(&plan, &opts)?;
+    if let Some(cache) = &opts.cache {
+        super::cache::trim(registry, cache);
+    }
+    let interrupted = interrupt.load(Ordering::SeqCst) && report.failures().next().is_none();
+    let status = match (report.succeeded(), interrupted) {
+        (true, _) => "succeeded",
+        (false, true) => "interrupted",
+        (false, false) => "failed",
+    };
+    write_record(&run_dir, &header, status, Some(&report))?;
+    Ok(finish(&args, &report, &run_dir, interrupted))
+}
+
+/// The run directory: the interrupted run's (`--resume`), or a new one, with how often the
+/// run was resumed.
+fn prepare_dir(
+    args: &RunArgs,
+    plan: &descry_graph::Plan,
+    resolved: &str,
+    previous: &serde_json::Value,
+) -> anyhow::Result<(RunDir, u64)> {
+    if let Some(dir) = &args.resume {
+        return Ok((open_for_resume(dir, resolved)?, previous["resumed"].as_u64().unwrap_or(0) + 1));
+    }
+    let out = args.out.clone().unwrap_or_else(|| RunDir::default_path(Path::new("runs"), &plan.spec.name));
+    if let Some(old) = &args.extend {
+        let same = old.canonicalize().ok().is_some_and(|o| out.canonicalize().is_ok_and(|n| n == o));
+        if same {
+            anyhow::bail!("--extend needs another --out than `{}`: the earlier run stays as it is", old.display());
+        }
+    }
+    // The OS error is part of the message, once; only an occupied folder is something
+    // --overwrite can help with.
+    let dir = RunDir::create(&out, args.overwrite).map_err(|e| match e {
+        descry_graph::rundir::RunDirError::Occupied(_) => {
+            anyhow::anyhow!("{e}; pass --overwrite to replace it, or another --out")
+        }
+        other => anyhow::anyhow!("cannot prepare the run directory: {other}"),
+    })?;
+    Ok((dir, 0))
+}
+
+/// The fields of `run.json` that the run knows before it starts.
+fn header(
+    args: &RunArgs,
+    plan: &descry_graph::Plan,
+    threads: usize,
+    resumed: u64,
+    previous: &serde_json::Value,
+) -> serde_json::Value {
     let started_unix = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-    let header = json!({
+    json!({
         "format": 1,
         "descry_version": env!("CARGO_PKG_VERSION"),
         "graph": plan.spec.name,
@@ -98,35 +140,13 @@ pub fn run(registry: &Registry, mut args: RunArgs, out: Output) -> anyhow::Resul
             Some(old) => json!(old),
             None => previous["extended_from"].clone(),
         },
-    });
-    let cache = super::cache::open(registry, &args.cache);
-    let mut header = header;
-    header["cache"] = json!(cache.as_ref().map(|c| c.root().to_path_buf()));
-    write_record(&run_dir, &header, "running", None)?;
-    tracing::info!(graph = %plan.spec.name, nodes = plan.nodes.len(), threads, dir = %run_dir.root().display(), "run started");
+    })
+}
 
-    let opts = RunOptions {
-        threads,
-        run_dir: run_dir.root().to_path_buf(),
-        progress,
-        interrupt: interrupt.clone(),
-        // A run extending another resumes from the state carried into it.
-        resume: args.resume.is_some() || extension.is_some(),
-        cache,
-    };
-    let cache = opts.cache.clone();
-    let report = descry_graph::execute(&plan, &opts)?;
-    if let Some(cache) = &cache {
-        super::cache::trim(registry, cache);
-    }
-    let interrupted = interrupt.load(Ordering::SeqCst) && report.failures().next().is_none();
-    let status = match (report.succeeded(), interrupted) {
-        (true, _) => "succeeded",
-        (false, true) => "interrupted",
-        (false, false) => "failed",
-    };
-    write_record(&run_dir, &header, status, Some(&report))?;
-    print_summary(&report);
+/// Prints the table, the failures and, for an interrupted run, the command that continues
+/// it; returns the exit code.
+fn finish(args: &RunArgs, report: &RunReport, run_dir: &RunDir, interrupted: bool) -> ExitCode {
+    print_summary(report);
     println!("run directory: {}", run_dir.root().display());
     for f in report.failures() {
         eprintln!("error: node `{}` ({}) failed: {}", f.id, f.op, f.error.as_deref().unwrap_or("unknown error"));
@@ -135,25 +155,24 @@ pub fn run(registry: &Registry, mut args: RunArgs, out: Output) -> anyhow::Resul
         }
     }
     if report.succeeded() {
-        Ok(ExitCode::SUCCESS)
-    } else {
-        let cancelled = report.nodes.iter().filter(|n| n.status == NodeStatus::Cancelled).count();
-        if cancelled > 0 {
-            eprintln!("{cancelled} node(s) cancelled; outputs of finished nodes are kept in the run directory");
-        }
-        if interrupted {
-            let q = |w: &str| super::shell_quote(w);
-            let presets: String = args.graph.presets.iter().map(|p| format!(" --preset {}", q(p))).collect();
-            let sets: String = args.graph.set.iter().map(|s| format!(" --set {}", q(s))).collect();
-            let only: String = args.only.iter().map(|n| format!(" --only {}", q(n))).collect();
-            eprintln!(
-                "interrupted; continue with: descry run {}{presets}{sets}{only} --resume {}",
-                q(&args.graph.file.display().to_string()),
-                q(&run_dir.root().display().to_string())
-            );
-        }
-        Ok(ExitCode::from(EXIT_FAILED))
+        return ExitCode::SUCCESS;
     }
+    let cancelled = report.nodes.iter().filter(|n| n.status == NodeStatus::Cancelled).count();
+    if cancelled > 0 {
+        eprintln!("{cancelled} node(s) cancelled; outputs of finished nodes are kept in the run directory");
+    }
+    if interrupted {
+        let q = |w: &str| super::shell_quote(w);
+        let presets: String = args.graph.presets.iter().map(|p| format!(" --preset {}", q(p))).collect();
+        let sets: String = args.graph.set.iter().map(|s| format!(" --set {}", q(s))).collect();
+        let only: String = args.only.iter().map(|n| format!(" --only {}", q(n))).collect();
+        eprintln!(
+            "interrupted; continue with: descry run {}{presets}{sets}{only} --resume {}",
+            q(&args.graph.file.display().to_string()),
+            q(&run_dir.root().display().to_string())
+        );
+    }
+    ExitCode::from(EXIT_FAILED)
 }
 
 /// `--set <node>.params.backend=<backend>` for every node whose operator has a `backend`

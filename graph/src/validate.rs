@@ -89,13 +89,13 @@ pub fn validate(spec: GraphSpec, registry: &Registry, diags: &mut Diagnostics) -
     Some(Plan { spec, nodes, dag })
 }
 
+/// Each node's operator, `None` where it is unknown.
+type Ops = Vec<Option<Arc<dyn Operator>>>;
+/// Each node's bound params, `None` where refused.
+type Bound = Vec<Option<Box<dyn BoundOperator>>>;
+
 /// Each node's operator and bound params (`None` where unknown or refused, reported).
-#[allow(clippy::type_complexity)]
-fn bind_all(
-    spec: &GraphSpec,
-    registry: &Registry,
-    diags: &mut Diagnostics,
-) -> (Vec<Option<Arc<dyn Operator>>>, Vec<Option<Box<dyn BoundOperator>>>) {
+fn bind_all(spec: &GraphSpec, registry: &Registry, diags: &mut Diagnostics) -> (Ops, Bound) {
     let mut ops: Vec<Option<Arc<dyn Operator>>> = Vec::new();
     let mut bound: Vec<Option<Box<dyn BoundOperator>>> = Vec::new();
     for node in &spec.nodes {
@@ -116,7 +116,7 @@ fn bind_all(
 }
 
 /// The wires of every node, and the required inputs left unwired.
-fn wire(spec: &GraphSpec, ops: &[Option<Arc<dyn Operator>>], diags: &mut Diagnostics) -> Vec<Vec<Wire>> {
+fn wire(spec: &GraphSpec, ops: &Ops, diags: &mut Diagnostics) -> Vec<Vec<Wire>> {
     let index: HashMap<&str, usize> = spec.nodes.iter().enumerate().map(|(i, n)| (n.id.as_str(), i)).collect();
     let mut wires: Vec<Vec<Wire>> = vec![Vec::new(); spec.nodes.len()];
     for (i, node) in spec.nodes.iter().enumerate() {
@@ -150,7 +150,7 @@ fn wire_input(
     node: &NodeSpec,
     ospec: &crate::operator::OpSpec,
     input: &crate::spec::InputSpec,
-    (ops, index): (&[Option<Arc<dyn Operator>>], &HashMap<&str, usize>),
+    (ops, index): (&Ops, &HashMap<&str, usize>),
     diags: &mut Diagnostics,
 ) -> Option<Wire> {
     let Some(port) = ospec.inputs.iter().position(|p| p.name == input.port) else {

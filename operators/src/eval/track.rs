@@ -144,11 +144,6 @@ impl TypedOperator for EvalTrack {
                 "choose a position within the sequence",
             )
         })?;
-        let lookup_desc = |seq: &'_ DescriptorSeq, i: usize| -> Result<usize, OpError> {
-            seq.indices.iter().position(|&j| j == i).ok_or_else(|| {
-                OpError::with_help(format!("frame {i} has no descriptor image"), "describe the same frames")
-            })
-        };
         let d_ref = &desc.maps[lookup_desc(desc, f_ref.index)?];
         let (w, h) = (d_ref.width, d_ref.height);
         if f_ref.image.dimensions() != (w, h) {
@@ -158,81 +153,20 @@ impl TypedOperator for EvalTrack {
                 f_ref.image.height()
             )));
         }
-        let centre = match (p.point, masks) {
-            (Some(pt), _) => pt,
-            (None, Some(m)) => {
-                let k = m
-                    .indices
-                    .iter()
-                    .position(|&j| j == f_ref.index)
-                    .ok_or_else(|| OpError::failed(format!("the reference frame {} has no mask", f_ref.index)))?;
-                let on: Vec<(u32, u32)> =
-                    m.masks[k].enumerate_pixels().filter(|(_, _, v)| v.0[0] > 127).map(|(x, y, _)| (x, y)).collect();
-                if on.is_empty() {
-                    return Err(OpError::with_help(
-                        format!("the reference frame {} shows no object", f_ref.index),
-                        "choose another `reference` or give `point`",
-                    ));
-                }
-                let n = on.len() as u64;
-                let sx: u64 = on.iter().map(|p| u64::from(p.0)).sum();
-                let sy: u64 = on.iter().map(|p| u64::from(p.1)).sum();
-                // The object pixel nearest to the centroid (the centroid may be off the object).
-                let (cx, cy) = ((sx / n) as i64, (sy / n) as i64);
-                let best = on
-                    .iter()
-                    .min_by_key(|(x, y)| (i64::from(*x) - cx).pow(2) + (i64::from(*y) - cy).pow(2))
-                    .copied()
-                    .unwrap_or((cx as u32, cy as u32));
-                [best.0, best.1]
-            }
-            (None, None) => [w / 2, h / 2],
-        };
+        let centre = patch_centre(p.point, masks, f_ref.index, (w, h))?;
         if centre[0] >= w || centre[1] >= h {
             return Err(OpError::failed(format!("point ({}, {}) is outside the {w}×{h} frame", centre[0], centre[1])));
         }
-        let half = (p.patch as i64 - 1) / 2;
-        let mut points: Vec<([u32; 2], Rgb<u8>)> = Vec::new();
-        for j in 0..p.patch {
-            for i in 0..p.patch {
-                let x = centre[0] as i64 + (i64::from(i) - half) * i64::from(p.spacing);
-                let y = centre[1] as i64 + (i64::from(j) - half) * i64::from(p.spacing);
-                if x >= 0 && y >= 0 && x < w as i64 && y < h as i64 {
-                    points.push(([x as u32, y as u32], colour(i, j, p.patch)));
-                }
-            }
-        }
+        let points = patch_points(centre, p.patch, p.spacing, (w, h));
         let radius = (w / 160).max(1) as i32;
         let mut reference = f_ref.image.as_ref().clone();
         for (pt, c) in &points {
             dot(&mut reference, *pt, radius, *c);
         }
 
-        fn coord_of(seq: Option<&CoordSeq>, i: usize) -> Option<&crate::types::CoordMap> {
-            seq.and_then(|c| c.indices.iter().position(|&j| j == i).map(|k| c.maps[k].as_ref()))
-        }
-        let mut targets: Vec<Target> = Vec::new();
-        for f in frames.frames.iter().filter(|f| f.index != f_ref.index) {
-            let desc_map = &desc.maps[lookup_desc(desc, f.index)?];
-            targets.push(Target {
-                video: "a",
-                index: f.index,
-                image: &f.image,
-                desc: desc_map,
-                coords: coord_of(coords, f.index),
-            });
-        }
+        let mut targets = video_targets("a", frames, desc, coords, Some(f_ref.index))?;
         if let (Some(fb), Some(db)) = (frames_b, desc_b) {
-            for f in &fb.frames {
-                let desc_map = &db.maps[lookup_desc(db, f.index)?];
-                targets.push(Target {
-                    video: "b",
-                    index: f.index,
-                    image: &f.image,
-                    desc: desc_map,
-                    coords: coord_of(coords_b, f.index),
-                });
-            }
+            targets.extend(video_targets("b", fb, db, coords_b, None)?);
         }
         let ref_coords = coord_of(coords, f_ref.index);
         let queries: Vec<Vec<f32>> = points.iter().map(|(pt, _)| d_ref.get(pt[0], pt[1]).into_owned()).collect();
@@ -267,60 +201,167 @@ impl TypedOperator for EvalTrack {
             Ok((side_by_side(&reference, &img), errors))
         })?;
 
-        let dir = ctx.artifact_dir()?;
-        let frames_dir = dir.join("frames");
-        std::fs::create_dir_all(&frames_dir).map_err(|e| OpError::io("create", &frames_dir, e))?;
-        let mut files: Vec<PathBuf> = Vec::new();
-        for (t, (img, _)) in targets.iter().zip(&results) {
-            let path = frames_dir.join(format!("{}-{:06}.png", t.video, t.index));
-            write_image(&path, img, image::ImageFormat::Png)?;
-            files.push(path);
-        }
-        if !results.is_empty() {
-            let shown = crate::io::write_descriptors::evenly_spaced(results.len(), p.montage);
-            let tiles: Vec<&RgbImage> = shown.iter().map(|&k| &results[k].0).collect();
-            let (tw, th) = tiles[0].dimensions();
-            let mut montage = RgbImage::from_pixel(tw, (th + 4) * tiles.len() as u32 - 4, Rgb([255, 255, 255]));
-            for (k, t) in tiles.iter().enumerate() {
-                image::imageops::overlay(&mut montage, *t, 0, (k as u32 * (th + 4)).into());
-            }
-            let path = dir.join("tracking.png");
-            write_image(&path, &montage, image::ImageFormat::Png)?;
-            files.push(path);
-            let ext = if p.codec.eq_ignore_ascii_case("mjpg") { "avi" } else { "mp4" };
-            let path = dir.join(format!("tracking.{ext}"));
-            let images: Vec<&RgbImage> = results.iter().map(|(img, _)| img).collect();
-            encode_video(&path, &images, p.fps, &p.codec, 95.0, ctx)?;
-            files.push(path);
-        }
-        if results.iter().any(|(_, e)| e.is_some()) {
-            let mut csv = String::from("video,frame,points,visible,mean_error_px,median_error_px\n");
-            let mut all = Vec::new();
-            for (t, (_, e)) in targets.iter().zip(&results) {
-                let Some(e) = e else { continue };
-                let mut v = e.clone();
-                v.sort_by(f32::total_cmp);
-                // No point of the patch visible in this frame: the error columns stay empty.
-                let (mean, median) = if v.is_empty() {
-                    (String::new(), String::new())
-                } else {
-                    (format!("{:.3}", v.iter().sum::<f32>() / v.len() as f32), format!("{:.3}", v[v.len() / 2]))
-                };
-                let _ = writeln!(csv, "{},{},{},{},{mean},{median}", t.video, t.index, points.len(), v.len());
-                all.extend(v);
-            }
-            all.sort_by(f32::total_cmp);
-            tracing::info!(
-                median_error_px = all.get(all.len() / 2).copied().unwrap_or(f32::NAN),
-                points = all.len(),
-                "tracking error"
-            );
-            let path = dir.join("tracking.csv");
-            write_atomic(&path, csv.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
-            files.push(path);
-        }
+        let files = write_outputs(p, ctx, &targets, &results, points.len())?;
         Ok(Outputs::new().with("files", Value::new(FileList { paths: files })))
     }
+}
+
+/// Position of frame `i`'s image in `seq`, or an error naming the frame.
+fn lookup_desc(seq: &DescriptorSeq, i: usize) -> Result<usize, OpError> {
+    seq.indices
+        .iter()
+        .position(|&j| j == i)
+        .ok_or_else(|| OpError::with_help(format!("frame {i} has no descriptor image"), "describe the same frames"))
+}
+
+/// The coordinate map of frame `i`, if the sequence has one.
+fn coord_of(seq: Option<&CoordSeq>, i: usize) -> Option<&crate::types::CoordMap> {
+    seq.and_then(|c| c.indices.iter().position(|&j| j == i).map(|k| c.maps[k].as_ref()))
+}
+
+/// Every frame of one video to track into (all but `skip`, the reference).
+fn video_targets<'a>(
+    video: &'static str,
+    frames: &'a FrameSeq,
+    desc: &'a DescriptorSeq,
+    coords: Option<&'a CoordSeq>,
+    skip: Option<usize>,
+) -> Result<Vec<Target<'a>>, OpError> {
+    frames
+        .frames
+        .iter()
+        .filter(|f| Some(f.index) != skip)
+        .map(|f| {
+            Ok(Target {
+                video,
+                index: f.index,
+                image: &f.image,
+                desc: &desc.maps[lookup_desc(desc, f.index)?],
+                coords: coord_of(coords, f.index),
+            })
+        })
+        .collect()
+}
+
+/// The patch's centre: `point`, else the object pixel nearest to the mask's centroid in the
+/// reference frame, else the frame's centre.
+fn patch_centre(
+    point: Option<[u32; 2]>,
+    masks: Option<&MaskSeq>,
+    reference: usize,
+    (w, h): (u32, u32),
+) -> Result<[u32; 2], OpError> {
+    Ok(match (point, masks) {
+        (Some(pt), _) => pt,
+        (None, Some(m)) => {
+            let k = m
+                .indices
+                .iter()
+                .position(|&j| j == reference)
+                .ok_or_else(|| OpError::failed(format!("the reference frame {reference} has no mask")))?;
+            let on: Vec<(u32, u32)> =
+                m.masks[k].enumerate_pixels().filter(|(_, _, v)| v.0[0] > 127).map(|(x, y, _)| (x, y)).collect();
+            if on.is_empty() {
+                return Err(OpError::with_help(
+                    format!("the reference frame {reference} shows no object"),
+                    "choose another `reference` or give `point`",
+                ));
+            }
+            let n = on.len() as u64;
+            let sx: u64 = on.iter().map(|p| u64::from(p.0)).sum();
+            let sy: u64 = on.iter().map(|p| u64::from(p.1)).sum();
+            // The object pixel nearest to the centroid (the centroid may be off the object).
+            let (cx, cy) = ((sx / n) as i64, (sy / n) as i64);
+            let best = on
+                .iter()
+                .min_by_key(|(x, y)| (i64::from(*x) - cx).pow(2) + (i64::from(*y) - cy).pow(2))
+                .copied()
+                .unwrap_or((cx as u32, cy as u32));
+            [best.0, best.1]
+        }
+        (None, None) => [w / 2, h / 2],
+    })
+}
+
+/// The `patch × patch` points `spacing` apart around `centre` that fall inside the frame,
+/// each with its colour.
+fn patch_points(centre: [u32; 2], patch: u32, spacing: u32, (w, h): (u32, u32)) -> Vec<([u32; 2], Rgb<u8>)> {
+    let half = (patch as i64 - 1) / 2;
+    let mut points: Vec<([u32; 2], Rgb<u8>)> = Vec::new();
+    for j in 0..patch {
+        for i in 0..patch {
+            let x = centre[0] as i64 + (i64::from(i) - half) * i64::from(spacing);
+            let y = centre[1] as i64 + (i64::from(j) - half) * i64::from(spacing);
+            if x >= 0 && y >= 0 && x < w as i64 && y < h as i64 {
+                points.push(([x as u32, y as u32], colour(i, j, patch)));
+            }
+        }
+    }
+    points
+}
+
+/// Writes each target's side-by-side image, the montage and video, and (with ground
+/// truth) `tracking.csv`; returns the files.
+fn write_outputs(
+    p: &TrackParams,
+    ctx: &NodeContext,
+    targets: &[Target<'_>],
+    results: &[(RgbImage, Option<Vec<f32>>)],
+    n_points: usize,
+) -> Result<Vec<PathBuf>, OpError> {
+    let dir = ctx.artifact_dir()?;
+    let frames_dir = dir.join("frames");
+    std::fs::create_dir_all(&frames_dir).map_err(|e| OpError::io("create", &frames_dir, e))?;
+    let mut files: Vec<PathBuf> = Vec::new();
+    for (t, (img, _)) in targets.iter().zip(results) {
+        let path = frames_dir.join(format!("{}-{:06}.png", t.video, t.index));
+        write_image(&path, img, image::ImageFormat::Png)?;
+        files.push(path);
+    }
+    if !results.is_empty() {
+        let shown = crate::io::write_descriptors::evenly_spaced(results.len(), p.montage);
+        let tiles: Vec<&RgbImage> = shown.iter().map(|&k| &results[k].0).collect();
+        let (tw, th) = tiles[0].dimensions();
+        let mut montage = RgbImage::from_pixel(tw, (th + 4) * tiles.len() as u32 - 4, Rgb([255, 255, 255]));
+        for (k, t) in tiles.iter().enumerate() {
+            image::imageops::overlay(&mut montage, *t, 0, (k as u32 * (th + 4)).into());
+        }
+        let path = dir.join("tracking.png");
+        write_image(&path, &montage, image::ImageFormat::Png)?;
+        files.push(path);
+        let ext = if p.codec.eq_ignore_ascii_case("mjpg") { "avi" } else { "mp4" };
+        let path = dir.join(format!("tracking.{ext}"));
+        let images: Vec<&RgbImage> = results.iter().map(|(img, _)| img).collect();
+        encode_video(&path, &images, p.fps, &p.codec, 95.0, ctx)?;
+        files.push(path);
+    }
+    if results.iter().any(|(_, e)| e.is_some()) {
+        let mut csv = String::from("video,frame,points,visible,mean_error_px,median_error_px\n");
+        let mut all = Vec::new();
+        for (t, (_, e)) in targets.iter().zip(results) {
+            let Some(e) = e else { continue };
+            let mut v = e.clone();
+            v.sort_by(f32::total_cmp);
+            // No point of the patch visible in this frame: the error columns stay empty.
+            let (mean, median) = if v.is_empty() {
+                (String::new(), String::new())
+            } else {
+                (format!("{:.3}", v.iter().sum::<f32>() / v.len() as f32), format!("{:.3}", v[v.len() / 2]))
+            };
+            let _ = writeln!(csv, "{},{},{},{},{mean},{median}", t.video, t.index, n_points, v.len());
+            all.extend(v);
+        }
+        all.sort_by(f32::total_cmp);
+        tracing::info!(
+            median_error_px = all.get(all.len() / 2).copied().unwrap_or(f32::NAN),
+            points = all.len(),
+            "tracking error"
+        );
+        let path = dir.join("tracking.csv");
+        write_atomic(&path, csv.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+        files.push(path);
+    }
+    Ok(files)
 }
 
 #[cfg(test)]

@@ -287,35 +287,116 @@ impl TypedOperator for Train {
         let model = inputs.get::<DescriptorModel>("model")?;
         let samples = inputs.get::<SampleSet>("samples")?;
         let loss = inputs.get::<LossValue>("loss")?.0;
-        // Per draw, the pairs with at least one match.
-        let usable_of: Vec<Vec<&PairSamples>> = (0..samples.draws.max(1))
-            .map(|d| samples.draw(d).iter().filter(|s| s.stats.matches > 0).collect())
-            .collect();
-        if let Some(d) = usable_of.iter().position(Vec::is_empty) {
-            let which = if samples.draws > 1 { format!(" in sample draw {d}") } else { String::new() };
-            return Err(OpError::with_help(
-                format!("no frame pair has any match to train on{which}"),
-                "check the segmentation and the flow (sample.pairs' summary says what it rejected)",
-            ));
+        let (usable_of, size) = usable_pairs(samples)?;
+        if samples.draws > p.epochs {
+            tracing::warn!(
+                draws = samples.draws,
+                epochs = p.epochs,
+                "more sample draws than epochs: the draws after the last epoch's are never trained on"
+            );
         }
-        let (w, h) = usable_of[0][0].image_a.dimensions();
-        if let Some(s) =
-            samples.pairs.iter().find(|s| s.image_a.dimensions() != (w, h) || s.image_b.dimensions() != (w, h))
-        {
-            return Err(OpError::failed(format!(
-                "all sampled images must have one size to be batched: pair {}→{} is {}×{}, the first is {w}×{h}",
-                s.a,
-                s.b,
-                s.image_b.width(),
-                s.image_b.height()
-            )));
+        let (mut trainer, mut net) = Trainer::resume_or_start(p, model, samples.draws, &usable_of, size, &loss, ctx)?;
+        let bar = ctx.progress(trainer.total, "training");
+        bar.set_position(trainer.progress.step as u64);
+        // The shuffle of every epoch comes from one stream; a resumed run replays the
+        // epochs it skips so later epochs see the same orders.
+        let mut rng = Rng::new(ctx.seed());
+        for epoch in 0..p.epochs {
+            let mut order = trainer.usable(epoch).clone();
+            rng.shuffle(&mut order);
+            if trainer.progress.done || epoch < trainer.progress.epoch {
+                continue;
+            }
+            for (index, pairs) in order.chunks(p.batch).enumerate() {
+                if epoch == trainer.progress.epoch && index < trainer.progress.batch {
+                    continue;
+                }
+                if ctx.check_cancelled().is_err() {
+                    trainer.save(&net)?;
+                    tracing::info!(
+                        epoch,
+                        step = trainer.progress.step,
+                        "interrupted; training state saved to resume from"
+                    );
+                    return Err(OpError::Cancelled);
+                }
+                let (stepped, value) = trainer.step(net, epoch, index, pairs)?;
+                net = stepped;
+                bar.set_message(format!("epoch {epoch} loss {value:.4}"));
+                bar.inc(1);
+            }
+            trainer.end_epoch(epoch, &net)?;
         }
+        bar.finish_and_clear();
+        write_loss_log(&trainer.artifacts, &trainer.progress.csv)?;
+        let steps = model.steps + trainer.progress.step;
+        let trained = DescriptorModel { arch: model.arch, net: Mutex::new(net.valid()), steps };
+        Ok(Outputs::new().with("model", Value::new(trained)))
+    }
+}
+
+/// Per sample draw, the pairs with at least one match, and the one image size they share;
+/// an error when a draw has none, or when sizes differ (they could not be batched).
+#[allow(clippy::type_complexity)]
+fn usable_pairs(samples: &SampleSet) -> Result<(Vec<Vec<&PairSamples>>, (u32, u32)), OpError> {
+    let usable_of: Vec<Vec<&PairSamples>> =
+        (0..samples.draws.max(1)).map(|d| samples.draw(d).iter().filter(|s| s.stats.matches > 0).collect()).collect();
+    if let Some(d) = usable_of.iter().position(Vec::is_empty) {
+        let which = if samples.draws > 1 { format!(" in sample draw {d}") } else { String::new() };
+        return Err(OpError::with_help(
+            format!("no frame pair has any match to train on{which}"),
+            "check the segmentation and the flow (sample.pairs' summary says what it rejected)",
+        ));
+    }
+    let (w, h) = usable_of[0][0].image_a.dimensions();
+    if let Some(s) = samples.pairs.iter().find(|s| s.image_a.dimensions() != (w, h) || s.image_b.dimensions() != (w, h))
+    {
+        return Err(OpError::failed(format!(
+            "all sampled images must have one size to be batched: pair {}→{} is {}×{}, the first is {w}×{h}",
+            s.a,
+            s.b,
+            s.image_b.width(),
+            s.image_b.height()
+        )));
+    }
+    Ok((usable_of, (w, h)))
+}
+
+/// A training under way: its optimiser and where it stands (the network it trains is
+/// passed through each step, so the optimiser updates it in place).
+struct Trainer<'a> {
+    p: &'a TrainParams,
+    loss: &'a crate::learn::loss::ContrastiveLoss,
+    usable_of: &'a [Vec<&'a PairSamples>],
+    width: u32,
+    device: Device,
+    artifacts: std::path::PathBuf,
+    state_dir: std::path::PathBuf,
+    fingerprint: String,
+    optimizer: ModuleOptimizer,
+    progress: Progress,
+    /// Steps of the whole training.
+    total: usize,
+}
+
+impl<'a> Trainer<'a> {
+    /// Picks up the saved state when the run resumes (refusing one the settings cannot
+    /// continue), else starts from the input network with an empty loss log.
+    fn resume_or_start(
+        p: &'a TrainParams,
+        model: &DescriptorModel,
+        draws: usize,
+        usable_of: &'a [Vec<&'a PairSamples>],
+        (w, h): (u32, u32),
+        loss: &'a crate::learn::loss::ContrastiveLoss,
+        ctx: &NodeContext,
+    ) -> Result<(Trainer<'a>, Fcn), OpError> {
         // Training draws no random numbers from the backend (the order of pairs comes from the
         // node's seed; the network arrives initialised), so the backend's generator is not seeded here.
         let device = p.backend.device().map_err(OpError::failed)?.autodiff();
         let artifacts = ctx.artifact_dir()?.to_path_buf();
         let state_dir = state::dir(&artifacts);
-        let data = Data { arch: model.arch, pairs: usable_of[0].len(), draws: samples.draws, size: (w, h) };
+        let data = Data { arch: model.arch, pairs: usable_of[0].len(), draws, size: (w, h) };
         let fingerprint = data.fingerprint(p);
         let mut optimizer = optimizer(p);
         let saved = if ctx.resuming() {
@@ -329,7 +410,7 @@ impl TypedOperator for Train {
             }
             None
         };
-        let (mut net, mut progress) = match saved {
+        let (net, progress) = match saved {
             Some(s) => {
                 tracing::info!(epoch = s.progress.epoch, step = s.progress.step, "resuming training from saved state");
                 optimizer = optimizer.load_record(s.optimizer);
@@ -344,94 +425,99 @@ impl TypedOperator for Train {
                 (start.fork(&device).train(), Progress { csv, ..Progress::default() })
             }
         };
-        if samples.draws > p.epochs {
-            tracing::warn!(
-                draws = samples.draws,
-                epochs = p.epochs,
-                "more sample draws than epochs: the draws after the last epoch's are never trained on"
-            );
-        }
         let usable = |epoch: usize| &usable_of[epoch % usable_of.len()];
         let total: usize = (0..p.epochs).map(|e| usable(e).len().div_ceil(p.batch)).sum();
-        let bar = ctx.progress(total, "training");
-        bar.set_position(progress.step as u64);
-        // The shuffle of every epoch comes from one stream; a resumed run replays the
-        // epochs it skips so later epochs see the same orders.
-        let mut rng = Rng::new(ctx.seed());
-        for epoch in 0..p.epochs {
-            let mut order = usable(epoch).clone();
-            rng.shuffle(&mut order);
-            if progress.done || epoch < progress.epoch {
-                continue;
-            }
-            for (index, pairs) in order.chunks(p.batch).enumerate() {
-                if epoch == progress.epoch && index < progress.batch {
-                    continue;
-                }
-                if ctx.check_cancelled().is_err() {
-                    state::save(&state_dir, &fingerprint, &progress, &net.valid(), &optimizer)
-                        .map_err(OpError::failed)?;
-                    tracing::info!(epoch, step = progress.step, "interrupted; training state saved to resume from");
-                    return Err(OpError::Cancelled);
-                }
-                let a = images_to_tensor(&pairs.iter().map(|s| s.image_a.as_ref()).collect::<Vec<_>>(), &device);
-                let b = images_to_tensor(&pairs.iter().map(|s| s.image_b.as_ref()).collect::<Vec<_>>(), &device);
-                let idx: Vec<SampleIndices> = pairs.iter().map(|s| SampleIndices::of(s, w)).collect();
-                let terms = loss.forward(&net.forward(a), &net.forward(b), &idx);
-                let value = terms.total.clone().into_scalar::<f32>();
-                if !value.is_finite() {
-                    let names: Vec<String> = pairs.iter().map(|s| format!("{}→{}", s.a, s.b)).collect();
-                    let kept = match &progress.last_checkpoint {
-                        Some(p) => format!("; the last good weights are in `{}`", p.display()),
-                        None => String::new(),
-                    };
-                    return Err(OpError::with_help(
-                        format!(
-                            "the loss became {value} at epoch {epoch}, step {}, batch of pairs {}{kept}",
-                            progress.step,
-                            names.join(", ")
-                        ),
-                        "lower `lr`, set `grad_clip`, or check those frames' samples",
-                    ));
-                }
-                let lr = p.schedule.rate(p.lr, progress.step, total);
-                let grads = GradientsParams::from_grads(terms.total.backward(), &net);
-                net = optimizer.step(lr, net, grads);
-                let (m, n) = (terms.matches.into_scalar::<f32>(), terms.non_matches.into_scalar::<f32>());
-                progress.csv.push_str(&format!("{epoch},{},{lr:.3e},{value:.6},{m:.6},{n:.6}", progress.step));
-                if loss.softmax.is_some() {
-                    progress.csv.push_str(&format!(",{:.6}", terms.softmax.into_scalar::<f32>()));
-                }
-                progress.csv.push('\n');
-                progress.step += 1;
-                progress.batch = index + 1;
-                bar.set_message(format!("epoch {epoch} loss {value:.4}"));
-                bar.inc(1);
-            }
-            let path = artifacts.join("checkpoints").join(format!("epoch-{epoch:03}.safetensors"));
-            let valid = net.valid();
-            crate::learn::checkpoint::save(&valid, &path).map_err(OpError::failed)?;
-            if let Some(keep) = p.keep_checkpoints {
-                for old in (0..=epoch).rev().skip(keep) {
-                    let stale = artifacts.join("checkpoints").join(format!("epoch-{old:03}.safetensors"));
-                    if stale.exists() {
-                        std::fs::remove_file(&stale).map_err(|e| OpError::io("delete", &stale, e))?;
-                    }
-                }
-            }
-            progress.epoch = epoch + 1;
-            progress.batch = 0;
-            progress.last_checkpoint = Some(path);
-            progress.done = epoch + 1 == p.epochs;
-            state::save(&state_dir, &fingerprint, &progress, &valid, &optimizer).map_err(OpError::failed)?;
-            write_loss_log(&artifacts, &progress.csv)?;
-            tracing::info!(epoch, step = progress.step, "epoch done, checkpoint written");
+        let trainer = Trainer {
+            p,
+            loss,
+            usable_of,
+            width: w,
+            device,
+            artifacts,
+            state_dir,
+            fingerprint,
+            optimizer,
+            progress,
+            total,
+        };
+        Ok((trainer, net))
+    }
+
+    /// The pairs trained on in `epoch` (its sample draw's).
+    fn usable(&self, epoch: usize) -> &'a Vec<&'a PairSamples> {
+        &self.usable_of[epoch % self.usable_of.len()]
+    }
+
+    /// Saves the state to resume from.
+    fn save(&self, net: &Fcn) -> Result<(), OpError> {
+        state::save(&self.state_dir, &self.fingerprint, &self.progress, &net.valid(), &self.optimizer)
+            .map_err(OpError::failed)
+    }
+
+    /// One optimiser step of `net` on batch `index` of `epoch`; returns the network after it
+    /// and the loss. A loss that is not finite stops the training, naming the batch and the
+    /// last good checkpoint.
+    fn step(&mut self, net: Fcn, epoch: usize, index: usize, pairs: &[&PairSamples]) -> Result<(Fcn, f32), OpError> {
+        let (p, device, w) = (self.p, &self.device, self.width);
+        let a = images_to_tensor(&pairs.iter().map(|s| s.image_a.as_ref()).collect::<Vec<_>>(), device);
+        let b = images_to_tensor(&pairs.iter().map(|s| s.image_b.as_ref()).collect::<Vec<_>>(), device);
+        let idx: Vec<SampleIndices> = pairs.iter().map(|s| SampleIndices::of(s, w)).collect();
+        let terms = self.loss.forward(&net.forward(a), &net.forward(b), &idx);
+        let value = terms.total.clone().into_scalar::<f32>();
+        if !value.is_finite() {
+            let names: Vec<String> = pairs.iter().map(|s| format!("{}→{}", s.a, s.b)).collect();
+            let kept = match &self.progress.last_checkpoint {
+                Some(p) => format!("; the last good weights are in `{}`", p.display()),
+                None => String::new(),
+            };
+            return Err(OpError::with_help(
+                format!(
+                    "the loss became {value} at epoch {epoch}, step {}, batch of pairs {}{kept}",
+                    self.progress.step,
+                    names.join(", ")
+                ),
+                "lower `lr`, set `grad_clip`, or check those frames' samples",
+            ));
         }
-        bar.finish_and_clear();
-        write_loss_log(&artifacts, &progress.csv)?;
-        let trained =
-            DescriptorModel { arch: model.arch, net: Mutex::new(net.valid()), steps: model.steps + progress.step };
-        Ok(Outputs::new().with("model", Value::new(trained)))
+        let lr = p.schedule.rate(p.lr, self.progress.step, self.total);
+        let grads = GradientsParams::from_grads(terms.total.backward(), &net);
+        let net = self.optimizer.step(lr, net, grads);
+        let (m, n) = (terms.matches.into_scalar::<f32>(), terms.non_matches.into_scalar::<f32>());
+        let progress = &mut self.progress;
+        progress.csv.push_str(&format!("{epoch},{},{lr:.3e},{value:.6},{m:.6},{n:.6}", progress.step));
+        if self.loss.softmax.is_some() {
+            progress.csv.push_str(&format!(",{:.6}", terms.softmax.into_scalar::<f32>()));
+        }
+        progress.csv.push('\n');
+        progress.step += 1;
+        progress.batch = index + 1;
+        Ok((net, value))
+    }
+
+    /// Writes `epoch`'s checkpoint (keeping only the newest `keep_checkpoints`), the state to
+    /// resume from and the loss log.
+    fn end_epoch(&mut self, epoch: usize, net: &Fcn) -> Result<(), OpError> {
+        let checkpoints = self.artifacts.join("checkpoints");
+        let path = checkpoints.join(format!("epoch-{epoch:03}.safetensors"));
+        let valid = net.valid();
+        crate::learn::checkpoint::save(&valid, &path).map_err(OpError::failed)?;
+        if let Some(keep) = self.p.keep_checkpoints {
+            for old in (0..=epoch).rev().skip(keep) {
+                let stale = checkpoints.join(format!("epoch-{old:03}.safetensors"));
+                if stale.exists() {
+                    std::fs::remove_file(&stale).map_err(|e| OpError::io("delete", &stale, e))?;
+                }
+            }
+        }
+        let progress = &mut self.progress;
+        progress.epoch = epoch + 1;
+        progress.batch = 0;
+        progress.last_checkpoint = Some(path);
+        progress.done = epoch + 1 == self.p.epochs;
+        state::save(&self.state_dir, &self.fingerprint, progress, &valid, &self.optimizer).map_err(OpError::failed)?;
+        write_loss_log(&self.artifacts, &progress.csv)?;
+        tracing::info!(epoch, step = progress.step, "epoch done, checkpoint written");
+        Ok(())
     }
 }
 

@@ -199,31 +199,21 @@ fn pixels(mask: &GrayImage, set: bool) -> Vec<[u32; 2]> {
     mask.enumerate_pixels().filter(|(_, _, p)| (p.0[0] > 127) == set).map(|(x, y, _)| [x, y]).collect()
 }
 
-#[allow(clippy::too_many_arguments)]
-fn sample_pair(
+/// A position inside a frame of at most 65 535 pixels a side (`sample_pair` checks).
+fn px([x, y]: [u32; 2]) -> SamplePx {
+    [x as u16, y as u16]
+}
+
+/// `p.matches` draws of object pixels of A carried by the flow to B, kept when they land
+/// inside B, where the flow is valid, and on B's object (the rest counted in `stats`).
+fn draw_matches(
     p: &SampleParams,
-    a: usize,
-    b: usize,
-    img_a: &Arc<RgbImage>,
-    img_b: &RgbImage,
-    mask_a: &GrayImage,
-    mask_b: &GrayImage,
-    flow: &FlowField,
-    valid: Option<&GrayImage>,
+    [object_a, object_b]: [&[[u32; 2]]; 2],
+    (mask_b, flow, valid): (&GrayImage, &FlowField, Option<&GrayImage>),
+    (w, h): (u32, u32),
     rng: &mut Rng,
-) -> Result<PairSamples, OpError> {
-    let (w, h) = img_b.dimensions();
-    if w > u32::from(u16::MAX) || h > u32::from(u16::MAX) {
-        return Err(OpError::failed(format!(
-            "frames of {w}×{h} pixels: sample.pairs takes frames up to 65 535 pixels a side (it stores sample positions in 16 bits); resize the frames"
-        )));
-    }
-    // Fits: every position below is inside the frame.
-    let px = |[x, y]: [u32; 2]| -> SamplePx { [x as u16, y as u16] };
-    let object_a = pixels(mask_a, true);
-    let object_b = pixels(mask_b, true);
-    let background_b = if p.background_non_matches > 0 { pixels(mask_b, false) } else { Vec::new() };
-    let mut stats = SampleStats::default();
+    stats: &mut SampleStats,
+) -> (Vec<SamplePx>, Vec<SamplePx>) {
     let (mut match_a, mut match_b) = (Vec::new(), Vec::new());
     if !object_a.is_empty() && !object_b.is_empty() {
         for _ in 0..p.matches {
@@ -248,11 +238,24 @@ fn sample_pair(
             match_b.push(px([bx, by]));
         }
     }
+    (match_a, match_b)
+}
+
+/// For each match in B, up to `p.non_matches` object pixels and `p.background_non_matches`
+/// background pixels of B (`[object, background]`) at least `min_non_match_distance` away;
+/// returns the two counts per match and the pixels.
+fn draw_non_matches(
+    p: &SampleParams,
+    match_b: &[SamplePx],
+    [object_b, background_b]: [&[[u32; 2]]; 2],
+    rng: &mut Rng,
+    stats: &mut SampleStats,
+) -> (Vec<[u16; 2]>, Vec<SamplePx>) {
     let (mut counts, mut non_b) = (Vec::with_capacity(match_b.len()), Vec::new());
     let min_d2 = p.min_non_match_distance * p.min_non_match_distance;
-    for mb in &match_b {
+    for mb in match_b {
         let mut count = [0u16; 2];
-        for (kind, pool, wanted) in [(0, &object_b, p.non_matches), (1, &background_b, p.background_non_matches)] {
+        for (kind, pool, wanted) in [(0, object_b, p.non_matches), (1, background_b, p.background_non_matches)] {
             if pool.is_empty() {
                 continue;
             }
@@ -274,6 +277,35 @@ fn sample_pair(
         stats.background_non_matches += usize::from(count[1]);
         counts.push(count);
     }
+    (counts, non_b)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sample_pair(
+    p: &SampleParams,
+    a: usize,
+    b: usize,
+    img_a: &Arc<RgbImage>,
+    img_b: &RgbImage,
+    mask_a: &GrayImage,
+    mask_b: &GrayImage,
+    flow: &FlowField,
+    valid: Option<&GrayImage>,
+    rng: &mut Rng,
+) -> Result<PairSamples, OpError> {
+    let (w, h) = img_b.dimensions();
+    if w > u32::from(u16::MAX) || h > u32::from(u16::MAX) {
+        return Err(OpError::failed(format!(
+            "frames of {w}×{h} pixels: sample.pairs takes frames up to 65 535 pixels a side (it stores sample positions in 16 bits); resize the frames"
+        )));
+    }
+    let object_a = pixels(mask_a, true);
+    let object_b = pixels(mask_b, true);
+    let background_b = if p.background_non_matches > 0 { pixels(mask_b, false) } else { Vec::new() };
+    let mut stats = SampleStats::default();
+    let (match_a, mut match_b) =
+        draw_matches(p, [&object_a, &object_b], (mask_b, flow, valid), (w, h), rng, &mut stats);
+    let (counts, mut non_b) = draw_non_matches(p, &match_b, [&object_b, &background_b], rng, &mut stats);
     stats.matches = match_a.len();
     stats.non_matches = non_b.len();
     // Augmentation of B: flips transform B's coordinates; the images are transformed alike.

@@ -181,30 +181,7 @@ pub fn expand_with(text: &str, cli_grid: &[String], diags: &mut Diagnostics) -> 
         }
     }
     if let Some(zip) = sweep.get("zip") {
-        for group in zip.as_seq().unwrap_or(&[]) {
-            let Some(g) = group.as_map() else {
-                diags.push(Diagnostic::error(group.loc, "each `zip` entry must map keys to value lists"));
-                continue;
-            };
-            let lists: Vec<(String, Vec<String>)> =
-                g.iter().filter_map(|(k, v)| list(v, &k.name, diags).map(|l| (k.name.clone(), l))).collect();
-            let n = lists.first().map_or(0, |(_, l)| l.len());
-            if lists.iter().any(|(_, l)| l.len() != n) {
-                let lens: Vec<String> = lists.iter().map(|(k, l)| format!("`{k}` {}", l.len())).collect();
-                diags.push(
-                    Diagnostic::error(group.loc, format!("zipped lists differ in length: {}", lens.join(", ")))
-                        .with_help("lists in one `zip` entry vary together, so they need the same length"),
-                );
-                continue;
-            }
-            if n > 0 {
-                axes.push(Axis {
-                    keys: lists.iter().map(|(k, _)| k.clone()).collect(),
-                    values: (0..n).map(|i| lists.iter().map(|(_, l)| l[i].clone()).collect()).collect(),
-                    label: None,
-                });
-            }
-        }
+        axes.extend(zip_axes(zip, diags));
     }
     for (i, arg) in cli_grid.iter().enumerate() {
         if let Some(axis) = cli_axis(i, arg, diags) {
@@ -219,9 +196,44 @@ pub fn expand_with(text: &str, cli_grid: &[String], diags: &mut Diagnostics) -> 
     if diags.has_errors() {
         return Vec::new();
     }
+    combine(&axes)
+}
+
+/// The axes of a `zip:` list: each entry's lists vary together (equal lengths).
+fn zip_axes(zip: &YamlNode, diags: &mut Diagnostics) -> Vec<Axis> {
+    let mut axes = Vec::new();
+    for group in zip.as_seq().unwrap_or(&[]) {
+        let Some(g) = group.as_map() else {
+            diags.push(Diagnostic::error(group.loc, "each `zip` entry must map keys to value lists"));
+            continue;
+        };
+        let lists: Vec<(String, Vec<String>)> =
+            g.iter().filter_map(|(k, v)| list(v, &k.name, diags).map(|l| (k.name.clone(), l))).collect();
+        let n = lists.first().map_or(0, |(_, l)| l.len());
+        if lists.iter().any(|(_, l)| l.len() != n) {
+            let lens: Vec<String> = lists.iter().map(|(k, l)| format!("`{k}` {}", l.len())).collect();
+            diags.push(
+                Diagnostic::error(group.loc, format!("zipped lists differ in length: {}", lens.join(", ")))
+                    .with_help("lists in one `zip` entry vary together, so they need the same length"),
+            );
+            continue;
+        }
+        if n > 0 {
+            axes.push(Axis {
+                keys: lists.iter().map(|(k, _)| k.clone()).collect(),
+                values: (0..n).map(|i| lists.iter().map(|(_, l)| l[i].clone()).collect()).collect(),
+                label: None,
+            });
+        }
+    }
+    axes
+}
+
+/// The variants of `axes`: their cartesian product, the first axis varying slowest.
+fn combine(axes: &[Axis]) -> Vec<Variant> {
     // The cartesian product of value indices, the first axis varying slowest.
     let mut combos: Vec<Vec<usize>> = vec![Vec::new()];
-    for axis in &axes {
+    for axis in axes {
         combos = combos
             .into_iter()
             .flat_map(|c| {

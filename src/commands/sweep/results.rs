@@ -95,9 +95,9 @@ fn table(md: &mut String, csv: Option<&mut String>, header: &[String], rows: &[V
     }
 }
 
-/// Writes results.md, results.csv and (when some variant has a metric) results.png into `out`.
-pub fn write(out: &Path, variants: &[Variant]) -> anyhow::Result<()> {
-    let rows: Vec<Row> = variants
+/// Each variant's outcome, read from its run directory.
+fn rows<'a>(out: &Path, variants: &'a [Variant]) -> Vec<Row<'a>> {
+    variants
         .iter()
         .map(|v| {
             let dir = out.join(v.dir_name());
@@ -109,7 +109,96 @@ pub fn write(out: &Path, variants: &[Variant]) -> anyhow::Result<()> {
             let cache = get("cache_hits").as_u64().zip(nodes);
             Row { variant: v, status, wall_s, cache, metrics: metrics(&dir) }
         })
+        .collect()
+}
+
+/// The over-seeds table (one row per setting: mean ± std of each metric over its finished
+/// seeds) appended to `md`, and the chart's bars of the headline `main`.
+fn over_seeds(rows: &[Row], keys: &[String], columns: &[String], main: Option<&str>, md: &mut String) -> Vec<Bar> {
+    let mut groups: Vec<(Setting, Vec<usize>)> = Vec::new();
+    for (i, r) in rows.iter().enumerate() {
+        let s = r.setting();
+        match groups.iter_mut().find(|(g, _)| *g == s) {
+            Some((_, members)) => members.push(i),
+            None => groups.push((s, vec![i])),
+        }
+    }
+    let stats = |members: &[usize], k: &str| -> Option<(f64, f64, usize)> {
+        let xs: Vec<f64> = members.iter().filter_map(|&i| rows[i].metric(k)).collect();
+        (!xs.is_empty()).then(|| {
+            let (m, s) = mean_std(&xs);
+            (m, s, xs.len())
+        })
+    };
+    let mut bars: Vec<Bar> = Vec::new();
+    let setting_keys: Vec<String> = keys.iter().filter(|k| *k != "seed").cloned().collect();
+    let mut g_order: Vec<usize> = (0..groups.len()).collect();
+    let g_score = |g: usize| main.and_then(|m| stats(&groups[g].1, m)).map_or(f64::INFINITY, |s| s.0);
+    g_order.sort_by(|&a, &b| g_score(a).total_cmp(&g_score(b)).then(a.cmp(&b)));
+    let mut header: Vec<String> = setting_keys.clone();
+    header.push("seeds".into());
+    header.extend(columns.iter().map(|c| format!("{c} (mean ± std)")));
+    let cells: Vec<Vec<String>> = g_order
+        .iter()
+        .map(|&g| {
+            let (setting, members) = &groups[g];
+            let mut c: Vec<String> = setting.iter().map(|(_, x)| clean(x)).collect();
+            let done = members.iter().filter(|&&i| !rows[i].metrics.is_empty()).count();
+            c.push(format!("{done}/{}", members.len()));
+            c.extend(
+                columns.iter().map(|k| stats(members, k).map_or(String::new(), |(m, s, _)| format!("{m:.2} ± {s:.2}"))),
+            );
+            c
+        })
         .collect();
+    md.push_str("\n## Over seeds\n\nMean ± sample standard deviation over each setting's finished seeds.\n\n");
+    table(md, None, &header, &cells);
+    for &g in &g_order {
+        if let Some((m, s, _)) = main.and_then(|k| stats(&groups[g].1, k)) {
+            let label = groups[g].0.iter().map(|(_, x)| clean(x)).collect::<Vec<_>>().join(" ");
+            bars.push(Bar { label: if label.is_empty() { "graph".into() } else { label }, value: m, spread: Some(s) });
+        }
+    }
+    bars
+}
+
+/// The chart's bars of the headline `main`, one per variant in table order.
+fn variant_bars(rows: &[Row], order: &[usize], main: Option<&str>) -> Vec<Bar> {
+    let mut bars: Vec<Bar> = Vec::new();
+    for &i in order {
+        if let Some(v) = main.and_then(|m| rows[i].metric(m)) {
+            let r = &rows[i];
+            let label = format!(
+                "{} {}",
+                r.variant.dir_name(),
+                r.setting().iter().map(|(_, x)| clean(x)).collect::<Vec<_>>().join(" ")
+            );
+            bars.push(Bar { label: label.trim().to_string(), value: v, spread: None });
+        }
+    }
+    bars
+}
+
+/// `results.png`: the bars of the headline metric `m` (nothing when there are none).
+fn write_chart(out: &Path, m: &str, bars: Vec<Bar>, md: &mut String) {
+    if bars.is_empty() {
+        return;
+    }
+    let (what, axis) = if m.ends_with(EPE) {
+        ("endpoint error (px", "endpoint error on the object (px)")
+    } else {
+        ("false positives (%", "false-positive percentile (%)")
+    };
+    let chart = BarChart { title: format!("{m}: {what}, lower is better)"), x_label: axis.into(), bars };
+    match chart.write_png(&out.join("results.png"), 900) {
+        Ok(()) => md.push_str("\nChart: `results.png`.\n"),
+        Err(e) => tracing::warn!("{e}"),
+    }
+}
+
+/// Writes results.md, results.csv and (when some variant has a metric) results.png into `out`.
+pub fn write(out: &Path, variants: &[Variant]) -> anyhow::Result<()> {
+    let rows = rows(out, variants);
     let mut columns: Vec<String> = Vec::new();
     for r in &rows {
         for (k, _) in &r.metrics {
@@ -150,83 +239,13 @@ pub fn write(out: &Path, variants: &[Variant]) -> anyhow::Result<()> {
         .collect();
     table(&mut md, Some(&mut csv), &header, &cells);
 
-    // Over seeds: one row per setting, mean ± std of each metric over its finished seeds.
-    let seeded = keys.iter().any(|k| k == "seed");
-    let mut groups: Vec<(Setting, Vec<usize>)> = Vec::new();
-    for (i, r) in rows.iter().enumerate() {
-        let s = r.setting();
-        match groups.iter_mut().find(|(g, _)| *g == s) {
-            Some((_, members)) => members.push(i),
-            None => groups.push((s, vec![i])),
-        }
-    }
-    let stats = |members: &[usize], k: &str| -> Option<(f64, f64, usize)> {
-        let xs: Vec<f64> = members.iter().filter_map(|&i| rows[i].metric(k)).collect();
-        (!xs.is_empty()).then(|| {
-            let (m, s) = mean_std(&xs);
-            (m, s, xs.len())
-        })
-    };
-    let mut bars: Vec<Bar> = Vec::new();
-    if seeded {
-        let setting_keys: Vec<String> = keys.iter().filter(|k| *k != "seed").cloned().collect();
-        let mut g_order: Vec<usize> = (0..groups.len()).collect();
-        let g_score = |g: usize| main.as_deref().and_then(|m| stats(&groups[g].1, m)).map_or(f64::INFINITY, |s| s.0);
-        g_order.sort_by(|&a, &b| g_score(a).total_cmp(&g_score(b)).then(a.cmp(&b)));
-        let mut header: Vec<String> = setting_keys.clone();
-        header.push("seeds".into());
-        header.extend(columns.iter().map(|c| format!("{c} (mean ± std)")));
-        let cells: Vec<Vec<String>> = g_order
-            .iter()
-            .map(|&g| {
-                let (setting, members) = &groups[g];
-                let mut c: Vec<String> = setting.iter().map(|(_, x)| clean(x)).collect();
-                let done = members.iter().filter(|&&i| !rows[i].metrics.is_empty()).count();
-                c.push(format!("{done}/{}", members.len()));
-                c.extend(
-                    columns
-                        .iter()
-                        .map(|k| stats(members, k).map_or(String::new(), |(m, s, _)| format!("{m:.2} ± {s:.2}"))),
-                );
-                c
-            })
-            .collect();
-        md.push_str("\n## Over seeds\n\nMean ± sample standard deviation over each setting's finished seeds.\n\n");
-        table(&mut md, None, &header, &cells);
-        for &g in &g_order {
-            if let Some((m, s, _)) = main.as_deref().and_then(|k| stats(&groups[g].1, k)) {
-                let label = groups[g].0.iter().map(|(_, x)| clean(x)).collect::<Vec<_>>().join(" ");
-                bars.push(Bar {
-                    label: if label.is_empty() { "graph".into() } else { label },
-                    value: m,
-                    spread: Some(s),
-                });
-            }
-        }
+    let bars = if keys.iter().any(|k| k == "seed") {
+        over_seeds(&rows, &keys, &columns, main.as_deref(), &mut md)
     } else {
-        for &i in &order {
-            if let Some(v) = main.as_deref().and_then(|m| rows[i].metric(m)) {
-                let r = &rows[i];
-                let label = format!(
-                    "{} {}",
-                    r.variant.dir_name(),
-                    r.setting().iter().map(|(_, x)| clean(x)).collect::<Vec<_>>().join(" ")
-                );
-                bars.push(Bar { label: label.trim().to_string(), value: v, spread: None });
-            }
-        }
-    }
-    if let (Some(m), false) = (&main, bars.is_empty()) {
-        let (what, axis) = if m.ends_with(EPE) {
-            ("endpoint error (px", "endpoint error on the object (px)")
-        } else {
-            ("false positives (%", "false-positive percentile (%)")
-        };
-        let chart = BarChart { title: format!("{m}: {what}, lower is better)"), x_label: axis.into(), bars };
-        match chart.write_png(&out.join("results.png"), 900) {
-            Ok(()) => md.push_str("\nChart: `results.png`.\n"),
-            Err(e) => tracing::warn!("{e}"),
-        }
+        variant_bars(&rows, &order, main.as_deref())
+    };
+    if let Some(m) = &main {
+        write_chart(out, m, bars, &mut md);
     }
     write_atomic(&out.join("results.md"), md.as_bytes()).context("cannot write results.md")?;
     write_atomic(&out.join("results.csv"), csv.as_bytes()).context("cannot write results.csv")?;

@@ -123,17 +123,14 @@ fn near_ring(object: &[f32], width: usize, height: usize, near_px: u32) -> Vec<f
     }
 }
 
-/// Evaluates `queries` (pixel of A, ground-truth pixel of B) between descriptor images
-/// `fa` and `fb`; `mask_b` (non-zero = object) adds the object-mask variants and splits the
-/// image-wide percentile at `near_px` pixels from the object ([`FpParts`]).
-pub fn evaluate_pair(
+/// The pair's descriptor images share a channel count, B's mask has B's size, and every
+/// query and its match lie inside their images.
+fn check_pair(
     fa: &DescriptorMap,
     fb: &DescriptorMap,
     queries: &[([u32; 2], [u32; 2])],
     mask_b: Option<&GrayImage>,
-    near_px: u32,
-    device: &Device,
-) -> Result<Vec<QueryResult>, MetricError> {
+) -> Result<(), MetricError> {
     if fa.dim != fb.dim {
         return Err(MetricError::Channels { a: fa.dim, b: fb.dim });
     }
@@ -146,6 +143,21 @@ pub fn evaluate_pair(
         check_inside(a, fa, "A")?;
         check_inside(b, fb, "B")?;
     }
+    Ok(())
+}
+
+/// Evaluates `queries` (pixel of A, ground-truth pixel of B) between descriptor images
+/// `fa` and `fb`; `mask_b` (non-zero = object) adds the object-mask variants and splits the
+/// image-wide percentile at `near_px` pixels from the object ([`FpParts`]).
+pub fn evaluate_pair(
+    fa: &DescriptorMap,
+    fb: &DescriptorMap,
+    queries: &[([u32; 2], [u32; 2])],
+    mask_b: Option<&GrayImage>,
+    near_px: u32,
+    device: &Device,
+) -> Result<Vec<QueryResult>, MetricError> {
+    check_pair(fa, fb, queries, mask_b)?;
     if queries.is_empty() {
         return Ok(Vec::new());
     }

@@ -13,11 +13,13 @@
 //! fields are defined by the crates that own them; this crate knows types only by name.
 
 pub mod cache;
+pub mod codec;
 pub mod context;
 pub mod diag;
 pub mod export;
 pub mod extend;
 pub mod files;
+pub mod keys;
 pub mod operator;
 pub mod params;
 pub mod preset;

@@ -17,8 +17,8 @@
 //! editing a preset it did not use leaves its graph as it was.
 
 use crate::diag::{Diagnostic, Diagnostics};
+use crate::keys::check_keys;
 use crate::resolve;
-use crate::spec::check_keys;
 use crate::suggest;
 use crate::yaml::{Yaml, YamlNode};
 
@@ -113,7 +113,7 @@ pub fn list(doc: &YamlNode, diags: &mut Diagnostics) -> Vec<PresetInfo> {
 
 fn check_names<'a>(keys: impl Iterator<Item = &'a crate::yaml::YamlKey>, diags: &mut Diagnostics) {
     let keys: Vec<_> = keys.collect();
-    for (name, loc, first) in resolve::duplicates(&keys) {
+    for (name, loc, first) in crate::keys::duplicates(&keys) {
         diags.push(Diagnostic::error(loc, format!("duplicate preset `{name}` (first at line {})", first.line)));
     }
 }

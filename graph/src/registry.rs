@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use crate::cache::{Codecs, ValueCodec};
+use crate::codec::{Codecs, ValueCodec};
 use crate::operator::{Operator, Typed, TypedOperator};
 
 /// Why an operator could not be registered.

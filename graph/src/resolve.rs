@@ -5,14 +5,12 @@
 //! the variable's value with its type (a list stays a list); a reference inside a longer
 //! string is interpolated as text.
 
-use std::collections::HashSet;
-
 use crate::diag::{Diagnostic, Diagnostics, Loc, Origin};
 use crate::suggest;
 use crate::yaml::{self, Yaml, YamlKey, YamlNode};
 
 /// Top-level keys of a graph file that `--set` may address directly.
-const TOP_LEVEL: &[&str] = crate::spec::GRAPH_KEYS;
+const TOP_LEVEL: &[&str] = crate::keys::GRAPH_KEYS;
 
 /// Applies `--set` overrides to the document. `KEY` is `node.path…` (short for
 /// `nodes.node.path…`), `vars.x…` or a top-level key; `VALUE` is YAML (`21`, `[64, 48]`, `x`).
@@ -261,21 +259,6 @@ fn lookup(name: &str, loc: Loc, vars: &YamlNode, stack: &mut Vec<String>, diags:
     substitute(&mut value, vars, stack, diags);
     stack.pop();
     (diags.error_count() == before).then_some(value)
-}
-
-/// Names that appear more than once among `keys`, with every location after the first.
-pub fn duplicates(keys: &[&YamlKey]) -> Vec<(String, Loc, Loc)> {
-    let mut seen: Vec<&YamlKey> = Vec::new();
-    let mut names = HashSet::new();
-    let mut out = Vec::new();
-    for k in keys {
-        if let Some(first) = seen.iter().find(|s| s.name == k.name) {
-            out.push((k.name.clone(), k.loc, first.loc));
-        } else if names.insert(k.name.clone()) {
-            seen.push(k);
-        }
-    }
-    out
 }
 
 #[cfg(test)]

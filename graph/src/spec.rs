@@ -7,16 +7,14 @@
 use std::path::{Path, PathBuf};
 
 use crate::diag::{Diagnostic, Diagnostics, Loc, Origin, Sources};
+use crate::keys::{check_keys, GRAPH_KEYS};
 use crate::preset::{self, PresetInfo};
 use crate::resolve;
-use crate::suggest;
 use crate::yaml::{self, Yaml, YamlKey, YamlNode};
 
 /// The graph-file format version this build reads.
 pub const FORMAT_VERSION: i64 = 1;
 
-pub(crate) const GRAPH_KEYS: &[&str] =
-    &["version", "name", "description", "seed", "vars", "plugins", "sweep", "presets", "nodes"];
 const NODE_KEYS: &[&str] = &["op", "in", "params", "seed", "doc"];
 
 /// A graph file after overrides and variables were resolved and its shape was checked.
@@ -306,7 +304,7 @@ fn parse_nodes(nodes: &YamlNode, diags: &mut Diagnostics) -> Vec<NodeSpec> {
         return Vec::new();
     };
     let keys: Vec<&YamlKey> = entries.iter().map(|(k, _)| k).collect();
-    for (name, loc, first) in resolve::duplicates(&keys) {
+    for (name, loc, first) in crate::keys::duplicates(&keys) {
         diags.push(
             Diagnostic::error(loc, format!("duplicate node id `{name}` (first defined at line {})", first.line))
                 .with_help("node ids must be unique; rename one of them"),
@@ -385,7 +383,7 @@ fn parse_node(key: &YamlKey, body: &YamlNode, diags: &mut Diagnostics) -> Option
         match wiring.as_map() {
             Some(entries) => {
                 let keys: Vec<&YamlKey> = entries.iter().map(|(k, _)| k).collect();
-                for (name, loc, first) in resolve::duplicates(&keys) {
+                for (name, loc, first) in crate::keys::duplicates(&keys) {
                     diags.push(Diagnostic::error(
                         loc,
                         format!("input `{name}` is wired twice (first at line {})", first.line),
@@ -465,32 +463,6 @@ fn parse_input(port: &YamlKey, source: &YamlNode, diags: &mut Diagnostics) -> Op
     }
 }
 
-pub(crate) fn check_keys<'a>(
-    keys: impl Iterator<Item = &'a YamlKey>,
-    allowed: &[&str],
-    what: &str,
-    one: &str,
-    diags: &mut Diagnostics,
-) {
-    let keys: Vec<&YamlKey> = keys.collect();
-    for k in &keys {
-        if !allowed.contains(&k.name.as_str()) {
-            diags.push(
-                Diagnostic::error(k.loc, format!("unknown {one} `{}`", k.name)).with_optional_help(suggest::help(
-                    &k.name,
-                    allowed.iter().copied(),
-                    what,
-                )),
-            );
-        }
-    }
-    for (name, loc, first) in resolve::duplicates(&keys) {
-        if allowed.contains(&name.as_str()) {
-            diags.push(Diagnostic::error(loc, format!("duplicate key `{name}` (first at line {})", first.line)));
-        }
-    }
-}
-
 /// Refuses a key given twice in `vars` or in a node's `params` (at any depth): YAML would
 /// silently keep one of them.
 fn check_value_duplicates(doc: &YamlNode, diags: &mut Diagnostics) {
@@ -498,7 +470,7 @@ fn check_value_duplicates(doc: &YamlNode, diags: &mut Diagnostics) {
         match &node.value {
             Yaml::Map(entries) => {
                 let keys: Vec<&YamlKey> = entries.iter().map(|(k, _)| k).collect();
-                for (name, loc, first) in resolve::duplicates(&keys) {
+                for (name, loc, first) in crate::keys::duplicates(&keys) {
                     diags.push(
                         Diagnostic::error(
                             loc,

@@ -20,7 +20,7 @@
 
 use crate::diag::Origin;
 use crate::diag::{Diagnostic, Diagnostics};
-use crate::spec::check_keys;
+use crate::keys::check_keys;
 use crate::yaml::{self, YamlNode};
 
 /// One variant of a sweep.

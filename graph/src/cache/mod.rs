@@ -16,7 +16,6 @@
 //! not recomputed ([`crate::Operator::recomputed`]: keyed, never stored, see [`plan`]), and
 //! all of whose output types have a [`ValueCodec`]. Keys come from [`key`].
 
-pub mod codec;
 pub mod key;
 pub mod plan;
 
@@ -27,14 +26,11 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use serde::{Deserialize, Serialize};
 
-pub use codec::{ByteReader, ByteWriter, CodecError, ValueCodec};
+pub use crate::codec::{ByteReader, ByteWriter, CodecError, Codecs, ValueCodec};
 pub use key::CacheKey;
 pub use plan::{CachePlan, NodeAction};
 
 use crate::value::Value;
-
-/// Codecs by port type name.
-pub type Codecs = BTreeMap<&'static str, Arc<dyn ValueCodec>>;
 
 /// Why the cache could not do something.
 #[derive(Debug, thiserror::Error)]

@@ -7,11 +7,16 @@
 //! bounds-checked reads, so a truncated or garbled entry is an error, never a panic.
 
 use std::borrow::Cow;
+use std::collections::BTreeMap;
 use std::io::Write;
+use std::sync::Arc;
 
 use sha2::{Digest, Sha256};
 
 use crate::value::{Value, ValueType};
+
+/// Codecs by port type name.
+pub type Codecs = BTreeMap<&'static str, Arc<dyn ValueCodec>>;
 
 /// Writes and reads values of one port type.
 pub trait ValueCodec: Send + Sync {

@@ -380,7 +380,7 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
             report.status = NodeStatus::Succeeded;
             tracing::info!(
                 wall_ms = format_args!("{:.1}", finished - started),
-                cache = report.cache.map_or("-", CacheUse::name),
+                cache = %report.cache.map_or("-", CacheUse::name),
                 "done"
             );
             drop(report);

@@ -98,12 +98,12 @@ impl TypedOperator for ModelFcn {
                         let imported = crate::learn::pretrained::load_encoder(&mut net, p.encoder, &path).map_err(|e| {
                             OpError::with_help(e, "give encoder weights of the same architecture in PyTorch layout (scripts/fetch-weights.sh fetches MobileNetV2's)")
                         })?;
-                        tracing::info!(weights = %path.display(), tensors = imported.tensors, ignored = imported.ignored, layout = imported.layout.name(), "pretrained encoder loaded; decoder randomly initialised");
+                        tracing::info!(weights = %path.display(), tensors = imported.tensors, ignored = imported.ignored, layout = %imported.layout.name(), "pretrained encoder loaded; decoder randomly initialised");
                     }
                     None => {
                         tracing::info!(
-                            encoder = p.encoder.name(),
-                            decoder = p.decoder.name(),
+                            encoder = %p.encoder.name(),
+                            decoder = %p.decoder.name(),
                             dim = p.dim,
                             "descriptor network randomly initialised (no pretrained weights)"
                         )

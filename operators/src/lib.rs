@@ -8,7 +8,7 @@
 pub mod baseline;
 pub mod codec;
 pub mod cv;
-pub mod dataset;
+pub use descry_dataset as dataset;
 pub mod eval;
 pub mod flow;
 pub mod frames;
@@ -18,7 +18,7 @@ pub mod loss;
 pub mod model;
 pub mod plot;
 pub mod plugin;
-pub mod render;
+pub use descry_render as render;
 pub mod report;
 pub mod rng;
 pub mod sample;
@@ -26,7 +26,7 @@ pub mod segment;
 pub mod source;
 pub mod train;
 pub mod truth;
-pub mod types;
+pub use descry_vision as types;
 
 use descry_graph::registry::{Registry, RegistryError};
 

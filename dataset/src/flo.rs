@@ -1,7 +1,7 @@
 //! Middlebury `.flo` optical-flow files: magic 202021.25, width, height, then
 //! `width * height` little-endian float32 `(u, v)` pairs, row-major.
 
-use crate::types::FlowField;
+use descry_vision::FlowField;
 
 const MAGIC: f32 = 202_021.25;
 

@@ -19,7 +19,7 @@ use std::path::Path;
 use image::{GrayImage, RgbImage};
 use serde::{Deserialize, Serialize};
 
-use crate::types::{CoordMap, FlowField};
+use descry_vision::{CoordMap, FlowField};
 use math::{Camera, Pose};
 use mesh::{Mesh, MeshError};
 use motion::{Light, MotionParams};

@@ -33,7 +33,7 @@ pub fn fbm(x: f32, y: f32, octaves: u32, seed: u64) -> f32 {
 }
 
 /// Linear blend of two colours: `a` at t = 0, `b` at t = 1.
-pub(crate) fn lerp(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
+pub fn lerp(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
     [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
 }
 

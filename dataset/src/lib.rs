@@ -17,7 +17,7 @@ use descry_graph::rundir::write_atomic;
 use image::{GrayImage, RgbImage};
 use serde::{Deserialize, Serialize};
 
-use crate::types::{CoordMap, FlowField, Split};
+use descry_vision::{CoordMap, FlowField, Split};
 
 /// The dataset format version this build reads and writes.
 pub const FORMAT_VERSION: u32 = 1;
@@ -74,7 +74,7 @@ impl fmt::Display for Layer {
     }
 }
 
-pub use crate::types::Intrinsics;
+pub use descry_vision::Intrinsics;
 
 /// Contents of `meta.yaml`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

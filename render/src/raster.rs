@@ -9,7 +9,7 @@ use super::math::{dot, normalize, Camera, Pose, Vec3};
 use super::mesh::Mesh;
 use super::motion::Light;
 use super::texture::sample_bilinear;
-use crate::types::{CoordMap, FlowField};
+use descry_vision::{CoordMap, FlowField};
 
 /// Marks a sample that sees no triangle.
 pub const NO_TRIANGLE: u32 = u32::MAX;

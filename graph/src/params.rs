@@ -200,42 +200,128 @@ macro_rules! op_params {
     (@required $e:expr) => { false };
 }
 
-/// A param's Rust type (as `op_params!` records it) in words for people: `path`,
-/// `integer ≥ 0`, `list of 2 integers ≥ 0`, `map of strings`, `path, optional`; a named type
-/// of its own (an enum) is `name` (its doc lists the names).
-pub fn plain_type(rust: &str) -> String {
-    let t = rust.trim().replace(' ', "");
-    let inner = |prefix: &str| t.strip_prefix(prefix).and_then(|r| r.strip_suffix('>')).map(str::to_string);
-    if let Some(x) = inner("Option<") {
-        return format!("{}, optional", plain_type(&x));
+/// A param's declared type, parsed from the Rust-like names `op_params!` records and plugin
+/// manifests use (`u32`, `Option<PathBuf>`, `[u32; 2]`, `Vec<String>`, `BTreeMap<K, V>`,
+/// and the words `int`, `float`, `number`, `string`, `path`, `bool`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamType {
+    /// `Option<T>`: T or null.
+    Optional(Box<ParamType>),
+    /// `Vec<T>`, or `[T; N]` with its count as written.
+    List(Box<ParamType>, Option<String>),
+    /// `BTreeMap<K, V>` / `HashMap<K, V>`: a mapping to V.
+    Map(Box<ParamType>),
+    /// A file or folder path.
+    Path,
+    /// A string.
+    Str,
+    /// true or false.
+    Bool,
+    /// Any number.
+    Number,
+    /// An integer ≥ 0.
+    Unsigned,
+    /// An integer.
+    Integer,
+    /// A plugin manifest's own lowercase word (`value`, …): any value.
+    Word(String),
+    /// A named type of its own (an enum): any value here, its doc lists the names.
+    Named,
+}
+
+impl ParamType {
+    /// Parses a declared type.
+    pub fn parse(declared: &str) -> ParamType {
+        let t = declared.trim().replace(' ', "");
+        let inner = |prefix: &str| t.strip_prefix(prefix).and_then(|r| r.strip_suffix('>')).map(str::to_string);
+        if let Some(x) = inner("Option<") {
+            return ParamType::Optional(Box::new(ParamType::parse(&x)));
+        }
+        if let Some(x) = inner("Vec<") {
+            return ParamType::List(Box::new(ParamType::parse(&x)), None);
+        }
+        if let Some(kv) = inner("BTreeMap<").or_else(|| inner("HashMap<")) {
+            let value = kv.split_once(',').map_or(kv.clone(), |(_, v)| v.to_string());
+            return ParamType::Map(Box::new(ParamType::parse(&value)));
+        }
+        if let Some((item, n)) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')).and_then(|r| r.split_once(';')) {
+            return ParamType::List(Box::new(ParamType::parse(item)), Some(n.to_string()));
+        }
+        match t.rsplit("::").next().unwrap_or(&t) {
+            "PathBuf" | "Path" | "path" => ParamType::Path,
+            "String" | "str" | "string" => ParamType::Str,
+            "bool" | "boolean" => ParamType::Bool,
+            "f32" | "f64" | "float" | "number" => ParamType::Number,
+            "u8" | "u16" | "u32" | "u64" | "usize" => ParamType::Unsigned,
+            "i8" | "i16" | "i32" | "i64" | "isize" | "int" | "integer" => ParamType::Integer,
+            other if other.chars().next().is_some_and(|c| c.is_ascii_lowercase()) => ParamType::Word(other.into()),
+            _ => ParamType::Named,
+        }
     }
-    if let Some(x) = inner("Vec<") {
-        return format!("list of {}", plural(&plain_type(&x)));
+
+    /// The type in words for people: `path, optional`, `list of 2 integers ≥ 0`.
+    pub fn plain(&self) -> String {
+        match self {
+            ParamType::Optional(x) => format!("{}, optional", x.plain()),
+            ParamType::List(x, None) => format!("list of {}", plural(&x.plain())),
+            ParamType::List(x, Some(n)) => format!("list of {n} {}", plural(&x.plain())),
+            ParamType::Map(v) => format!("map of {}", plural(&v.plain())),
+            ParamType::Path => "path".into(),
+            ParamType::Str => "string".into(),
+            ParamType::Bool => "true or false".into(),
+            ParamType::Number => "number".into(),
+            ParamType::Unsigned => "integer ≥ 0".into(),
+            ParamType::Integer => "integer".into(),
+            ParamType::Word(w) => w.clone(),
+            ParamType::Named => "name".into(),
+        }
     }
-    if let Some(kv) = inner("BTreeMap<").or_else(|| inner("HashMap<")) {
-        let value = kv.split_once(',').map_or(kv.clone(), |(_, v)| v.to_string());
-        return format!("map of {}", plural(&plain_type(&value)));
-    }
-    if let Some((item, n)) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')).and_then(|r| r.split_once(';')) {
-        return format!("list of {n} {}", plural(&plain_type(item)));
-    }
-    let last = t.rsplit("::").next().unwrap_or(&t);
-    match last {
-        "PathBuf" | "Path" => "path".into(),
-        "String" | "str" => "string".into(),
-        "bool" => "true or false".into(),
-        "f32" | "f64" => "number".into(),
-        "u8" | "u16" | "u32" | "u64" | "usize" => "integer ≥ 0".into(),
-        "i8" | "i16" | "i32" | "i64" | "isize" | "int" => "integer".into(),
-        "float" => "number".into(),
-        "boolean" => "true or false".into(),
-        // A plugin manifest's own word (`value`, `number`, …) stays as it is.
-        other if other.chars().next().is_some_and(|c| c.is_ascii_lowercase()) => other.to_string(),
-        _ => "name".into(),
+
+    /// Checks a JSON value against the type; the error says what was found. Maps, named
+    /// types and plugin words take any value.
+    pub fn check(&self, value: &serde_json::Value) -> Result<(), String> {
+        use serde_json::Value as J;
+        let found = |v: &J| match v {
+            J::Null => "found null".to_string(),
+            J::Bool(b) => format!("found {b}"),
+            J::Number(n) => format!("found {n}"),
+            J::String(s) => format!("found the string {s:?}"),
+            J::Array(_) => "found a list".to_string(),
+            J::Object(_) => "found a mapping".to_string(),
+        };
+        let ok = match self {
+            ParamType::Optional(_) if value.is_null() => true,
+            ParamType::Optional(x) => return x.check(value),
+            ParamType::List(x, n) => {
+                let J::Array(items) = value else { return Err(found(value)) };
+                if let Some(n) = n.as_deref().and_then(|n| n.parse::<usize>().ok()).filter(|&n| n != items.len()) {
+                    return Err(format!("found a list of {}, not {n}", items.len()));
+                }
+                return items.iter().try_for_each(|item| x.check(item));
+            }
+            ParamType::Unsigned => value.as_u64().is_some(),
+            ParamType::Integer => value.as_i64().is_some(),
+            ParamType::Number => value.is_number(),
+            ParamType::Bool => value.is_boolean(),
+            ParamType::Path | ParamType::Str => value.is_string(),
+            ParamType::Map(_) | ParamType::Word(_) | ParamType::Named => true,
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(found(value))
+        }
     }
 }
 
-/// The plural of a [`plain_type`] phrase's head noun (`integer ≥ 0` → `integers ≥ 0`).
+/// A param's declared type in words for people ([`ParamType::plain`]): `path`,
+/// `integer ≥ 0`, `list of 2 integers ≥ 0`, `map of strings`, `path, optional`; a named type
+/// of its own (an enum) is `name` (its doc lists the names).
+pub fn plain_type(declared: &str) -> String {
+    ParamType::parse(declared).plain()
+}
+
+/// The plural of a [`ParamType::plain`] phrase's head noun (`integer ≥ 0` → `integers ≥ 0`).
 fn plural(phrase: &str) -> String {
     let (head, rest) = phrase.split_once(' ').map_or((phrase, ""), |(h, r)| (h, r));
     let head = match head {
@@ -308,5 +394,20 @@ mod tests {
         ] {
             assert_eq!(super::plain_type(rust), plain, "{rust}");
         }
+    }
+
+    #[test]
+    fn values_are_checked_against_their_declared_types() {
+        use serde_json::json;
+        let check = |ty: &str, v: serde_json::Value| super::ParamType::parse(ty).check(&v);
+        assert!(check("u32", json!(8)).is_ok());
+        assert_eq!(check("u32", json!(-1)).unwrap_err(), "found -1");
+        assert_eq!(check("u32", json!("8")).unwrap_err(), "found the string \"8\"");
+        assert!(check("f32", json!(1)).is_ok());
+        assert!(check("Option<f32>", json!(null)).is_ok());
+        assert!(check("[u32; 2]", json!([1, 2])).is_ok());
+        assert_eq!(check("[u32;2]", json!([1])).unwrap_err(), "found a list of 1, not 2");
+        assert!(check("Vec<String>", json!(["a", 3])).is_err());
+        assert!(check("value", json!({"any": 1})).is_ok());
     }
 }

@@ -299,11 +299,8 @@ pub fn check_input_paths(plan: &Plan, diags: &mut Diagnostics) {
         let Some(spec) = plan.spec.nodes.iter().find(|n| n.id == node.id) else { continue };
         for (param, path) in node.bound.input_paths() {
             let full = if path.is_absolute() { path.clone() } else { plan.spec.dir.join(&path) };
-            let problem = match std::fs::metadata(&full) {
-                Ok(m) if m.is_dir() => None,
-                Ok(_) => crate::files::regular(&full).err().map(|e| e.to_string()),
-                Err(e) => Some(crate::files::explain(&full, e).to_string()),
-            };
+            // A folder (a frame folder, a dataset) is fine; anything else must be a file.
+            let problem = if full.is_dir() { None } else { crate::files::regular(&full).err().map(|e| e.to_string()) };
             if let Some(problem) = problem {
                 let loc = match &spec.params {
                     Some(params) => locate(params, &[PathSeg::Key(param.clone())], false),

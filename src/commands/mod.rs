@@ -108,6 +108,18 @@ pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs, how: Load) -
     plan_of(registry, descry_graph::load_with(&args.file, &args.presets, &args.set), &args.plugins, how)
 }
 
+/// Registers the native plugin library at `path`: loaded, or described from its manifest.
+fn register_native(
+    registry: &mut Registry,
+    path: &std::path::Path,
+    how: Plugins,
+) -> Result<Vec<String>, descry_operators::plugin::PluginError> {
+    match how {
+        Plugins::Load => descry_operators::plugin::register(registry, path),
+        Plugins::Describe => descry_operators::plugin::register_described(registry, path),
+    }
+}
+
 /// Registers the plugin `p` of a graph: loaded, or described from its manifest.
 fn register_plugin(
     registry: &mut Registry,
@@ -117,8 +129,7 @@ fn register_plugin(
 ) -> Result<Vec<String>, descry_operators::plugin::PluginError> {
     use descry_operators::plugin;
     match (&p.kind, how) {
-        (descry_graph::PluginKind::Native(path), Plugins::Load) => plugin::register(registry, path),
-        (descry_graph::PluginKind::Native(path), Plugins::Describe) => plugin::register_described(registry, path),
+        (descry_graph::PluginKind::Native(path), _) => register_native(registry, path, how),
         (descry_graph::PluginKind::Exec { argv, timeout_s }, _) => {
             let cmd = plugin::exec::command(argv.clone(), *timeout_s, dir);
             match how {
@@ -140,11 +151,7 @@ pub fn plan_of(
     let how = load.plugins;
     let mut registry = registry.clone();
     for path in plugins {
-        let registered = match how {
-            Plugins::Load => descry_operators::plugin::register(&mut registry, path),
-            Plugins::Describe => descry_operators::plugin::register_described(&mut registry, path),
-        };
-        if let Err(e) = registered {
+        if let Err(e) = register_native(&mut registry, path, how) {
             eprintln!("error: {e}\n  (from --plugin {})", path.display());
             return Err(ExitCode::from(EXIT_INVALID));
         }
@@ -168,8 +175,8 @@ pub fn plan_of(
         descry_graph::validate::check_input_paths(plan, &mut loaded.diagnostics);
     }
     if !loaded.diagnostics.0.is_empty() {
-        let sources = std::mem::replace(&mut loaded.sources, descry_graph::Sources::new("", "", Vec::new()));
-        eprint!("{}", sources.with_color(load.color).render_all(&loaded.diagnostics));
+        loaded.sources.color = load.color;
+        eprint!("{}", loaded.sources.render_all(&loaded.diagnostics));
     }
     match plan {
         Some(plan) if !loaded.diagnostics.has_errors() => Ok(plan),

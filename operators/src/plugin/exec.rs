@@ -73,8 +73,12 @@ pub fn load(cmd: &ExecCommand) -> Result<Vec<ExecOperator>, PluginError> {
     let manifest = answer.header.to_string();
     let specs = specs_from_manifest(&manifest, &format!("exec {}", cmd.shown()))
         .map_err(|reason| PluginError::Descriptor { path, reason })?;
-    super::manifests::remember(&super::manifests::store_dir(), &super::manifests::exec_identity(cmd), &manifest);
     let fingerprint = fingerprint(cmd);
+    super::manifests::remember(
+        &super::manifests::store_dir(),
+        &super::manifests::exec_identity(&fingerprint),
+        &manifest,
+    );
     Ok(specs
         .into_iter()
         .map(|spec| ExecOperator { spec, cmd: cmd.clone(), fingerprint: fingerprint.clone() })

@@ -22,7 +22,6 @@ use descry_graph::params::ParamIssue;
 use descry_graph::{Inputs, NodeContext, OpError, Operator, Outputs};
 use sha2::{Digest, Sha256};
 
-use super::exec::ExecCommand;
 use super::op::{complete_params, specs_from_manifest};
 use super::PluginError;
 
@@ -31,16 +30,22 @@ pub fn store_dir() -> PathBuf {
     descry_graph::cache::Cache::default_root().join("plugin-manifests")
 }
 
-/// The identity of a native library: its bytes' SHA-256 (read, never loaded).
-pub fn native_identity(path: &Path) -> Result<String, PluginError> {
+/// The SHA-256 of a native library's bytes (read, never loaded): its operators'
+/// fingerprint in cache keys, and with [`native_identity`] the name of its manifest.
+pub fn library_digest(path: &Path) -> Result<String, PluginError> {
     descry_graph::cache::key::file_sha256(path)
-        .map(|digest| format!("native {digest}"))
         .map_err(|e| PluginError::Load { path: path.to_path_buf(), reason: e.to_string() })
 }
 
-/// The identity of an exec plugin: its command line with the digests of the files it names.
-pub fn exec_identity(cmd: &ExecCommand) -> String {
-    format!("exec {}", super::exec::fingerprint(cmd))
+/// The identity of a native library, from its [`library_digest`].
+pub fn native_identity(digest: &str) -> String {
+    format!("native {digest}")
+}
+
+/// The identity of an exec plugin, from its fingerprint (its command line with the digests
+/// of the files it names, `exec::fingerprint`).
+pub fn exec_identity(fingerprint: &str) -> String {
+    format!("exec {fingerprint}")
 }
 
 fn record_path(dir: &Path, identity: &str) -> PathBuf {

@@ -121,9 +121,10 @@ pub fn load(path: &Path) -> Result<Vec<Arc<dyn Operator>>, PluginError> {
         });
     }
     let manifest = text(raw.manifest);
-    manifests::remember(&manifests::store_dir(), &manifests::native_identity(&path)?, &manifest);
+    let digest = manifests::library_digest(&path)?;
+    manifests::remember(&manifests::store_dir(), &manifests::native_identity(&digest), &manifest);
     let library = Arc::new(Library { path: path.clone(), plugin, _lib: lib });
-    op::from_manifest(&manifest, &library)
+    op::from_manifest(&manifest, &library, &digest)
         .map_err(|reason| PluginError::Descriptor { path, reason })
         .map(|ops| ops.into_iter().map(|o| Arc::new(o) as Arc<dyn Operator>).collect())
 }
@@ -137,7 +138,7 @@ pub fn register(registry: &mut Registry, path: &Path) -> Result<Vec<String>, Plu
 /// declares them, without loading it ([`manifests`]): for validation, which runs no plugin
 /// code.
 pub fn register_described(registry: &mut Registry, path: &Path) -> Result<Vec<String>, PluginError> {
-    let identity = manifests::native_identity(path)?;
+    let identity = manifests::native_identity(&manifests::library_digest(path)?);
     let provider = format!("plugin {}", path.display());
     let ops = manifests::described(&manifests::store_dir(), &identity, path, &provider)?;
     register_all(registry, path, ops)
@@ -147,7 +148,8 @@ pub fn register_described(registry: &mut Registry, path: &Path) -> Result<Vec<St
 pub fn register_exec_described(registry: &mut Registry, cmd: &exec::ExecCommand) -> Result<Vec<String>, PluginError> {
     let shown = PathBuf::from(cmd.argv.join(" "));
     let provider = format!("exec {}", cmd.argv.join(" "));
-    let ops = manifests::described(&manifests::store_dir(), &manifests::exec_identity(cmd), &shown, &provider)?;
+    let identity = manifests::exec_identity(&exec::fingerprint(cmd));
+    let ops = manifests::described(&manifests::store_dir(), &identity, &shown, &provider)?;
     register_all(registry, &shown, ops)
 }
 

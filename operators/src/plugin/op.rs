@@ -87,12 +87,14 @@ pub(crate) fn specs_from_manifest(text: &str, provider: &str) -> Result<Vec<OpSp
         .collect()
 }
 
-/// The operators of a native library's manifest.
-pub(crate) fn from_manifest(text: &str, library: &Arc<Library>) -> Result<Vec<PluginOperator>, String> {
+/// The operators of a native library's manifest; `fingerprint` (the library's digest)
+/// identifies their code in cache keys, so a rebuilt plugin is a new one.
+pub(crate) fn from_manifest(
+    text: &str,
+    library: &Arc<Library>,
+    fingerprint: &str,
+) -> Result<Vec<PluginOperator>, String> {
     let provider = format!("plugin {}", library.path.display());
-    // The library's content identifies its code in cache keys (a rebuilt plugin is a new one).
-    let fingerprint = descry_graph::cache::key::file_sha256(&library.path)
-        .map_err(|e| format!("cannot read `{}`: {e}", library.path.display()))?;
     Ok(specs_from_manifest(text, &provider)?
         .into_iter()
         .enumerate()
@@ -100,7 +102,7 @@ pub(crate) fn from_manifest(text: &str, library: &Arc<Library>) -> Result<Vec<Pl
             spec,
             index: index as u32,
             library: library.clone(),
-            fingerprint: fingerprint.clone(),
+            fingerprint: fingerprint.to_string(),
         })
         .collect())
 }
@@ -128,9 +130,9 @@ pub(crate) fn complete_params(spec: &OpSpec, params: &serde_json::Value) -> Resu
     for p in &spec.params {
         match (given.get(&p.name), &p.default) {
             (Some(v), _) => {
-                if let Err(why) = check_type(&p.ty, v) {
-                    let plain = descry_graph::params::plain_type(&p.ty);
-                    issues.push(ParamIssue::at(&p.name, format!("`{}` must be {plain}, {why}", p.name)));
+                let ty = descry_graph::params::ParamType::parse(&p.ty);
+                if let Err(why) = ty.check(v) {
+                    issues.push(ParamIssue::at(&p.name, format!("`{}` must be {}, {why}", p.name, ty.plain())));
                 }
                 full.insert(p.name.clone(), v.clone());
             }
@@ -144,52 +146,6 @@ pub(crate) fn complete_params(spec: &OpSpec, params: &serde_json::Value) -> Resu
         Ok(serde_json::Value::Object(full))
     } else {
         Err(issues)
-    }
-}
-
-/// Checks `value` against a plugin param's declared type: the Rust-like names the manifest
-/// format uses (`u32`, `i64`, `f32`, `bool`, `String`, `PathBuf`, `Option<…>`, `Vec<…>`,
-/// `[T; N]`) and the words `int`, `float`, `number`, `string`, `bool`; any other type
-/// (`value`, a name of the plugin's own) takes any value.
-fn check_type(ty: &str, value: &serde_json::Value) -> Result<(), String> {
-    use serde_json::Value as J;
-    let t = ty.trim().replace(' ', "");
-    let found = |v: &J| match v {
-        J::Null => "found null".to_string(),
-        J::Bool(b) => format!("found {b}"),
-        J::Number(n) => format!("found {n}"),
-        J::String(s) => format!("found the string {s:?}"),
-        J::Array(_) => "found a list".to_string(),
-        J::Object(_) => "found a mapping".to_string(),
-    };
-    if let Some(inner) = t.strip_prefix("Option<").and_then(|r| r.strip_suffix('>')) {
-        return if value.is_null() { Ok(()) } else { check_type(inner, value) };
-    }
-    let list_of = |inner: &str, n: Option<usize>| -> Result<(), String> {
-        let J::Array(items) = value else { return Err(found(value)) };
-        if let Some(n) = n.filter(|&n| n != items.len()) {
-            return Err(format!("found a list of {}, not {n}", items.len()));
-        }
-        items.iter().try_for_each(|item| check_type(inner, item))
-    };
-    if let Some(inner) = t.strip_prefix("Vec<").and_then(|r| r.strip_suffix('>')) {
-        return list_of(inner, None);
-    }
-    if let Some((inner, n)) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')).and_then(|r| r.split_once(';')) {
-        return list_of(inner, n.parse().ok());
-    }
-    let ok = match t.rsplit("::").next().unwrap_or(&t) {
-        "u8" | "u16" | "u32" | "u64" | "usize" => value.as_u64().is_some(),
-        "i8" | "i16" | "i32" | "i64" | "isize" | "int" | "integer" => value.as_i64().is_some(),
-        "f32" | "f64" | "float" | "number" => value.is_number(),
-        "bool" | "boolean" => value.is_boolean(),
-        "String" | "string" | "PathBuf" | "path" => value.is_string(),
-        _ => true,
-    };
-    if ok {
-        Ok(())
-    } else {
-        Err(found(value))
     }
 }
 
@@ -274,24 +230,5 @@ impl BoundOperator for BoundPlugin {
         })();
         unsafe { (raw.free)(result) };
         copied
-    }
-}
-
-#[cfg(test)]
-mod type_tests {
-    use super::check_type;
-    use serde_json::json;
-
-    #[test]
-    fn plugin_params_are_checked_against_their_declared_types() {
-        assert!(check_type("u32", &json!(8)).is_ok());
-        assert_eq!(check_type("u32", &json!(-1)).unwrap_err(), "found -1");
-        assert_eq!(check_type("u32", &json!("8")).unwrap_err(), "found the string \"8\"");
-        assert!(check_type("f32", &json!(1)).is_ok());
-        assert!(check_type("Option<f32>", &json!(null)).is_ok());
-        assert!(check_type("[u32; 2]", &json!([1, 2])).is_ok());
-        assert_eq!(check_type("[u32;2]", &json!([1])).unwrap_err(), "found a list of 1, not 2");
-        assert!(check_type("Vec<String>", &json!(["a", 3])).is_err());
-        assert!(check_type("value", &json!({"any": 1})).is_ok());
     }
 }

@@ -300,12 +300,12 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
     write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&listing)?.as_bytes())
         .context("cannot write sweep.json")?;
     let outcome = run_variants(&args, &out, &variants, &states, style)?;
-    results::write(&out, &variants)?;
+    let md = results::write(&out, &variants)?;
     if outcome.stopped {
         eprintln!("interrupted; continue with: {}", continue_command(&args, &out));
         return Ok(ExitCode::from(130));
     }
-    print_tables(&out.join("results.md"));
+    print_tables(&md);
     println!(
         "sweep: {} variants, {} failed; table: {}",
         variants.len(),
@@ -342,10 +342,9 @@ impl Tally {
     }
 }
 
-/// The tables of `results.md` (its rows and section headings), for the end of a sweep.
-fn print_tables(results: &Path) {
-    let Ok(text) = std::fs::read_to_string(results) else { return };
-    for line in text.lines().filter(|l| l.starts_with('|') || l.starts_with("## ")) {
+/// The tables of `results.md`'s text (its rows and section headings), for the end of a sweep.
+fn print_tables(md: &str) {
+    for line in md.lines().filter(|l| l.starts_with('|') || l.starts_with("## ")) {
         println!("{line}");
     }
 }

@@ -196,8 +196,9 @@ fn write_chart(out: &Path, m: &str, bars: Vec<Bar>, md: &mut String) {
     }
 }
 
-/// Writes results.md, results.csv and (when some variant has a metric) results.png into `out`.
-pub fn write(out: &Path, variants: &[Variant]) -> anyhow::Result<()> {
+/// Writes results.md, results.csv and (when some variant has a metric) results.png into
+/// `out`; returns the text of results.md.
+pub fn write(out: &Path, variants: &[Variant]) -> anyhow::Result<String> {
     let rows = rows(out, variants);
     let mut columns: Vec<String> = Vec::new();
     for r in &rows {
@@ -249,7 +250,7 @@ pub fn write(out: &Path, variants: &[Variant]) -> anyhow::Result<()> {
     }
     write_atomic(&out.join("results.md"), md.as_bytes()).context("cannot write results.md")?;
     write_atomic(&out.join("results.csv"), csv.as_bytes()).context("cannot write results.csv")?;
-    Ok(())
+    Ok(md)
 }
 
 #[cfg(test)]

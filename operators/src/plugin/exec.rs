@@ -238,10 +238,14 @@ fn check_item(frames: &[InputFrame], port: &str, item: &serde_json::Value, h: u3
         return Ok(());
     }
     let index = item["index"].as_u64().unwrap_or(0);
-    let known: Vec<String> = frames.iter().map(|f| f.index.to_string()).collect();
     let find = |i: u64| frames.iter().find(|f| f.index == i);
     for (key, i) in [("index", Some(index)), ("index_to", item["index_to"].as_u64())] {
         if let Some(i) = i.filter(|&i| find(i).is_none()) {
+            // Several input ports may hold the same frames: each index once.
+            let mut held: Vec<u64> = frames.iter().map(|f| f.index).collect();
+            held.sort_unstable();
+            held.dedup();
+            let known: Vec<String> = held.iter().map(u64::to_string).collect();
             return Err(format!(
                 "output `{port}` has a buffer with {key} {i}, a frame no input holds (the inputs hold frames {})",
                 known.join(", ")

@@ -432,41 +432,6 @@ pub enum BenchCommand {
         #[arg(long, default_value = "96x72", value_parser = parse_size)]
         size: [u32; 2],
     },
-    /// Loading a stored float16 descriptor sequence from the node cache: decoding it from the
-    /// entry's file (the cache's way) against reading the whole file first; time and memory.
-    Load {
-        /// Frames of the sequence.
-        #[arg(long, default_value_t = 30)]
-        frames: usize,
-        /// Frame size WIDTHxHEIGHT.
-        #[arg(long, default_value = "640x480", value_parser = parse_size)]
-        size: [u32; 2],
-        /// Channels per pixel.
-        #[arg(long, default_value_t = 64)]
-        dim: usize,
-        /// Rounds, each loading both ways.
-        #[arg(long, default_value_t = 3)]
-        rounds: usize,
-    },
-    /// Reading `model.ensemble`'s joined descriptor images (views of their inputs) against
-    /// reading the stored float16 copy they stand for: ms a frame and the ratio.
-    Join {
-        /// Frames read per measurement.
-        #[arg(long, default_value_t = 4)]
-        frames: usize,
-        /// Frame size WIDTHxHEIGHT.
-        #[arg(long, default_value = "640x480", value_parser = parse_size)]
-        size: [u32; 2],
-        /// Joined inputs.
-        #[arg(long, default_value_t = 6)]
-        parts: usize,
-        /// Channels of each input.
-        #[arg(long, default_value_t = 16)]
-        dim: usize,
-        /// Rounds, each reading both ways.
-        #[arg(long, default_value_t = 5)]
-        rounds: usize,
-    },
     /// Rendering speed (frames/s with full ground truth) per object, size and thread count.
     Render {
         /// Frames rendered per measurement.
@@ -490,12 +455,12 @@ pub enum BenchCommand {
         #[arg(long, value_delimiter = ',', value_parser = parse_size, default_value = "160x120,320x240,640x480")]
         sizes: Vec<[u32; 2]>,
         /// Encoder: resnet18, resnet34 or mobilenetv2.
-        #[arg(long, value_parser = parse_encoder, default_value = "resnet34")]
+        #[arg(long, value_parser = descry_operators::learn::fcn::Encoder::parse, default_value = "resnet34")]
         encoder: descry_operators::learn::fcn::Encoder,
         /// Decoder layout: plain (the reference script's, so the ratio compares one workload),
         /// batchnorm (descry's default in `model.fcn`) or resize (batchnorm's with
         /// resize-convolutions).
-        #[arg(long, value_parser = parse_decoder, default_value = "plain")]
+        #[arg(long, value_parser = descry_operators::learn::fcn::Decoder::parse, default_value = "plain")]
         decoder: descry_operators::learn::fcn::Decoder,
         /// Timed steps per size.
         #[arg(long, default_value_t = 3)]
@@ -513,54 +478,10 @@ pub enum BenchCommand {
         #[arg(long, value_delimiter = ',', value_parser = descry_operators::learn::backend::Backend::parse)]
         backends: Vec<descry_operators::learn::backend::Backend>,
         /// Print only the step times, one JSON line per size and backend (for scripts and
-        /// `descry bench alloc`); skips the reference, the loss, product and sampler figures.
+        /// `cargo xtask bench alloc`); skips the reference, the loss share and the sampler.
         #[arg(long)]
         json: bool,
     },
-    /// glibc's malloc settings and the training step: the step of `bench train` in child
-    /// processes under glibc's defaults and with large buffers kept on the heap
-    /// (`MALLOC_MMAP_MAX_=0`, no trimming), in alternating rounds; prints time, peak memory,
-    /// page faults and system time of each, and the paired ratios.
-    Alloc {
-        /// Frame size WIDTHxHEIGHT.
-        #[arg(long, default_value = "640x480", value_parser = parse_size)]
-        size: [u32; 2],
-        /// Encoder: resnet18, resnet34 or mobilenetv2.
-        #[arg(long, value_parser = parse_encoder, default_value = "resnet34")]
-        encoder: descry_operators::learn::fcn::Encoder,
-        /// Decoder layout: plain, batchnorm or resize (descry's paper-size one).
-        #[arg(long, value_parser = parse_decoder, default_value = "resize")]
-        decoder: descry_operators::learn::fcn::Decoder,
-        /// Timed steps per child process.
-        #[arg(long, default_value_t = 4)]
-        steps: usize,
-        /// Untimed warm-up steps per child process.
-        #[arg(long, default_value_t = 1)]
-        warmup: usize,
-        /// Rounds; each runs one child per setting, the order alternating between rounds.
-        #[arg(long, default_value_t = 3)]
-        rounds: usize,
-    },
-}
-
-/// `resnet18` / `resnet34` → the encoder.
-fn parse_encoder(s: &str) -> Result<descry_operators::learn::fcn::Encoder, String> {
-    match s {
-        "resnet18" => Ok(descry_operators::learn::fcn::Encoder::Resnet18),
-        "resnet34" => Ok(descry_operators::learn::fcn::Encoder::Resnet34),
-        "mobilenetv2" => Ok(descry_operators::learn::fcn::Encoder::Mobilenetv2),
-        _ => Err(format!("unknown encoder `{s}` (resnet18, resnet34, mobilenetv2)")),
-    }
-}
-
-/// `batchnorm` / `resize` / `plain` → the decoder layout.
-fn parse_decoder(s: &str) -> Result<descry_operators::learn::fcn::Decoder, String> {
-    match s {
-        "plain" => Ok(descry_operators::learn::fcn::Decoder::Plain),
-        "batchnorm" => Ok(descry_operators::learn::fcn::Decoder::Batchnorm),
-        "resize" => Ok(descry_operators::learn::fcn::Decoder::Resize),
-        _ => Err(format!("unknown decoder `{s}` (plain, batchnorm, resize)")),
-    }
 }
 
 #[cfg(test)]

@@ -31,7 +31,7 @@ fn the_training_graph_runs_end_to_end() {
     assert_eq!(out.status.code(), Some(0), "{text}");
     let record = common::read_json(&run.join("run.json"));
     let node = |id: &str| common::node(&record, id);
-    assert_eq!(node("train")["outputs"]["model"], "Resnet18 FCN, 16 channels, 4 training steps");
+    assert_eq!(node("train")["outputs"]["model"], "resnet18 FCN, 16 channels, 4 training steps");
     assert_eq!(node("describe")["outputs"]["descriptors"], "4 descriptor images 64×48×16 (0.8 MiB)");
     let csv = std::fs::read_to_string(run.join("nodes/train/loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 5, "a header and one row per step:\n{csv}");
@@ -44,10 +44,10 @@ fn the_training_graph_runs_end_to_end() {
     let npy = std::fs::read(run.join("nodes/write/000002.npy")).unwrap();
     assert!(String::from_utf8_lossy(&npy[..80]).contains("(48, 64, 16)"));
 
-    // One checkpoint per epoch; model.fcn starts from one, and refuses one of another shape
-    // or decoder layout.
+    // A checkpoint per epoch, the newest one kept by default; model.fcn starts from one, and
+    // refuses one of another shape or decoder layout.
     let last = run.join("nodes/train/checkpoints/epoch-001.safetensors");
-    assert!(run.join("nodes/train/checkpoints/epoch-000.safetensors").exists() && last.exists());
+    assert!(!run.join("nodes/train/checkpoints/epoch-000.safetensors").exists() && last.exists());
     let describe = format!(
         "version: 1\nnodes:\n  video: {{op: source.render, params: {{size: [64, 48], frames: 2}}}}\n  fcn: {{op: model.fcn, params: {{encoder: resnet18, weights: {}}}}}\n  describe: {{op: model.describe, in: {{model: fcn.model, frames: video.frames}}}}\n  write: {{op: io.write_descriptors, in: {{descriptors: describe.descriptors}}}}\n",
         last.display()

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::operator::OpError;
+use crate::error::OpError;
 use crate::seed;
 
 /// Progress bars of a run; hidden when progress display is off or stderr is not a terminal.

@@ -16,6 +16,7 @@ pub mod cache;
 pub mod codec;
 pub mod context;
 pub mod diag;
+pub mod error;
 pub mod export;
 pub mod extend;
 pub mod files;

@@ -6,14 +6,13 @@
 //! Nothing here knows about the command line.
 
 pub mod baseline;
-pub mod codec;
-pub mod cv;
 pub use descry_dataset as dataset;
+pub use descry_vision::cv;
 pub mod eval;
 pub mod flow;
 pub mod frames;
 pub mod io;
-pub mod learn;
+pub use descry_nn as learn;
 pub mod loss;
 pub mod model;
 pub mod plot;
@@ -27,12 +26,24 @@ pub mod source;
 pub mod train;
 pub mod truth;
 pub use descry_vision as types;
+pub mod weights;
+
+use std::sync::Arc;
 
 use descry_graph::registry::{Registry, RegistryError};
 
+/// Registers the cache codecs of the vision types and of this crate's own values (the
+/// model, the loss settings, a learned operator's weights).
+pub fn register_codecs(registry: &mut Registry) {
+    types::codec::register_codecs(registry);
+    registry.register_codec(Arc::new(model::value::ModelCodec));
+    registry.register_codec(loss::contrastive::loss_codec());
+    registry.register_codec(Arc::new(weights::WeightsCodec));
+}
+
 /// Registers every built-in operator, and the cache codecs of the value types, into `registry`.
 pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
-    codec::register_codecs(registry);
+    register_codecs(registry);
     registry.register_typed::<source::images::SourceImages>()?;
     registry.register_typed::<source::render::SourceRender>()?;
     registry.register_typed::<source::dataset::SourceDataset>()?;

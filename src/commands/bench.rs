@@ -1,4 +1,6 @@
-//! `descry bench`: benchmarks that print figures (never assertions).
+//! `descry bench`: benchmarks that print figures (never assertions): `render`, `flow`,
+//! `train` and `cache`. The developers' kernel and memory benchmarks are `cargo xtask
+//! bench` (the `xtask/` crate).
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -10,44 +12,15 @@ use descry_graph::Registry;
 
 use crate::cli::BenchCommand;
 
-mod alloc;
 mod cache;
-mod conv;
-mod join;
-mod load;
-mod norm;
 mod train;
 
 /// Runs a benchmark and prints its table.
 pub fn bench(registry: &Registry, command: BenchCommand) -> anyhow::Result<ExitCode> {
     match command {
         BenchCommand::Render { frames } => render(frames.max(2)),
-        BenchCommand::Load { frames, size, dim, rounds } => load::run(
-            registry,
-            &load::LoadBench {
-                frames: frames.max(1),
-                size: (size[0], size[1]),
-                dim: dim.max(1),
-                rounds: rounds.max(1),
-            },
-        )?,
-        BenchCommand::Join { frames, size, parts, dim, rounds } => join::run(&join::JoinBench {
-            frames: frames.max(1),
-            size: (size[0], size[1]),
-            parts: parts.max(1),
-            dim: dim.max(1),
-            rounds: rounds.max(1),
-        })?,
         BenchCommand::Cache { epochs, size } => cache::run(epochs.max(1), size)?,
         BenchCommand::Flow { frames, onnx_model } => flow(registry, frames.max(3), onnx_model.as_deref())?,
-        BenchCommand::Alloc { size, encoder, decoder, steps, warmup, rounds } => alloc::run(&alloc::AllocBench {
-            size: (size[0] as usize, size[1] as usize),
-            encoder,
-            decoder,
-            steps: steps.max(1),
-            warmup,
-            rounds: rounds.max(1),
-        })?,
         BenchCommand::Train { sizes, encoder, decoder, steps, warmup, torch_script, python, backends, json } => {
             let sizes = sizes.iter().map(|&[w, h]| (w as usize, h as usize)).collect();
             let backends =

@@ -1,4 +1,5 @@
-//! Value types of the vision domain that flow between operators.
+//! Value types of the vision domain that flow between operators, their cache codecs
+//! ([`codec`]) and the bridge to OpenCV ([`cv`]).
 
 use std::borrow::Cow;
 use std::sync::Arc;
@@ -7,6 +8,9 @@ use descry_graph::value::{PortValue, TypedValue, ValueType};
 use half::slice::HalfFloatSliceExt;
 use image::{GrayImage, RgbImage};
 use serde::{Deserialize, Serialize};
+
+pub mod codec;
+pub mod cv;
 
 /// Which part of a video a frame belongs to (the paper trains on the first half of each
 /// video and tests on the second).

@@ -12,8 +12,8 @@ use opencv::prelude::*;
 
 use crate::cv::MatRef;
 use crate::learn::flownet::{grays_to_tensor, FlowNet};
-use crate::learn::weights::{NetWeights, WeightsSource};
 use crate::types::FrameSeq;
+use crate::weights::{NetWeights, WeightsSource};
 
 crate::flow_params! {
     /// Params of `flow.flownet`.

@@ -1,9 +1,11 @@
 //! `loss.contrastive`: the paper's pixelwise contrastive loss, as a value for `train.fit`.
 
+use descry_graph::cache::{ByteReader, ByteWriter, CodecError, ValueCodec};
 use descry_graph::value::{PortValue, TypedValue, ValueType};
 use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, Value};
 
 use crate::learn::loss::{ContrastiveLoss, SoftmaxTerm};
+use crate::types::codec;
 
 op_params! {
     /// Params of `loss.contrastive`.
@@ -68,6 +70,19 @@ impl PortValue for LossValue {
 
 impl TypedValue for LossValue {
     const TYPE: ValueType = ValueType { name: "loss", doc: "a training loss and its settings" };
+}
+
+/// Cache codec of [`LossValue`]: the settings as JSON.
+pub fn loss_codec() -> std::sync::Arc<dyn ValueCodec> {
+    codec::from_fns(1, put_loss, get_loss)
+}
+
+fn put_loss(v: &LossValue, w: &mut ByteWriter) {
+    w.str(&serde_json::to_string(&v.0).unwrap_or_default());
+}
+
+fn get_loss(r: &mut ByteReader<'_>) -> Result<LossValue, CodecError> {
+    serde_json::from_str(&r.str()?).map(LossValue).map_err(|e| CodecError(format!("loss settings: {e}")))
 }
 
 /// Declares the pixelwise contrastive loss.
@@ -145,6 +160,24 @@ fn loss_of(p: &ContrastiveParams) -> ContrastiveLoss {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_loss_settings_round_trip_through_the_cache() {
+        let loss = ContrastiveLoss {
+            margin: 0.25,
+            hard_negatives: true,
+            non_match_weight: 2.0,
+            background_weight: Some(3.0),
+            background_margin: Some(1.0),
+            softmax: Some(SoftmaxTerm { weight: 0.1, queries: 64, temperature: 0.2 }),
+        };
+        let mut w = ByteWriter::new();
+        loss_codec().encode(&Value::new(LossValue(loss)), &mut w).unwrap();
+        let bytes = w.into_bytes();
+        let back = loss_codec().decode(&mut ByteReader::new(&bytes)).unwrap();
+        assert_eq!(back.get::<LossValue>().unwrap().0, loss);
+        assert!(loss_codec().decode(&mut ByteReader::new(&bytes[..bytes.len() - 1])).is_err());
+    }
 
     #[test]
     fn check_names_the_bad_margin() {

@@ -9,7 +9,8 @@ use descry_graph::{
 };
 
 use super::resume::Partial;
-use crate::learn::model::{DescriptorModel, Flips};
+use crate::learn::model::Flips;
+use crate::model::value::ModelValue;
 use crate::types::{DescriptorMap, DescriptorSeq, Frame, FrameSeq, Precision};
 use burn::prelude::Device;
 
@@ -56,7 +57,7 @@ impl TypedOperator for ModelDescribe {
 
     fn inputs() -> Vec<PortSpec> {
         vec![
-            PortSpec::new("model", DescriptorModel::TYPE, "the network (from model.fcn or train)"),
+            PortSpec::new("model", ModelValue::TYPE, "the network (from model.fcn or train)"),
             PortSpec::new("frames", FrameSeq::TYPE, "the frames to describe"),
         ]
     }
@@ -83,7 +84,7 @@ impl TypedOperator for ModelDescribe {
     }
 
     fn run(p: &DescribeParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
-        let model = inputs.get::<DescriptorModel>("model")?;
+        let model = inputs.get::<ModelValue>("model")?;
         let frames = inputs.get::<FrameSeq>("frames")?;
         let device = p.backend.device().map_err(OpError::failed)?;
         let indices: Vec<usize> = frames.frames.iter().map(|f| f.index).collect();
@@ -110,7 +111,7 @@ const SAVE_EVERY: Duration = Duration::from_secs(120);
 
 /// What saved images belong to: the operator's version, the network, the params and the frames
 /// (their indices, sizes and pixels).
-fn fingerprint(p: &DescribeParams, model: &DescriptorModel, frames: &[Frame]) -> Result<String, String> {
+fn fingerprint(p: &DescribeParams, model: &ModelValue, frames: &[Frame]) -> Result<String, String> {
     let weights = model.weights_hash()?;
     let pixels = frames.iter().fold(0u64, |h, f| mix(h ^ fnv1a(f.image.as_raw())));
     let sizes: Vec<String> =
@@ -131,7 +132,7 @@ fn fingerprint(p: &DescribeParams, model: &DescriptorModel, frames: &[Frame]) ->
 /// then the node is cancelled). `advance` counts frames done.
 #[allow(clippy::too_many_arguments)]
 fn describe_frames(
-    model: &DescriptorModel,
+    model: &ModelValue,
     frames: &[Frame],
     p: &DescribeParams,
     device: &Device,
@@ -155,7 +156,7 @@ fn describe_frames(
         }
         let images: Vec<&image::RgbImage> = chunk.iter().map(|f| f.image.as_ref()).collect();
         let described =
-            model.describe(&images, p.batch, device, p.flips, p.scale, p.precision).map_err(OpError::failed)?;
+            model.describe_images(&images, p.batch, device, p.flips, p.scale, p.precision).map_err(OpError::failed)?;
         for (map, frame) in described.iter().zip(chunk) {
             check_finite(map, frame.index, &format!("{}, {} training steps", model.arch.describe(), model.steps))?;
         }
@@ -196,7 +197,7 @@ mod tests {
 
     use super::*;
     use crate::learn::fcn::{Decoder, Encoder};
-    use crate::learn::model::Architecture;
+    use crate::learn::model::{Architecture, DescriptorModel};
 
     #[test]
     fn nan_descriptors_are_refused() {
@@ -211,7 +212,7 @@ mod tests {
     fn an_interrupted_description_resumes_to_the_same_images() {
         let device = Device::flex();
         let arch = Architecture { encoder: Encoder::Resnet18, decoder: Decoder::Resize, dim: 4 };
-        let model = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 5).valid()), steps: 0 };
+        let model = ModelValue(DescriptorModel { arch, net: Mutex::new(arch.network(&device, 5).valid()), steps: 0 });
         let frames: Vec<Frame> = (0..5u32)
             .map(|k| Frame {
                 index: 10 + k as usize,
@@ -266,7 +267,7 @@ mod tests {
         let other = fingerprint(&DescribeParams { scale: 2.0, ..p.clone() }, &model, &frames).unwrap();
         assert_ne!(other, print);
         // Nor does another network of the same architecture and steps.
-        let twin = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 6).valid()), steps: 0 };
+        let twin = ModelValue(DescriptorModel { arch, net: Mutex::new(arch.network(&device, 6).valid()), steps: 0 });
         assert_ne!(fingerprint(&p, &twin, &frames).unwrap(), print);
         assert_eq!(fingerprint(&p, &model, &frames).unwrap(), print, "the fingerprint is stable");
         assert!(Partial::open(dir.clone(), move || Ok(other.clone()), &indices, true).unwrap().1.is_empty());

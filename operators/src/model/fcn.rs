@@ -11,6 +11,7 @@ use descry_graph::{
 
 use crate::learn::fcn::{Decoder, Encoder};
 use crate::learn::model::{Architecture, DescriptorModel};
+use crate::model::value::ModelValue;
 
 op_params! {
     /// Params of `model.fcn`.
@@ -49,7 +50,7 @@ impl TypedOperator for ModelFcn {
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("model", DescriptorModel::TYPE, "the network (untrained, or with the checkpoint's weights)")]
+        vec![PortSpec::new("model", ModelValue::TYPE, "the network (untrained, or with the checkpoint's weights)")]
     }
 
     fn input_paths(p: &FcnParams) -> Vec<(&'static str, std::path::PathBuf)> {
@@ -113,6 +114,6 @@ impl TypedOperator for ModelFcn {
             }
         };
         let model = DescriptorModel { arch, net: Mutex::new(net), steps: 0 };
-        Ok(Outputs::new().with("model", Value::new(model)))
+        Ok(Outputs::new().with("model", Value::new(ModelValue(model))))
     }
 }

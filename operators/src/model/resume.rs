@@ -15,7 +15,7 @@ use std::sync::Arc;
 use descry_graph::cache::{ByteReader, ByteWriter};
 use descry_graph::rundir::{write_atomic, write_atomic_with};
 
-use crate::codec::{get_descriptors, put_descriptors};
+use crate::types::codec::{get_descriptors, put_descriptors};
 use crate::types::{DescriptorMap, DescriptorSeq};
 
 const FINGERPRINT: &str = "fingerprint.txt";

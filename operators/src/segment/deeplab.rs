@@ -10,8 +10,8 @@ use descry_graph::{op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue,
 use super::Cleanup;
 use crate::learn::deeplab::{predict, DeepLab};
 use crate::learn::fcn::Encoder;
-use crate::learn::weights::{NetWeights, WeightsSource};
 use crate::types::{FrameSeq, MaskSeq};
+use crate::weights::{NetWeights, WeightsSource};
 
 op_params! {
     /// Params of `segment.deeplab`.

@@ -13,10 +13,10 @@ use image::{GrayImage, RgbImage};
 use crate::learn::adam::{Decay, FusedAdam};
 use crate::learn::deeplab::{masks_to_tensor, predict, segmentation_loss, DeepLab};
 use crate::learn::fcn::{images_to_tensor, Encoder};
-use crate::learn::weights::NetWeights;
 use crate::rng::Rng;
 use crate::segment::iou;
 use crate::types::{FrameSeq, MaskSeq};
+use crate::weights::NetWeights;
 
 op_params! {
     /// Params of `train.deeplab`.

@@ -13,6 +13,7 @@ use descry_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::indices::sample_indices;
 use super::state::{self, Progress};
 use crate::learn::adam::{Decay, FusedAdam};
 use crate::learn::backend::Backend;
@@ -20,6 +21,7 @@ use crate::learn::fcn::{images_to_tensor, Decoder, Fcn};
 use crate::learn::loss::SampleIndices;
 use crate::learn::model::{Architecture, DescriptorModel};
 use crate::loss::contrastive::LossValue;
+use crate::model::value::ModelValue;
 use crate::rng::Rng;
 use crate::types::{PairSamples, SampleSet};
 
@@ -75,8 +77,8 @@ op_params! {
         /// Backend: flex (built in) or tch (libtorch, cargo feature `tch`); `descry run --backend` sets it.
         backend: Backend = Backend::Flex,
         /// Keep only the newest this many epoch checkpoints (older ones are deleted after the
-        /// newer is written); every one when absent. A ResNet-34 checkpoint is about 88 MB.
-        keep_checkpoints: Option<usize> = None,
+        /// newer is written); `null` keeps every one. A ResNet-34 checkpoint is about 88 MB.
+        keep_checkpoints: Option<usize> = Some(1),
     }
 }
 
@@ -241,14 +243,14 @@ impl TypedOperator for Train {
 
     fn inputs() -> Vec<PortSpec> {
         vec![
-            PortSpec::new("model", DescriptorModel::TYPE, "the network to train (from model.fcn)"),
+            PortSpec::new("model", ModelValue::TYPE, "the network to train (from model.fcn)"),
             PortSpec::new("samples", SampleSet::TYPE, "matches and non-matches per frame pair (from sample.pairs)"),
             PortSpec::new("loss", LossValue::TYPE, "the loss (from loss.contrastive)"),
         ]
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("model", DescriptorModel::TYPE, "the trained network")]
+        vec![PortSpec::new("model", ModelValue::TYPE, "the trained network")]
     }
 
     fn check(p: &TrainParams) -> Vec<ParamIssue> {
@@ -261,7 +263,7 @@ impl TypedOperator for Train {
         }
         if p.keep_checkpoints == Some(0) {
             issues
-                .push(ParamIssue::at("keep_checkpoints", "keep at least one checkpoint (or leave it out to keep all)"));
+                .push(ParamIssue::at("keep_checkpoints", "keep at least one checkpoint (or `null` to keep every one)"));
         }
         if !(p.lr.is_finite() && p.lr > 0.0) {
             issues.push(ParamIssue::at("lr", "the learning rate must be positive"));
@@ -284,7 +286,7 @@ impl TypedOperator for Train {
     }
 
     fn run(p: &TrainParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
-        let model = inputs.get::<DescriptorModel>("model")?;
+        let model = inputs.get::<ModelValue>("model")?;
         let samples = inputs.get::<SampleSet>("samples")?;
         let loss = inputs.get::<LossValue>("loss")?.0;
         let (usable_of, size) = usable_pairs(samples)?;
@@ -331,7 +333,7 @@ impl TypedOperator for Train {
         write_loss_log(&trainer.artifacts, &trainer.progress.csv)?;
         let steps = model.steps + trainer.progress.step;
         let trained = DescriptorModel { arch: model.arch, net: Mutex::new(net.valid()), steps };
-        Ok(Outputs::new().with("model", Value::new(trained)))
+        Ok(Outputs::new().with("model", Value::new(ModelValue(trained))))
     }
 }
 
@@ -461,7 +463,7 @@ impl<'a> Trainer<'a> {
         let (p, device, w) = (self.p, &self.device, self.width);
         let a = images_to_tensor(&pairs.iter().map(|s| s.image_a.as_ref()).collect::<Vec<_>>(), device);
         let b = images_to_tensor(&pairs.iter().map(|s| s.image_b.as_ref()).collect::<Vec<_>>(), device);
-        let idx: Vec<SampleIndices> = pairs.iter().map(|s| SampleIndices::of(s, w)).collect();
+        let idx: Vec<SampleIndices> = pairs.iter().map(|s| sample_indices(s, w)).collect();
         let terms = self.loss.forward(&net.forward(a), &net.forward(b), &idx);
         let value = terms.total.clone().into_scalar::<f32>();
         if !value.is_finite() {
@@ -500,7 +502,8 @@ impl<'a> Trainer<'a> {
         let checkpoints = self.artifacts.join("checkpoints");
         let path = checkpoints.join(format!("epoch-{epoch:03}.safetensors"));
         let valid = net.valid();
-        crate::learn::checkpoint::save(&valid, &path).map_err(OpError::failed)?;
+        let bytes = crate::learn::checkpoint::module_bytes(&valid).map_err(OpError::failed)?;
+        write_atomic(&path, &bytes).map_err(|e| OpError::io("write", &path, e))?;
         if let Some(keep) = self.p.keep_checkpoints {
             for old in (0..=epoch).rev().skip(keep) {
                 let stale = checkpoints.join(format!("epoch-{old:03}.safetensors"));

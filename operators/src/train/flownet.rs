@@ -10,10 +10,10 @@ use image::GrayImage;
 
 use crate::learn::adam::{Decay, FusedAdam};
 use crate::learn::flownet::{grays_to_tensor, multiscale_epe, FlowNet};
-use crate::learn::weights::NetWeights;
 use crate::rng::Rng;
 use crate::train::fit::Schedule;
 use crate::types::{FlowField, FlowSeq, FrameSeq, MaskSeq};
+use crate::weights::NetWeights;
 
 op_params! {
     /// Params of `train.flownet`.

@@ -5,6 +5,7 @@
 pub mod deeplab;
 pub mod fit;
 pub mod flownet;
+pub mod indices;
 pub mod state;
 
 /// Checks of the params `train.deeplab` and `train.flownet` share: at least one epoch and
@@ -50,7 +51,7 @@ pub fn finish<M: burn::module::Module>(
         write(name, json.to_string().as_bytes())?;
     }
     let bytes = crate::learn::checkpoint::module_bytes(net).map_err(OpError::failed)?;
-    crate::learn::checkpoint::write_bytes(&bytes, &dir.join(file)).map_err(OpError::failed)?;
-    let weights = crate::learn::weights::NetWeights { network: network.to_string(), bytes: std::sync::Arc::new(bytes) };
+    write(file, &bytes)?;
+    let weights = crate::weights::NetWeights { network: network.to_string(), bytes: std::sync::Arc::new(bytes) };
     Ok(descry_graph::Outputs::new().with("weights", descry_graph::Value::new(weights)))
 }

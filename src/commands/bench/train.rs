@@ -1,7 +1,7 @@
 //! `descry bench train`: milliseconds per training step (forward + backward + Adam) and peak
 //! memory of the descriptor FCN at several sizes, next to the PyTorch reference workload
 //! measured in the same run; the contrastive loss's share of a step; and the speed of
-//! `sample.pairs`; on `flex`, descry's convolution products against burn's.
+//! `sample.pairs`.
 //!
 //! The workload follows the PyTorch reference script: its network (the `plain` decoder
 //! layout, by default; `--decoder batchnorm` measures descry's own), a batch of 2 images (one
@@ -41,7 +41,7 @@ pub struct TrainBench {
     pub python: String,
     /// Backends to measure.
     pub backends: Vec<Backend>,
-    /// Print only the step times as JSON lines (no reference, loss, products or sampler).
+    /// Print only the step times as JSON lines (no reference, loss share or sampler).
     pub json: bool,
 }
 
@@ -57,7 +57,7 @@ fn lcg_indices(n: usize, modulo: usize, seed: u64) -> Vec<i64> {
 }
 
 /// The median of `v` (the upper one of an even count).
-pub(super) fn median(mut v: Vec<f64>) -> f64 {
+fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
@@ -289,8 +289,7 @@ pub fn run(registry: &Registry, b: &TrainBench) -> anyhow::Result<()> {
         println!("  (no PyTorch reference: pass --torch-script PATH to the reference script)");
     }
     if b.backends.contains(&Backend::Flex) {
-        super::conv::print_products();
-        super::norm::print_batch_norm();
+        println!("  (the per-layer convolution and batch-norm tables: cargo xtask bench conv, cargo xtask bench norm)");
     }
     sampler(registry)
 }

@@ -1,7 +1,8 @@
 //! Cache codecs of the vision value types (see `descry_graph::cache`): frames, masks,
-//! coordinate maps, flow, ground-truth matches, training samples, descriptor images,
-//! keypoints and loss settings (the `model` codec lives with the model). Each writes its pixels raw (little-endian) with the sizes first, and decoding
+//! coordinate maps, flow, ground-truth matches, training samples, descriptor images and
+//! keypoints. Each writes its pixels raw (little-endian) with the sizes first, and decoding
 //! checks every size against the bytes present, so a damaged entry is an error.
+//! [`from_fns`] makes a codec of any other value type from two functions.
 
 use std::sync::Arc;
 
@@ -10,8 +11,7 @@ use descry_graph::registry::Registry;
 use descry_graph::value::{TypedValue, Value, ValueType};
 use image::{GrayImage, RgbImage};
 
-use crate::loss::contrastive::LossValue;
-use crate::types::{
+use crate::{
     CoordMap, CoordSeq, DescriptorMap, DescriptorSeq, DescriptorValues, FlowField, FlowSeq, Frame, FrameSeq, Keypoint,
     KeypointSeq, MaskSeq, MatchSet, PairMatches, PairSamples, PixelMatch, SampleSet, SampleStats, SeqInfo, Split,
 };
@@ -47,10 +47,12 @@ fn codec<T: TypedValue>(
     encode: fn(&T, &mut ByteWriter),
     decode: fn(&mut ByteReader<'_>) -> Result<T>,
 ) -> Arc<dyn ValueCodec> {
-    versioned(1, encode, decode)
+    from_fns(1, encode, decode)
 }
 
-fn versioned<T: TypedValue>(
+/// The codec of value type `T`, at format `version` (bump it when the bytes change), that
+/// writes with `encode` and reads with `decode`.
+pub fn from_fns<T: TypedValue>(
     version: u32,
     encode: fn(&T, &mut ByteWriter),
     decode: fn(&mut ByteReader<'_>) -> Result<T>,
@@ -67,13 +69,10 @@ pub fn register_codecs(registry: &mut Registry) {
     registry.register_codec(codec(put_matches, get_matches));
     // 2: the count of background non-matches; 4: a background flag per non-match; 5: 16-bit
     // positions and per-match non-match counts instead of A's side and the flags.
-    registry.register_codec(versioned(5, put_samples, get_samples));
+    registry.register_codec(from_fns(5, put_samples, get_samples));
     // 2: a storage tag per image (float32, float16, scaled bytes).
-    registry.register_codec(versioned(2, put_descriptors, get_descriptors));
+    registry.register_codec(from_fns(2, put_descriptors, get_descriptors));
     registry.register_codec(codec(put_keypoints, get_keypoints));
-    registry.register_codec(Arc::new(crate::learn::model::ModelCodec));
-    registry.register_codec(codec(put_loss, get_loss));
-    registry.register_codec(Arc::new(crate::learn::weights::WeightsCodec));
 }
 
 fn bad(what: &str) -> CodecError {
@@ -358,7 +357,7 @@ fn get_samples(r: &mut ByteReader<'_>) -> Result<SampleSet> {
 }
 
 /// Writes descriptor images (also `model.describe`'s saved chunks).
-pub(crate) fn put_descriptors(v: &DescriptorSeq, w: &mut ByteWriter) {
+pub fn put_descriptors(v: &DescriptorSeq, w: &mut ByteWriter) {
     w.usizes(&v.indices);
     w.usize(v.maps.len());
     for m in &v.maps {
@@ -392,7 +391,7 @@ fn put_values(values: &DescriptorValues, w: &mut ByteWriter) {
 }
 
 /// Reads what [`put_descriptors`] wrote, checking every size.
-pub(crate) fn get_descriptors(r: &mut ByteReader<'_>) -> Result<DescriptorSeq> {
+pub fn get_descriptors(r: &mut ByteReader<'_>) -> Result<DescriptorSeq> {
     let indices = r.usizes()?;
     let n = r.count(24)?;
     let mut maps = Vec::with_capacity(n);
@@ -448,19 +447,21 @@ fn get_keypoints(r: &mut ByteReader<'_>) -> Result<KeypointSeq> {
     Ok(KeypointSeq { indices, size, frames })
 }
 
-fn put_loss(v: &LossValue, w: &mut ByteWriter) {
-    w.str(&serde_json::to_string(&v.0).unwrap_or_default());
-}
-
-fn get_loss(r: &mut ByteReader<'_>) -> Result<LossValue> {
-    serde_json::from_str(&r.str()?).map(LossValue).map_err(|e| CodecError(format!("loss settings: {e}")))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testing::synthetic_frames;
-    use crate::types::Precision;
+    use crate::{Frame, Precision};
+
+    /// `n` frames of a colour pattern.
+    fn synthetic_frames(n: usize, w: u32, h: u32, fps: Option<f64>) -> FrameSeq {
+        let frames = (0..n)
+            .map(|t| {
+                let image = RgbImage::from_fn(w, h, |x, y| image::Rgb([(x * 7 + t as u32) as u8, (y * 13) as u8, 5]));
+                Frame { index: t, image: Arc::new(image), split: None }
+            })
+            .collect();
+        FrameSeq { frames, fps, info: Default::default() }
+    }
 
     fn round_trip(registry: &Registry, value: Value) -> Value {
         let codec = registry.codecs().get(value.value_type().name).expect("a codec for every cached type").clone();
@@ -578,7 +579,7 @@ mod tests {
         // at its precision, and loads as that copy.
         let part = Arc::new(DescriptorMap { width: 2, height: 2, dim: 3, values: DescriptorValues::F32(data.clone()) });
         for precision in [Precision::F32, Precision::F16] {
-            let joined = crate::types::JoinedValues::new(vec![part.clone(), part.clone()], vec![0.5, 2.0], precision);
+            let joined = crate::JoinedValues::new(vec![part.clone(), part.clone()], vec![0.5, 2.0], precision);
             let desc = DescriptorMap { width: 2, height: 2, dim: 6, values: DescriptorValues::Joined(joined.unwrap()) };
             let codec = registry.codecs().get(DescriptorSeq::TYPE.name).unwrap().clone();
             let mut w = ByteWriter::new();
@@ -598,17 +599,6 @@ mod tests {
             };
             assert!(stored_as, "{precision:?}: {:?}", back.values);
         }
-
-        let loss = crate::learn::loss::ContrastiveLoss {
-            margin: 0.25,
-            hard_negatives: true,
-            non_match_weight: 2.0,
-            background_weight: Some(3.0),
-            background_margin: Some(1.0),
-            softmax: Some(crate::learn::loss::SoftmaxTerm { weight: 0.1, queries: 64, temperature: 0.2 }),
-        };
-        let back = round_trip(&registry, Value::new(LossValue(loss)));
-        assert_eq!(back.get::<LossValue>().unwrap().0, loss);
 
         let kp = Keypoint { x: 1.5, y: 2.5, size: 3.0, angle: 90.0, response: 0.1, descriptor: vec![0.5; 4] };
         let kps = KeypointSeq { indices: vec![0], size: (8, 6), frames: vec![Arc::new(vec![kp.clone()])] };

@@ -11,7 +11,7 @@ use burn::module::Module;
 use descry_graph::value::{PortValue, TypedValue, ValueType};
 use descry_graph::OpError;
 
-use super::checkpoint;
+use crate::learn::checkpoint;
 
 /// A trained network's weights.
 #[derive(Clone, Debug)]

@@ -360,7 +360,7 @@ pub fn batch_norm<const D: usize>(bn: &BatchNorm, x: Tensor<D>) -> Tensor<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::testing::close;
+    use crate::testing::close;
     use burn::nn::BatchNormConfig;
     use burn::tensor::Distribution;
 
@@ -391,7 +391,7 @@ mod tests {
     /// this build has, for odd plane sizes and a plane longer than one summation block.
     #[test]
     fn matches_burns_batch_norm() {
-        for backend in crate::learn::backend::Backend::available() {
+        for backend in crate::backend::Backend::available() {
             let device = backend.device().unwrap().autodiff();
             for &(n, c, h, w) in &[(2, 3, 5, 7), (1, 4, 40, 33), (3, 2, 1, 1)] {
                 let fresh = || {

@@ -12,8 +12,6 @@ use burn::prelude::*;
 use burn::tensor::activation::{log_softmax, relu};
 use serde::{Deserialize, Serialize};
 
-use crate::types::{PairSamples, SamplePx};
-
 /// Loss settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ContrastiveLoss {
@@ -83,29 +81,6 @@ pub struct SampleIndices {
     pub non_match_b: Vec<i64>,
     /// Per non-match: it lies on B's background (missing entries count as on the object).
     pub non_match_background: Vec<bool>,
-}
-
-impl SampleIndices {
-    /// The indices of a sampled pair for images of width `width`.
-    pub fn of(p: &PairSamples, width: u32) -> Self {
-        let index = |[x, y]: SamplePx| i64::from(y) * i64::from(width) + i64::from(x);
-        let flat = |v: &[SamplePx]| v.iter().copied().map(index).collect();
-        let n = p.non_match_b.len();
-        let (mut non_match_a, mut non_match_b, mut non_match_background) =
-            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-        for (a, b, on_background) in p.non_matches() {
-            non_match_a.push(index(a));
-            non_match_b.push(index(b));
-            non_match_background.push(on_background);
-        }
-        SampleIndices {
-            match_a: flat(&p.match_a),
-            match_b: flat(&p.match_b),
-            non_match_a,
-            non_match_b,
-            non_match_background,
-        }
-    }
 }
 
 /// The loss of a batch and its two terms (each a one-element tensor).

@@ -1,4 +1,4 @@
-//! `descry bench join`: reading `model.ensemble`'s joined descriptor images (views of their
+//! `cargo xtask bench join`: reading `model.ensemble`'s joined descriptor images (views of their
 //! inputs, interleaved, scaled and rounded as they are read) against reading the stored
 //! copy they stand for, the way every evaluation reads a frame (all its values as 32-bit
 //! floats). Prints the best time of each per frame and their ratio, measured in one run.
@@ -71,7 +71,7 @@ pub fn run(b: &JoinBench) -> anyhow::Result<()> {
         })
         .collect();
     println!(
-        "descry bench join: {} frames of {} float16 inputs of {}×{}×{} joined ({} channels), {} rounds",
+        "bench join: {} frames of {} float16 inputs of {}×{}×{} joined ({} channels), {} rounds",
         b.frames,
         b.parts,
         b.size.0,

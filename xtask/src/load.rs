@@ -1,4 +1,4 @@
-//! `descry bench load`: loading one stored value from the node cache. A float16 descriptor
+//! `cargo xtask bench load`: loading one stored value from the node cache. A float16 descriptor
 //! sequence is stored through the real cache, then loaded the cache's way (decoding while
 //! reading the entry's file) and the way it was loaded before (the whole file read into
 //! memory, hashed, then decoded from there), in interleaved rounds: the time of each and how
@@ -12,8 +12,6 @@ use anyhow::Context;
 use descry_graph::cache::{ByteReader, Cache, CacheKey, NodeOutputs};
 use descry_graph::{Registry, Value};
 use descry_operators::types::{DescriptorMap, DescriptorSeq, DescriptorValues, Precision};
-
-use crate::commands::cache::size;
 
 /// The benchmark's settings.
 pub struct LoadBench {
@@ -72,6 +70,11 @@ fn sequence(b: &LoadBench) -> DescriptorSeq {
     DescriptorSeq { indices: (0..b.frames).collect(), maps }
 }
 
+/// `bytes` in MiB, one decimal.
+fn mib(bytes: u64) -> String {
+    format!("{:.1} MiB", bytes as f64 / (1024.0 * 1024.0))
+}
+
 /// Runs the benchmark and prints its table.
 pub fn run(registry: &Registry, b: &LoadBench) -> anyhow::Result<()> {
     let tmp = tempfile::tempdir()?;
@@ -104,12 +107,12 @@ pub fn run(registry: &Registry, b: &LoadBench) -> anyhow::Result<()> {
         Ok(v)
     };
     println!(
-        "descry bench load: {} float16 descriptor images of {}×{}×{} from the node cache ({} entry), {} rounds",
+        "bench load: {} float16 descriptor images of {}×{}×{} from the node cache ({} entry), {} rounds",
         b.frames,
         b.size.0,
         b.size.1,
         b.dim,
-        size(bytes),
+        mib(bytes),
         b.rounds
     );
     println!("{:<6} {:<36} {:>9} {:>14}", "round", "way", "seconds", "memory rise");
@@ -133,15 +136,15 @@ pub fn run(registry: &Registry, b: &LoadBench) -> anyhow::Result<()> {
             if let Some(r) = rise {
                 *peak = Some(peak.map_or(r, |p: u64| p.max(r)));
             }
-            println!("{round:<6} {name:<36} {secs:>9.3} {:>14}", rise.map_or("n/a".to_string(), size));
+            println!("{round:<6} {name:<36} {secs:>9.3} {:>14}", rise.map_or("n/a".to_string(), mib));
         }
     }
     println!(
         "best of {} rounds: whole file first / decoding from the file = {:.2}× the time; memory rise {} against {}",
         b.rounds,
         best_whole / best_stream,
-        rise_whole.map_or("n/a".to_string(), size),
-        rise_stream.map_or("n/a".to_string(), size)
+        rise_whole.map_or("n/a".to_string(), mib),
+        rise_stream.map_or("n/a".to_string(), mib)
     );
     Ok(())
 }

@@ -1,4 +1,4 @@
-//! `descry bench alloc`: does keeping large buffers on glibc's heap speed up training?
+//! `cargo xtask bench alloc`: does keeping large buffers on glibc's heap speed up training?
 //!
 //! glibc's malloc serves every request above its mmap threshold (which grows to at most
 //! 32 MiB) with a fresh `mmap`, and unmaps it on free. A 640×480 training step allocates
@@ -19,6 +19,8 @@ use descry_operators::learn::fcn::{Decoder, Encoder};
 
 /// Settings of the allocator benchmark.
 pub struct AllocBench {
+    /// The `descry` executable the children run.
+    pub descry: std::path::PathBuf,
     /// Frame size (width, height).
     pub size: (usize, usize),
     /// Encoder.
@@ -69,8 +71,7 @@ fn children_usage() -> libc::rusage {
 
 /// Runs one child under `retain` or glibc's defaults and reads its JSON line.
 fn child(b: &AllocBench, retain: bool) -> anyhow::Result<Child> {
-    let exe = std::env::current_exe().context("cannot find descry's own executable to run as the child")?;
-    let mut command = Command::new(exe);
+    let mut command = Command::new(&b.descry);
     command
         .args(["bench", "train", "--json", "--backends", "flex"])
         .args(["--sizes", &format!("{}x{}", b.size.0, b.size.1)])
@@ -83,14 +84,16 @@ fn child(b: &AllocBench, retain: bool) -> anyhow::Result<Child> {
         command.envs(RETAIN);
     }
     let before = children_usage();
-    let out = command.output().context("cannot run the benchmark's child process")?;
+    let out = command
+        .output()
+        .with_context(|| format!("cannot run `{}` as the benchmark's child process", b.descry.display()))?;
     let after = children_usage();
     if !out.status.success() {
         let stderr = String::from_utf8_lossy(&out.stderr);
         bail!("the child `descry bench train --json` failed ({}): {}", out.status, stderr.trim());
     }
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let line = super::last_json_line(&stdout).context("the child printed no JSON line")?;
+    let line = stdout.lines().rev().find(|l| l.starts_with('{')).context("the child printed no JSON line")?;
     let v: serde_json::Value = serde_json::from_str(line).context("the child's JSON line is unreadable")?;
     if let Some(e) = v["error"].as_str() {
         bail!("the child could not measure: {e}");
@@ -122,7 +125,7 @@ fn row(round: usize, name: &str, c: &Child) {
 /// Runs the benchmark and prints its table.
 pub fn run(b: &AllocBench) -> anyhow::Result<()> {
     if !cfg!(all(target_os = "linux", target_env = "gnu")) {
-        bail!("`descry bench alloc` compares glibc malloc settings; this build does not use glibc");
+        bail!("`cargo xtask bench alloc` compares glibc malloc settings; this build does not use glibc");
     }
     let retain = RETAIN.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
     println!(

@@ -1,15 +1,14 @@
-//! The `model` value: a descriptor network with its architecture, shared between nodes.
+//! A descriptor network with its architecture and training steps ([`DescriptorModel`]),
+//! what it computes for a batch of images ([`DenseDescriptors`]), and its weights as
+//! SafeTensors bytes, from which an equal network is rebuilt.
 
 use std::sync::Mutex;
 
 use burn::prelude::*;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
-use descry_graph::cache::{ByteReader, ByteWriter, CodecError, ValueCodec};
-use descry_graph::value::{PortValue, TypedValue, Value, ValueType};
 use serde::{Deserialize, Serialize};
 
 use super::fcn::{images_to_tensor, Decoder, Encoder, Fcn};
-use crate::types::{DescriptorMap, DescriptorValues, Precision};
 
 /// The architecture of a descriptor network.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -87,23 +86,45 @@ pub struct DescriptorModel {
     pub steps: usize,
 }
 
-impl DescriptorModel {
-    /// A hash of the weights (FNV-1a over their SafeTensors bytes): tells apart two networks
-    /// whose architecture and training steps agree.
-    pub fn weights_hash(&self) -> Result<u64, String> {
-        Ok(descry_graph::seed::fnv1a(&self.safetensors()?))
-    }
+/// The descriptor image of one frame, pixel-interleaved (`dim` values per pixel, rows top
+/// to bottom), unit length per pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DenseDescriptors {
+    /// Width in pixels (the frame's).
+    pub width: u32,
+    /// Height in pixels (the frame's).
+    pub height: u32,
+    /// Descriptor channels.
+    pub dim: usize,
+    /// `width · height · dim` values.
+    pub values: Vec<f32>,
+}
 
-    /// The weights as SafeTensors bytes (what the cache codec stores).
-    fn safetensors(&self) -> Result<Vec<u8>, String> {
+impl DescriptorModel {
+    /// The weights as SafeTensors bytes (what a cache stores; the same weights give the same bytes).
+    pub fn safetensors(&self) -> Result<Vec<u8>, String> {
         let net = self.net.lock().unwrap_or_else(|e| e.into_inner());
         let mut store = SafetensorsStore::from_bytes(None).clear_metadata().metadata("producer", "descry (burn 0.22)");
         net.save_into(&mut store).map_err(|e| format!("cannot serialise the network: {e}"))?;
         store.get_bytes().map_err(|e| format!("cannot serialise the network: {e}"))
     }
 
+    /// The network of `arch` with SafeTensors `bytes` from [`DescriptorModel::safetensors`]
+    /// (on `flex`; callers move it to their device), trained for `steps`; refuses bytes
+    /// that do not fit the architecture exactly.
+    pub fn from_safetensors(arch: Architecture, steps: usize, bytes: Vec<u8>) -> Result<Self, String> {
+        let device = Device::flex();
+        let mut net = arch.network(&device, 0);
+        let mut store = SafetensorsStore::from_bytes(Some(bytes)).allow_partial(false).validate(true);
+        let applied = net.load_from(&mut store).map_err(|e| format!("weights: {e}"))?;
+        if !applied.missing.is_empty() || !applied.errors.is_empty() || !applied.unused.is_empty() {
+            return Err(format!("the weights do not fit {}", arch.describe()));
+        }
+        Ok(DescriptorModel { arch, net: Mutex::new(net.valid()), steps })
+    }
+
     /// Descriptors of `images` (all of one size), in inference mode, `batch` at a time, on
-    /// `device`, averaged over the passes of `flips`, stored at `precision`. With `scale` ≠ 1
+    /// `device`, averaged over the passes of `flips`. With `scale` ≠ 1
     /// each image is resized by it first (bilinear) and its descriptor image resized back to
     /// the image's size (bilinear) and renormalised per pixel; 1 is the plain pass, bit for bit.
     pub fn describe(
@@ -113,8 +134,7 @@ impl DescriptorModel {
         device: &Device,
         flips: Flips,
         scale: f32,
-        precision: Precision,
-    ) -> Result<Vec<DescriptorMap>, String> {
+    ) -> Result<Vec<DenseDescriptors>, String> {
         let net = self.net.lock().unwrap_or_else(|e| e.into_inner()).valid().to_device(device);
         let mut out = Vec::with_capacity(images.len());
         for chunk in images.chunks(batch.max(1)) {
@@ -160,12 +180,7 @@ impl DescriptorModel {
                     resize_descriptors(map, (w, h), d, (width as usize, height as usize))
                 };
                 // The network's output has its input's size, so at scale 1 that is the frame's.
-                out.push(DescriptorMap {
-                    width,
-                    height,
-                    dim: d,
-                    values: DescriptorValues::from_f32(values, precision),
-                });
+                out.push(DenseDescriptors { width, height, dim: d, values });
             }
         }
         Ok(out)
@@ -216,84 +231,27 @@ fn resize_descriptors(map: &[f32], from: (usize, usize), dim: usize, to: (usize,
     out
 }
 
-impl PortValue for DescriptorModel {
-    fn value_type(&self) -> ValueType {
-        Self::TYPE
-    }
-    fn summary(&self) -> String {
-        format!("{:?} FCN, {} channels, {} training steps", self.arch.encoder, self.arch.dim, self.steps)
-    }
-}
-
-impl TypedValue for DescriptorModel {
-    const TYPE: ValueType = ValueType { name: "model", doc: "a dense descriptor network (architecture and weights)" };
-}
-
-/// Cache codec of [`DescriptorModel`]: architecture, training steps and the weights as
-/// SafeTensors bytes (decoded onto `flex`; nodes move the network to their own device).
-pub struct ModelCodec;
-
-impl ValueCodec for ModelCodec {
-    fn value_type(&self) -> ValueType {
-        DescriptorModel::TYPE
-    }
-
-    fn version(&self) -> u32 {
-        1
-    }
-
-    fn encode(&self, value: &Value, out: &mut ByteWriter) -> Result<(), CodecError> {
-        let model = value.get::<DescriptorModel>().ok_or_else(|| CodecError("not a model".into()))?;
-        let bytes = model.safetensors().map_err(CodecError)?;
-        out.str(&serde_json::to_string(&model.arch).map_err(|e| CodecError(e.to_string()))?);
-        out.usize(model.steps);
-        out.bytes(&bytes);
-        Ok(())
-    }
-
-    fn decode(&self, input: &mut ByteReader<'_>) -> Result<Value, CodecError> {
-        let arch: Architecture =
-            serde_json::from_str(&input.str()?).map_err(|e| CodecError(format!("architecture: {e}")))?;
-        let steps = input.usize()?;
-        let bytes = input.bytes()?.into_owned();
-        let device = Device::flex();
-        let mut net = arch.network(&device, 0);
-        let mut store = SafetensorsStore::from_bytes(Some(bytes)).allow_partial(false).validate(true);
-        let applied = net.load_from(&mut store).map_err(|e| CodecError(format!("weights: {e}")))?;
-        if !applied.missing.is_empty() || !applied.errors.is_empty() || !applied.unused.is_empty() {
-            return Err(CodecError(format!("the weights do not fit {}", arch.describe())));
-        }
-        Ok(Value::new(DescriptorModel { arch, net: Mutex::new(net.valid()), steps }))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::fcn::Encoder;
+    use crate::fcn::Encoder;
 
     #[test]
-    fn the_cache_codec_keeps_weights_and_batchnorm_state() {
+    fn the_safetensors_bytes_rebuild_the_same_network() {
         let device = Device::flex();
         let arch = Architecture { encoder: Encoder::Resnet18, decoder: Decoder::Plain, dim: 3 };
         let model = DescriptorModel { arch, net: Mutex::new(arch.network(&device, 5).valid()), steps: 7 };
-        let value = Value::new(model);
-        let mut w = ByteWriter::new();
-        ModelCodec.encode(&value, &mut w).unwrap();
-        let bytes = w.into_bytes();
-        let back = ModelCodec.decode(&mut ByteReader::new(&bytes)).unwrap();
-        let (a, b) = (value.get::<DescriptorModel>().unwrap(), back.get::<DescriptorModel>().unwrap());
-        assert_eq!((b.arch, b.steps), (arch, 7));
+        let bytes = model.safetensors().unwrap();
+        assert_eq!(bytes, model.safetensors().unwrap(), "the same weights give the same bytes");
+        let back = DescriptorModel::from_safetensors(arch, 7, bytes.clone()).unwrap();
+        assert_eq!((back.arch, back.steps), (arch, 7));
         let img = image::RgbImage::from_fn(32, 32, |x, y| image::Rgb([x as u8 * 8, y as u8 * 8, 90]));
-        let da = a.describe(&[&img], 1, &device, Flips::None, 1.0, Precision::F32).unwrap();
-        let db = b.describe(&[&img], 1, &device, Flips::None, 1.0, Precision::F32).unwrap();
-        assert_eq!(da, db, "the decoded network computes the same descriptors");
-        let half = a.describe(&[&img], 1, &device, Flips::None, 1.0, Precision::F16).unwrap();
-        assert_eq!(half[0].values.memory() * 2, da[0].values.memory());
-        for (h, f) in half[0].values.to_f32().iter().zip(da[0].values.to_f32().iter()) {
-            assert!((h - f).abs() <= f.abs() / 2048.0 + 1e-7, "float16 {h} for float32 {f}");
-        }
-        assert!(ModelCodec.decode(&mut ByteReader::new(&bytes[..bytes.len() / 2])).is_err());
+        let da = model.describe(&[&img], 1, &device, Flips::None, 1.0).unwrap();
+        let db = back.describe(&[&img], 1, &device, Flips::None, 1.0).unwrap();
+        assert_eq!(da, db, "the rebuilt network computes the same descriptors (batch-norm state included)");
+        let other = Architecture { dim: 4, ..arch };
+        let err = DescriptorModel::from_safetensors(other, 7, bytes).err().unwrap();
+        assert!(err.contains("weights"), "{err}");
     }
 
     /// An untrained 4-channel ResNet-18 network with `decoder`, and a 37×29 test image (not
@@ -313,11 +271,10 @@ mod tests {
         let (model, img) = untrained_and_image(Decoder::Resize, &device);
         let mirror = image::imageops::flip_horizontal(&img);
         let upside = image::imageops::flip_vertical(&img);
-        let describe =
-            |i: &image::RgbImage, f: Flips| model.describe(&[i], 1, &device, f, 1.0, Precision::F32).unwrap().remove(0);
-        let at = |m: &DescriptorMap, x: u32, y: u32| {
+        let describe = |i: &image::RgbImage, f: Flips| model.describe(&[i], 1, &device, f, 1.0).unwrap().remove(0);
+        let at = |m: &DenseDescriptors, x: u32, y: u32| {
             let i = ((y * m.width + x) as usize) * m.dim;
-            m.values.to_f32()[i..i + m.dim].to_vec()
+            m.values[i..i + m.dim].to_vec()
         };
         let plain = describe(&img, Flips::None);
         let plain_mirror = describe(&mirror, Flips::None);
@@ -358,11 +315,11 @@ mod tests {
         let images = [img.clone(), image::imageops::flip_vertical(&img), image::imageops::rotate180(&img)];
         let refs: Vec<&image::RgbImage> = images.iter().collect();
         for scale in [1.0, 1.5] {
-            let one = model.describe(&refs, 1, &device, Flips::None, scale, Precision::F32).unwrap();
+            let one = model.describe(&refs, 1, &device, Flips::None, scale).unwrap();
             assert_eq!(one.len(), 3);
             assert_ne!(one[0], one[1], "the frames differ, so a mix-up would show");
             for batch in [2, 3] {
-                let grouped = model.describe(&refs, batch, &device, Flips::None, scale, Precision::F32).unwrap();
+                let grouped = model.describe(&refs, batch, &device, Flips::None, scale).unwrap();
                 assert_eq!(grouped, one, "batch {batch} at scale {scale}");
             }
         }
@@ -389,16 +346,16 @@ mod tests {
     fn a_scaled_pass_gives_unit_descriptors_at_the_frames_size() {
         let device = Device::flex();
         let (model, img) = untrained_and_image(Decoder::Batchnorm, &device);
-        let plain = model.describe(&[&img], 1, &device, Flips::None, 1.0, Precision::F32).unwrap().remove(0);
+        let plain = model.describe(&[&img], 1, &device, Flips::None, 1.0).unwrap().remove(0);
         for scale in [0.5, 1.5] {
-            let m = model.describe(&[&img], 1, &device, Flips::None, scale, Precision::F32).unwrap().remove(0);
+            let m = model.describe(&[&img], 1, &device, Flips::None, scale).unwrap().remove(0);
             assert_eq!((m.width, m.height, m.dim), (37, 29, 4));
-            let v = m.values.to_f32();
+            let v = &m.values;
             for px in v.chunks(4) {
                 let norm = px.iter().map(|x| x * x).sum::<f32>().sqrt();
                 assert!((norm - 1.0).abs() < 1e-5, "|d| = {norm} at scale {scale}");
             }
-            assert_ne!(v, plain.values.to_f32(), "scale {scale} describes another image than scale 1");
+            assert_ne!(v, &plain.values, "scale {scale} describes another image than scale 1");
         }
     }
 }

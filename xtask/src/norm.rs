@@ -1,4 +1,4 @@
-//! The batch-norm part of `descry bench train`: on `flex`, burn's training-mode batch norm
+//! `cargo xtask bench norm`: on `flex`, burn's training-mode batch norm
 //! (forward and gradients, composed of tensor operations) against descry's fused one
 //! (`learn::norm`), at the activation shapes of the ResNet-34 FCN at the 320×240 training
 //! size, measured in the same run, with the largest difference between the two.
@@ -10,13 +10,12 @@ use burn::prelude::*;
 use burn::tensor::Distribution;
 use descry_operators::learn::norm::FastBatchNorm;
 
-use super::conv::{compare, random, time};
+use crate::timing::{compare, random, time};
 
 /// Prints the comparison for the stem's, each ResNet stage's and the decoder's full-size
 /// activation (batch 2, 320×256 input): forward and backward, burn's `flex` and descry's.
 pub fn print_batch_norm() {
     let device = Device::flex();
-    println!();
     println!("training-mode batch norm on flex, batch 2, ms (burn's flex / descry's fused; speedup; max relative difference):");
     println!("  {:>18}  {:>24}  {:>24}", "activation", "forward", "backward");
     for &(c, h, w) in &[(64, 128, 160), (64, 64, 80), (128, 32, 40), (256, 16, 20), (512, 8, 10), (32, 256, 320)] {

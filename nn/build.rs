@@ -1,4 +1,4 @@
-//! With the `tch` feature: compiles `src/learn/libtorch.cpp` (libtorch's native backward
+//! With the `tch` feature: compiles `src/libtorch.cpp` (libtorch's native backward
 //! kernels and a one-pass Adam step) against the libtorch that `torch-sys` found and links.
 //! Without it: nothing.
 
@@ -15,7 +15,7 @@ mod libtorch {
 
     /// Builds and links the shim, or stops the build saying what is missing.
     pub fn compile() {
-        println!("cargo:rerun-if-changed=src/learn/libtorch.cpp");
+        println!("cargo:rerun-if-changed=src/libtorch.cpp");
         println!("cargo:rerun-if-env-changed=LIBTORCH_CXX11_ABI");
         let lib = std::env::var("DEP_TCH_LIBTORCH_LIB")
             .expect("torch-sys did not report its libtorch folder (DEP_TCH_LIBTORCH_LIB)");
@@ -39,7 +39,7 @@ mod libtorch {
             // Lets the Adam loop's square roots vectorise.
             .flag("-fno-math-errno")
             .opt_level(3)
-            .file("src/learn/libtorch.cpp")
+            .file("src/libtorch.cpp")
             .compile("descry_libtorch");
     }
 

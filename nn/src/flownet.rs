@@ -224,8 +224,8 @@ pub fn grays_to_tensor(grays: &[&[u8]], w: usize, h: usize, device: &Device) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::adam::{Decay, FusedAdam};
-    use crate::learn::fcn::images_to_tensor;
+    use crate::adam::{Decay, FusedAdam};
+    use crate::fcn::images_to_tensor;
     use burn::optim::{GradientsParams, ModuleOptimizer};
 
     #[test]

@@ -160,10 +160,10 @@ mod tests {
         let device = Device::flex();
         let (cin, cout, h, w) = (4, 3, 6, 6);
         let x = Tensor::<4>::ones([1, cin, h, w], &device);
-        let net = crate::learn::fcn::with_seeded_rng(&device, 7, || {
+        let net = crate::fcn::with_seeded_rng(&device, 7, || {
             let b = (UpBlock::new(cin, cout, 2, &device), UpBlock::resize(cin, cout, &device));
-            crate::learn::fcn::materialize(&b.0);
-            crate::learn::fcn::materialize(&b.1);
+            crate::fcn::materialize(&b.0);
+            crate::fcn::materialize(&b.1);
             b
         });
         // Before the batch norm and ReLU: the up-sampling itself.

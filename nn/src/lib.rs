@@ -1,10 +1,14 @@
-//! Learning on burn 0.22 (backend `flex` by default): the fully convolutional descriptor
-//! network ([`fcn`]), a DeepLab-v3+-style object segmenter ([`deeplab`]), a
-//! FlowNetC-style flow network with its multi-scale endpoint-error loss ([`flownet`]), the pixelwise
-//! contrastive loss ([`loss`]), Adam/AdamW with a fused CPU
-//! update ([`adam`]), convolutions and batch norms that are fast on `flex` ([`conv`] over [`im2col`],
-//! [`norm`]), checkpoints, the `model` value, and the `weights` value that carries the
-//! flow network and the segmenter from their training nodes to their operators ([`weights`]).
+//! descry's networks on burn 0.22 (backend `flex` by default): the fully convolutional
+//! descriptor network ([`fcn`]) and the trained descriptor model ([`model`]), a
+//! DeepLab-v3+-style object segmenter ([`deeplab`]), a FlowNetC-style flow network with its
+//! multi-scale endpoint-error loss ([`flownet`]), the pixelwise contrastive loss ([`loss`]),
+//! Adam/AdamW with a fused CPU update ([`adam`]), convolutions and batch norms that are fast
+//! on `flex` ([`conv`] over [`im2col`], [`norm`]), pretrained ImageNet encoders
+//! ([`pretrained`]), SafeTensors checkpoints ([`checkpoint`]) and, with the `tch` feature,
+//! libtorch's native kernels ([`libtorch`]).
+//!
+//! This crate knows nothing of graphs or operators: it takes images and pixel indices and
+//! gives tensors, weights and plain descriptor arrays; `descry-operators` adapts it.
 
 pub mod adam;
 pub mod backend;
@@ -28,7 +32,6 @@ pub mod model;
 pub mod norm;
 pub mod pretrained;
 pub mod resnet;
-pub mod weights;
 
 /// Helpers shared by the learning modules' tests.
 #[cfg(test)]

@@ -1,6 +1,6 @@
 // libtorch's native backward kernels and a one-pass Adam update for descry's `tch` backend
-// (cargo feature `tch`; compiled by operators/build.rs against the libtorch that torch-sys
-// links, and called from learn/libtorch.rs).
+// (cargo feature `tch`; compiled by nn/build.rs against the libtorch that torch-sys
+// links, and called from libtorch.rs).
 //
 // The `tch` crate exposes neither `at::convolution_backward` nor
 // `at::native_batch_norm_backward`, the kernels PyTorch's autograd runs for a convolution and
@@ -32,7 +32,7 @@ at::Tensor* hand_over(const at::Tensor& t, bool wanted) {
 }
 
 // One Adam step in place over the elements [begin, end) of a parameter, its gradient and both
-// moments (burn's arithmetic, see learn/adam.rs). The four arrays are distinct (`__restrict`):
+// moments (burn's arithmetic, see adam.rs). The four arrays are distinct (`__restrict`):
 // without that promise the compiler cannot vectorise the loop and runs it one element at a
 // time, about 3x slower. On x86-64 a second copy built for AVX2 (8 lanes instead of SSE2's 4)
 // is chosen at load time where the processor has it; square root and division are exact in
@@ -100,7 +100,7 @@ int descry_batch_norm_backward(const at::Tensor* grad_output, const at::Tensor* 
 }
 
 // One Adam step in a single pass over parameter, gradient and both moments (burn's
-// arithmetic, see learn/adam.rs): g' = g + l2·p, m ← β₁m + (1−β₁)g', v ← β₂v + (1−β₂)g'²,
+// arithmetic, see adam.rs): g' = g + l2·p, m ← β₁m + (1−β₁)g', v ← β₂v + (1−β₂)g'²,
 // p ← keep·p − lr·m·factor/(√v + eps). With `in_place` the new values overwrite `param`,
 // `moment_1` and `moment_2` (which must then be contiguous and nobody else's) and the out
 // slots stay null; otherwise copies are updated and written to the out slots. Every tensor

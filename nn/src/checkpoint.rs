@@ -1,6 +1,7 @@
 //! Network checkpoints as SafeTensors files (burn-store), written atomically; loading
 //! checks that the file matches the architecture.
 
+use std::io::Write;
 use std::path::Path;
 
 use burn::module::Module;
@@ -20,10 +21,21 @@ pub fn save_module<M: Module>(net: &M, path: &Path) -> Result<(), String> {
     write_bytes(&module_bytes(net)?, path)
 }
 
-/// Writes SafeTensors bytes from [`module_bytes`] to `path` (temporary file + rename).
+/// Writes SafeTensors bytes from [`module_bytes`] to `path` (its folder made if missing): a
+/// temporary file in the same folder, flushed to disk and renamed over `path`, so a reader
+/// sees the old file or the whole new one.
 pub fn write_bytes(bytes: &[u8], path: &Path) -> Result<(), String> {
-    descry_graph::rundir::write_atomic(path, bytes)
-        .map_err(|e| format!("cannot write checkpoint `{}`: {e}", path.display()))
+    let fail = |e: std::io::Error| format!("cannot write checkpoint `{}`: {e}", path.display());
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(folder).map_err(fail)?;
+    let mut file = tempfile::NamedTempFile::new_in(folder).map_err(fail)?;
+    file.write_all(bytes).map_err(fail)?;
+    file.as_file().sync_all().map_err(fail)?;
+    file.persist(path).map_err(|e| fail(e.error))?;
+    Ok(())
 }
 
 /// Loads checkpoint `path` into `net`, refusing a file that is missing, unreadable, or
@@ -91,7 +103,7 @@ pub fn load(arch: Architecture, path: &Path, device: &Device) -> Result<Fcn, Str
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::fcn::{images_to_tensor, Decoder, Encoder};
+    use crate::fcn::{images_to_tensor, Decoder, Encoder};
 
     #[test]
     fn save_load_round_trip_and_clear_errors() {

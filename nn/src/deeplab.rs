@@ -186,22 +186,22 @@ pub fn predict(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::adam::{Decay, FusedAdam};
-    use crate::learn::fcn::images_to_tensor;
+    use crate::adam::{Decay, FusedAdam};
+    use crate::fcn::images_to_tensor;
     use burn::optim::{GradientsParams, ModuleOptimizer};
 
     #[test]
     fn a_pretrained_encoder_imports_into_the_segmenter() {
-        use crate::learn::pretrained::{load_encoder, save_encoder, Layout};
+        use crate::pretrained::{load_encoder, save_encoder, Layout};
         let device = Device::flex();
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("mobilenet_v2.safetensors");
         // A descriptor network's MobileNetV2 encoder in torchvision layout stands in for ImageNet weights.
-        let source = crate::learn::fcn::Fcn::seeded(Encoder::Mobilenetv2, 3, &device, 8);
+        let source = crate::fcn::Fcn::seeded(Encoder::Mobilenetv2, 3, &device, 8);
         save_encoder(&source, Encoder::Mobilenetv2, Layout::Torchvision, &path).unwrap();
         let mut net = DeepLab::seeded(Encoder::Mobilenetv2, &device, 1);
         let img = image::RgbImage::from_fn(32, 32, |x, y| image::Rgb([x as u8 * 7, y as u8 * 5, 90]));
-        let x = || crate::learn::fcn::images_to_tensor(&[&img], &device);
+        let x = || crate::fcn::images_to_tensor(&[&img], &device);
         let encode = |n: &DeepLab| n.mobilenet.as_ref().unwrap().forward(x())[3].clone().into_data();
         let before = encode(&net);
         let imported = load_encoder(&mut net, Encoder::Mobilenetv2, &path).unwrap();

@@ -7,7 +7,7 @@ use image::{GrayImage, RgbImage};
 use opencv::core::{Mat, Vec2f, Vec3b};
 use opencv::prelude::*;
 
-use crate::types::FlowField;
+use crate::FlowField;
 
 /// An OpenCV error as a node failure, with what was being done.
 pub fn cv_error(what: &str, e: opencv::Error) -> OpError {

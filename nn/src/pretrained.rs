@@ -215,7 +215,7 @@ pub fn save_encoder<M: Module>(net: &M, encoder: Encoder, layout: Layout, path: 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::fcn::{images_to_tensor, Fcn};
+    use crate::fcn::{images_to_tensor, Fcn};
     use burn::prelude::*;
 
     fn descriptors(net: &Fcn) -> Vec<f32> {

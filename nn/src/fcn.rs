@@ -51,6 +51,14 @@ impl Encoder {
             Encoder::Mobilenetv2 => "mobilenetv2",
         }
     }
+
+    /// The encoder named `s` (as [`Encoder::name`] gives it), or an error that lists the names.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        [Encoder::Resnet18, Encoder::Resnet34, Encoder::Mobilenetv2]
+            .into_iter()
+            .find(|e| e.name() == s)
+            .ok_or_else(|| format!("unknown encoder `{s}` (resnet18, resnet34, mobilenetv2)"))
+    }
 }
 
 /// The layout of the decoder.
@@ -76,13 +84,21 @@ pub enum Decoder {
 }
 
 impl Decoder {
-    /// The name used in graphs (`batchnorm`, `plain`).
+    /// The name used in graphs (`batchnorm`, `resize`, `plain`).
     pub fn name(self) -> &'static str {
         match self {
             Decoder::Batchnorm => "batchnorm",
             Decoder::Resize => "resize",
             Decoder::Plain => "plain",
         }
+    }
+
+    /// The layout named `s` (as [`Decoder::name`] gives it), or an error that lists the names.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        [Decoder::Batchnorm, Decoder::Resize, Decoder::Plain]
+            .into_iter()
+            .find(|d| d.name() == s)
+            .ok_or_else(|| format!("unknown decoder `{s}` (batchnorm, resize, plain)"))
     }
 }
 

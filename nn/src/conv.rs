@@ -229,7 +229,7 @@ impl FastConv for Flex {
 #[cfg(feature = "tch")]
 mod tch_rules {
     use super::*;
-    use crate::learn::libtorch::{convolution_grad, ConvGeometry, ConvGrad};
+    use crate::libtorch::{convolution_grad, ConvGeometry, ConvGrad};
     use burn::backend::LibTorch;
 
     /// The geometry of a convolution, or `None` for asymmetric padding.
@@ -414,7 +414,7 @@ fn with_bias(y: Tensor<4>, bias: Option<Tensor<1>>) -> Tensor<4> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::testing::close;
+    use crate::testing::close;
     use burn::nn::conv::{Conv2dConfig, ConvTranspose2dConfig};
     use burn::tensor::Distribution;
 
@@ -434,7 +434,7 @@ mod tests {
 
     /// Every backend this build has, with autodiff.
     fn devices() -> Vec<Device> {
-        crate::learn::backend::Backend::available()
+        crate::backend::Backend::available()
             .into_iter()
             .map(|b| b.device().expect("an available backend has a device").autodiff())
             .collect()
@@ -457,7 +457,7 @@ mod tests {
                     .with_dilation([dil, dil])
                     .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
                     .init(&device);
-                crate::learn::fcn::materialize(&conv);
+                crate::fcn::materialize(&conv);
                 let x = Tensor::<4>::random([2, cin, h, w], Distribution::Normal(0.0, 1.0), &device);
                 let (gx0, gw0) = grads_of(|x| conv.forward(x), &x, &conv.weight.val());
                 let (gx1, gw1) = grads_of(|x| conv2d(&conv, x), &x, &conv.weight.val());
@@ -477,7 +477,7 @@ mod tests {
                     .with_padding([1, 1])
                     .with_padding_out([out_pad, out_pad])
                     .init(&device);
-                crate::learn::fcn::materialize(&up);
+                crate::fcn::materialize(&up);
                 let x = Tensor::<4>::random([2, cin, h, w], Distribution::Normal(0.0, 1.0), &device);
                 let (gx0, gw0) = grads_of(|x| up.forward(x), &x, &up.weight.val());
                 let (gx1, gw1) = grads_of(|x| conv_transpose2d(&up, x), &x, &up.weight.val());

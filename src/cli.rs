@@ -282,6 +282,11 @@ pub struct SweepArgs {
     /// Variants run at the same time (each with `--threads` workers, default cores / jobs).
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
+    /// The figure the results tables lead with and sort by: fp_image, fp_object, median_px,
+    /// pck3, pck5 or pck10 (default: fp_object when every evaluation has object masks, else
+    /// fp_image). Every figure is in the last table and in results.csv either way.
+    #[arg(long, value_name = "NAME")]
+    pub metric: Option<String>,
     /// Node cache use (shared by all variants: unchanged upstream nodes are computed once).
     #[command(flatten)]
     pub cache: CacheArgs,

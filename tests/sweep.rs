@@ -37,15 +37,32 @@ fn a_sweep_runs_every_variant_once_and_tabulates_them() {
     assert_eq!(record["seed"], 2);
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines[0], "variant,sift.params.size,seed,status,wall_s,cached,eval");
+    assert_eq!(
+        lines[0],
+        "variant,sift.params.size,seed,status,wall_s,cached,eval fp_image,eval fp_object,eval median_px,eval pck3,\
+         eval pck5,eval pck10"
+    );
     assert_eq!(lines.len(), 5, "{csv}");
-    let fp: Vec<f64> = lines[1..].iter().map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
-    assert!(fp.windows(2).all(|w| w[0] <= w[1]), "sorted by the metric: {csv}");
+    let column =
+        |k: usize| -> Vec<f64> { lines[1..].iter().map(|l| l.split(',').nth(k).unwrap().parse().unwrap()).collect() };
+    let fp_object = column(7);
+    assert!(fp_object.windows(2).all(|w| w[0] <= w[1]), "sorted by the headline, on the object: {csv}");
     let md = std::fs::read_to_string(out.join("results.md")).unwrap();
-    assert!(md.contains("| variant | sift.params.size | seed |"), "{md}");
+    assert!(md.contains("| variant | sift.params.size | seed | status | wall_s | cached | eval fp_object |"), "{md}");
     // Seeds repeat each setting: a table of mean ± std over them, and the chart of those.
-    assert!(md.contains("## Over seeds") && md.contains("| sift.params.size | seeds | eval (mean ± std) |"), "{md}");
+    assert!(
+        md.contains("## Over seeds") && md.contains("| sift.params.size | seeds | eval fp_object (mean ± std) |"),
+        "{md}"
+    );
     assert!(md.contains("| 2 | 2/2 |") && md.contains("| 6 | 2/2 |"), "{md}");
+    // Every figure of every evaluation, over seeds.
+    assert!(
+        md.contains("## Figures")
+            && md
+                .contains("| sift.params.size | evaluation | fp_image | fp_object | median_px | pck3 | pck5 | pck10 |"),
+        "{md}"
+    );
+    assert!(md.contains("| 2 | eval | ") && md.contains(" ± "), "{md}");
     let png = image::open(out.join("results.png")).unwrap();
     assert_eq!(png.width(), 900);
     // `descry report` on the sweep directory: the tables, the chart and the variants.
@@ -77,6 +94,18 @@ fn a_sweep_runs_every_variant_once_and_tabulates_them() {
     };
     let again = std::fs::read_to_string(parallel.join("results.csv")).unwrap();
     assert_eq!(metrics(&again), metrics(&std::fs::read_to_string(out.join("results.csv")).unwrap()));
+
+    // Another headline: the tables lead with it and sort by it (PCK: higher first).
+    let pck = common::run(&["sweep", g, "--out", o, "--no-progress", "--metric", "pck10"]);
+    assert_eq!(pck.status.code(), Some(0), "{}", common::text(&pck));
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("Each correspondence evaluation's `pck10`") && md.contains("| eval pck10 |"), "{md}");
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let pck10: Vec<f64> = csv.lines().skip(1).map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    assert!(pck10.windows(2).all(|w| w[0] >= w[1]), "best first: {csv}");
+    let typo = common::run(&["sweep", g, "--out", o, "--metric", "pck7"]);
+    assert_eq!(typo.status.code(), Some(1));
+    assert!(common::text(&typo).contains("unknown --metric `pck7`: give one of fp_image"), "{}", common::text(&typo));
 }
 
 #[test]
@@ -229,7 +258,7 @@ fn node_seeds_reseed_only_the_named_nodes() {
         assert_eq!(run.status.code(), Some(0), "{}", common::text(&run));
         let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
         let lines: Vec<&str> = csv.lines().collect();
-        assert_eq!(lines[0], "variant,seed,status,wall_s,cached,eval", "{csv}");
+        assert!(lines[0].starts_with("variant,seed,status,wall_s,cached,eval fp_image,"), "{csv}");
         // The cached column of each variant, in variant order.
         let mut rows: Vec<(String, String)> = lines[1..]
             .iter()

@@ -134,6 +134,62 @@ impl MeanStd {
     }
 }
 
+/// The figures an evaluation is judged by, one number each (what `descry sweep --metric`
+/// names, see [`METRICS`]): the paper's false-positive percentile over the image and over
+/// the object (means over pairs, %), and where the best match lands: its median pixel error
+/// and the share of queries within 3, 5 and 10 px of the truth (pooled over queries, %).
+/// Queries lie on the object, so the last four say whether the right point of the object
+/// is found.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Figures {
+    /// Mean over pairs of the false-positive percentile over B's whole image (%).
+    pub fp_image: f64,
+    /// The same over B's object mask (%), when masks were given.
+    pub fp_object: Option<f64>,
+    /// Median pixel error of the best match, all queries pooled.
+    pub median_px: f64,
+    /// Queries whose best match lies within 3 px (%).
+    pub pck3: f64,
+    /// Within 5 px (%).
+    pub pck5: f64,
+    /// Within 10 px (%).
+    pub pck10: f64,
+}
+
+/// The names of [`Figures`]' fields, what each is, and whether higher is better.
+pub const METRICS: [(&str, &str, bool); 6] = [
+    ("fp_image", "false-positive percentile over the image (%, mean over pairs)", false),
+    ("fp_object", "false-positive percentile over the object (%, mean over pairs)", false),
+    ("median_px", "median pixel error of the best match (px)", false),
+    ("pck3", "queries matched within 3 px (%)", true),
+    ("pck5", "queries matched within 5 px (%)", true),
+    ("pck10", "queries matched within 10 px (%)", true),
+];
+
+impl Figures {
+    /// The figure named `name` (one of [`METRICS`]); `None` for an unknown name or a figure
+    /// the evaluation lacks.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        match name {
+            "fp_image" => Some(self.fp_image),
+            "fp_object" => self.fp_object,
+            "median_px" => Some(self.median_px),
+            "pck3" => Some(self.pck3),
+            "pck5" => Some(self.pck5),
+            "pck10" => Some(self.pck10),
+            _ => None,
+        }
+        .filter(|v| v.is_finite())
+    }
+}
+
+impl Stats {
+    /// The pooled share of queries within `k` px (one of [`PCK_REPORTED`]), in %.
+    pub fn pck_percent(&self, k: u32) -> f64 {
+        self.pck.iter().find(|(t, _)| *t == k).map_or(f64::NAN, |(_, v)| 100.0 * v)
+    }
+}
+
 /// A whole evaluation: per-pair statistics, all queries pooled, and per-pair spread.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
@@ -143,6 +199,8 @@ pub struct Summary {
     pub tags: std::collections::BTreeMap<String, String>,
     /// Pairs evaluated.
     pub pairs: usize,
+    /// The figures it is judged by.
+    pub figures: Figures,
     /// All queries pooled.
     pub pooled: Stats,
     /// Mean ± std over pairs of each pair's mean false-positive percentile (image).
@@ -188,13 +246,25 @@ impl CorrespondenceEval {
         let fp_image: Vec<f64> = with_queries.iter().map(|s| s.fp_image_mean).collect();
         let fp_object: Vec<f64> = with_queries.iter().filter_map(|s| s.fp_object_mean).collect();
         let parts: Vec<FpParts<f64>> = with_queries.iter().filter_map(|s| s.fp_parts_mean).collect();
+        let pooled = Stats::of(&self.all_queries(), self.pck_max);
+        let fp_image_over_pairs = MeanStd::of(&fp_image);
+        let fp_object_over_pairs = (!fp_object.is_empty()).then(|| MeanStd::of(&fp_object));
+        let figures = Figures {
+            fp_image: fp_image_over_pairs.mean,
+            fp_object: fp_object_over_pairs.map(|m| m.mean),
+            median_px: pooled.error_px_median,
+            pck3: pooled.pck_percent(3),
+            pck5: pooled.pck_percent(5),
+            pck10: pooled.pck_percent(10),
+        };
         Summary {
             method: self.method.clone(),
             tags: self.tags.clone(),
             pairs: self.pairs.len(),
-            pooled: Stats::of(&self.all_queries(), self.pck_max),
-            fp_image_over_pairs: MeanStd::of(&fp_image),
-            fp_object_over_pairs: (!fp_object.is_empty()).then(|| MeanStd::of(&fp_object)),
+            figures,
+            pooled,
+            fp_image_over_pairs,
+            fp_object_over_pairs,
             near_px: self.near_px,
             fp_parts_over_pairs: parts_mean(&parts),
             per_pair,
@@ -210,14 +280,19 @@ impl PortValue for CorrespondenceEval {
         let s = self.summary();
         let object =
             s.fp_object_over_pairs.map(|m| format!(", object {:.2} ± {:.2} %", m.mean, m.std)).unwrap_or_default();
+        let f = s.figures;
         format!(
-            "{}: {} pairs, {} queries, false positives image {:.2} ± {:.2} %{object}, median error {:.1} px",
+            "{}: {} pairs, {} queries, false positives image {:.2} ± {:.2} %{object}, median error {:.1} px, \
+             PCK@3/5/10 {:.0}/{:.0}/{:.0} %",
             s.method,
             s.pairs,
             s.pooled.queries,
             s.fp_image_over_pairs.mean,
             s.fp_image_over_pairs.std,
-            s.pooled.error_px_median
+            f.median_px,
+            f.pck3,
+            f.pck5,
+            f.pck10
         )
     }
 }
@@ -232,6 +307,25 @@ impl TypedValue for CorrespondenceEval {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn figures_of_an_evaluation_and_their_names() {
+        let pairs = vec![
+            PairEval { a: 0, b: 1, queries: vec![q(10.0, 2.0, true), q(20.0, 4.0, true)] },
+            PairEval { a: 1, b: 2, queries: vec![q(30.0, 8.0, true), q(40.0, 20.0, false)] },
+        ];
+        let e = CorrespondenceEval { method: "m".into(), pck_max: 20, near_px: 0, tags: Default::default(), pairs };
+        let f = e.summary().figures;
+        assert_eq!((f.fp_image, f.fp_object), (25.0, Some(50.0)));
+        assert_eq!((f.median_px, f.pck3, f.pck5, f.pck10), (6.0, 25.0, 50.0, 75.0));
+        for (name, _, _) in METRICS {
+            assert!(f.get(name).is_some(), "{name}");
+        }
+        assert_eq!(f.get("pck5"), Some(50.0));
+        assert_eq!(f.get("typo"), None);
+        let text = PortValue::summary(&e);
+        assert!(text.contains("median error 6.0 px, PCK@3/5/10 25/50/75 %"), "{text}");
+    }
 
     fn q(fp: f32, err: f32, on: bool) -> QueryResult {
         QueryResult {
@@ -257,6 +351,7 @@ mod tests {
         // AUC over k = 1..100: 1/4 + 1/4·[k ≥ 2] + 1/4·[k ≥ 30] + 1/4·[k ≥ 100], averaged.
         let auc = (100.0 + 99.0 + 71.0 + 1.0) / 400.0;
         assert!((s.pck_auc - auc).abs() < 1e-12, "{}", s.pck_auc);
+        assert_eq!((s.pck_percent(3), s.pck_percent(10)), (50.0, 50.0));
         let m = MeanStd::of(&[1.0, 3.0]);
         assert_eq!((m.mean, m.std), (2.0, 1.0));
     }

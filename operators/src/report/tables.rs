@@ -76,8 +76,8 @@ pub struct Row {
     pub fp_below: [f64; 2],
     /// Mean and median pixel error of the best match.
     pub error_px: [f64; 2],
-    /// Share of best matches within 5 and 10 pixels.
-    pub pck: [f64; 2],
+    /// Share of best matches within 3, 5 and 10 pixels.
+    pub pck: [f64; 3],
     /// Area under PCK for k = 1…pck_max.
     pub pck_auc: f64,
 }
@@ -140,7 +140,7 @@ impl Row {
             fp_image_median: s.pooled.fp_image_median,
             fp_below: [below(1.0), below(5.0)],
             error_px: [s.pooled.error_px_mean, s.pooled.error_px_median],
-            pck: [pck(5), pck(10)],
+            pck: [pck(3), pck(5), pck(10)],
             pck_auc: s.pooled.pck_auc,
         })
     }
@@ -296,12 +296,28 @@ fn dash(s: &str) -> &str {
     }
 }
 
-fn table_video(rows: &[&Row], over: Over, out: &mut String) {
-    let objects = distinct(rows.iter().map(|r| r.object.as_str()));
-    out.push_str(&format!(
-        "\nMean false-positive percentile (%, mean ± std over the video's frame pairs), over the {}:\n\n",
+/// Where the best match lands: its median pixel error and the queries within 3 / 5 / 10 px.
+fn located(r: &Row) -> String {
+    let p = |v: f64| if v.is_finite() { format!("{:.0}", 100.0 * v) } else { "–".into() };
+    let median = if r.error_px[1].is_finite() { format!("{:.1} px", r.error_px[1]) } else { "–".into() };
+    format!("{median} · {}/{}/{} %", p(r.pck[0]), p(r.pck[1]), p(r.pck[2]))
+}
+
+/// The intro of the tables of [`located`] cells.
+const LOCATED: &str = "Where the best match lands (queries lie on the object): median pixel error · queries \
+    within 3 / 5 / 10 px (all queries pooled):";
+
+fn table_video_fp(rows: &[&Row], over: Over, out: &mut String) {
+    let intro = format!(
+        "Mean false-positive percentile (%, mean ± std over the video's frame pairs), over the {}:",
         over.name()
-    ));
+    );
+    table_video(rows, &intro, |r| over.pick(r).map(|m| ms(&m)), out);
+}
+
+fn table_video(rows: &[&Row], intro: &str, cell: impl Fn(&Row) -> Option<String>, out: &mut String) {
+    let objects = distinct(rows.iter().map(|r| r.object.as_str()));
+    out.push_str(&format!("\n{intro}\n\n"));
     out.push_str("| Method |");
     for o in &objects {
         out.push_str(&format!(" {} |", dash(o)));
@@ -312,8 +328,8 @@ fn table_video(rows: &[&Row], over: Over, out: &mut String) {
     for method in distinct(rows.iter().map(|r| r.method.as_str())) {
         out.push_str(&format!("| {method} |"));
         for o in &objects {
-            let cell = rows.iter().find(|r| r.method == method && r.object == *o);
-            out.push_str(&format!(" {} |", cell.and_then(|r| over.pick(r)).map_or("–".to_string(), |m| ms(&m))));
+            let found = rows.iter().find(|r| r.method == method && r.object == *o);
+            out.push_str(&format!(" {} |", found.and_then(|r| cell(r)).unwrap_or_else(|| "–".to_string())));
         }
         out.push('\n');
     }
@@ -337,12 +353,12 @@ fn table_pixelwise(rows: &[&Row], out: &mut String) {
 
 fn table_errors(rows: &[&Row], out: &mut String) {
     out.push_str(
-        "\n| Method | Object | Queries | Mean error (px) | Median error (px) | Within 5 px | Within 10 px | PCK AUC |\n",
+        "\n| Method | Object | Queries | Mean error (px) | Median error (px) | Within 3 px | Within 5 px | Within 10 px | PCK AUC |\n",
     );
-    out.push_str("|---|---|---:|---:|---:|---:|---:|---:|\n");
+    out.push_str("|---|---|---:|---:|---:|---:|---:|---:|---:|\n");
     for r in rows {
         out.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.method,
             dash(&r.object),
             r.queries,
@@ -350,6 +366,7 @@ fn table_errors(rows: &[&Row], out: &mut String) {
             num(r.error_px[1]),
             pct(r.pck[0]),
             pct(r.pck[1]),
+            pct(r.pck[2]),
             num(r.pck_auc)
         ));
     }
@@ -362,10 +379,11 @@ pub fn markdown(title_text: &str, rows: &[Row]) -> String {
     let video = of("video");
     if !video.is_empty() {
         out.push_str("\n## Test 1 — consecutive frames of a test video (paper Table 2)\n");
-        table_video(&video, Over::Image, &mut out);
+        table_video_fp(&video, Over::Image, &mut out);
         if video.iter().any(|r| r.fp_object.is_some()) {
-            table_video(&video, Over::Object, &mut out);
+            table_video_fp(&video, Over::Object, &mut out);
         }
+        table_video(&video, LOCATED, |r| Some(located(r)), &mut out);
         out.push_str("\nCumulative histogram: `figures/test1-cumulative.png`.\n");
     }
     let pairs = of("pairs");
@@ -375,6 +393,7 @@ pub fn markdown(title_text: &str, rows: &[Row]) -> String {
         if pairs.iter().any(|r| r.fp_object.is_some()) {
             table_pairs_fp(&pairs, Over::Object, &mut out);
         }
+        table_pairs(&pairs, LOCATED, |r| Some(located(r)), &mut out);
         if pairs.iter().any(|r| r.fp_parts.is_some()) {
             table_pairs_parts(&pairs, &mut out);
         }
@@ -491,6 +510,8 @@ mod tests {
         assert!(md.contains("| SIFT | – | 40.00 ± 0.00 | – |"), "{md}");
         assert!(md.contains("on the background within 32 px of it"), "{md}");
         assert!(md.contains("| ours | – | – | – | – | – | – | 1.00 / 0.50 / 0.50 |"), "{md}");
+        // Every best match is 5 px off: outside 3 px, within 5 and 10.
+        assert!(md.contains("| ours | – | – | – | – | – | – | 5.0 px · 0/100/100 % |"), "{md}");
     }
 
     #[test]

@@ -200,6 +200,9 @@ fn continue_command(args: &SweepArgs, out: &Path) -> String {
     if args.no_progress {
         words.push("--no-progress".into());
     }
+    if let Some(m) = &args.metric {
+        words.extend(["--metric".to_string(), m.clone()]);
+    }
     words.iter().map(|w| super::shell_quote(w)).collect::<Vec<_>>().join(" ")
 }
 
@@ -244,6 +247,8 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
     if args.jobs == 0 {
         anyhow::bail!("--jobs must be at least 1");
     }
+    // An unknown --metric is refused before anything runs.
+    results::headline(args.metric.as_deref(), &[])?;
     let text = std::fs::read_to_string(&args.file)
         .with_context(|| format!("cannot read the graph file `{}`", args.file.display()))?;
     let mut diags = Diagnostics::default();
@@ -300,7 +305,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
     write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&listing)?.as_bytes())
         .context("cannot write sweep.json")?;
     let outcome = run_variants(&args, &out, &variants, &states, style)?;
-    let md = results::write(&out, &variants)?;
+    let md = results::write(&out, &variants, args.metric.as_deref())?;
     if outcome.stopped {
         eprintln!("interrupted; continue with: {}", continue_command(&args, &out));
         return Ok(ExitCode::from(130));

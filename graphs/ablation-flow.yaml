@@ -1,9 +1,10 @@
 # An ablation from one graph file: which optical flow trains the best descriptors?
 # `descry sweep` runs one variant per entry of `sweep:` (each a normal run directory under
 # runs/ablation-flow-sweep/), skips finished variants when run again, and writes
-# results.md / results.csv comparing the variants' held-out false-positive percentile.
+# results.md / results.csv comparing the variants' held-out figures (the false-positive
+# percentile over the object by default, `--metric` picks another), each over three seeds.
 #   descry sweep graphs/ablation-flow.yaml --dry-run     # list the variants
-#   descry sweep graphs/ablation-flow.yaml               # run them (a few minutes on 2 cores)
+#   descry sweep graphs/ablation-flow.yaml               # run them (each setting three times)
 # The fourth variant is an operator plugin: dense Lucas–Kanade in NumPy
 # (plugins/examples/python/flow_lk.py, needs python3 and numpy: scripts/setup.sh installs them).
 # Variants share the node cache: the renders and ground truth are computed once, and running
@@ -20,6 +21,9 @@ plugins:
 sweep:
   grid:
     flow.op: [flow.farneback, flow.dis, flow.tvl1, flow.lk_numpy]
+  # Each setting trained three times (new samples, initial weights, batch order) on the
+  # same videos and evaluation pairs: the tables give mean ± std over the three.
+  seeds: {values: [1, 2, 3], nodes: [sample, fcn, train]}
 nodes:
   video:
     op: source.render

@@ -6,11 +6,11 @@
 # clutter background — a background neither network saw — with Farnebäck or FlowNet flow
 # and motion or DeepLab masks.
 #   descry sweep graphs/ablation-learned.yaml --dry-run
-#   descry sweep graphs/ablation-learned.yaml        # about 20 minutes on 2 cores
+#   descry sweep graphs/ablation-learned.yaml        # each variant three times
 # Both networks train once (the first variant that needs each stores it in the node cache;
-# the others load it). Columns: `eval` (false-positive percentile of the descriptors on a
-# held-out drill video) and `eval_flow (EPE px)` (the flow's endpoint error on the object
-# of the training video); each segment node writes iou.json (mask IoU against the truth).
+# the others load it). Columns: `eval fp_object` (false-positive percentile of the
+# descriptors over the object of a held-out drill video; `--metric` picks another figure)
+# and `eval_flow (EPE px)` (the flow's endpoint error on the object of the training video); each segment node writes iou.json (mask IoU against the truth).
 version: 1
 name: ablation-learned
 seed: 9
@@ -23,6 +23,9 @@ sweep:
       segment.in: [{frames: video.frames, truth: video.masks}, {frames: video.frames, truth: video.masks, weights: train_segmenter.weights}]
     - flow.op: [flow.farneback, flow.flownet]
       flow.in: [{frames: video.frames}, {frames: video.frames, weights: train_flow.weights}]
+  # Each setting trained three times (new samples, initial weights, batch order) on the
+  # same videos and evaluation pairs: the tables give mean ± std over the three.
+  seeds: {values: [1, 2, 3], nodes: [sample, fcn, train]}
 nodes:
   # Training videos of both networks (each with its own texture, drawn from its seed).
   drill_office_0: {op: source.render, params: {object: drill, background: office, size: "${vars.size}", frames: 12, rotation_speed: 4.0, translation_range: 1.0, depth_range: 0.2, light_variation: 1.0, seed: 31}}

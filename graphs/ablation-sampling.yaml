@@ -4,7 +4,7 @@
 # hard-negative averaging, and no flip augmentation. `zip` varies its lists together, so
 # each variant changes one thing (variant v000 is the baseline).
 #   descry sweep graphs/ablation-sampling.yaml --dry-run    # the variants, and what the cache holds
-#   descry sweep graphs/ablation-sampling.yaml              # run them (a few minutes on 2 cores)
+#   descry sweep graphs/ablation-sampling.yaml              # run them (each variant three times)
 # Rendering, flow and the test data are shared through the node cache: only sampling and
 # training run per variant.
 version: 1
@@ -20,6 +20,9 @@ sweep:
       loss.params.hard_negatives:    [false, false, false, false, false, false, false, true, false]
       sample.params.flip_horizontal: [0.5,  0.5,  0.5,  0.5,  0.5,  0.5,  0.5,  0.5,  0.0]
       sample.params.flip_vertical:   [0.5,  0.5,  0.5,  0.5,  0.5,  0.5,  0.5,  0.5,  0.0]
+  # Each setting trained three times (new samples, initial weights, batch order) on the
+  # same videos and evaluation pairs: the tables give mean ± std over the three.
+  seeds: {values: [1, 2, 3], nodes: [sample, fcn, train]}
 nodes:
   video:
     op: source.render

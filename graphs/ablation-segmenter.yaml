@@ -4,7 +4,7 @@
 # flow, no model) — all on the same video. segment.onnx (a DeepLab-style ONNX model, see
 # docs/operators.md) and the segment.colour plugin plug in the same way (`--set segment.op=…`).
 #   descry sweep graphs/ablation-segmenter.yaml --dry-run
-#   descry sweep graphs/ablation-segmenter.yaml              # a couple of minutes on 2 cores
+#   descry sweep graphs/ablation-segmenter.yaml              # each variant three times
 # Each segment node also writes iou.json (mask IoU against the ground truth).
 version: 1
 name: ablation-segmenter
@@ -15,6 +15,9 @@ sweep:
   zip:
     - segment.op: [segment.truth, segment.truth, segment.motion]
       segment.params: [{margin: 0}, {margin: 4}, {}]
+  # Each setting trained three times (new samples, initial weights, batch order) on the
+  # same videos and evaluation pairs: the tables give mean ± std over the three.
+  seeds: {values: [1, 2, 3], nodes: [sample, fcn, train]}
 nodes:
   video:
     op: source.render

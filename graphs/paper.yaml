@@ -199,7 +199,7 @@ nodes:
     params: {precision: "${vars.precision}", flips: "${vars.flips}"}
   drill_figure:
     op: io.write_descriptors
-    in: {descriptors: drill_ours_clutter.descriptors, frames: drill_clutter.frames}
+    in: {descriptors: drill_ours_clutter.descriptors, frames: drill_clutter.frames, masks: drill_clutter.masks}
     params: {npy: false}
   drill_track:
     op: eval.track

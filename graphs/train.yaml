@@ -7,12 +7,18 @@
 #   descry run graphs/train.yaml          (Ctrl-C stops it; --resume RUN_DIR goes on)
 # Swap any operator by editing its `op:` line (flow.dis, segment.motion, …) or with --set.
 # The paper-size variant is graphs/train-paper.yaml.
+#   descry sweep graphs/train.yaml --sweep "fcn.params.decoder=[batchnorm, resize]"
+# compares settings over three draws of the training (the section below; `run` ignores it).
 version: 1
 name: train
 seed: 1
 vars:
   size: [160, 120]
   object: drill
+sweep:
+  # Each setting trained three times: new samples, initial weights and batch order; the
+  # videos and the evaluation's pairs stay the same, so settings are compared paired.
+  seeds: {values: [1, 2, 3], nodes: [sample, fcn, train]}
 nodes:
   video:
     op: source.render
@@ -43,8 +49,9 @@ nodes:
     in: {model: train.model, frames: video.frames}
   write:
     op: io.write_descriptors
-    # With `frames` wired it also writes figure.png: frames beside their descriptor images.
-    in: {descriptors: describe.descriptors, frames: video.frames}
+    # With `frames` wired it also writes figure.png: frames beside their descriptor images;
+    # with `masks`, their colours come from a PCA of the object's descriptors.
+    in: {descriptors: describe.descriptors, frames: video.frames, masks: video.masks}
 
   # Held-out evaluation: same object, new trajectories and lighting.
   test_same:

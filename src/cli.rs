@@ -331,6 +331,10 @@ pub struct RunArgs {
     /// `-q` and `-v` choose one too).
     #[arg(long, default_value = DEFAULT_LOG)]
     pub log: String,
+    /// The SHA-256 of the resolved graph this run must have (a sweep passes it to each
+    /// variant): refused when the graph file changed after the sweep validated it.
+    #[arg(long, hide = true, value_name = "SHA256")]
+    pub expect_resolved: Option<String>,
     /// Do not draw progress bars.
     #[arg(long)]
     pub no_progress: bool,

@@ -141,6 +141,9 @@ fn an_interrupted_sweep_resumes_where_it_stopped() {
     use std::os::unix::process::CommandExt;
     let tmp = tempfile::tempdir().unwrap();
     let base = std::fs::read_to_string(common::repo().join("graphs/train.yaml")).unwrap();
+    // Without the file's own seeds: the sweep below is its `--sweep` alone (two variants).
+    let (head, rest) = base.split_once("\nsweep:\n").expect("train.yaml has a sweep section");
+    let base = format!("{head}\n{}", &rest[rest.find("\nnodes:").expect("nodes after it") + 1..]);
     let graph = tmp.path().join("train-sweep.yaml");
     std::fs::write(&graph, &base).unwrap();
     let sets = [
@@ -398,4 +401,23 @@ fn a_sweep_over_other_values_is_refused_rather_than_skipped() {
     let fewer = sweep(&["--sweep", "sift.params.size=[3]", "--overwrite"]);
     assert_eq!(fewer.status.code(), Some(0), "{}", common::text(&fewer));
     assert!(!out.join("v001").exists(), "the stray variant is removed");
+}
+
+#[test]
+fn a_variant_whose_graph_changed_after_validation_is_not_run() {
+    // The sweep hands each variant the digest of the graph it validated; a file edited in
+    // between resolves to another graph, and the run refuses before anything is written.
+    let (_tmp, graph, out) = tiny_sweep();
+    let run = common::run(&[
+        "run",
+        graph.to_str().unwrap(),
+        "--out",
+        out.join("v000").to_str().unwrap(),
+        "--expect-resolved",
+        "0000",
+    ]);
+    let text = common::text(&run);
+    assert_eq!(run.status.code(), Some(2), "{text}");
+    assert!(text.contains("resolves to another graph than when the sweep validated it"), "{text}");
+    assert!(!out.join("v000").exists(), "nothing was written");
 }

@@ -41,6 +41,17 @@ pub fn run(registry: &Registry, mut args: RunArgs, out: Output) -> anyhow::Resul
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
     let resolved = plan.spec.resolved.to_yaml_string();
+    if let Some(want) = &args.expect_resolved {
+        if descry_graph::cache::key::text_sha256(&resolved) != *want {
+            eprintln!(
+                "error: `{}` resolves to another graph than when the sweep validated it (was it edited during \
+                 the sweep?); this variant was not run\n  = help: run the sweep again: it validates the file as \
+                 it is now",
+                args.graph.file.display()
+            );
+            return Ok(ExitCode::from(EXIT_INVALID));
+        }
+    }
     let extension = match &args.extend {
         Some(old) => Some(super::extend::plan(registry, &args, &plan, old, out.color)?),
         None => None,

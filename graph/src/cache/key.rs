@@ -64,6 +64,11 @@ pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// SHA-256 of `text`, as hex (a resolved graph's identity between a sweep and its runs).
+pub fn text_sha256(text: &str) -> String {
+    hex(&Sha256::digest(text.as_bytes()))
+}
+
 /// SHA-256 of a file's content, as hex.
 pub fn file_sha256(path: &Path) -> std::io::Result<String> {
     // A FIFO or a device (a link to `/dev/zero`, say) is refused, never read: it could

@@ -1,5 +1,6 @@
 //! `io.write_descriptors`: descriptor images as `.npy` (H×W×D float32) and as RGB PNGs
-//! (the first three channels, or a PCA to three, normalised), like the paper's figures.
+//! (the first three channels, or a PCA to three, normalised), like the paper's figures;
+//! with masks, the PCA and the colour range come from the object's pixels alone.
 
 use std::path::PathBuf;
 
@@ -8,7 +9,9 @@ use descry_graph::{
     op_params, FileList, Inputs, NodeContext, OpError, Outputs, PortSpec, TypedOperator, TypedValue, Value,
 };
 
-use crate::types::{DescriptorMap, DescriptorSeq, FrameSeq};
+use image::GrayImage;
+
+use crate::types::{DescriptorMap, DescriptorSeq, FrameSeq, MaskSeq};
 
 op_params! {
     /// Params of `io.write_descriptors`.
@@ -35,13 +38,20 @@ impl TypedOperator for WriteDescriptors {
     const VERSION: u32 = 1;
     const DOC: &'static str = "Writes each descriptor image as `<index>.npy` (float32, H×W×D) and `<index>.png` (RGB: \
         a PCA of all images' descriptors to three components, or the first three channels, each normalised to 0–255 \
-        over the whole sequence so colours are comparable between frames). With `frames` wired, also `figure.png`: \
-        frames (top row) above their descriptor images (bottom row), like the paper's Fig. 2.";
+        over the whole sequence so colours are comparable between frames). With `masks` wired, the PCA is fitted on \
+        the object's pixels and the colours span the object's range, so the colours tell the object's parts apart; \
+        background pixels are drawn dimmed. With `frames` wired, also `figure.png`: frames (top row) above their \
+        descriptor images (bottom row), like the paper's Fig. 2.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
             PortSpec::new("descriptors", DescriptorSeq::TYPE, "the descriptor images"),
             PortSpec::optional("frames", FrameSeq::TYPE, "the frames described (adds figure.png)"),
+            PortSpec::optional(
+                "masks",
+                MaskSeq::TYPE,
+                "object masks of the frames (PCA and colours fitted on the object)",
+            ),
         ]
     }
 
@@ -52,7 +62,8 @@ impl TypedOperator for WriteDescriptors {
     fn run(p: &WriteDescriptorsParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let seq = inputs.get::<DescriptorSeq>("descriptors")?;
         let dir = super::output_dir(&p.dir, p.overwrite, ctx)?;
-        let basis = if p.pca { pca3(&seq.maps) } else { first3(seq.maps.first().map_or(3, |m| m.dim)) };
+        let masks = object_masks(seq, inputs.optional::<MaskSeq>("masks")?)?;
+        let basis = if p.pca { pca3(&seq.maps, &masks) } else { first3(seq.maps.first().map_or(3, |m| m.dim)) };
         // One pass converts each image to floats once (borrowed when stored as float32) for
         // both its projection and its `.npy`; the PNGs wait for the range over all images.
         let projected: Vec<(Vec<[f32; 3]>, Option<PathBuf>)> = ctx.map_items(&seq.maps, "projecting", |i, m| {
@@ -67,21 +78,16 @@ impl TypedOperator for WriteDescriptors {
             };
             Ok((project(&values, m.dim, &basis), npy))
         })?;
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for v in projected.iter().flat_map(|(v, _)| v) {
-            for k in 0..3 {
-                lo[k] = lo[k].min(v[k]);
-                hi[k] = hi[k].max(v[k]);
-            }
-        }
+        let (lo, hi) = colour_range(&projected, &masks, seq);
         let colour = |i: usize| {
             let m = &seq.maps[i];
             image::RgbImage::from_fn(m.width, m.height, |x, y| {
                 let v = projected[i].0[(y * m.width + x) as usize];
+                // Background pixels at a third of their colour when masks were given.
+                let dim = if on_object(masks[i], m.width, (y * m.width + x) as usize) { 1.0 } else { 1.0 / 3.0 };
                 image::Rgb(std::array::from_fn(|k| {
                     let span = (hi[k] - lo[k]).max(1e-12);
-                    (((v[k] - lo[k]) / span) * 255.0).round().clamp(0.0, 255.0) as u8
+                    (((v[k] - lo[k]) / span).clamp(0.0, 1.0) * 255.0 * dim).round() as u8
                 }))
             })
         };
@@ -111,6 +117,72 @@ impl TypedOperator for WriteDescriptors {
             files.push(path);
         }
         Ok(Outputs::new().with("files", Value::new(FileList { paths: files })))
+    }
+}
+
+/// Per descriptor image, its object mask when masks are wired (`None` for every image when
+/// they are not); a descriptor image whose frame has no mask, or a mask of another size, is
+/// an error naming the frame.
+fn object_masks<'a>(seq: &DescriptorSeq, masks: Option<&'a MaskSeq>) -> Result<Vec<Option<&'a GrayImage>>, OpError> {
+    let Some(masks) = masks else { return Ok(vec![None; seq.maps.len()]) };
+    seq.indices
+        .iter()
+        .zip(&seq.maps)
+        .map(|(&index, m)| {
+            let mask =
+                masks.indices.iter().position(|&k| k == index).map(|k| masks.masks[k].as_ref()).ok_or_else(|| {
+                    OpError::with_help(
+                        format!("frame {index} has a descriptor image but no mask"),
+                        "wire the masks of the frames the descriptors were computed from",
+                    )
+                })?;
+            if mask.dimensions() != (m.width, m.height) {
+                return Err(OpError::failed(format!(
+                    "the mask of frame {index} is {}×{}, its descriptor image {}×{}",
+                    mask.width(),
+                    mask.height(),
+                    m.width,
+                    m.height
+                )));
+            }
+            Ok(Some(mask))
+        })
+        .collect()
+}
+
+/// Whether pixel `i` (row-major, rows of `width`) lies on the object: always without a mask.
+fn on_object(mask: Option<&GrayImage>, width: u32, i: usize) -> bool {
+    mask.is_none_or(|m| m.get_pixel(i as u32 % width, i as u32 / width).0[0] > 127)
+}
+
+/// The range of each projected component over every image's object pixels (all pixels
+/// without masks, or when no image has an object pixel).
+fn colour_range(
+    projected: &[(Vec<[f32; 3]>, Option<PathBuf>)],
+    masks: &[Option<&GrayImage>],
+    seq: &DescriptorSeq,
+) -> ([f32; 3], [f32; 3]) {
+    let range = |object_only: bool| {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for (i, (values, _)) in projected.iter().enumerate() {
+            for (j, v) in values.iter().enumerate() {
+                if object_only && !on_object(masks[i], seq.maps[i].width, j) {
+                    continue;
+                }
+                for k in 0..3 {
+                    lo[k] = lo[k].min(v[k]);
+                    hi[k] = hi[k].max(v[k]);
+                }
+            }
+        }
+        (lo, hi)
+    };
+    let (lo, hi) = range(true);
+    if lo[0].is_finite() {
+        (lo, hi)
+    } else {
+        range(false)
     }
 }
 
@@ -145,31 +217,47 @@ fn figure(tiles: &[(image::RgbImage, image::RgbImage)]) -> image::RgbImage {
     out
 }
 
+/// The descriptors of every `stride`-th chosen pixel of all maps in turn (only those
+/// converted to floats), about 50 000 of them: the object's pixels when `object_only`.
+fn sample_pixels(
+    maps: &[std::sync::Arc<DescriptorMap>],
+    masks: &[Option<&GrayImage>],
+    dim: usize,
+    object_only: bool,
+) -> Vec<f32> {
+    let chosen = |k: usize, i: usize| !object_only || on_object(masks[k], maps[k].width, i);
+    let total: usize =
+        maps.iter().enumerate().map(|(k, m)| (0..m.values.len() / dim).filter(|&i| chosen(k, i)).count()).sum();
+    let stride = (total / 50_000).max(1);
+    let mut picked = Vec::new();
+    let mut seen = 0usize;
+    for (k, m) in maps.iter().enumerate() {
+        for i in (0..m.values.len() / dim).filter(|&i| chosen(k, i)) {
+            if seen.is_multiple_of(stride) {
+                picked.extend_from_slice(&m.values.f32s(i * dim..(i + 1) * dim));
+            }
+            seen += 1;
+        }
+    }
+    picked
+}
+
 /// The unit vectors of the first three channels (zero rows when D < 3).
 fn first3(dim: usize) -> [Vec<f32>; 3] {
     std::array::from_fn(|k| (0..dim).map(|j| if j == k { 1.0 } else { 0.0 }).collect())
 }
 
-/// The top three principal directions of all descriptors (power iteration with deflation
-/// on the D×D covariance of a subsample), deterministic.
-fn pca3(maps: &[std::sync::Arc<DescriptorMap>]) -> [Vec<f32>; 3] {
+/// The top three principal directions of the descriptors on the object (of all of them
+/// without masks, or when no image has an object pixel): power iteration with deflation on
+/// the D×D covariance of a subsample, deterministic.
+fn pca3(maps: &[std::sync::Arc<DescriptorMap>], masks: &[Option<&GrayImage>]) -> [Vec<f32>; 3] {
     let dim = maps.first().map_or(3, |m| m.dim);
     if dim <= 3 {
         return first3(dim);
     }
-    let total: usize = maps.iter().map(|m| m.values.len() / dim).sum();
-    let stride = (total / 50_000).max(1);
-    // Every `stride`-th pixel of all maps in turn (only those descriptors converted to floats).
-    let mut picked = Vec::new();
-    let (mut next, mut base) = (0usize, 0usize);
-    for m in maps {
-        let pixels = m.values.len() / dim;
-        while next < base + pixels {
-            let i = next - base;
-            picked.extend_from_slice(&m.values.f32s(i * dim..(i + 1) * dim));
-            next += stride;
-        }
-        base += pixels;
+    let mut picked = sample_pixels(maps, masks, dim, true);
+    if picked.is_empty() {
+        picked = sample_pixels(maps, masks, dim, false);
     }
     let mut mean = vec![0.0f64; dim];
     let mut n = 0.0f64;
@@ -237,7 +325,8 @@ mod tests {
             let seq = DescriptorSeq { indices: vec![3, 7], maps: vec![map.clone(), map] };
             let out = tempfile::tempdir().unwrap();
             let params = WriteDescriptorsParams { dir: Some(out.path().to_path_buf()), ..Default::default() };
-            let value = crate::testing::run_op::<WriteDescriptors>(&params, vec![Some(Value::new(seq)), None]).unwrap();
+            let value =
+                crate::testing::run_op::<WriteDescriptors>(&params, vec![Some(Value::new(seq)), None, None]).unwrap();
             let files = value.get::<FileList>().unwrap();
             let names: Vec<String> =
                 files.paths.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
@@ -251,5 +340,51 @@ mod tests {
         // storages colour the same.
         assert_eq!(pngs[0], pngs[1]);
         assert_eq!(pngs[0], pngs[2]);
+    }
+
+    #[test]
+    fn masks_fit_the_colours_to_the_object() {
+        // Left half object: descriptors vary along channel 3 only. Right half background:
+        // a much larger spread along channel 0. Fitted on everything, the first component is
+        // the background's; fitted on the object, the object spans the whole colour range.
+        let (w, h, dim) = (8u32, 4u32, 4usize);
+        let mut values = Vec::new();
+        for _y in 0..h {
+            for x in 0..w {
+                let d = if x < 4 { [0.1, 0.0, 0.0, x as f32 * 0.1] } else { [(x as f32 - 5.5) * 3.0, 0.0, 0.0, 0.0] };
+                values.extend_from_slice(&d);
+            }
+        }
+        let map = Arc::new(DescriptorMap::f32(w, h, dim, values));
+        let seq = DescriptorSeq { indices: vec![2], maps: vec![map] };
+        let mask = GrayImage::from_fn(w, h, |x, _| image::Luma([if x < 4 { 255 } else { 0 }]));
+        let masks = MaskSeq { indices: vec![2], masks: vec![Arc::new(mask)] };
+        let red_spread = |masked: bool| {
+            let out = tempfile::tempdir().unwrap();
+            let params =
+                WriteDescriptorsParams { dir: Some(out.path().to_path_buf()), npy: false, ..Default::default() };
+            let m = masked.then(|| Value::new(masks.clone()));
+            crate::testing::run_op::<WriteDescriptors>(&params, vec![Some(Value::new(seq.clone())), None, m]).unwrap();
+            let png = image::open(out.path().join("000002.png")).unwrap().to_rgb8();
+            let object: Vec<u8> = (0..4).map(|x| png.get_pixel(x, 1).0[0]).collect();
+            let background = (4..8).map(|x| png.get_pixel(x, 1).0.into_iter().max().unwrap()).max().unwrap();
+            (object.iter().max().unwrap() - object.iter().min().unwrap(), background)
+        };
+        let (spread, _) = red_spread(false);
+        assert!(spread < 40, "fitted on the background too, the object is one colour: {spread}");
+        let (spread, background) = red_spread(true);
+        assert_eq!(spread, 255, "fitted on the object, it spans the range");
+        assert!(background <= 85, "background dimmed: {background}");
+        // A descriptor image without a mask is refused, naming the frame.
+        let other = MaskSeq { indices: vec![3], masks: masks.masks.clone() };
+        let out = tempfile::tempdir().unwrap();
+        let params = WriteDescriptorsParams { dir: Some(out.path().to_path_buf()), ..Default::default() };
+        let err = crate::testing::run_op::<WriteDescriptors>(
+            &params,
+            vec![Some(Value::new(seq.clone())), None, Some(Value::new(other))],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("frame 2 has a descriptor image but no mask"), "{err}");
     }
 }

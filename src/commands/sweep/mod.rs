@@ -292,6 +292,10 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
         }
         return Ok(ExitCode::SUCCESS);
     }
+    // Each variant runs exactly the graph validated here, or not at all (the file could be
+    // edited while the sweep runs).
+    let digests: Vec<String> =
+        plans.iter().map(|p| descry_graph::cache::key::text_sha256(&p.spec.resolved.to_yaml_string())).collect();
     drop(plans);
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create the sweep directory `{}`", out.display()))?;
     let listing = serde_json::json!({
@@ -304,7 +308,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
     });
     write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&listing)?.as_bytes())
         .context("cannot write sweep.json")?;
-    let outcome = run_variants(&args, &out, &variants, &states, style)?;
+    let outcome = run_variants(&args, &out, (&variants, &digests), &states, style)?;
     let md = results::write(&out, &variants, args.metric.as_deref())?;
     if outcome.stopped {
         eprintln!("interrupted; continue with: {}", continue_command(&args, &out));
@@ -366,7 +370,7 @@ struct Outcome {
 fn run_variants(
     args: &SweepArgs,
     out: &Path,
-    variants: &[Variant],
+    (variants, digests): (&[Variant], &[String]),
     states: &[Existing],
     style: crate::cli::Output,
 ) -> anyhow::Result<Outcome> {
@@ -396,6 +400,9 @@ fn run_variants(
                 let of = tally.label(i, variants.len());
                 let Some(mut cmd) = child(&exe, args, (v, &of), state, &dir, threads) else { continue };
                 cmd.args(style.child_args());
+                if let Some(d) = digests.get(i) {
+                    cmd.arg("--expect-resolved").arg(d);
+                }
                 let started = std::time::Instant::now();
                 let result = children.run(&mut cmd);
                 tally.finished(started.elapsed(), args.jobs);
@@ -403,7 +410,10 @@ fn run_variants(
                     Ok(status) if status.code() == Some(130) => stopped.store(true, Ordering::SeqCst),
                     Ok(_) if children.interrupted() => {}
                     Ok(status) if !status.success() => {
-                        eprintln!("{}: failed (its run directory says why); going on", v.dir_name());
+                        eprintln!(
+                            "{}: failed (see above, and its run directory when it has one); going on",
+                            v.dir_name()
+                        );
                         failed.lock().unwrap_or_else(|e| e.into_inner()).push(v.dir_name());
                     }
                     Ok(_) => {}

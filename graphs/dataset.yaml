@@ -21,11 +21,13 @@ vars:
   other: ../data/paper/drill-clutter
   # The object's name in the tables.
   object: drill
-  # Training: epochs over the sampled pairs, Adam's learning rate, encoder, decoder layout.
+  # Training: epochs over the sampled pairs, Adam's learning rate, encoder, and decoder
+  # layout (resize: nearest ×2 + 3×3 convolutions, no checkerboard; batchnorm: the paper's
+  # transposed convolutions).
   epochs: 10
   lr: 1.0e-4
   encoder: resnet34
-  decoder: batchnorm
+  decoder: resize
   # Evaluation: random frame pairs per table cell and query pixels (on the object) per pair.
   pairs: 10
   queries: 400

@@ -33,10 +33,10 @@ vars:
   # Adam's learning rate: the paper's 1e-4 (Dense Object Nets').
   lr: 1.0e-4
   encoder: resnet34
-  # Decoder layout of model.fcn: batchnorm (3x3 transposed convolutions, as the paper's), or
-  # resize (nearest-neighbour x2 + 3x3 convolutions: no period-2 checkerboard in the
-  # descriptors; a third more multiply-adds per step).
-  decoder: batchnorm
+  # Decoder layout of model.fcn: resize (nearest-neighbour x2 + 3x3 convolutions: no
+  # period-2 checkerboard in the descriptors; a third more multiply-adds per step), or
+  # batchnorm (3x3 transposed convolutions, as the paper's).
+  decoder: resize
   pairs: 10           # random pairs per table cell
   queries: 400        # query pixels per pair
   precision: f32      # storage of our descriptor images (f16 halves it; the paper size needs that)
@@ -71,7 +71,7 @@ vars:
 presets:
   paper-size:
     doc: "the paper's size and recipe: 640x480, 120-frame videos (60 train, 60 test), ten epochs (14-16 GB, 1 h 20 min - 2 h on 2 cores)"
-    set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true}
+    set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true, vars.decoder: batchnorm}
   beyond-paper:
     doc: "the one-network recipe beyond the paper's: background non-matches weighted 10x, noise backgrounds in half the pairs, pairs up to 8 frames apart, Adam 3e-4, resize-convolutions, four epochs on a fresh sample draw each"
     set:

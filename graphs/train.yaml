@@ -36,7 +36,9 @@ nodes:
     params: {matches: 2500, non_matches: 120}
   fcn:
     op: model.fcn
-    params: {encoder: resnet34, dim: 16}
+    # decoder: resize up-samples by nearest neighbour ×2 and a 3×3 convolution (no period-2
+    # checkerboard in the descriptors); batchnorm is the paper's transposed convolutions.
+    params: {encoder: resnet34, decoder: resize, dim: 16}
   loss:
     op: loss.contrastive
     params: {margin: 0.5}

@@ -331,6 +331,10 @@ pub struct RunArgs {
     /// `-q` and `-v` choose one too).
     #[arg(long, default_value = DEFAULT_LOG)]
     pub log: String,
+    /// A failed node stops only the nodes that read from it; the others run to their end and
+    /// write their results (the exit code is still 1, and the summary names every failure).
+    #[arg(long)]
+    pub keep_going: bool,
     /// The SHA-256 of the resolved graph this run must have (a sweep passes it to each
     /// variant): refused when the graph file changed after the sweep validated it.
     #[arg(long, hide = true, value_name = "SHA256")]

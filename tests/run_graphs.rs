@@ -181,3 +181,29 @@ fn ops_list_and_describe() {
     assert_eq!(out.status.code(), Some(1));
     assert!(common::text(&out).contains("did you mean `frames.resize`?"));
 }
+
+#[test]
+fn keep_going_runs_what_does_not_read_from_a_failure() {
+    // `late` keeps none of the four frames and fails at run time; `write_late` reads from it.
+    // With --keep-going, the other branch still writes its frames; the run still fails,
+    // and the record and the summary name the failure and what it kept from running.
+    let tmp = tempfile::tempdir().unwrap();
+    let graph = "version: 1\nnodes:\n  video: {op: source.render, params: {size: [32, 24], frames: 4}}\n  \
+        write: {op: io.write_images, in: {frames: video.frames}}\n  \
+        late: {op: frames.select, in: {frames: video.frames}, params: {start: 10}}\n  \
+        write_late: {op: io.write_images, in: {frames: late.frames}}\n";
+    let plain = common::run_graph(tmp.path(), "g.yaml", graph, &[]);
+    assert_eq!(plain.status.code(), Some(1), "{}", common::text(&plain));
+
+    let path = tmp.path().join("g.yaml");
+    let run = tmp.path().join("kept");
+    let kept =
+        common::run(&["run", path.to_str().unwrap(), "--keep-going", "--no-progress", "--out", run.to_str().unwrap()]);
+    let text = common::text(&kept);
+    assert_eq!(kept.status.code(), Some(1), "{text}");
+    assert!(run.join("nodes/write/000003.png").exists(), "the other branch wrote its frames: {text}");
+    assert!(text.contains("node `late` (frames.select) failed"), "{text}");
+    let record = common::read_json(&run.join("run.json"));
+    assert_eq!(common::node(&record, "write")["status"], "succeeded");
+    assert_eq!(common::node(&record, "write_late")["error"], "not run: it reads from `late`, which failed");
+}

@@ -49,7 +49,7 @@ fn the_training_graph_runs_end_to_end() {
     let last = run.join("nodes/train/checkpoints/epoch-001.safetensors");
     assert!(!run.join("nodes/train/checkpoints/epoch-000.safetensors").exists() && last.exists());
     let describe = format!(
-        "version: 1\nnodes:\n  video: {{op: source.render, params: {{size: [64, 48], frames: 2}}}}\n  fcn: {{op: model.fcn, params: {{encoder: resnet18, weights: {}}}}}\n  describe: {{op: model.describe, in: {{model: fcn.model, frames: video.frames}}}}\n  write: {{op: io.write_descriptors, in: {{descriptors: describe.descriptors}}}}\n",
+        "version: 1\nnodes:\n  video: {{op: source.render, params: {{size: [64, 48], frames: 2}}}}\n  fcn: {{op: model.fcn, params: {{encoder: resnet18, decoder: resize, weights: {}}}}}\n  describe: {{op: model.describe, in: {{model: fcn.model, frames: video.frames}}}}\n  write: {{op: io.write_descriptors, in: {{descriptors: describe.descriptors}}}}\n",
         last.display()
     );
     let out = common::run_graph(tmp.path(), "reuse.yaml", &describe, &[]);
@@ -61,7 +61,7 @@ fn the_training_graph_runs_end_to_end() {
     let out = common::run_graph(tmp.path(), "reuse.yaml", &describe, &["fcn.params.decoder=plain"]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(1), "{text}");
-    assert!(text.contains("does not fit a Resnet18 network (plain decoder) with 16 channels"), "{text}");
+    assert!(text.contains("does not fit a resnet18 network (plain decoder) with 16 channels"), "{text}");
 }
 
 /// Training interrupted with Ctrl-C (SIGINT) and resumed with `--resume` gives exactly what an

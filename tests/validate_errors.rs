@@ -102,6 +102,24 @@ fn good_graph_validates_with_warnings_only() {
 #[test]
 fn every_shipped_graph_validates() {
     let dir = common::repo().join("graphs");
+    // graphs/dataset.yaml reads dataset folders a user renders or brings (docs/dataset.md):
+    // validate it against tiny rendered ones.
+    let data = tempfile::tempdir().unwrap();
+    let render = common::run(&[
+        "render",
+        "--preset",
+        "paper",
+        "--frames",
+        "4",
+        "--size",
+        "32x24",
+        "--antialias",
+        "1",
+        "--no-progress",
+        "--out",
+        data.path().to_str().unwrap(),
+    ]);
+    assert_eq!(render.status.code(), Some(0), "{}", common::text(&render));
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
@@ -121,6 +139,12 @@ fn every_shipped_graph_validates() {
             // load (tests/plugins.rs checks that it runs no plugin code without this flag).
             if text.lines().any(|l| l.starts_with("plugins:")) {
                 args.push("--load-plugins".into());
+            }
+            if path.file_name().is_some_and(|f| f == "dataset.yaml") {
+                for (var, folder) in [("train", "drill-office"), ("other", "drill-clutter")] {
+                    args.push("--set".into());
+                    args.push(format!("vars.{var}={}", data.path().join(folder).display()));
+                }
             }
             let args: Vec<&str> = args.iter().map(String::as_str).collect();
             let out = common::run(&args);

@@ -43,6 +43,9 @@ pub struct RunOptions {
     /// This run continues an interrupted one in the same run directory: nodes may pick up
     /// state they left in their artifact folders (see [`NodeContext::resuming`]).
     pub resume: bool,
+    /// A failed node stops only the nodes that read from it, directly or not; every other
+    /// node runs to its end (`descry run --keep-going`). Off: the first failure cancels the run.
+    pub keep_going: bool,
 }
 
 impl RunOptions {
@@ -54,6 +57,7 @@ impl RunOptions {
             progress: ProgressHub::hidden(),
             interrupt: Arc::new(AtomicBool::new(false)),
             resume: false,
+            keep_going: false,
             cache: None,
         }
     }
@@ -417,12 +421,37 @@ fn run_node<'s>(s: &rayon::Scope<'s>, state: &'s State<'s>, i: usize) {
             report.status = NodeStatus::Cancelled;
         }
         Err(e) => {
-            state.cancel.store(true, Ordering::SeqCst);
             tracing::error!(error = %e, "failed");
             report.status = NodeStatus::Failed;
             report.help = e.help().map(str::to_string);
             report.error = Some(e.to_string());
+            drop(report);
+            if state.opts.keep_going {
+                not_run_below(state, i);
+            } else {
+                state.cancel.store(true, Ordering::SeqCst);
+            }
         }
+    }
+}
+
+/// With `keep_going`: records on every node that reads from failed node `i`, directly or
+/// through others, that it is not run because of it (they never become ready: `i` never
+/// counts down their pending inputs).
+fn not_run_below(state: &State<'_>, i: usize) {
+    let failed = &state.plan.nodes[i].id;
+    let mut stack: Vec<usize> = state.consumers[i].clone();
+    let mut seen = vec![false; state.plan.nodes.len()];
+    while let Some(c) = stack.pop() {
+        if std::mem::replace(&mut seen[c], true) {
+            continue;
+        }
+        let mut report = state.reports[c].lock().unwrap_or_else(|e| e.into_inner());
+        if report.status == NodeStatus::Cancelled && report.error.is_none() {
+            report.error = Some(format!("not run: it reads from `{failed}`, which failed"));
+        }
+        drop(report);
+        stack.extend(state.consumers[c].iter().copied());
     }
 }
 

@@ -212,6 +212,28 @@ fn a_failing_node_cancels_the_rest_and_keeps_finished_results() {
 }
 
 #[test]
+fn keep_going_stops_only_what_reads_from_the_failure() {
+    let alive = Arc::new(AtomicUsize::new(0));
+    let fail: Behaviour = Arc::new(|_, _| Err(OpError::failed("no valid match")));
+    let slow: Behaviour = Arc::new(|i, ctx| {
+        for _ in 0..20 {
+            ctx.check_cancelled()?;
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        sum_inputs(i, &["a"])
+    });
+    let registry = diamond_registry(fail, slow, &alive);
+    let dir = tempfile::tempdir().unwrap();
+    let options = RunOptions { keep_going: true, ..opts(2, dir.path()) };
+    let report = execute(&plan(&registry, DIAMOND), &options).unwrap();
+    let status: Vec<_> = report.nodes.iter().map(|n| n.status).collect();
+    assert_eq!(status, [NodeStatus::Succeeded, NodeStatus::Failed, NodeStatus::Succeeded, NodeStatus::Cancelled]);
+    assert!(!report.succeeded(), "a failure still fails the run");
+    assert_eq!(report.nodes[3].error.as_deref(), Some("not run: it reads from `left`, which failed"));
+    assert_eq!(report.failures().map(|f| f.id.as_str()).collect::<Vec<_>>(), ["left"]);
+}
+
+#[test]
 fn a_panicking_operator_fails_its_node_only() {
     let alive = Arc::new(AtomicUsize::new(0));
     let boom: Behaviour = Arc::new(|_, _| panic!("index out of range in test op"));

@@ -124,7 +124,7 @@ mod tests {
         assert!(e.contains("does not fit") || e.contains("cannot read"), "{e}");
         let other_decoder = Architecture { decoder: Decoder::Plain, ..arch };
         let e = load(other_decoder, &path, &device).unwrap_err();
-        assert!(e.contains("does not fit a Resnet18 network (plain decoder) with 3 channels"), "{e}");
+        assert!(e.contains("does not fit a resnet18 network (plain decoder) with 3 channels"), "{e}");
         let corrupt = dir.path().join("corrupt.safetensors");
         std::fs::write(&corrupt, b"not safetensors at all").unwrap();
         let e = load(arch, &corrupt, &device).unwrap_err();

@@ -28,9 +28,9 @@ impl Architecture {
         Fcn::seeded_with(self.encoder, self.decoder, self.dim, device, seed)
     }
 
-    /// How messages name it: "a Resnet34 network (batchnorm decoder) with 16 channels".
+    /// How messages name it: "a resnet34 network (batchnorm decoder) with 16 channels".
     pub fn describe(&self) -> String {
-        format!("a {:?} network ({} decoder) with {} channels", self.encoder, self.decoder.name(), self.dim)
+        format!("a {} network ({} decoder) with {} channels", self.encoder.name(), self.decoder.name(), self.dim)
     }
 }
 

@@ -102,6 +102,7 @@ pub fn render(registry: &Registry, args: RenderArgs, style: crate::cli::Output) 
             only: Vec::new(),
             log: crate::cli::DEFAULT_LOG.into(),
             expect_resolved: None,
+            keep_going: false,
             no_progress: args.no_progress,
             // The dataset folder is the product; a second copy in the cache would only cost disk.
             cache: crate::cli::CacheArgs { no_cache: true, cache_dir: None },

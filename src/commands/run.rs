@@ -80,6 +80,7 @@ pub fn run(registry: &Registry, mut args: RunArgs, out: Output) -> anyhow::Resul
         interrupt: interrupt.clone(),
         // A run extending another resumes from the state carried into it.
         resume: args.resume.is_some() || extension.is_some(),
+        keep_going: args.keep_going,
         cache,
     };
     let report = descry_graph::execute(&plan, &opts)?;

@@ -116,13 +116,13 @@ mod tests {
         let back = ModelCodec.decode(&mut ByteReader::new(&bytes)).unwrap();
         let (a, b) = (value.get::<ModelValue>().unwrap(), back.get::<ModelValue>().unwrap());
         assert_eq!((b.arch, b.steps), (arch, 7));
-        let img = image::RgbImage::from_fn(32, 32, |x, y| image::Rgb([x as u8 * 8, y as u8 * 8, 90]));
-        let da = a.describe_images(&[&img], 1, &device, Flips::None, 1.0, Precision::F32).unwrap();
-        let db = b.describe_images(&[&img], 1, &device, Flips::None, 1.0, Precision::F32).unwrap();
-        assert_eq!(da, db, "the decoded network computes the same descriptors");
+        // The same weights and batch-norm statistics: the same SafeTensors bytes.
+        assert_eq!(a.safetensors().unwrap(), b.safetensors().unwrap());
+        let img = image::RgbImage::from_fn(16, 8, |x, y| image::Rgb([x as u8 * 16, y as u8 * 30, 7]));
+        let float = a.describe_images(&[&img], 1, &device, Flips::None, 1.0, Precision::F32).unwrap();
         let half = a.describe_images(&[&img], 1, &device, Flips::None, 1.0, Precision::F16).unwrap();
-        assert_eq!(half[0].values.memory() * 2, da[0].values.memory());
-        for (h, f) in half[0].values.to_f32().iter().zip(da[0].values.to_f32().iter()) {
+        assert_eq!(half[0].values.memory() * 2, float[0].values.memory());
+        for (h, f) in half[0].values.to_f32().iter().zip(float[0].values.to_f32().iter()) {
             assert!((h - f).abs() <= f.abs() / 2048.0 + 1e-7, "float16 {h} for float32 {f}");
         }
         assert!(ModelCodec.decode(&mut ByteReader::new(&bytes[..bytes.len() / 2])).is_err());

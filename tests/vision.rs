@@ -123,6 +123,44 @@ fn video_round_trip_keeps_frame_count_and_quality() {
 }
 
 #[test]
+fn a_truncated_video_gives_the_frames_that_decode() {
+    // An AVI cut to 60 % of its bytes: the frames before the cut are kept with a warning
+    // naming the frame where decoding stopped; with `strict` the node fails saying so.
+    let tmp = tempfile::tempdir().unwrap();
+    let video = tmp.path().join("clip.avi");
+    let write = format!(
+        "version: 1\nnodes:\n  video: {{op: source.render, params: {{object: drill, background: plain, size: [64, 48], frames: 30, antialias: 1}}}}\n  encode: {{op: io.write_video, in: {{frames: video.frames}}, params: {{path: {}, codec: MJPG, fps: 10}}}}\n",
+        video.display()
+    );
+    let out = common::run_graph(tmp.path(), "w.yaml", &write, &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let bytes = std::fs::read(&video).unwrap();
+    let cut = tmp.path().join("cut.avi");
+    std::fs::write(&cut, &bytes[..bytes.len() * 6 / 10]).unwrap();
+    let read = format!(
+        "version: 1\nnodes:\n  clip: {{op: source.video, params: {{path: {}}}}}\n  png: {{op: io.write_images, in: {{frames: clip.frames}}}}\n",
+        cut.display()
+    );
+    let out = common::run_graph(tmp.path(), "r.yaml", &read, &[]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    let stopped = text.lines().find(|l| l.contains("stopped at frame")).unwrap_or_else(|| panic!("a warning: {text}"));
+    assert!(
+        stopped.contains("the file reports 30 frames") && stopped.contains("the frames before it are kept"),
+        "{text}"
+    );
+    let kept = std::fs::read_dir(tmp.path().join("r.yaml.run/nodes/png")).unwrap().count();
+    assert!((5..30).contains(&kept), "{kept} frames kept: {text}");
+    let out = common::run_graph(tmp.path(), "r.yaml", &read, &["clip.params.strict=true"]);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(
+        text.contains("node `clip` (source.video) failed: decoding") && text.contains("stopped at frame"),
+        "{text}"
+    );
+}
+
+#[test]
 fn bad_video_inputs_give_clear_errors() {
     let tmp = tempfile::tempdir().unwrap();
     let text_file = tmp.path().join("notes.mp4");

@@ -28,6 +28,10 @@ op_params! {
         resize: Option<[u32; 2]> = None,
         /// Keep at most this many frames.
         max_frames: Option<usize> = None,
+        /// A file that stops decoding before its end (truncated or damaged) fails the node;
+        /// otherwise the frames that decoded are kept and a warning names the frame where
+        /// decoding stopped.
+        strict: bool = false,
     }
 }
 
@@ -40,8 +44,10 @@ impl TypedOperator for SourceVideo {
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "Decodes a video file with OpenCV's FFMPEG backend (BGR converted to RGB), with frame-rate \
-        subsampling, a time range, resizing and a frame limit. Missing, unreadable, empty and corrupt files are errors \
-        naming the file (and the frame where decoding failed).";
+        subsampling, a time range, resizing and a frame limit. Decoding is tolerant: a truncated or damaged file gives \
+        the frames that decode, with a warning naming the frame where decoding stopped (`strict` makes it an error); the \
+        frame count the container reports is never trusted. Missing, unreadable and empty files, and files with no \
+        decodable frame, are errors naming the file.";
 
     fn inputs() -> Vec<PortSpec> {
         Vec::new()
@@ -84,6 +90,22 @@ impl TypedOperator for SourceVideo {
     }
 }
 
+/// Decoding stopped at frame `i` of a file whose container reports `reported` frames, for
+/// `why`: an error when `strict`, else a warning (the frames before `i` are kept).
+fn stopped(path: &Path, i: usize, reported: usize, why: &str, strict: bool) -> Result<(), OpError> {
+    let what =
+        format!("decoding `{}` stopped at frame {i} ({why}; the file reports {reported} frames)", path.display());
+    if strict {
+        return Err(OpError::with_help(
+            what,
+            "the file is truncated or damaged: re-encode it (e.g. with ffmpeg), set `end` before the damage, or leave \
+             `strict` off to keep the frames that decode",
+        ));
+    }
+    tracing::warn!("{what}; the frames before it are kept (set `strict: true` to make this an error)");
+    Ok(())
+}
+
 fn decode(path: &Path, p: &VideoParams, ctx: &NodeContext) -> Result<(Vec<Frame>, Option<f64>), OpError> {
     if let Err(e) = descry_graph::files::regular(path) {
         return Err(OpError::with_help(
@@ -96,7 +118,8 @@ fn decode(path: &Path, p: &VideoParams, ctx: &NodeContext) -> Result<(Vec<Frame>
     if !cap.is_opened().map_err(|e| cv_error("open the video", e))? {
         return Err(OpError::with_help(
             format!("cannot open `{}` as a video", path.display()),
-            "it is not a video file, or its codec is not supported by OpenCV's FFMPEG backend",
+            "it is not a video file, its codec is not supported by OpenCV's FFMPEG backend, or it was cut short before \
+             its index (an MP4 keeps its index at the end unless written with `-movflags faststart`)",
         ));
     }
     let src_fps = cap.get(CAP_PROP_FPS).unwrap_or(0.0);
@@ -118,15 +141,18 @@ fn decode(path: &Path, p: &VideoParams, ctx: &NodeContext) -> Result<(Vec<Frame>
             break;
         }
         let wanted = time(i) >= p.start && i.is_multiple_of(step);
-        let ok = if wanted { cap.read(&mut mat) } else { cap.grab() }
-            .map_err(|e| cv_error(&format!("decode frame {i}"), e))?;
+        let ok = match if wanted { cap.read(&mut mat) } else { cap.grab() } {
+            Ok(ok) => ok,
+            Err(e) => {
+                stopped(path, i, reported, &format!("OpenCV: {}", e.message), p.strict)?;
+                break;
+            }
+        };
         if !ok {
-            // FFMPEG's frame count is an estimate; a stream ending well before it is corrupt.
+            // The container's frame count is an estimate: a stream ending well before it
+            // is damaged or truncated, one ending near it is not worth a word.
             if reported > 0 && i + 2 < reported && i < reported.saturating_mul(9) / 10 {
-                return Err(OpError::with_help(
-                    format!("decoding `{}` failed at frame {i} (the file reports {reported} frames)", path.display()),
-                    "the file is truncated or corrupt; re-encode it (e.g. with ffmpeg) or set `end` before the damage",
-                ));
+                stopped(path, i, reported, "the stream ended", p.strict)?;
             }
             break;
         }

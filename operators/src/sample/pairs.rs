@@ -190,6 +190,7 @@ impl TypedOperator for SamplePairs {
             let mut rng = Rng::new(ctx.item_seed(k));
             sample_pair(p, a, b, img_a, img_b, mask_a, mask_b, field, valid.map(|v| v.masks[i].as_ref()), &mut rng)
         })?;
+        check_matched(&result)?;
         Ok(Outputs::new().with("samples", Value::new(SampleSet { pairs: result, draws: p.draws })))
     }
 }
@@ -368,9 +369,62 @@ fn sample_pair(
     })
 }
 
+/// Refuses samples with no match in any pair (the flow gave no valid match on the object),
+/// saying where the drawn candidates went, and warns of the pairs without one, naming them.
+fn check_matched(pairs: &[PairSamples]) -> Result<(), OpError> {
+    let unmatched: Vec<String> =
+        pairs.iter().filter(|s| s.match_a.is_empty()).map(|s| format!("{}→{}", s.a, s.b)).collect();
+    if unmatched.is_empty() {
+        return Ok(());
+    }
+    if unmatched.len() == pairs.len() {
+        let sum = |f: fn(&PairSamples) -> usize| pairs.iter().map(f).sum::<usize>();
+        return Err(OpError::with_help(
+            format!(
+                "no valid match in any of the {} frame pairs: of {} candidates drawn, {} left the image, {} had \
+                 invalid flow (forward–backward check, occlusion) and {} landed off the object",
+                pairs.len(),
+                sum(|s| s.stats.drawn),
+                sum(|s| s.stats.out_of_image),
+                sum(|s| s.stats.invalid_flow),
+                sum(|s| s.stats.off_object)
+            ),
+            "check the masks (an object in every frame?) and the flow (pairs too far apart, or a fb_check too strict)",
+        ));
+    }
+    let shown = unmatched.iter().take(10).cloned().collect::<Vec<_>>().join(", ");
+    let more = if unmatched.len() > 10 { format!(" and {} more", unmatched.len() - 10) } else { String::new() };
+    tracing::warn!(
+        "no valid match in pair(s) {shown}{more} ({} of {}): they do not train",
+        unmatched.len(),
+        pairs.len()
+    );
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn samples_without_a_match_in_any_pair_are_refused() {
+        let img = Arc::new(RgbImage::new(4, 3));
+        let pair = |a: usize, matched: bool| PairSamples {
+            a,
+            b: a + 1,
+            image_a: img.clone(),
+            image_b: img.clone(),
+            flipped: [false, false],
+            match_a: if matched { vec![[1, 1]] } else { Vec::new() },
+            match_b: if matched { vec![[2, 2]] } else { Vec::new() },
+            non_match_counts: if matched { vec![[0, 0]] } else { Vec::new() },
+            non_match_b: Vec::new(),
+            stats: SampleStats { drawn: 10, out_of_image: 2, invalid_flow: 7, off_object: 1, ..Default::default() },
+        };
+        let err = check_matched(&[pair(0, false), pair(1, false)]).unwrap_err().to_string();
+        assert!(err.contains("no valid match in any of the 2 frame pairs: of 20 candidates drawn, 4 left the image, 14 had invalid flow"), "{err}");
+        assert!(check_matched(&[pair(0, false), pair(1, true)]).is_ok(), "one pair without: a warning");
+    }
 
     fn disk(w: u32, h: u32, cx: f32, cy: f32, r: f32) -> GrayImage {
         GrayImage::from_fn(w, h, |x, y| {

@@ -50,13 +50,44 @@ pub fn iou(a: &GrayImage, b: &GrayImage) -> f64 {
     }
 }
 
-/// Packs masks as the `masks` output; with `truth`, logs and records the mean IoU.
+/// Refuses masks with no object pixel in any frame, and warns of the frames without one
+/// (sampling draws matches and non-matches only on the object), naming them.
+fn check_found(masks: &[GrayImage], frames: &FrameSeq) -> Result<(), OpError> {
+    let empty: Vec<usize> = masks
+        .iter()
+        .zip(&frames.frames)
+        .filter(|(m, _)| m.as_raw().iter().all(|&v| v == 0))
+        .map(|(_, f)| f.index)
+        .collect();
+    if empty.is_empty() {
+        return Ok(());
+    }
+    if empty.len() == masks.len() {
+        return Err(OpError::with_help(
+            format!("the segmenter found no object in any of the {} frames", masks.len()),
+            "check the frames and the segmenter's params (model, input size, threshold), or try another segmenter",
+        ));
+    }
+    let shown: Vec<String> = empty.iter().take(10).map(usize::to_string).collect();
+    let more = if empty.len() > 10 { format!(" and {} more", empty.len() - 10) } else { String::new() };
+    tracing::warn!(
+        "no object found in frame(s) {}{more} ({} of {}): nothing is sampled there",
+        shown.join(", "),
+        empty.len(),
+        masks.len()
+    );
+    Ok(())
+}
+
+/// Packs masks as the `masks` output (refusing masks that are empty in every frame); with
+/// `truth`, logs and records the mean IoU.
 pub fn finish(
     masks: Vec<GrayImage>,
     frames: &FrameSeq,
     truth: Option<&MaskSeq>,
     ctx: &NodeContext,
 ) -> Result<Outputs, OpError> {
+    check_found(&masks, frames)?;
     if let Some(t) = truth {
         if t.masks.len() == masks.len() {
             let ious: Vec<f64> = masks.iter().zip(&t.masks).map(|(m, t)| iou(m, t)).collect();
@@ -178,6 +209,20 @@ fn fill_holes(mask: &mut [u8], w: usize, h: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn masks_empty_in_every_frame_are_refused() {
+        let frames = crate::testing::synthetic_frames(3, 4, 4, None);
+        let empty = || GrayImage::new(4, 4);
+        let one = GrayImage::from_fn(4, 4, |x, y| image::Luma([if x == 1 && y == 2 { 255 } else { 0 }]));
+        let err = check_found(&[empty(), empty(), empty()], &frames).unwrap_err().to_string();
+        assert!(err.contains("found no object in any of the 3 frames"), "{err}");
+        assert!(
+            check_found(&[empty(), one.clone(), empty()], &frames).is_ok(),
+            "some frames with an object: a warning"
+        );
+        assert!(check_found(&[one.clone(), one.clone(), one], &frames).is_ok());
+    }
 
     #[test]
     fn cleanup_keeps_the_largest_blob_without_holes() {

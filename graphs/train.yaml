@@ -41,7 +41,9 @@ nodes:
     params: {encoder: resnet34, decoder: resize, dim: 16}
   loss:
     op: loss.contrastive
-    params: {margin: 0.5}
+    # hard_negatives averages the non-match term over the non-matches still inside the
+    # margin (Dense Object Nets) instead of over all of them (the paper's).
+    params: {margin: 0.5, hard_negatives: true}
   train:
     op: train.fit
     in: {model: fcn.model, samples: sample.samples, loss: loss.loss}

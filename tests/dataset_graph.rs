@@ -8,21 +8,7 @@ mod common;
 fn the_dataset_graph_trains_on_one_folder_and_tests_on_both() {
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
-    let render = common::run(&[
-        "render",
-        "--preset",
-        "paper",
-        "--frames",
-        "8",
-        "--size",
-        "64x48",
-        "--antialias",
-        "1",
-        "--no-progress",
-        "--out",
-        data.to_str().unwrap(),
-    ]);
-    assert_eq!(render.status.code(), Some(0), "{}", common::text(&render));
+    common::render_paper(&data, "8", "64x48");
     let run = tmp.path().join("run");
     let (train, other) = (data.join("figure-office"), data.join("figure-clutter"));
     let sets = [

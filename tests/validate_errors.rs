@@ -105,21 +105,7 @@ fn every_shipped_graph_validates() {
     // graphs/dataset.yaml reads dataset folders a user renders or brings (docs/dataset.md):
     // validate it against tiny rendered ones.
     let data = tempfile::tempdir().unwrap();
-    let render = common::run(&[
-        "render",
-        "--preset",
-        "paper",
-        "--frames",
-        "4",
-        "--size",
-        "32x24",
-        "--antialias",
-        "1",
-        "--no-progress",
-        "--out",
-        data.path().to_str().unwrap(),
-    ]);
-    assert_eq!(render.status.code(), Some(0), "{}", common::text(&render));
+    common::render_paper(data.path(), "4", "32x24");
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();

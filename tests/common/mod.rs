@@ -33,6 +33,15 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// Renders the `paper` preset (drill and figure, office and clutter) into `out` with
+/// `frames` frames of `size` (`WIDTHxHEIGHT`), without anti-aliasing; panics on failure.
+pub fn render_paper(out: &Path, frames: &str, size: &str) {
+    let out_s = out.to_str().unwrap();
+    let args = ["render", "--preset", "paper", "--frames", frames, "--size", size, "--antialias", "1", "--no-progress"];
+    let rendered = run(&[&args[..], &["--out", out_s]].concat());
+    assert_eq!(rendered.status.code(), Some(0), "{}", text(&rendered));
+}
+
 /// stdout + stderr as text.
 pub fn text(out: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))

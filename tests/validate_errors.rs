@@ -126,6 +126,21 @@ fn every_shipped_graph_validates() {
             if text.lines().any(|l| l.starts_with("plugins:")) {
                 args.push("--load-plugins".into());
             }
+            // graphs/video.yaml reads the user's clip and a fetched segmenter: validate it on
+            // an empty file in place of the clip, with a segmenter that needs no model.
+            if path.file_name().is_some_and(|f| f == "video.yaml") {
+                let clip = data.path().join("clip.mp4");
+                std::fs::write(&clip, b"").unwrap();
+                for set in [
+                    format!("vars.video={}", clip.display()),
+                    "segment.op=segment.motion".to_string(),
+                    "segment.in={frames: video.frames}".to_string(),
+                    "segment.params={}".to_string(),
+                ] {
+                    args.push("--set".into());
+                    args.push(set);
+                }
+            }
             if path.file_name().is_some_and(|f| f == "dataset.yaml") {
                 for (var, folder) in [("train", "drill-office"), ("other", "drill-clutter")] {
                     args.push("--set".into());

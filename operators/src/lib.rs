@@ -56,6 +56,7 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<io::write_video::WriteVideo>()?;
     registry.register_typed::<io::write_masks::WriteMasks>()?;
     registry.register_typed::<truth::matches::TruthMatches>()?;
+    registry.register_typed::<truth::flow::TruthFlow>()?;
     registry.register_typed::<flow::farneback::FlowFarneback>()?;
     registry.register_typed::<flow::dis::FlowDis>()?;
     registry.register_typed::<flow::tvl1::FlowTvl1>()?;

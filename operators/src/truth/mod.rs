@@ -1,8 +1,10 @@
 //! Ground-truth correspondence between any two frames from their object-coordinate maps:
 //! the pixel of B whose surface point is nearest to that of a query pixel of A, if within
 //! a tolerance (else the point is not visible in B). A uniform 3-D grid over B's surface
-//! points makes each query a look-up in 27 cells.
+//! points makes each query a look-up in 27 cells. `flow` gives pseudo ground truth from a
+//! checked optical flow where no coordinate maps exist.
 
+pub mod flow;
 pub mod matches;
 
 use std::collections::HashMap;

@@ -79,7 +79,7 @@ impl TypedOperator for TruthFlow {
                     // Pixel centres at half-integers: the match is the pixel holding x + 0.5 + dx.
                     let (bx, by) = (x as f32 + 0.5 + field.data[o], y as f32 + 0.5 + field.data[o + 1]);
                     let inside = bx >= 0.0 && by >= 0.0 && bx < w as f32 && by < h as f32;
-                    PixelMatch { a: [x, y], b: inside.then(|| [bx as u32, by as u32]) }
+                    PixelMatch { a: [x, y], b: inside.then_some([bx as u32, by as u32]) }
                 })
                 .collect();
             Ok(PairMatches { a, b, matches })

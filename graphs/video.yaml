@@ -5,7 +5,10 @@
 # non-matches → a ResNet-34 FCN trained with the contrastive loss → descriptors of every
 # frame → PNGs of the descriptor images (colours from a PCA of the object's descriptors),
 # figure.png (frames above their descriptor images) and tracking.mp4 (a patch of points
-# followed through the clip by nearest descriptor).
+# followed through the clip by nearest descriptor). Quality without ground truth: the
+# frames from `vars.train_end` on are never trained on; on them, matches from
+# forward–backward-checked flow (truth.flow) score the descriptors and dense SIFT alike
+# (results.md: false-positive percentile and where the best match lands).
 #   scripts/fetch-isnet.sh
 #   descry run graphs/video.yaml --set vars.video=clip.mp4
 # A segmenter swaps in one line, e.g. for a static camera and a moving object:
@@ -24,6 +27,8 @@ vars:
   # The segmenter's model (scripts/fetch-isnet.sh writes it) and its input size.
   segmenter: ../data/models/isnet-320.onnx
   segmenter_input: [320, 320]
+  # Frames before this position train; the rest are held out for the quality check.
+  train_end: 40
   # Training epochs.
   epochs: 10
 nodes:
@@ -35,13 +40,17 @@ nodes:
     in: {frames: video.frames}
     # IS-Net's normalisation: (v - 128) / 256 per channel.
     params: {model: "${vars.segmenter}", input_size: "${vars.segmenter_input}", mean: [128, 128, 128], std: [256, 256, 256]}
+  train_frames:
+    op: frames.select
+    in: {frames: video.frames}
+    params: {end: "${vars.train_end}"}
   flow:
     op: flow.farneback
-    in: {frames: video.frames, masks: segment.masks}
+    in: {frames: train_frames.frames, masks: segment.masks}
     params: {masked: true, fb_check: true}
   sample:
     op: sample.pairs
-    in: {frames: video.frames, masks: segment.masks, flow: flow.flow, valid: flow.valid}
+    in: {frames: train_frames.frames, masks: segment.masks, flow: flow.flow, valid: flow.valid}
     params: {matches: 2500, non_matches: 120}
   fcn:
     op: model.fcn
@@ -63,3 +72,31 @@ nodes:
   track:
     op: eval.track
     in: {frames: video.frames, descriptors: describe.descriptors, masks: segment.masks}
+
+  # Quality without ground truth, on the held-out frames.
+  heldout:
+    op: frames.select
+    in: {frames: video.frames}
+    params: {start: "${vars.train_end}"}
+  heldout_flow:
+    op: flow.farneback
+    in: {frames: heldout.frames, masks: segment.masks}
+    params: {masked: true, fb_check: true}
+  proxy:
+    op: truth.flow
+    in: {flow: heldout_flow.flow, valid: heldout_flow.valid, masks: segment.masks}
+  sift:
+    op: baseline.dense_sift
+    in: {frames: video.frames, matches: [proxy.matches]}
+  e_ours:
+    op: eval.correspondence
+    in: {descriptors: describe.descriptors, matches: proxy.matches, masks: segment.masks}
+    params: {tags: {test: video, method: ours, object: held-out frames}}
+  e_sift:
+    op: eval.correspondence
+    in: {descriptors: sift.descriptors, matches: proxy.matches, masks: segment.masks}
+    params: {tags: {test: video, method: SIFT, object: held-out frames}}
+  results:
+    op: report.paper
+    in: {evals: [e_ours.eval, e_sift.eval]}
+    params: {title: "Descriptors learned from a video, checked on its held-out frames against flow matches (no ground truth)"}

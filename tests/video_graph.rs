@@ -1,7 +1,7 @@
 //! `graphs/video.yaml` on a clip written as MP4 from a rendered video: frames, masks (here
 //! `segment.motion` stands in for the pretrained segmenter, which a fresh machine has not
-//! fetched), flow, samples, training, descriptors of every frame, their images and a
-//! tracking video.
+//! fetched), flow, samples, training, descriptors of every frame, their images, a tracking
+//! video, and the check on held-out frames against flow matches.
 
 mod common;
 
@@ -26,6 +26,7 @@ fn the_video_graph_trains_descriptors_from_a_clip() {
         video.as_str(),
         "vars.size=[96,72]",
         "vars.epochs=1",
+        "vars.train_end=14",
         "fcn.params.encoder=resnet18",
         "segment.op=segment.motion",
         "segment.in={frames: video.frames}",

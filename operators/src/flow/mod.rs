@@ -136,24 +136,44 @@ pub fn run(
             "wire `masks` (e.g. from a segment.* node) or set `masked: false`",
         ));
     }
-    if let Some(m) = masks {
-        if m.masks.len() != frames.len() {
-            return Err(OpError::failed(format!(
-                "{} masks for {} frames: give one mask per frame",
-                m.masks.len(),
-                frames.len()
-            )));
-        }
-        if m.masks.first().map(|m| m.dimensions()) != Some(frames.size()) {
-            return Err(OpError::failed("masks and frames differ in size"));
-        }
-    }
+    // Each frame's mask, found by frame index: the masks may cover more frames (a segmenter
+    // run on the whole video, the flow on part of it).
+    let frame_masks: Option<Vec<&image::GrayImage>> = match masks {
+        Some(m) => Some(
+            frames
+                .frames
+                .iter()
+                .map(|f| {
+                    let k = m.indices.iter().position(|&i| i == f.index).ok_or_else(|| {
+                        OpError::with_help(
+                            format!(
+                                "frame {} has no mask ({} masks for {} frames)",
+                                f.index,
+                                m.masks.len(),
+                                frames.len()
+                            ),
+                            "wire masks of the same frames (from a segment.* node on them or on the whole video)",
+                        )
+                    })?;
+                    let mask = m.masks[k].as_ref();
+                    if mask.dimensions() != f.image.dimensions() {
+                        return Err(OpError::failed(format!(
+                            "the mask of frame {} and the frame differ in size",
+                            f.index
+                        )));
+                    }
+                    Ok(mask)
+                })
+                .collect::<Result<_, OpError>>()?,
+        ),
+        None => None,
+    };
     // Our pairs are the parallel items; OpenCV's own pool would only oversubscribe the cores.
     opencv::core::set_num_threads(1).map_err(|e| cv_error("set its thread count", e))?;
     let grays = ctx.map_items(&frames.frames, "grey", |i, f| {
         let mut g = cv::gray(&f.image)?;
         if common.masked {
-            let m = &masks.expect("checked above").masks[i];
+            let m = frame_masks.as_ref().expect("checked above")[i];
             for (p, k) in g.pixels_mut().zip(m.pixels()) {
                 if k.0[0] < 128 {
                     p.0[0] = 0;

@@ -10,16 +10,19 @@ use crate::cli::{GraphArgs, GraphFormat};
 /// Validates the graph, then each of its presets on top of the given presets and overrides
 /// (an invalid one fails the check), and prints a one-line verdict and the presets.
 pub fn validate(registry: &Registry, args: &GraphArgs, plugins: super::Load) -> anyhow::Result<ExitCode> {
-    let plan = match super::load_plan(registry, args, plugins) {
+    // The file is read once: the graph, its presets and its sweep section all come from
+    // this text (an unreadable file is reported, located, by the load itself).
+    let loaded = descry_graph::load_with(&args.file, &args.presets, &args.set);
+    let text = loaded.sources.text.clone();
+    let plan = match super::plan_of(registry, loaded, &args.plugins, plugins) {
         Ok(plan) => plan,
         Err(code) => return Ok(code),
     };
     // The `sweep:` section's shape (`descry sweep FILE --dry-run` validates every variant).
-    let text = descry_graph::files::read_text(&args.file, descry_graph::spec::GRAPH_FILE_MAX_BYTES)?;
     let mut diags = descry_graph::Diagnostics::default();
     let variants = descry_graph::sweep::expand(&text, &mut diags);
     if !diags.0.is_empty() {
-        let sources = descry_graph::Sources::new(&args.file, text, args.set.clone()).with_color(plugins.color);
+        let sources = descry_graph::Sources::new(&args.file, text.clone(), args.set.clone()).with_color(plugins.color);
         eprint!("{}", sources.render_all(&diags));
         if diags.has_errors() {
             return Ok(ExitCode::from(crate::EXIT_INVALID));
@@ -34,7 +37,7 @@ pub fn validate(registry: &Registry, args: &GraphArgs, plugins: super::Load) -> 
             plugins: args.plugins.clone(),
         };
         // A preset may name files that only a setup step fetches: its files are not checked.
-        if super::load_plan(registry, &with, super::Load { check_files: false, ..plugins }).is_err() {
+        if super::load_plan_text(registry, &with, &text, super::Load { check_files: false, ..plugins }).is_err() {
             invalid.push(format!("`{}`", p.name));
         }
     }

@@ -108,6 +108,16 @@ pub fn load_plan(registry: &Registry, args: &crate::cli::GraphArgs, how: Load) -
     plan_of(registry, descry_graph::load_with(&args.file, &args.presets, &args.set), &args.plugins, how)
 }
 
+/// [`load_plan`] of the graph file's `text`, read once by the caller.
+pub fn load_plan_text(
+    registry: &Registry,
+    args: &crate::cli::GraphArgs,
+    text: &str,
+    how: Load,
+) -> Result<Plan, ExitCode> {
+    plan_of(registry, descry_graph::load_str_with(&args.file, text, &args.presets, &args.set), &args.plugins, how)
+}
+
 /// Registers the native plugin library at `path`: loaded, or described from its manifest.
 fn register_native(
     registry: &mut Registry,

@@ -12,6 +12,7 @@ pub mod eval;
 pub mod flow;
 pub mod frames;
 pub mod io;
+pub mod listing;
 pub use descry_nn as learn;
 pub mod loss;
 pub mod model;

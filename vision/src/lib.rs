@@ -115,6 +115,13 @@ pub struct MaskSeq {
     pub masks: Vec<Arc<GrayImage>>,
 }
 
+impl MaskSeq {
+    /// The mask of source frame `index`, if the sequence has one.
+    pub fn mask_of(&self, index: usize) -> Option<&GrayImage> {
+        self.indices.iter().position(|&i| i == index).map(|k| self.masks[k].as_ref())
+    }
+}
+
 impl PortValue for MaskSeq {
     fn value_type(&self) -> ValueType {
         Self::TYPE

@@ -144,7 +144,7 @@ pub fn run(
                 .frames
                 .iter()
                 .map(|f| {
-                    let k = m.indices.iter().position(|&i| i == f.index).ok_or_else(|| {
+                    let mask = m.mask_of(f.index).ok_or_else(|| {
                         OpError::with_help(
                             format!(
                                 "frame {} has no mask ({} masks for {} frames)",
@@ -155,7 +155,6 @@ pub fn run(
                             "wire masks of the same frames (from a segment.* node on them or on the whole video)",
                         )
                     })?;
-                    let mask = m.masks[k].as_ref();
                     if mask.dimensions() != f.image.dimensions() {
                         return Err(OpError::failed(format!(
                             "the mask of frame {} and the frame differ in size",
@@ -168,13 +167,14 @@ pub fn run(
         ),
         None => None,
     };
+    // Masked frames only with `masked` (checked above to come with masks).
+    let applied = frame_masks.as_ref().filter(|_| common.masked);
     // Our pairs are the parallel items; OpenCV's own pool would only oversubscribe the cores.
     opencv::core::set_num_threads(1).map_err(|e| cv_error("set its thread count", e))?;
     let grays = ctx.map_items(&frames.frames, "grey", |i, f| {
         let mut g = cv::gray(&f.image)?;
-        if common.masked {
-            let m = frame_masks.as_ref().expect("checked above")[i];
-            for (p, k) in g.pixels_mut().zip(m.pixels()) {
+        if let Some(ms) = applied {
+            for (p, k) in g.pixels_mut().zip(ms[i].pixels()) {
                 if k.0[0] < 128 {
                     p.0[0] = 0;
                 }

@@ -129,13 +129,12 @@ fn object_masks<'a>(seq: &DescriptorSeq, masks: Option<&'a MaskSeq>) -> Result<V
         .iter()
         .zip(&seq.maps)
         .map(|(&index, m)| {
-            let mask =
-                masks.indices.iter().position(|&k| k == index).map(|k| masks.masks[k].as_ref()).ok_or_else(|| {
-                    OpError::with_help(
-                        format!("frame {index} has a descriptor image but no mask"),
-                        "wire the masks of the frames the descriptors were computed from",
-                    )
-                })?;
+            let mask = masks.mask_of(index).ok_or_else(|| {
+                OpError::with_help(
+                    format!("frame {index} has a descriptor image but no mask"),
+                    "wire the masks of the frames the descriptors were computed from",
+                )
+            })?;
             if mask.dimensions() != (m.width, m.height) {
                 return Err(OpError::failed(format!(
                     "the mask of frame {index} is {}×{}, its descriptor image {}×{}",

@@ -392,13 +392,8 @@ fn check_matched(pairs: &[PairSamples]) -> Result<(), OpError> {
             "check the masks (an object in every frame?) and the flow (pairs too far apart, or a fb_check too strict)",
         ));
     }
-    let shown = unmatched.iter().take(10).cloned().collect::<Vec<_>>().join(", ");
-    let more = if unmatched.len() > 10 { format!(" and {} more", unmatched.len() - 10) } else { String::new() };
-    tracing::warn!(
-        "no valid match in pair(s) {shown}{more} ({} of {}): they do not train",
-        unmatched.len(),
-        pairs.len()
-    );
+    let shown = crate::listing::listed(&unmatched, 10);
+    tracing::warn!("no valid match in pair(s) {shown} ({} of {}): they do not train", unmatched.len(), pairs.len());
     Ok(())
 }
 

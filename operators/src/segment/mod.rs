@@ -68,11 +68,9 @@ fn check_found(masks: &[GrayImage], frames: &FrameSeq) -> Result<(), OpError> {
             "check the frames and the segmenter's params (model, input size, threshold), or try another segmenter",
         ));
     }
-    let shown: Vec<String> = empty.iter().take(10).map(usize::to_string).collect();
-    let more = if empty.len() > 10 { format!(" and {} more", empty.len() - 10) } else { String::new() };
     tracing::warn!(
-        "no object found in frame(s) {}{more} ({} of {}): nothing is sampled there",
-        shown.join(", "),
+        "no object found in frame(s) {} ({} of {}): nothing is sampled there",
+        crate::listing::listed(&empty, 10),
         empty.len(),
         masks.len()
     );

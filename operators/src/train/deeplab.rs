@@ -54,18 +54,18 @@ fn examples<'a>(frames: &[&'a FrameSeq], masks: &[&'a MaskSeq], port: &str) -> R
     let mut out = Vec::new();
     for (k, (f, m)) in frames.iter().zip(masks).enumerate() {
         for frame in &f.frames {
-            let Some(j) = m.indices.iter().position(|&i| i == frame.index) else {
+            let Some(mask) = m.mask_of(frame.index) else {
                 return Err(OpError::failed(format!("sequence {k}: frame {} has no mask", frame.index)));
             };
-            if m.masks[j].dimensions() != frame.image.dimensions() {
+            if mask.dimensions() != frame.image.dimensions() {
                 return Err(OpError::failed(format!(
                     "sequence {k}: frame {} is {:?} but its mask {:?}",
                     frame.index,
                     frame.image.dimensions(),
-                    m.masks[j].dimensions()
+                    mask.dimensions()
                 )));
             }
-            out.push((frame.image.as_ref(), m.masks[j].as_ref()));
+            out.push((frame.image.as_ref(), mask));
         }
     }
     Ok(out)

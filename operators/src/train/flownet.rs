@@ -84,7 +84,7 @@ fn pairs(v: &Videos<'_>, port: &str) -> Result<Vec<Pair>, OpError> {
                     "sequence {k}: pair {i}'s flow or validity differs in size from its frames"
                 )));
             }
-            let object = m.indices.iter().position(|&j| j == a.index).map(|j| m.masks[j].as_ref().clone());
+            let object = m.mask_of(a.index).cloned();
             let Some(object) = object.filter(|o| o.dimensions() == a.image.dimensions()) else {
                 return Err(OpError::failed(format!("sequence {k}: frame {} has no object mask of its size", a.index)));
             };

@@ -52,10 +52,9 @@ impl TypedOperator for TruthFlow {
         let pairs: Vec<usize> = (0..flow.fields.len()).collect();
         let result = ctx.map_items(&pairs, "flow matches", |k, &i| {
             let (a, b) = (flow.from[i], flow.to[i]);
-            let mask =
-                masks.indices.iter().position(|&m| m == a).map(|m| masks.masks[m].as_ref()).ok_or_else(|| {
-                    OpError::failed(format!("no mask for frame {a}: flow and masks must cover the same frames"))
-                })?;
+            let mask = masks.mask_of(a).ok_or_else(|| {
+                OpError::failed(format!("no mask for frame {a}: flow and masks must cover the same frames"))
+            })?;
             let (field, ok) = (&flow.fields[i], valid.masks[i].as_ref());
             if mask.dimensions() != (field.width, field.height) || ok.dimensions() != mask.dimensions() {
                 return Err(OpError::failed(format!("flow, validity and mask of pair {a}→{b} differ in size")));

@@ -208,11 +208,17 @@ fn continue_command(args: &SweepArgs, out: &Path) -> String {
 
 /// Each variant's earlier run set against this sweep; `Err` when some differ (or stray
 /// variant folders remain) and `--overwrite` was not given. With it, the strays are removed.
-fn check_existing(args: &SweepArgs, out: &Path, variants: &[Variant], plans: &[Plan]) -> anyhow::Result<Vec<Existing>> {
+/// `resolved` holds each variant's resolved graph as YAML.
+fn check_existing(
+    args: &SweepArgs,
+    out: &Path,
+    variants: &[Variant],
+    resolved: &[String],
+) -> anyhow::Result<Vec<Existing>> {
     let states: Vec<Existing> = variants
         .iter()
-        .zip(plans)
-        .map(|(v, plan)| existing::state(&out.join(v.dir_name()), &plan.spec.resolved.to_yaml_string(), &args.only))
+        .zip(resolved)
+        .map(|(v, yaml)| existing::state(&out.join(v.dir_name()), yaml, &args.only))
         .collect();
     let differing: Vec<(String, String)> = variants
         .iter()
@@ -273,7 +279,10 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
     }
     let stem = args.file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "graph".into());
     let out = args.out.clone().unwrap_or_else(|| Path::new("runs").join(format!("{stem}-sweep")));
-    let states = match check_existing(&args, &out, &variants, &plans) {
+    // Each variant's resolved graph, serialised once: compared with earlier runs here, and
+    // its digest handed to the variant's run.
+    let resolved: Vec<String> = plans.iter().map(|p| p.spec.resolved.to_yaml_string()).collect();
+    let states = match check_existing(&args, &out, &variants, &resolved) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
@@ -294,8 +303,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
     }
     // Each variant runs exactly the graph validated here, or not at all (the file could be
     // edited while the sweep runs).
-    let digests: Vec<String> =
-        plans.iter().map(|p| descry_graph::cache::key::text_sha256(&p.spec.resolved.to_yaml_string())).collect();
+    let digests: Vec<String> = resolved.iter().map(|yaml| descry_graph::cache::key::text_sha256(yaml)).collect();
     drop(plans);
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create the sweep directory `{}`", out.display()))?;
     let listing = serde_json::json!({

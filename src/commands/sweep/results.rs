@@ -139,9 +139,8 @@ fn rows<'a>(out: &Path, variants: &'a [Variant]) -> Vec<Row<'a>> {
         .collect()
 }
 
-/// The over-seeds table (one row per setting: mean ± std of each metric over its finished
-/// seeds) appended to `md`, and the chart's bars of the headline `main`.
-fn over_seeds(rows: &[Row], keys: &[String], columns: &[String], main: Option<&str>, md: &mut String) -> Vec<Bar> {
+/// The rows grouped by their setting (their values other than the seed), in first-seen order.
+fn by_setting(rows: &[Row]) -> Vec<(Setting, Vec<usize>)> {
     let mut groups: Vec<(Setting, Vec<usize>)> = Vec::new();
     for (i, r) in rows.iter().enumerate() {
         let s = r.setting();
@@ -150,6 +149,13 @@ fn over_seeds(rows: &[Row], keys: &[String], columns: &[String], main: Option<&s
             None => groups.push((s, vec![i])),
         }
     }
+    groups
+}
+
+/// The over-seeds table (one row per setting: mean ± std of each metric over its finished
+/// seeds) appended to `md`, and the chart's bars of the headline `main`.
+fn over_seeds(rows: &[Row], keys: &[String], columns: &[String], main: Option<&str>, md: &mut String) -> Vec<Bar> {
+    let groups = by_setting(rows);
     let stats = |members: &[usize], k: &str| -> Option<(f64, f64, usize)> {
         let xs: Vec<f64> = members.iter().filter_map(|&i| rows[i].metric(k)).collect();
         (!xs.is_empty()).then(|| {
@@ -250,37 +256,37 @@ fn figures_table(rows: &[Row], keys: &[String], ids: &[&str], seeds: bool, md: &
     if ids.is_empty() {
         return;
     }
-    let mut groups: Vec<(String, Setting, Vec<usize>)> = Vec::new();
-    for (i, r) in rows.iter().enumerate() {
-        let (name, setting) = if seeds { (String::new(), r.setting()) } else { (r.variant.dir_name(), r.setting()) };
-        match groups.iter_mut().find(|(n, g, _)| *n == name && *g == setting) {
-            Some((_, _, members)) => members.push(i),
-            None => groups.push((name, setting, vec![i])),
-        }
-    }
+    // With seeds, a row per setting over its seeds; without, a row per variant.
+    let groups: Vec<Vec<usize>> = if seeds {
+        by_setting(rows).into_iter().map(|(_, members)| members).collect()
+    } else {
+        (0..rows.len()).map(|i| vec![i]).collect()
+    };
     let mut header: Vec<String> = if seeds { Vec::new() } else { vec!["variant".into()] };
     header.extend(keys.iter().filter(|k| !seeds || *k != "seed").cloned());
     header.push("evaluation".into());
     header.extend(METRICS.iter().map(|(n, _, _)| n.to_string()));
     let mut cells = Vec::new();
-    for (name, setting, members) in &groups {
+    for members in &groups {
+        let first = &rows[members[0]];
         for id in ids {
-            let mut c: Vec<String> = if seeds { Vec::new() } else { vec![name.clone()] };
-            if seeds {
-                c.extend(setting.iter().map(|(_, x)| clean(x)));
+            let mut c: Vec<String> = if seeds {
+                first.setting().iter().map(|(_, x)| clean(x)).collect()
             } else {
-                c.extend(rows[members[0]].variant.values.iter().map(|(_, x)| clean(x)));
-            }
+                std::iter::once(first.variant.dir_name())
+                    .chain(first.variant.values.iter().map(|(_, x)| clean(x)))
+                    .collect()
+            };
             c.push(id.to_string());
             for (metric, _, _) in METRICS {
                 let xs: Vec<f64> = members.iter().filter_map(|&i| rows[i].metric(&column(id, metric))).collect();
-                c.push(match (xs.len(), seeds) {
-                    (0, _) => String::new(),
-                    (_, true) => {
+                c.push(match xs.as_slice() {
+                    [] => String::new(),
+                    [one] if !seeds => format!("{one:.2}"),
+                    _ => {
                         let (m, sd) = mean_std(&xs);
                         format!("{m:.2} ± {sd:.2}")
                     }
-                    _ => format!("{:.2}", xs[0]),
                 });
             }
             cells.push(c);

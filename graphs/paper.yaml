@@ -205,7 +205,7 @@ nodes:
     op: eval.track
     in: {frames: drill_office.frames, descriptors: drill_ours_office.descriptors, masks: drill_office.masks, coords: drill_office.coords,
          frames_b: drill_clutter.frames, descriptors_b: drill_ours_clutter.descriptors, coords_b: drill_clutter.coords}
-    params: {reference: "${vars.train_end}"}
+    params: {reference: "${vars.train_end}", tags: {method: ours, object: drill}}
 
   # ---------------------------------------------------------------- drill: ground truth
   t1_drill:
@@ -393,4 +393,5 @@ nodes:
               e2_sift_same_tt.eval, e2_sift_same_tx.eval, e2_sift_same_xx.eval,
               e2_sift_diff_tt.eval, e2_sift_diff_tx.eval, e2_sift_diff_xx.eval,
               e3_ours.eval, e3_sift.eval, e4_ours.eval, e4_sift.eval]
+      tracks: [drill_track.track]
     params: {title: "Visual descriptor learning from monocular video — the paper's tests on descry's rendered data"}

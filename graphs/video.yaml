@@ -8,7 +8,8 @@
 # followed through the clip by nearest descriptor). Quality without ground truth: the
 # frames from `vars.train_end` on are never trained on; on them, matches from
 # forward–backward-checked flow (truth.flow) score the descriptors and dense SIFT alike
-# (results.md: false-positive percentile and where the best match lands).
+# (results.md: false-positive percentile and where the best match lands), and the tracked
+# patch's cycle error A→B→A.
 #   scripts/fetch-isnet.sh
 #   descry run graphs/video.yaml --set vars.video=clip.mp4
 # A segmenter swaps in one line, e.g. for a static camera and a moving object:
@@ -72,6 +73,9 @@ nodes:
   track:
     op: eval.track
     in: {frames: video.frames, descriptors: describe.descriptors, masks: segment.masks}
+    # A patch on the object in the first frame, found in every other frame; its cycle error
+    # (A→B→A by nearest descriptor) goes into results.md.
+    params: {tags: {method: ours, object: the clip}}
 
   # Quality without ground truth, on the held-out frames.
   heldout:
@@ -98,5 +102,5 @@ nodes:
     params: {tags: {test: video, method: SIFT, object: held-out frames}}
   results:
     op: report.paper
-    in: {evals: [e_ours.eval, e_sift.eval]}
+    in: {evals: [e_ours.eval, e_sift.eval], tracks: [track.track]}
     params: {title: "Descriptors learned from a video, checked on its held-out frames against flow matches (no ground truth)"}

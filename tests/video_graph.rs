@@ -1,14 +1,18 @@
-//! `graphs/video.yaml` on a clip written as MP4 from a rendered video: frames, masks (here
-//! `segment.motion` stands in for the pretrained segmenter, which a fresh machine has not
-//! fetched), flow, samples, training, descriptors of every frame, their images, a tracking
-//! video, and the check on held-out frames against flow matches.
+//! `graphs/video.yaml` on a clip written as MP4 from a rendered video: frames, masks, flow,
+//! samples, training, descriptors of every frame, their images, a tracking video, and the
+//! check on held-out frames against flow matches. Once with `segment.motion` standing in
+//! for the pretrained segmenter (any machine), once with the real one (IS-Net, where
+//! `scripts/fetch-isnet.sh` has fetched it; CI does, and sets DESCRY_REQUIRE_MODELS=1 so
+//! that a missing model fails instead of skipping).
 
 mod common;
 
-/// Writes a rendered 20-frame clip of the drill to `path` (MP4).
-fn write_clip(dir: &std::path::Path, path: &std::path::Path) {
+use std::path::{Path, PathBuf};
+
+/// Writes a rendered 20-frame 96×72 clip of `object` in front of `background` to `path` (MP4).
+fn write_clip(dir: &Path, path: &Path, object: &str, background: &str) {
     let graph = format!(
-        "version: 1\nnodes:\n  video: {{op: source.render, params: {{object: drill, background: office, size: [96, 72], frames: 20, antialias: 1}}}}\n  encode: {{op: io.write_video, in: {{frames: video.frames}}, params: {{path: {}, fps: 5}}}}\n",
+        "version: 1\nnodes:\n  video: {{op: source.render, params: {{object: {object}, background: {background}, size: [96, 72], frames: 20, antialias: 1}}}}\n  encode: {{op: io.write_video, in: {{frames: video.frames}}, params: {{path: {}, fps: 5}}}}\n",
         path.display()
     );
     let out = common::run_graph(dir, "clip.yaml", &graph, &[]);
@@ -19,7 +23,7 @@ fn write_clip(dir: &std::path::Path, path: &std::path::Path) {
 fn the_video_graph_trains_descriptors_from_a_clip() {
     let tmp = tempfile::tempdir().unwrap();
     let clip = tmp.path().join("clip.mp4");
-    write_clip(tmp.path(), &clip);
+    write_clip(tmp.path(), &clip, "drill", "office");
     let run = tmp.path().join("run");
     let video = format!("vars.video={}", clip.display());
     let sets = [
@@ -51,4 +55,65 @@ fn the_video_graph_trains_descriptors_from_a_clip() {
     let out = common::run(&["validate", "graphs/video.yaml", "--set", &video, "--set", "vars.segmenter=nowhere.onnx"]);
     assert_eq!(out.status.code(), Some(2), "{}", common::text(&out));
     assert!(common::text(&out).contains("nowhere.onnx"), "{}", common::text(&out));
+}
+
+/// IS-Net at a 320×320 input, where scripts/fetch-isnet.sh writes it (DESCRY_MODELS or
+/// data/models); `None` (the test is skipped) when it is absent, unless
+/// DESCRY_REQUIRE_MODELS=1 asks for it.
+fn isnet_model() -> Option<PathBuf> {
+    let dir =
+        std::env::var_os("DESCRY_MODELS").map(PathBuf::from).unwrap_or_else(|| common::repo().join("data/models"));
+    let model = dir.join("isnet-320.onnx");
+    if model.is_file() {
+        return Some(model);
+    }
+    let required = std::env::var("DESCRY_REQUIRE_MODELS").is_ok_and(|v| v == "1");
+    assert!(!required, "{} is missing: run scripts/fetch-isnet.sh (DESCRY_REQUIRE_MODELS=1 needs it)", model.display());
+    eprintln!("skipped: {} is absent (scripts/fetch-isnet.sh fetches it)", model.display());
+    None
+}
+
+/// The percentage in a mask summary such as "20 masks 96×72, 10.0% set".
+fn coverage(summary: &str) -> f64 {
+    let pct = summary.rsplit(", ").next().and_then(|s| s.strip_suffix("% set")).unwrap_or_else(|| panic!("{summary}"));
+    pct.parse().unwrap_or_else(|_| panic!("{summary}"))
+}
+
+#[test]
+fn the_video_graph_with_the_pretrained_segmenter() {
+    let Some(model) = isnet_model() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let clip = tmp.path().join("clip.mp4");
+    write_clip(tmp.path(), &clip, "figure", "plain");
+    let run = tmp.path().join("run");
+    let (video, segmenter) = (format!("vars.video={}", clip.display()), format!("vars.segmenter={}", model.display()));
+    let sets = [
+        video.as_str(),
+        segmenter.as_str(),
+        "vars.size=[96,72]",
+        "vars.epochs=1",
+        "vars.train_end=14",
+        "fcn.params.encoder=resnet18",
+    ];
+    let mut args = vec!["run", "graphs/video.yaml", "--no-progress", "--out", run.to_str().unwrap()];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let out = common::run(&args);
+    let text = common::text(&out);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    let record = common::read_json(&run.join("run.json"));
+    // The rendered figure covers 12.0 % of these frames; IS-Net finds it (10 % when measured).
+    let masks = common::node(&record, "segment")["outputs"]["masks"].as_str().unwrap().to_string();
+    assert!(masks.starts_with("20 masks 96×72"), "{masks}");
+    let set = coverage(&masks);
+    assert!((6.0..=18.0).contains(&set), "IS-Net's masks cover {set} % of the frames, the figure 12 %: {masks}");
+    for f in ["nodes/write/figure.png", "nodes/track/tracking.mp4", "nodes/track/track.json", "results.md"] {
+        assert!(run.join(f).exists(), "{f}: {text}");
+    }
+    let results = std::fs::read_to_string(run.join("results.md")).unwrap();
+    for row in ["| ours |", "| SIFT |", "## Tracked points", "| ours | the clip | 25 | 19 |"] {
+        assert!(results.contains(row), "{row}: {results}");
+    }
+    assert!(text.contains("cycle error A→B→A median"), "{text}");
 }

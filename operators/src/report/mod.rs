@@ -3,3 +3,4 @@
 
 pub mod paper;
 pub mod tables;
+pub mod tracks;

@@ -9,7 +9,9 @@ use descry_graph::{
 };
 
 use super::tables::{cumulative, error_histogram, markdown, rows, Row};
+use super::tracks::tracks_markdown;
 use crate::eval::summary::CorrespondenceEval;
+use crate::eval::track::result::TrackEval;
 use crate::plot::{LineChart, Series};
 
 op_params! {
@@ -38,16 +40,20 @@ fn series_name(e: &CorrespondenceEval) -> String {
 impl TypedOperator for ReportPaper {
     type Params = PaperParams;
     const NAME: &'static str = "report.paper";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DOC: &'static str = "Collects evaluations (eval.correspondence, baseline.sift_match) into the paper's \
         tables by their tags: `test: video` (Table 2: columns per `object`), `test: pairs` (Table 1: `background` \
         same|different × `split` train-train|train-test|test-test), `test: pixelwise` (Figure 6), `test: keypoints` \
         (Figure 5); rows per `method`. Writes into the run directory results.md (mean ± std, over the image and over \
         the object mask), results.json (every row and every evaluation's summary) and figures/test1-cumulative.png, \
-        figures/test3-pixelwise.png, figures/test4-errors.png for the tests present.";
+        figures/test3-pixelwise.png, figures/test4-errors.png for the tests present. Tracking results wired into \
+        `tracks` (eval.track) add a table of cycle errors and errors.";
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::many("evals", CorrespondenceEval::TYPE, "the evaluations, tagged (see the doc)")]
+        vec![
+            PortSpec::many("evals", CorrespondenceEval::TYPE, "the evaluations, tagged (see the doc)"),
+            PortSpec::optional_many("tracks", TrackEval::TYPE, "tracking results (eval.track), a table row each"),
+        ]
     }
 
     fn outputs() -> Vec<PortSpec> {
@@ -64,6 +70,7 @@ impl TypedOperator for ReportPaper {
 
     fn run(p: &PaperParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let evals = inputs.all::<CorrespondenceEval>("evals")?;
+        let tracks = inputs.all::<TrackEval>("tracks")?;
         let table: Vec<Row> = rows(&evals).map_err(|e| {
             OpError::with_help(
                 e.to_string(),
@@ -79,7 +86,8 @@ impl TypedOperator for ReportPaper {
             files.push(path);
             Ok(())
         };
-        write("results.md", markdown(&p.title, &table).as_bytes())?;
+        let text = markdown(&p.title, &table) + &tracks_markdown(&tracks);
+        write("results.md", text.as_bytes())?;
         let json = serde_json::json!({
             "title": p.title,
             "rows": table,
@@ -90,6 +98,7 @@ impl TypedOperator for ReportPaper {
                 }
                 s
             }).collect::<Vec<_>>(),
+            "tracks": tracks.iter().map(|t| serde_json::json!({"tags": t.tags, "summary": t.summary()})).collect::<Vec<_>>(),
         });
         let text = serde_json::to_string_pretty(&json).map_err(|e| OpError::failed(e.to_string()))?;
         write("results.json", text.as_bytes())?;

@@ -1,5 +1,10 @@
-//! `eval.track`: point tracking by descriptor nearest neighbours (the paper's Fig. 1).
+//! `eval.track`: point tracking by descriptor nearest neighbours (the paper's Fig. 1), with
+//! the cycle error A→B→A as a quality figure that needs no ground truth.
 
+mod draw;
+pub mod result;
+
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -9,6 +14,8 @@ use descry_graph::{
 };
 use image::{Rgb, RgbImage};
 
+use self::draw::{dot, patch_points, side_by_side};
+use self::result::{FrameTrack, TrackEval};
 use crate::io::{encode_video, write_image};
 use crate::truth::correspondences;
 use crate::types::{CoordSeq, DescriptorMap, DescriptorSeq, FrameSeq, MaskSeq};
@@ -31,6 +38,8 @@ op_params! {
         fps: f64 = 5.0,
         /// Codec of the video (four characters: mp4v, MJPG).
         codec: String = "mp4v".into(),
+        /// Free-form labels of the result (`method`, `object`), shown by `report.paper`.
+        tags: BTreeMap<String, String> = BTreeMap::new(),
     }
 }
 
@@ -58,41 +67,17 @@ fn nearest(q: &[f32], data: &[f32], m: &DescriptorMap) -> [u32; 2] {
     [(best.1 % m.width as usize) as u32, (best.1 / m.width as usize) as u32]
 }
 
-fn dot(img: &mut RgbImage, p: [u32; 2], r: i32, c: Rgb<u8>) {
-    let (w, h) = (img.width() as i32, img.height() as i32);
-    for dy in -r..=r {
-        for dx in -r..=r {
-            let (x, y) = (p[0] as i32 + dx, p[1] as i32 + dy);
-            if dx * dx + dy * dy <= r * r && x >= 0 && y >= 0 && x < w && y < h {
-                img.put_pixel(x as u32, y as u32, c);
-            }
-        }
-    }
-}
-
-/// Colour of patch point (i, j) of an n×n patch: a 2-D colour ramp, so neighbours look alike.
-fn colour(i: u32, j: u32, n: u32) -> Rgb<u8> {
-    let s = |v: u32| if n <= 1 { 128 } else { (40 + 215 * v / (n - 1)) as u8 };
-    Rgb([s(i), s(j), 255 - s(i) / 2])
-}
-
-fn side_by_side(a: &RgbImage, b: &RgbImage) -> RgbImage {
-    let gap = 4;
-    let mut out = RgbImage::from_pixel(a.width() + gap + b.width(), a.height().max(b.height()), Rgb([255, 255, 255]));
-    image::imageops::overlay(&mut out, a, 0, 0);
-    image::imageops::overlay(&mut out, b, (a.width() + gap).into(), 0);
-    out
-}
-
 impl TypedOperator for EvalTrack {
     type Params = TrackParams;
     const NAME: &'static str = "eval.track";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DOC: &'static str = "Point tracking as in the paper's Figure 1: a patch of patch×patch points is chosen in \
         the reference frame; in every other frame (and every frame of a second video, e.g. another background) \
         each point's nearest descriptor is marked in its colour. Writes frames/<video>-<index>.png (reference | \
         target), tracking.png (a montage) and tracking.mp4 (OpenCV VideoWriter); with coordinate maps, \
-        tracking.csv gives each frame's mean and median distance of the marks from the true positions.";
+        tracking.csv gives per frame the median cycle error (each mark's own nearest descriptor back in the reference \
+        frame, against the point it started from: no ground truth needed) and, with coordinate maps, the mean and \
+        median distance of the marks from the true positions. The `track` output pools them (track.json).";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -107,7 +92,10 @@ impl TypedOperator for EvalTrack {
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::optional("files", FileList::TYPE, "the written images, video and table")]
+        vec![
+            PortSpec::optional("files", FileList::TYPE, "the written images, video and table"),
+            PortSpec::optional("track", TrackEval::TYPE, "cycle errors and, with coordinate maps, errors per frame"),
+        ]
     }
 
     fn check(p: &TrackParams) -> Vec<ParamIssue> {
@@ -168,42 +156,79 @@ impl TypedOperator for EvalTrack {
         if let (Some(fb), Some(db)) = (frames_b, desc_b) {
             targets.extend(video_targets("b", fb, db, coords_b, None)?);
         }
-        let ref_coords = coord_of(coords, f_ref.index);
-        let queries: Vec<Vec<f32>> = points.iter().map(|(pt, _)| d_ref.get(pt[0], pt[1]).into_owned()).collect();
-        let query_px: Vec<[u32; 2]> = points.iter().map(|(pt, _)| *pt).collect();
-        let results = ctx.map_items(&targets, "tracking", |_, t| {
-            if t.desc.dim != d_ref.dim || t.image.dimensions() != (t.desc.width, t.desc.height) {
-                return Err(OpError::failed(format!(
-                    "frame {} of video {}: descriptor image {}×{}×{} does not fit the reference's {w}×{h}×{}",
-                    t.index, t.video, t.desc.width, t.desc.height, t.desc.dim, d_ref.dim
-                )));
-            }
-            let data = t.desc.values.to_f32();
-            let found: Vec<[u32; 2]> = queries.iter().map(|q| nearest(q, &data, t.desc)).collect();
-            let mut img = t.image.clone();
-            for (pt, (_, c)) in found.iter().zip(&points) {
-                dot(&mut img, *pt, radius, *c);
-            }
-            let errors: Option<Vec<f32>> = match (ref_coords, t.coords) {
-                (Some(a), Some(b)) => Some(
-                    correspondences(a, b, &query_px, 1.5)
-                        .iter()
-                        .zip(&found)
-                        .filter_map(|(truth, f)| {
-                            truth.map(|g| {
-                                ((g[0] as f32 - f[0] as f32).powi(2) + (g[1] as f32 - f[1] as f32).powi(2)).sqrt()
-                            })
-                        })
-                        .collect(),
-                ),
-                _ => None,
-            };
-            Ok((side_by_side(&reference, &img), errors))
-        })?;
-
-        let files = write_outputs(p, ctx, &targets, &results, points.len())?;
-        Ok(Outputs::new().with("files", Value::new(FileList { paths: files })))
+        let data_ref = d_ref.values.to_f32();
+        let reference = Reference {
+            image: reference,
+            desc: d_ref,
+            data: &data_ref,
+            coords: coord_of(coords, f_ref.index),
+            queries: points.iter().map(|(pt, _)| d_ref.get(pt[0], pt[1]).into_owned()).collect(),
+            points: &points,
+            radius,
+        };
+        let results = ctx.map_items(&targets, "tracking", |_, t| track_into(&reference, t))?;
+        let eval = TrackEval {
+            tags: p.tags.clone(),
+            points: points.len(),
+            frames: results.iter().map(|(_, f)| f.clone()).collect(),
+        };
+        let files = write_outputs(p, ctx, &targets, &results, &eval)?;
+        Ok(Outputs::new().with("files", Value::new(FileList { paths: files })).with("track", Value::new(eval)))
     }
+}
+
+/// The reference frame: its marked image, descriptors, coordinates and the patch.
+struct Reference<'a> {
+    image: RgbImage,
+    desc: &'a DescriptorMap,
+    data: &'a [f32],
+    coords: Option<&'a crate::types::CoordMap>,
+    queries: Vec<Vec<f32>>,
+    points: &'a [([u32; 2], Rgb<u8>)],
+    radius: i32,
+}
+
+/// Tracks the patch into one target: the reference beside the marked target, and the
+/// frame's cycle errors (and errors against the truth, with coordinates).
+fn track_into(r: &Reference<'_>, t: &Target<'_>) -> Result<(RgbImage, FrameTrack), OpError> {
+    let (w, h, dim) = (r.desc.width, r.desc.height, r.desc.dim);
+    if t.desc.dim != dim || t.image.dimensions() != (t.desc.width, t.desc.height) {
+        return Err(OpError::failed(format!(
+            "frame {} of video {}: descriptor image {}×{}×{} does not fit the reference's {w}×{h}×{dim}",
+            t.index, t.video, t.desc.width, t.desc.height, t.desc.dim
+        )));
+    }
+    let data = t.desc.values.to_f32();
+    let found: Vec<[u32; 2]> = r.queries.iter().map(|q| nearest(q, &data, t.desc)).collect();
+    let mut img = t.image.clone();
+    for (pt, (_, c)) in found.iter().zip(r.points) {
+        dot(&mut img, *pt, r.radius, *c);
+    }
+    let dist =
+        |a: [u32; 2], b: [u32; 2]| ((a[0] as f32 - b[0] as f32).powi(2) + (a[1] as f32 - b[1] as f32).powi(2)).sqrt();
+    let cycle_px = found
+        .iter()
+        .zip(r.points)
+        .map(|(f, (start, _))| {
+            let back = nearest(&t.desc.get(f[0], f[1]), r.data, r.desc);
+            dist(back, *start)
+        })
+        .collect();
+    let truth_px = match (r.coords, t.coords) {
+        (Some(a), Some(b)) => {
+            let query_px: Vec<[u32; 2]> = r.points.iter().map(|(pt, _)| *pt).collect();
+            Some(
+                correspondences(a, b, &query_px, 1.5)
+                    .iter()
+                    .zip(&found)
+                    .filter_map(|(truth, f)| truth.map(|g| dist(g, *f)))
+                    .collect(),
+            )
+        }
+        _ => None,
+    };
+    let frame = FrameTrack { video: t.video.to_string(), index: t.index, cycle_px, truth_px };
+    Ok((side_by_side(&r.image, &img), frame))
 }
 
 /// Position of frame `i`'s image in `seq`, or an error naming the frame.
@@ -283,31 +308,14 @@ fn patch_centre(
     })
 }
 
-/// The `patch × patch` points `spacing` apart around `centre` that fall inside the frame,
-/// each with its colour.
-fn patch_points(centre: [u32; 2], patch: u32, spacing: u32, (w, h): (u32, u32)) -> Vec<([u32; 2], Rgb<u8>)> {
-    let half = (patch as i64 - 1) / 2;
-    let mut points: Vec<([u32; 2], Rgb<u8>)> = Vec::new();
-    for j in 0..patch {
-        for i in 0..patch {
-            let x = centre[0] as i64 + (i64::from(i) - half) * i64::from(spacing);
-            let y = centre[1] as i64 + (i64::from(j) - half) * i64::from(spacing);
-            if x >= 0 && y >= 0 && x < w as i64 && y < h as i64 {
-                points.push(([x as u32, y as u32], colour(i, j, patch)));
-            }
-        }
-    }
-    points
-}
-
-/// Writes each target's side-by-side image, the montage and video, and (with ground
-/// truth) `tracking.csv`; returns the files.
+/// Writes each target's side-by-side image, the montage and video, `tracking.csv` and
+/// `track.json`; returns the files.
 fn write_outputs(
     p: &TrackParams,
     ctx: &NodeContext,
     targets: &[Target<'_>],
-    results: &[(RgbImage, Option<Vec<f32>>)],
-    n_points: usize,
+    results: &[(RgbImage, FrameTrack)],
+    eval: &TrackEval,
 ) -> Result<Vec<PathBuf>, OpError> {
     let dir = ctx.artifact_dir()?;
     let frames_dir = dir.join("frames");
@@ -335,33 +343,46 @@ fn write_outputs(
         encode_video(&path, &images, p.fps, &p.codec, 95.0, ctx)?;
         files.push(path);
     }
-    if results.iter().any(|(_, e)| e.is_some()) {
-        let mut csv = String::from("video,frame,points,visible,mean_error_px,median_error_px\n");
-        let mut all = Vec::new();
-        for (t, (_, e)) in targets.iter().zip(results) {
-            let Some(e) = e else { continue };
-            let mut v = e.clone();
-            v.sort_by(f32::total_cmp);
-            // No point of the patch visible in this frame: the error columns stay empty.
-            let (mean, median) = if v.is_empty() {
-                (String::new(), String::new())
-            } else {
-                (format!("{:.3}", v.iter().sum::<f32>() / v.len() as f32), format!("{:.3}", v[v.len() / 2]))
-            };
-            let _ = writeln!(csv, "{},{},{},{},{mean},{median}", t.video, t.index, n_points, v.len());
-            all.extend(v);
-        }
-        all.sort_by(f32::total_cmp);
-        tracing::info!(
-            median_error_px = all.get(all.len() / 2).copied().unwrap_or(f32::NAN),
-            points = all.len(),
-            "tracking error"
-        );
-        let path = dir.join("tracking.csv");
-        write_atomic(&path, csv.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
-        files.push(path);
-    }
+    let path = dir.join("tracking.csv");
+    write_atomic(&path, tracking_csv(eval).as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+    files.push(path);
+    let summary = eval.summary();
+    tracing::info!(
+        cycle_median_px = summary.cycle_median_px,
+        truth_median_px = summary.truth_median_px.unwrap_or(f64::NAN),
+        points = summary.points,
+        frames = summary.frames,
+        "tracking error"
+    );
+    let json = serde_json::json!({ "tags": eval.tags, "summary": summary, "frames": eval.frames });
+    let text = serde_json::to_string_pretty(&json).map_err(|e| OpError::failed(e.to_string()))?;
+    let path = dir.join("track.json");
+    write_atomic(&path, text.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+    files.push(path);
     Ok(files)
+}
+
+/// One row per target frame: its median cycle error and, with coordinate maps, how many
+/// points are visible and their mean and median error (empty where none is).
+fn tracking_csv(eval: &TrackEval) -> String {
+    let stats = |v: &[f32]| -> (String, String) {
+        if v.is_empty() {
+            return (String::new(), String::new());
+        }
+        let mut s = v.to_vec();
+        s.sort_by(f32::total_cmp);
+        (format!("{:.3}", s.iter().sum::<f32>() / s.len() as f32), format!("{:.3}", s[s.len() / 2]))
+    };
+    let mut csv = String::from("video,frame,points,median_cycle_px,visible,mean_error_px,median_error_px\n");
+    for f in &eval.frames {
+        let (_, cycle) = stats(&f.cycle_px);
+        let (visible, (mean, median)) = match &f.truth_px {
+            Some(v) => (v.len().to_string(), stats(v)),
+            None => (String::new(), (String::new(), String::new())),
+        };
+        let _ = writeln!(csv, "{},{},{},{cycle},{visible},{mean},{median}", f.video, f.index, eval.points);
+    }
+    csv
 }
 
 #[cfg(test)]
@@ -369,15 +390,53 @@ mod tests {
     use super::*;
 
     #[test]
-    fn nearest_descriptor_and_colours() {
+    fn nearest_descriptor() {
         let m = DescriptorMap::f32(3, 2, 2, vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.5, 0.5, 0.2, 0.9]);
         let data = m.values.to_f32();
         assert_eq!(nearest(&[1.0, 1.0], &data, &m), [0, 1]);
         assert_eq!(nearest(&[0.2, 0.8], &data, &m), [2, 1]);
-        assert_ne!(colour(0, 0, 5), colour(4, 4, 5));
-        let mut img = RgbImage::new(5, 5);
-        dot(&mut img, [0, 0], 1, Rgb([9, 9, 9]));
-        assert_eq!(img.get_pixel(1, 0).0, [9, 9, 9]);
-        assert_eq!(img.get_pixel(1, 1).0, [0, 0, 0], "radius 1 is a plus shape");
+    }
+
+    #[test]
+    fn cycle_errors_come_back_to_the_start_on_distinct_descriptors() {
+        // Descriptors that encode position (distinct everywhere): every cycle returns exactly;
+        // a target whose descriptors are all alike sends every mark to its first pixel and
+        // every point back to the reference's nearest match of that pixel.
+        let positional = |w: u32, h: u32| {
+            let v: Vec<f32> = (0..h).flat_map(|y| (0..w).flat_map(move |x| [x as f32, y as f32])).collect();
+            DescriptorMap::f32(w, h, 2, v)
+        };
+        let d_ref = positional(6, 4);
+        let data_ref = d_ref.values.to_f32();
+        let points = patch_points([2, 2], 3, 1, (6, 4));
+        let image = RgbImage::new(6, 4);
+        let r = Reference {
+            image: image.clone(),
+            desc: &d_ref,
+            data: &data_ref,
+            coords: None,
+            queries: points.iter().map(|(pt, _)| d_ref.get(pt[0], pt[1]).into_owned()).collect(),
+            points: &points,
+            radius: 1,
+        };
+        let same = positional(6, 4);
+        let t = Target { video: "a", index: 1, image: &image, desc: &same, coords: None };
+        let (tile, frame) = track_into(&r, &t).unwrap();
+        assert_eq!(tile.dimensions(), (16, 4));
+        assert_eq!(frame.cycle_px, vec![0.0; 9]);
+        assert_eq!(frame.truth_px, None);
+        let flat = DescriptorMap::f32(6, 4, 2, vec![0.0; 48]);
+        let t = Target { video: "b", index: 2, image: &image, desc: &flat, coords: None };
+        let (_, frame) = track_into(&r, &t).unwrap();
+        // Every mark lands on (0, 0), whose descriptor [0, 0] is the reference's pixel (0, 0).
+        let expected: Vec<f32> = points.iter().map(|(p, _)| ((p[0] * p[0] + p[1] * p[1]) as f32).sqrt()).collect();
+        assert_eq!(frame.cycle_px, expected);
+        let csv = tracking_csv(&TrackEval { tags: BTreeMap::new(), points: 9, frames: vec![frame] });
+        assert!(csv.starts_with("video,frame,points,median_cycle_px,visible"), "{csv}");
+        assert!(csv.contains("\nb,2,9,3.162,,,\n"), "{csv}");
+        let wrong = DescriptorMap::f32(6, 4, 3, vec![0.0; 72]);
+        let t = Target { video: "b", index: 3, image: &image, desc: &wrong, coords: None };
+        let err = track_into(&r, &t).unwrap_err().to_string();
+        assert!(err.contains("frame 3 of video b"), "{err}");
     }
 }

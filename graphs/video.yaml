@@ -25,9 +25,11 @@ vars:
   size: [320, 240]
   start: 0.0
   end: null
-  # The segmenter's model (scripts/fetch-isnet.sh writes it) and its input size.
-  segmenter: ../data/models/isnet-320.onnx
-  segmenter_input: [320, 320]
+  # The segmenter's model (scripts/fetch-isnet.sh SIZE writes isnet-SIZE.onnx) and its input
+  # size, which must be the one the model was written for: 512 finds the object far more
+  # often than 320 at about twice the time a frame.
+  segmenter: ../data/models/isnet-512.onnx
+  segmenter_input: [512, 512]
   # Frames before this position train; the rest are held out for the quality check.
   train_end: 40
   # Training epochs.

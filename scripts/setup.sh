@@ -61,7 +61,7 @@ if ! command -v cargo >/dev/null 2>&1; then
 fi
 
 if [ "$models" = 1 ]; then
-  scripts/fetch-isnet.sh 320
+  scripts/fetch-isnet.sh
 fi
 
 if [ "$deps_only" = 0 ]; then

@@ -46,24 +46,42 @@ fn the_video_graph_trains_descriptors_from_a_clip() {
     let record = common::read_json(&run.join("run.json"));
     assert_eq!(common::node(&record, "video")["outputs"]["frames"], "20 frames 96×72 at 5 fps");
     assert_eq!(common::node(&record, "describe")["outputs"]["descriptors"], "20 descriptor images 96×72×16 (8.4 MiB)");
-    for f in
-        ["nodes/write/000019.png", "nodes/write/figure.png", "nodes/track/tracking.mp4", "nodes/track/tracking.png"]
-    {
+    for f in [
+        "nodes/write/000019.png",
+        "nodes/write/figure.png",
+        "nodes/write/beside/000019.png",
+        "nodes/write/descriptors.mp4",
+        "nodes/track/tracking.mp4",
+        "nodes/track/tracking.png",
+    ] {
         assert!(run.join(f).exists(), "{f}: {text}");
     }
     // Without the segmenter's model, validation says where it is expected and how to get it.
     let out = common::run(&["validate", "graphs/video.yaml", "--set", &video, "--set", "vars.segmenter=nowhere.onnx"]);
     assert_eq!(out.status.code(), Some(2), "{}", common::text(&out));
     assert!(common::text(&out).contains("nowhere.onnx"), "{}", common::text(&out));
+    // A missing IS-Net model: the error names the script that fetches it.
+    let out = common::run(&[
+        "validate",
+        "graphs/video.yaml",
+        "--set",
+        &video,
+        "--set",
+        "vars.segmenter=isnet-448.onnx",
+        "--set",
+        "vars.segmenter_input=[448, 448]",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", common::text(&out));
+    assert!(common::text(&out).contains("scripts/fetch-isnet.sh 448"), "{}", common::text(&out));
 }
 
-/// IS-Net at a 320×320 input, where scripts/fetch-isnet.sh writes it (DESCRY_MODELS or
+/// IS-Net at a 512×512 input (graphs/video.yaml's default), where scripts/fetch-isnet.sh writes it (DESCRY_MODELS or
 /// data/models); `None` (the test is skipped) when it is absent, unless
 /// DESCRY_REQUIRE_MODELS=1 asks for it.
 fn isnet_model() -> Option<PathBuf> {
     let dir =
         std::env::var_os("DESCRY_MODELS").map(PathBuf::from).unwrap_or_else(|| common::repo().join("data/models"));
-    let model = dir.join("isnet-320.onnx");
+    let model = dir.join("isnet-512.onnx");
     if model.is_file() {
         return Some(model);
     }

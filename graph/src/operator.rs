@@ -203,6 +203,12 @@ pub trait BoundOperator: Send + Sync {
     fn input_paths(&self) -> Vec<(String, std::path::PathBuf)> {
         Vec::new()
     }
+    /// How to get the file of `param` when `path` (one of [`BoundOperator::input_paths`]) is
+    /// missing, e.g. which script fetches a model; `descry validate` adds it to the error.
+    /// None unless overridden.
+    fn missing_path_help(&self, _param: &str, _path: &std::path::Path) -> Option<String> {
+        None
+    }
 }
 
 /// The object-safe operator interface stored in the registry.
@@ -281,6 +287,10 @@ pub trait TypedOperator: Send + Sync + 'static {
     /// reads (sources, weights), with their paths.
     fn input_paths(_params: &Self::Params) -> Vec<(&'static str, std::path::PathBuf)> {
         Vec::new()
+    }
+    /// See [`BoundOperator::missing_path_help`].
+    fn missing_path_help(_param: &str, _path: &std::path::Path) -> Option<String> {
+        None
     }
     /// Runs the operator.
     fn run(params: &Self::Params, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError>;
@@ -366,5 +376,9 @@ impl<T: TypedOperator> BoundOperator for BoundTyped<T> {
 
     fn input_paths(&self) -> Vec<(String, std::path::PathBuf)> {
         T::input_paths(&self.params).into_iter().map(|(k, p)| (k.to_string(), p)).collect()
+    }
+
+    fn missing_path_help(&self, param: &str, path: &std::path::Path) -> Option<String> {
+        T::missing_path_help(param, path)
     }
 }

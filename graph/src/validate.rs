@@ -306,12 +306,17 @@ pub fn check_input_paths(plan: &Plan, diags: &mut Diagnostics) {
                     Some(params) => locate(params, &[PathSeg::Key(param.clone())], false),
                     None => spec.id_loc,
                 };
+                let relative = "paths in a graph are relative to the graph file's folder";
+                let help = match node.bound.missing_path_help(&param, &path) {
+                    Some(how) => format!("{how}; {relative}"),
+                    None => relative.to_string(),
+                };
                 diags.push(
                     Diagnostic::error(
                         loc,
                         format!("`{param}`: {problem} (node `{}`, {})", node.id, node.op.spec().name),
                     )
-                    .with_help("paths in a graph are relative to the graph file's folder"),
+                    .with_help(help),
                 );
             }
         }

@@ -26,6 +26,11 @@ op_params! {
         npy: bool = true,
         /// With `frames` wired: frames shown in figure.png (evenly spaced over the sequence).
         figure_frames: usize = 4,
+        /// With `frames` wired: also each frame beside its descriptor image, as
+        /// `beside/<index>.png` and the video `descriptors.mp4`.
+        beside: bool = true,
+        /// Frame rate of `descriptors.mp4`.
+        fps: f64 = 5.0,
     }
 }
 
@@ -35,13 +40,14 @@ pub struct WriteDescriptors;
 impl TypedOperator for WriteDescriptors {
     type Params = WriteDescriptorsParams;
     const NAME: &'static str = "io.write_descriptors";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DOC: &'static str = "Writes each descriptor image as `<index>.npy` (float32, H×W×D) and `<index>.png` (RGB: \
         a PCA of all images' descriptors to three components, or the first three channels, each normalised to 0–255 \
         over the whole sequence so colours are comparable between frames). With `masks` wired, the PCA is fitted on \
         the object's pixels and the colours span the object's range, so the colours tell the object's parts apart; \
         background pixels are drawn dimmed. With `frames` wired, also `figure.png`: frames (top row) above their \
-        descriptor images (bottom row), like the paper's Fig. 2.";
+        descriptor images (bottom row), like the paper's Fig. 2, and (`beside`) every frame beside its descriptor \
+        image as `beside/<index>.png` and `descriptors.mp4`.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -57,6 +63,14 @@ impl TypedOperator for WriteDescriptors {
 
     fn outputs() -> Vec<PortSpec> {
         vec![PortSpec::optional("files", FileList::TYPE, "the written files")]
+    }
+
+    fn check(p: &WriteDescriptorsParams) -> Vec<descry_graph::ParamIssue> {
+        let mut issues = Vec::new();
+        if !(p.fps > 0.0 && p.fps.is_finite()) {
+            issues.push(descry_graph::ParamIssue::at("fps", "`fps` must be positive"));
+        }
+        issues
     }
 
     fn run(p: &WriteDescriptorsParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
@@ -101,23 +115,56 @@ impl TypedOperator for WriteDescriptors {
         })?;
         let mut files: Vec<PathBuf> = files.into_iter().flatten().collect();
         if let Some(frames) = inputs.optional::<FrameSeq>("frames")? {
-            let shown = evenly_spaced(seq.maps.len(), p.figure_frames);
-            let mut tiles = Vec::new();
-            for &i in &shown {
-                let frame = frames.frames.iter().find(|f| f.index == seq.indices[i]).ok_or_else(|| {
-                    OpError::with_help(
-                        format!("frame {} has a descriptor image but is not among the frames", seq.indices[i]),
-                        "wire the frames the descriptors were computed from",
-                    )
-                })?;
-                tiles.push((frame.image.as_ref().clone(), colour(i)));
-            }
-            let path = dir.join("figure.png");
-            super::write_image(&path, &figure(&tiles), image::ImageFormat::Png)?;
-            files.push(path);
+            files.extend(frame_outputs(p, frames, seq, &colour, &dir, ctx)?);
         }
         Ok(Outputs::new().with("files", Value::new(FileList { paths: files })))
     }
+}
+
+/// With the frames: figure.png and (`beside`) each frame beside its descriptor image as a
+/// PNG and as `descriptors.mp4`. `colour(i)` draws descriptor image `i`.
+fn frame_outputs(
+    p: &WriteDescriptorsParams,
+    frames: &FrameSeq,
+    seq: &DescriptorSeq,
+    colour: &(dyn Fn(usize) -> image::RgbImage + Sync),
+    dir: &std::path::Path,
+    ctx: &NodeContext,
+) -> Result<Vec<PathBuf>, OpError> {
+    let frame_of = |i: usize| {
+        frames.frames.iter().find(|f| f.index == seq.indices[i]).ok_or_else(|| {
+            OpError::with_help(
+                format!("frame {} has a descriptor image but is not among the frames", seq.indices[i]),
+                "wire the frames the descriptors were computed from",
+            )
+        })
+    };
+    let mut files = Vec::new();
+    let mut tiles = Vec::new();
+    for i in evenly_spaced(seq.maps.len(), p.figure_frames) {
+        tiles.push((frame_of(i)?.image.as_ref().clone(), colour(i)));
+    }
+    let path = dir.join("figure.png");
+    super::write_image(&path, &figure(&tiles), image::ImageFormat::Png)?;
+    files.push(path);
+    if !p.beside || seq.maps.is_empty() {
+        return Ok(files);
+    }
+    let beside_dir = dir.join("beside");
+    std::fs::create_dir_all(&beside_dir).map_err(|e| OpError::io("create", &beside_dir, e))?;
+    let items: Vec<usize> = (0..seq.maps.len()).collect();
+    let pairs = ctx.map_items(&items, "frames beside descriptors", |_, &i| {
+        let img = crate::eval::track::side_by_side(&frame_of(i)?.image, &colour(i));
+        let path = beside_dir.join(format!("{:06}.png", seq.indices[i]));
+        super::write_image(&path, &img, image::ImageFormat::Png)?;
+        Ok((img, path))
+    })?;
+    let path = dir.join("descriptors.mp4");
+    let images: Vec<&image::RgbImage> = pairs.iter().map(|(img, _)| img).collect();
+    super::encode_video(&path, &images, p.fps, "mp4v", 95.0, ctx)?;
+    files.extend(pairs.into_iter().map(|(_, p)| p));
+    files.push(path);
+    Ok(files)
 }
 
 /// Per descriptor image, its object mask when masks are wired (`None` for every image when

@@ -63,6 +63,10 @@ impl TypedOperator for SegmentOnnx {
         vec![("model", p.model.clone())]
     }
 
+    fn missing_path_help(param: &str, path: &std::path::Path) -> Option<String> {
+        isnet_help(param, path)
+    }
+
     fn check(p: &OnnxParams) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
         if p.input_size[0] < 8 || p.input_size[1] < 8 {
@@ -70,6 +74,17 @@ impl TypedOperator for SegmentOnnx {
         }
         if p.std.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
             issues.push(ParamIssue::at("std", "standard deviations must be positive"));
+        }
+        if let Some(size) = isnet_size(&p.model).filter(|&s| p.input_size != [s, s]) {
+            issues.push(
+                ParamIssue::at(
+                    "input_size",
+                    format!("{} was written for a {size}×{size} input, not {:?}", p.model.display(), p.input_size),
+                )
+                .with_help(format!(
+                    "set `input_size: [{size}, {size}]`, or fetch the model at this size (scripts/fetch-isnet.sh)"
+                )),
+            );
         }
         issues
     }
@@ -118,9 +133,13 @@ fn segment_frame(net: &mut opencv::dnn::Net, img: &RgbImage, p: &OnnxParams) -> 
     let input =
         Mat::new_nd_with_data(&[1, 3, h as i32, w as i32], &blob).map_err(|e| cv_error("build the input blob", e))?;
     net.set_input_def(&input).map_err(|e| cv_error("set the network input", e))?;
-    let out = net
-        .forward_single_def()
-        .map_err(|e| OpError::failed(format!("the ONNX model failed on a frame: {}", e.message)))?;
+    let out = net.forward_single_def().map_err(|e| {
+        OpError::with_help(
+            format!("the ONNX model failed on a frame: {}", e.message),
+            "check `input_size`: a model exported for a fixed input (as scripts/fetch-isnet.sh writes them) runs \
+                 only at that size",
+        )
+    })?;
     let dims = out.mat_size();
     let dims: Vec<i32> = dims.iter().copied().collect();
     let (c, oh, ow) = match dims.as_slice() {
@@ -164,4 +183,40 @@ fn segment_frame(net: &mut opencv::dnn::Net, img: &RgbImage, p: &OnnxParams) -> 
     Ok(GrayImage::from_fn(fw, fh, |x, y| {
         image::Luma([if f32::from(full.get_pixel(x, y).0[0]) > cut { 255 } else { 0 }])
     }))
+}
+
+/// The input size in a model name `isnet-SIZE.onnx` (as scripts/fetch-isnet.sh names them).
+fn isnet_size(path: &std::path::Path) -> Option<u32> {
+    let name = path.file_name()?.to_str()?;
+    let size = name.strip_prefix("isnet-")?.strip_suffix(".onnx")?;
+    size.bytes().all(|b| b.is_ascii_digit()).then(|| size.parse().ok()).flatten()
+}
+
+/// For a missing `isnet-SIZE.onnx`: the script that writes it.
+fn isnet_help(param: &str, path: &std::path::Path) -> Option<String> {
+    let name = path.file_name()?.to_str()?;
+    let size = isnet_size(path)?;
+    (param == "model").then(|| {
+        format!(
+            "`scripts/fetch-isnet.sh {size}` fetches IS-Net and writes it as data/models/{name} (DESCRY_MODELS=DIR: \
+             elsewhere)"
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_missing_isnet_model_names_the_script_that_fetches_it() {
+        let help = isnet_help("model", std::path::Path::new("../data/models/isnet-512.onnx")).unwrap();
+        assert!(help.starts_with("`scripts/fetch-isnet.sh 512`"), "{help}");
+        assert_eq!(isnet_help("model", std::path::Path::new("deeplab.onnx")), None);
+        assert_eq!(isnet_help("model", std::path::Path::new("isnet-big.onnx")), None);
+        assert_eq!(isnet_size(std::path::Path::new("m/isnet-320.onnx")), Some(320));
+        let p = OnnxParams { model: "m/isnet-320.onnx".into(), input_size: [512, 512], ..Default::default() };
+        let issues = SegmentOnnx::check(&p);
+        assert!(issues.iter().any(|i| i.message.contains("320×320")), "{issues:?}");
+    }
 }

@@ -14,7 +14,8 @@ use descry_graph::{
 };
 use image::{Rgb, RgbImage};
 
-use self::draw::{dot, patch_points, side_by_side};
+pub use self::draw::side_by_side;
+use self::draw::{dot, patch_points};
 use self::result::{FrameTrack, TrackEval};
 use crate::io::{encode_video, write_image};
 use crate::truth::correspondences;

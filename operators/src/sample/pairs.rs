@@ -12,6 +12,7 @@ use image::{GrayImage, RgbImage};
 
 use super::backgrounds::{randomize, BackgroundStyle, RandomizeScope};
 use super::photometric::Jitter;
+use super::zoom::Zoom;
 use crate::rng::Rng;
 use crate::types::{FlowField, FlowSeq, FrameSeq, MaskSeq, PairSamples, SamplePx, SampleSet, SampleStats};
 
@@ -55,6 +56,11 @@ op_params! {
         /// factor drawn in [1 − s, 1 + s]. 0 (the paper's recipe) changes nothing and draws
         /// nothing, so the samples are those of a run without it.
         photometric: f32 = 0.0,
+        /// Strength s of a scale change of B: B's image and mask zoomed by a factor drawn
+        /// log-uniformly in [1 / (1 + s), 1 + s] about its object's centroid (what comes from
+        /// outside the frame is black), the flow's targets mapped alike, before anything else
+        /// is drawn on B. 0 (the paper's recipe) changes nothing and draws nothing.
+        scale: f32 = 0.0,
         /// Independent draws of every pair's matches, non-matches, flips and backgrounds;
         /// `train.fit` trains epoch e on draw e mod `draws`, so with as many draws as epochs
         /// no epoch sees the same samples or augmentation twice. 1 reuses one draw in every
@@ -78,7 +84,7 @@ impl TypedOperator for SamplePairs {
         non-matches on B's background. Augments B by random \
         horizontal/vertical flips (coordinates transformed to match), optionally randomises the backgrounds \
         (both of a pair or each image apart) and changes each image's brightness, contrast and saturation \
-        (`photometric`). \
+        (`photometric`); optionally zooms B about its object (`scale`). \
         Seeded per pair and draw (`draws`: fresh samples and augmentation for each epoch); \
         reports how many samples each rejection step removed. Frames up to 65 535 pixels a side \
         (positions are stored in 16 bits).";
@@ -139,6 +145,12 @@ impl TypedOperator for SamplePairs {
                     "{}: a strength from 0 (off) up to, not including, 1 (factors in [1 − s, 1 + s])",
                     p.photometric
                 ),
+            ));
+        }
+        if !(0.0..=3.0).contains(&p.scale) {
+            issues.push(ParamIssue::at(
+                "scale",
+                format!("{}: a strength from 0 (off) to 3 (factors in [1 / (1 + s), 1 + s])", p.scale),
             ));
         }
         if p.min_non_match_distance.is_nan() || p.min_non_match_distance < 0.0 {
@@ -205,12 +217,13 @@ fn px([x, y]: [u32; 2]) -> SamplePx {
     [x as u16, y as u16]
 }
 
-/// `p.matches` draws of object pixels of A carried by the flow to B, kept when they land
-/// inside B, where the flow is valid, and on B's object (the rest counted in `stats`).
+/// `p.matches` draws of object pixels of A carried by the flow to B (and through B's zoom,
+/// if any), kept when they land inside B, where the flow is valid, and on B's object (the
+/// rest counted in `stats`).
 fn draw_matches(
     p: &SampleParams,
     [object_a, object_b]: [&[[u32; 2]]; 2],
-    (mask_b, flow, valid): (&GrayImage, &FlowField, Option<&GrayImage>),
+    (mask_b, flow, valid, zoom): (&GrayImage, &FlowField, Option<&GrayImage>, Option<&Zoom>),
     (w, h): (u32, u32),
     rng: &mut Rng,
     stats: &mut SampleStats,
@@ -222,6 +235,7 @@ fn draw_matches(
             stats.drawn += 1;
             let [dx, dy] = flow.get(x, y);
             let (u, v) = (x as f32 + 0.5 + dx, y as f32 + 0.5 + dy);
+            let (u, v) = zoom.map_or((u, v), |z| z.map(u, v));
             if !(u >= 0.0 && v >= 0.0 && u < w as f32 && v < h as f32) {
                 stats.out_of_image += 1;
                 continue;
@@ -300,12 +314,17 @@ fn sample_pair(
             "frames of {w}×{h} pixels: sample.pairs takes frames up to 65 535 pixels a side (it stores sample positions in 16 bits); resize the frames"
         )));
     }
+    // The zoom comes first (and draws nothing without `scale`): everything below sees the
+    // zoomed B.
+    let zoom = Zoom::draw(p.scale, mask_b, rng);
+    let zoomed = zoom.map(|z| (z.image(img_b), z.mask(mask_b)));
+    let (img_b, mask_b) = zoomed.as_ref().map_or((img_b, mask_b), |(i, m)| (i, m));
     let object_a = pixels(mask_a, true);
     let object_b = pixels(mask_b, true);
     let background_b = if p.background_non_matches > 0 { pixels(mask_b, false) } else { Vec::new() };
     let mut stats = SampleStats::default();
     let (match_a, mut match_b) =
-        draw_matches(p, [&object_a, &object_b], (mask_b, flow, valid), (w, h), rng, &mut stats);
+        draw_matches(p, [&object_a, &object_b], (mask_b, flow, valid, zoom.as_ref()), (w, h), rng, &mut stats);
     let (counts, mut non_b) = draw_non_matches(p, &match_b, [&object_b, &background_b], rng, &mut stats);
     stats.matches = match_a.len();
     stats.non_matches = non_b.len();
@@ -612,6 +631,56 @@ mod tests {
         // At probability 1 nothing is drawn: both scopes give the same pair, image for image.
         let (pair, image) = (run(1.0, RandomizeScope::Pair, 3), run(1.0, RandomizeScope::Image, 3));
         assert_eq!((pair.image_a, pair.image_b), (image.image_a, image.image_b));
+    }
+
+    #[test]
+    fn a_zoomed_b_keeps_every_match_on_the_same_surface_point() {
+        // Colour encodes position, so a match is right when B's zoomed image shows at the
+        // match the colour A has at its pixel (to within interpolation).
+        let (w, h) = (64, 48);
+        let img = Arc::new(RgbImage::from_fn(w, h, |x, y| image::Rgb([x as u8 * 4, y as u8 * 5, 100])));
+        let mask = disk(w, h, 30.0, 22.0, 14.0);
+        let flow = FlowField::zeros(w, h);
+        let run = |scale, seed| {
+            let p = SampleParams {
+                matches: 200,
+                non_matches: 4,
+                flip_horizontal: 0.0,
+                flip_vertical: 0.0,
+                scale,
+                ..Default::default()
+            };
+            sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(seed)).unwrap()
+        };
+        let plain = run(0.0, 4);
+        let default = {
+            let p = SampleParams {
+                matches: 200,
+                non_matches: 4,
+                flip_horizontal: 0.0,
+                flip_vertical: 0.0,
+                ..Default::default()
+            };
+            sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(4)).unwrap()
+        };
+        assert_eq!((&plain.match_b, &plain.non_match_b), (&default.match_b, &default.non_match_b));
+        let mut moved = 0;
+        for seed in 0..6 {
+            let z = run(0.5, seed);
+            assert!(!z.match_a.is_empty());
+            for (a, b) in z.match_a.iter().zip(&z.match_b) {
+                let want = img.get_pixel(a[0].into(), a[1].into()).0;
+                let got = z.image_b.get_pixel(b[0].into(), b[1].into()).0;
+                // One pixel of A spans up to 1.5 pixels of B: allow a pixel's colour step each way.
+                assert!((i32::from(want[0]) - i32::from(got[0])).abs() <= 8, "{a:?} → {b:?}: {want:?} vs {got:?}");
+                assert!((i32::from(want[1]) - i32::from(got[1])).abs() <= 10, "{a:?} → {b:?}: {want:?} vs {got:?}");
+                moved += usize::from(a != b);
+            }
+        }
+        assert!(moved > 100, "the zoom moved the matches ({moved})");
+        let p = SampleParams { scale: 4.0, ..Default::default() };
+        let issues: Vec<String> = SamplePairs::check(&p).iter().map(|i| format!("{i:?}")).collect();
+        assert!(issues.len() == 1 && issues[0].contains("scale"), "{issues:?}");
     }
 
     #[test]

@@ -44,24 +44,36 @@ fn the_training_graph_runs_end_to_end() {
     let npy = std::fs::read(run.join("nodes/write/000002.npy")).unwrap();
     assert!(String::from_utf8_lossy(&npy[..80]).contains("(48, 64, 16)"));
 
-    // A checkpoint per epoch, the newest one kept by default; model.fcn starts from one, and
-    // refuses one of another shape or decoder layout.
+    // A checkpoint per epoch, the newest one kept by default. It records its architecture
+    // and steps: model.fcn loads it with no other param, and refuses, in one sentence, one
+    // that holds another network than the params ask for.
     let last = run.join("nodes/train/checkpoints/epoch-001.safetensors");
     assert!(!run.join("nodes/train/checkpoints/epoch-000.safetensors").exists() && last.exists());
     let describe = format!(
-        "version: 1\nnodes:\n  video: {{op: source.render, params: {{size: [64, 48], frames: 2}}}}\n  fcn: {{op: model.fcn, params: {{encoder: resnet18, decoder: resize, weights: {}}}}}\n  describe: {{op: model.describe, in: {{model: fcn.model, frames: video.frames}}}}\n  write: {{op: io.write_descriptors, in: {{descriptors: describe.descriptors}}}}\n",
+        "version: 1\nnodes:\n  video: {{op: source.render, params: {{size: [64, 48], frames: 2}}}}\n  fcn: {{op: model.fcn, params: {{weights: {}}}}}\n  describe: {{op: model.describe, in: {{model: fcn.model, frames: video.frames}}}}\n  write: {{op: io.write_descriptors, in: {{descriptors: describe.descriptors}}}}\n",
         last.display()
     );
     let out = common::run_graph(tmp.path(), "reuse.yaml", &describe, &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let reused = common::read_json(&tmp.path().join("reuse.yaml.run/run.json"));
+    let model = &common::node(&reused, "fcn")["outputs"]["model"];
+    assert_eq!(model, "resnet18 FCN, 16 channels, 4 training steps", "the file's network and steps");
+    let matching = ["fcn.params.encoder=resnet18", "fcn.params.decoder=resize", "fcn.params.dim=16"];
+    let out = common::run_graph(tmp.path(), "reuse.yaml", &describe, &matching);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     let out = common::run_graph(tmp.path(), "reuse.yaml", &describe, &["fcn.params.dim=8"]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(text.contains("node `fcn` (model.fcn) failed") && text.contains("epoch-001.safetensors"), "{text}");
+    assert!(
+        text.contains("holds a resnet18 network (resize decoder) with 16 channels, and a resnet18 network (resize decoder) with 8 channels was asked for"),
+        "{text}"
+    );
+    assert!(!text.contains("allow_partial"), "no burn internals: {text}");
     let out = common::run_graph(tmp.path(), "reuse.yaml", &describe, &["fcn.params.decoder=plain"]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(1), "{text}");
-    assert!(text.contains("does not fit a resnet18 network (plain decoder) with 16 channels"), "{text}");
+    assert!(text.contains("and a resnet18 network (plain decoder) with 16 channels was asked for"), "{text}");
 }
 
 /// Training interrupted with Ctrl-C (SIGINT) and resumed with `--resume` gives exactly what an

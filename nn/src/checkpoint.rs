@@ -1,5 +1,7 @@
 //! Network checkpoints as SafeTensors files (burn-store), written atomically; loading
-//! checks that the file matches the architecture.
+//! checks that the file matches the architecture. Descriptor networks' checkpoints record
+//! their architecture and training steps in the file's metadata ([`CheckpointInfo`]), so
+//! they load without being told what they hold.
 
 use std::io::Write;
 use std::path::Path;
@@ -10,6 +12,66 @@ use burn::store::{ModuleSnapshot, SafetensorsStore};
 
 use super::fcn::Fcn;
 use super::model::Architecture;
+
+/// The metadata key of [`CheckpointInfo`] (the file's only metadata entry).
+const INFO_KEY: &str = "descry";
+
+/// What a descriptor network's checkpoint holds, recorded in its metadata.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CheckpointInfo {
+    /// Encoder, decoder and descriptor channels.
+    pub architecture: Architecture,
+    /// Optimiser steps the weights were trained for.
+    pub steps: usize,
+}
+
+/// The JSON text stored under [`INFO_KEY`]: the record plus what a reader outside descry
+/// needs (producer, input normalisation, output layout).
+fn info_json(info: &CheckpointInfo) -> Result<String, String> {
+    let value = serde_json::json!({
+        "producer": "descry (burn 0.22)",
+        "architecture": info.architecture,
+        "steps": info.steps,
+        "input": "N×3×H×W float32, RGB / 255 normalised by ImageNet's mean [0.485, 0.456, 0.406] and std [0.229, 0.224, 0.225]",
+        "output": "N×D×H×W float32, each pixel's D-vector of unit length",
+    });
+    serde_json::to_string(&value).map_err(|e| format!("cannot describe the checkpoint: {e}"))
+}
+
+/// A descriptor network's weights as SafeTensors bytes with `info` in the metadata.
+pub fn fcn_bytes<M: Module>(net: &M, info: &CheckpointInfo) -> Result<Vec<u8>, String> {
+    let mut store = SafetensorsStore::from_bytes(None).clear_metadata().metadata(INFO_KEY, info_json(info)?);
+    net.save_into(&mut store).map_err(|e| format!("cannot serialise the network: {e}"))?;
+    store.get_bytes().map_err(|e| format!("cannot serialise the network: {e}"))
+}
+
+/// The record of checkpoint `path`: `None` for a SafeTensors file without one (written
+/// before checkpoints had it, or by another program); an error for a file that is missing
+/// or not SafeTensors.
+pub fn read_info(path: &Path) -> Result<Option<CheckpointInfo>, String> {
+    use std::io::Read;
+    let fail = |why: String| format!("cannot read checkpoint `{}`: {why}", path.display());
+    let mut file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    let mut len = [0u8; 8];
+    file.read_exact(&mut len).map_err(|_| fail("too short for SafeTensors".into()))?;
+    let len = u64::from_le_bytes(len);
+    let size = file.metadata().map_err(|e| fail(e.to_string()))?.len();
+    if len == 0 || len > 100 << 20 || len + 8 > size {
+        return Err(fail("not SafeTensors (corrupt header length)".into()));
+    }
+    let mut header = vec![0u8; len as usize];
+    file.read_exact(&mut header).map_err(|e| fail(e.to_string()))?;
+    let header: serde_json::Value =
+        serde_json::from_slice(&header).map_err(|e| fail(format!("not SafeTensors (header: {e})")))?;
+    let Some(text) = header.get("__metadata__").and_then(|m| m.get(INFO_KEY)).and_then(|v| v.as_str()) else {
+        return Ok(None);
+    };
+    let record: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| fail(format!("its descry record is not JSON: {e}")))?;
+    serde_json::from_value(serde_json::json!({"architecture": record["architecture"], "steps": record["steps"]}))
+        .map(Some)
+        .map_err(|e| fail(format!("its descry record is malformed: {e}")))
+}
 
 /// Writes the network's weights to `path` (temporary file + rename).
 pub fn save(net: &Fcn, path: &Path) -> Result<(), String> {
@@ -100,6 +162,63 @@ pub fn load(arch: Architecture, path: &Path, device: &Device) -> Result<Fcn, Str
     Ok(net)
 }
 
+/// What the caller asks of a checkpoint: each part of the architecture, or `None` to take
+/// the file's.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Asked {
+    /// Encoder asked for.
+    pub encoder: Option<super::fcn::Encoder>,
+    /// Decoder asked for.
+    pub decoder: Option<super::fcn::Decoder>,
+    /// Descriptor channels asked for.
+    pub dim: Option<usize>,
+}
+
+/// The network in checkpoint `path` and its record. With a record, the architecture is the
+/// file's and a part of `asked` that differs is refused in one sentence naming both; without
+/// one (older files), `asked` with `fallback` for what it leaves open must fit the tensors.
+pub fn load_described(
+    path: &Path,
+    asked: Asked,
+    fallback: Architecture,
+    device: &Device,
+) -> Result<(Fcn, CheckpointInfo), String> {
+    if !path.is_file() {
+        return Err(format!("checkpoint `{}` does not exist", path.display()));
+    }
+    let info = match read_info(path)? {
+        Some(info) => {
+            let held = info.architecture;
+            let differs = asked.encoder.is_some_and(|e| e != held.encoder)
+                || asked.decoder.is_some_and(|d| d != held.decoder)
+                || asked.dim.is_some_and(|d| d != held.dim);
+            if differs {
+                let wanted = Architecture {
+                    encoder: asked.encoder.unwrap_or(held.encoder),
+                    decoder: asked.decoder.unwrap_or(held.decoder),
+                    dim: asked.dim.unwrap_or(held.dim),
+                };
+                return Err(format!(
+                    "checkpoint `{}` holds {}, and {} was asked for",
+                    path.display(),
+                    held.describe(),
+                    wanted.describe()
+                ));
+            }
+            info
+        }
+        None => CheckpointInfo {
+            architecture: Architecture {
+                encoder: asked.encoder.unwrap_or(fallback.encoder),
+                decoder: asked.decoder.unwrap_or(fallback.decoder),
+                dim: asked.dim.unwrap_or(fallback.dim),
+            },
+            steps: 0,
+        },
+    };
+    Ok((load(info.architecture, path, device)?, info))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,5 +249,40 @@ mod tests {
         let e = load(arch, &corrupt, &device).unwrap_err();
         assert!(e.contains("corrupt.safetensors"), "{e}");
         assert!(load(arch, &dir.path().join("none.safetensors"), &device).unwrap_err().contains("does not exist"));
+    }
+
+    #[test]
+    fn checkpoints_record_what_they_hold() {
+        let device = Device::flex();
+        let arch = Architecture { encoder: Encoder::Resnet18, decoder: Decoder::Resize, dim: 4 };
+        let net = arch.network(&device, 1);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("described.safetensors");
+        let info = CheckpointInfo { architecture: arch, steps: 42 };
+        write_bytes(&fcn_bytes(&net, &info).unwrap(), &path).unwrap();
+        assert_eq!(read_info(&path).unwrap(), Some(info));
+        assert_eq!(fcn_bytes(&net, &info).unwrap(), fcn_bytes(&net, &info).unwrap(), "the same bytes each time");
+        // Nothing asked: the file's network; asked what it holds: the same.
+        let fallback = Architecture { encoder: Encoder::Resnet34, decoder: Decoder::Batchnorm, dim: 16 };
+        let (_, got) = load_described(&path, Asked::default(), fallback, &device).unwrap();
+        assert_eq!(got, info);
+        let same = Asked { encoder: Some(Encoder::Resnet18), decoder: Some(Decoder::Resize), dim: Some(4) };
+        assert_eq!(load_described(&path, same, fallback, &device).unwrap().1, info);
+        let e = load_described(&path, Asked { dim: Some(8), ..Asked::default() }, fallback, &device).unwrap_err();
+        assert!(
+            e.ends_with("holds a resnet18 network (resize decoder) with 4 channels, and a resnet18 network (resize decoder) with 8 channels was asked for"),
+            "{e}"
+        );
+        // A file without the record (older checkpoints): the params (and defaults) must fit.
+        let old = dir.path().join("old.safetensors");
+        save(&net, &old).unwrap();
+        assert_eq!(read_info(&old).unwrap(), None);
+        let asked = Asked { encoder: Some(Encoder::Resnet18), decoder: Some(Decoder::Resize), dim: Some(4) };
+        assert_eq!(load_described(&old, asked, fallback, &device).unwrap().1.steps, 0);
+        let e = load_described(&old, Asked::default(), fallback, &device).unwrap_err();
+        assert!(e.contains("does not fit a resnet34 network"), "{e}");
+        let short = dir.path().join("short.safetensors");
+        std::fs::write(&short, b"abc").unwrap();
+        assert!(read_info(&short).unwrap_err().contains("too short"), "a corrupt file is an error");
     }
 }

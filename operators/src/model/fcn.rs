@@ -9,6 +9,7 @@ use descry_graph::{
     op_params, Inputs, NodeContext, OpError, Outputs, ParamIssue, PortSpec, TypedOperator, TypedValue, Value,
 };
 
+use crate::learn::checkpoint::{load_described, Asked};
 use crate::learn::fcn::{Decoder, Encoder};
 use crate::learn::model::{Architecture, DescriptorModel};
 use crate::model::value::ModelValue;
@@ -16,12 +17,13 @@ use crate::model::value::ModelValue;
 op_params! {
     /// Params of `model.fcn`.
     pub struct FcnParams {
-        /// Encoder: resnet34 (the paper's), resnet18 or mobilenetv2.
-        encoder: Encoder = Encoder::Resnet34,
+        /// Encoder: resnet34 (the paper's; the default), resnet18 or mobilenetv2. With `weights`, the checkpoint's unless given (a checkpoint of another one is refused).
+        encoder: Option<Encoder> = None,
         /// Decoder layout: batchnorm (descry's: 3×3 transposed convolutions with batch norm, a 1×1 head, input padded to a multiple of 32), resize (the same with each ×2 step nearest-neighbour up-sampling + a 3×3 convolution: no period-2 checkerboard in the descriptors, 4× those layers' multiply-adds) or plain (the reference benchmark's: 4×4 transposed convolutions with biases, no batch norm, a 3×3 last layer, maps cropped to their skips; trains far worse in short runs, see docs/operators.md).
-        decoder: Decoder = Decoder::Batchnorm,
-        /// Descriptor channels D (the paper's figures use 3 for RGB views).
-        dim: usize = 16,
+        /// The default is batchnorm; with `weights`, the checkpoint's unless given.
+        decoder: Option<Decoder> = None,
+        /// Descriptor channels D (16 by default; the paper's figures use 3 for RGB views). With `weights`, the checkpoint's unless given.
+        dim: Option<usize> = None,
         /// Start from these weights: a SafeTensors checkpoint written by `train.fit` (relative to the graph file).
         weights: Option<std::path::PathBuf> = None,
         /// Pretrained encoder weights in PyTorch layout (torchvision ResNet or MobileNetV2, .pth/.pt/.safetensors; scripts/fetch-weights.sh fetches ImageNet MobileNetV2 features); the decoder stays random.
@@ -62,7 +64,7 @@ impl TypedOperator for ModelFcn {
 
     fn check(p: &FcnParams) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
-        if !(1..=256).contains(&p.dim) {
+        if p.dim.is_some_and(|d| !(1..=256).contains(&d)) {
             issues.push(ParamIssue::at("dim", "`dim` must be between 1 and 256 channels"));
         }
         if p.weights.is_some() && p.pretrained.is_some() {
@@ -81,14 +83,21 @@ impl TypedOperator for ModelFcn {
 
     fn run(p: &FcnParams, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let device = Device::flex();
-        let arch = Architecture { encoder: p.encoder, decoder: p.decoder, dim: p.dim };
+        let mut arch = Architecture {
+            encoder: p.encoder.unwrap_or(Encoder::Resnet34),
+            decoder: p.decoder.unwrap_or(Decoder::Batchnorm),
+            dim: p.dim.unwrap_or(16),
+        };
+        let mut steps = 0;
         let net = match &p.weights {
             Some(w) => {
                 let path = ctx.resolve_path(w);
-                let net = crate::learn::checkpoint::load(arch, &path, &device).map_err(|e| {
-                    OpError::with_help(e, "give a checkpoint of the same `encoder`, `decoder` and `dim` (train.fit writes checkpoints/epoch-NNN.safetensors)")
+                let asked = Asked { encoder: p.encoder, decoder: p.decoder, dim: p.dim };
+                let (net, info) = load_described(&path, asked, arch, &device).map_err(|e| {
+                    OpError::with_help(e, "leave out `encoder`, `decoder` and `dim` to take the checkpoint's, or give another checkpoint (train.fit writes checkpoints/epoch-NNN.safetensors)")
                 })?;
-                tracing::info!(weights = %path.display(), "descriptor network loaded");
+                (arch, steps) = (info.architecture, info.steps);
+                tracing::info!(weights = %path.display(), network = %arch.describe(), steps, "descriptor network loaded");
                 net
             }
             None => {
@@ -96,16 +105,16 @@ impl TypedOperator for ModelFcn {
                 match &p.pretrained {
                     Some(w) => {
                         let path = ctx.resolve_path(w);
-                        let imported = crate::learn::pretrained::load_encoder(&mut net, p.encoder, &path).map_err(|e| {
+                        let imported = crate::learn::pretrained::load_encoder(&mut net, arch.encoder, &path).map_err(|e| {
                             OpError::with_help(e, "give encoder weights of the same architecture in PyTorch layout (scripts/fetch-weights.sh fetches MobileNetV2's)")
                         })?;
                         tracing::info!(weights = %path.display(), tensors = imported.tensors, ignored = imported.ignored, layout = %imported.layout.name(), "pretrained encoder loaded; decoder randomly initialised");
                     }
                     None => {
                         tracing::info!(
-                            encoder = %p.encoder.name(),
-                            decoder = %p.decoder.name(),
-                            dim = p.dim,
+                            encoder = %arch.encoder.name(),
+                            decoder = %arch.decoder.name(),
+                            dim = arch.dim,
                             "descriptor network randomly initialised (no pretrained weights)"
                         )
                     }
@@ -113,7 +122,7 @@ impl TypedOperator for ModelFcn {
                 net
             }
         };
-        let model = DescriptorModel { arch, net: Mutex::new(net), steps: 0 };
+        let model = DescriptorModel { arch, net: Mutex::new(net), steps };
         Ok(Outputs::new().with("model", Value::new(ModelValue(model))))
     }
 }

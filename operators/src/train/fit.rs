@@ -379,6 +379,9 @@ struct Trainer<'a> {
     progress: Progress,
     /// Steps of the whole training.
     total: usize,
+    /// The network's architecture and the steps it had before (for the checkpoints' record).
+    arch: Architecture,
+    steps_before: usize,
 }
 
 impl<'a> Trainer<'a> {
@@ -441,6 +444,8 @@ impl<'a> Trainer<'a> {
             optimizer,
             progress,
             total,
+            arch: model.arch,
+            steps_before: model.steps,
         };
         Ok((trainer, net))
     }
@@ -502,7 +507,11 @@ impl<'a> Trainer<'a> {
         let checkpoints = self.artifacts.join("checkpoints");
         let path = checkpoints.join(format!("epoch-{epoch:03}.safetensors"));
         let valid = net.valid();
-        let bytes = crate::learn::checkpoint::module_bytes(&valid).map_err(OpError::failed)?;
+        let info = crate::learn::checkpoint::CheckpointInfo {
+            architecture: self.arch,
+            steps: self.steps_before + self.progress.step,
+        };
+        let bytes = crate::learn::checkpoint::fcn_bytes(&valid, &info).map_err(OpError::failed)?;
         write_atomic(&path, &bytes).map_err(|e| OpError::io("write", &path, e))?;
         if let Some(keep) = self.p.keep_checkpoints {
             for old in (0..=epoch).rev().skip(keep) {

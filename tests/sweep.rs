@@ -71,6 +71,10 @@ fn a_sweep_runs_every_variant_once_and_tabulates_them() {
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("descry sweep") && html.contains("Over seeds") && html.contains("data:image/png;base64,"));
     assert!(html.contains("<td>v003</td><td><code>sift.params.size=6 seed=2</code></td><td>succeeded</td>"), "{html}");
+    // Each variant gets its page, linked from the sweep's and linking back.
+    assert!(html.contains("<a href=\"v003/report.html\">"), "{html}");
+    let variant = std::fs::read_to_string(out.join("v003/report.html")).unwrap();
+    assert!(variant.contains("descry run") && variant.contains("<a href=\"../report.html\">"), "{variant}");
 
     // Running again skips what is done; a variant without a finished run is run again.
     std::fs::remove_file(out.join("v002/run.json")).unwrap();

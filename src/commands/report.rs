@@ -98,13 +98,18 @@ pub fn sweep_page(dir: &Path) -> anyhow::Result<String> {
         let status = record["status"].as_str().unwrap_or("not run");
         let wall = record["wall_ms"].as_f64().map_or(String::new(), |ms| format!("{:.1}", ms / 1e3));
         let class = if status == "failed" { " class=\"failed\"" } else { "" };
+        // `report` writes each variant's page beside its run.json before this one.
+        let link = if dir.join(name).join("report.html").is_file() {
+            format!("<a href=\"{0}/report.html\">{0}/report.html</a>", escape(name))
+        } else {
+            format!("<code>descry report {}</code>", escape(&dir.join(name).display().to_string()))
+        };
         let _ = writeln!(
             out,
-            "<tr><td>{0}</td><td><code>{1}</code></td><td{class}>{2}</td><td class=\"num\">{wall}</td><td><code>descry report {3}</code></td></tr>",
+            "<tr><td>{0}</td><td><code>{1}</code></td><td{class}>{2}</td><td class=\"num\">{wall}</td><td>{link}</td></tr>",
             escape(name),
             escape(&overrides.join(" ")),
             escape(status),
-            escape(&dir.join(name).display().to_string()),
         );
     }
     out.push_str("</table>\n</body></html>\n");
@@ -151,6 +156,9 @@ pub fn page(run: &Path) -> anyhow::Result<String> {
         escape(record["graph_file"].as_str().unwrap_or("")),
     );
     let _ = writeln!(out, "<p>Command: <code>{}</code></p>", escape(&command_line(&record, "run")));
+    if run.parent().is_some_and(|p| p.join("sweep.json").is_file()) {
+        out.push_str("<p>A variant of a sweep: <a href=\"../report.html\">the sweep's page</a>.</p>\n");
+    }
 
     let results = run.join("results.md");
     if results.is_file() {
@@ -228,12 +236,37 @@ pub fn page(run: &Path) -> anyhow::Result<String> {
     Ok(out)
 }
 
+/// Writes `report.html` into every variant of sweep directory `dir` that has a run record,
+/// so that the sweep's page can link to them.
+fn variant_pages(dir: &Path) -> anyhow::Result<()> {
+    let listing_path = dir.join("sweep.json");
+    let listing: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(&listing_path).with_context(|| format!("cannot read `{}`", listing_path.display()))?,
+    )
+    .with_context(|| format!("`{}` is not valid JSON", listing_path.display()))?;
+    for v in listing["variants"].as_array().into_iter().flatten() {
+        let Some(name) = v["dir"].as_str() else { continue };
+        let variant = dir.join(name);
+        if variant.join("run.json").is_file() {
+            let path = variant.join("report.html");
+            write_atomic(&path, page(&variant)?.as_bytes())
+                .with_context(|| format!("cannot write `{}`", path.display()))?;
+        }
+    }
+    Ok(())
+}
+
 /// Writes the page of `run` to `out` (default `RUN/report.html`) and returns its path.
 pub fn report(run: &Path, out: Option<&Path>) -> anyhow::Result<PathBuf> {
     if !run.is_dir() {
         bail!("`{}` is not a folder; give a run directory written by `descry run`", run.display());
     }
-    let html = if run.join("sweep.json").is_file() { sweep_page(run)? } else { page(run)? };
+    let html = if run.join("sweep.json").is_file() {
+        variant_pages(run)?;
+        sweep_page(run)?
+    } else {
+        page(run)?
+    };
     let path = out.map_or_else(|| run.join("report.html"), Path::to_path_buf);
     write_atomic(&path, html.as_bytes()).with_context(|| format!("cannot write `{}`", path.display()))?;
     Ok(path)

@@ -291,6 +291,18 @@ fn tiny_training_lowers_loss_and_evaluation_error() {
     assert!(fp(&after, "pck_auc") > fp(&before, "pck_auc"));
     let rows = std::fs::read_to_string(run.join("nodes/eval_after/queries.csv")).unwrap().lines().count();
     assert_eq!(rows as u64, 1 + after["pooled"]["queries"].as_u64().unwrap());
+    // The held-out matches, scored after every epoch: a row each, the last one what
+    // eval.correspondence gives on the trained network, the first worse than it.
+    let heldout = std::fs::read_to_string(run.join("nodes/train/heldout.csv")).unwrap();
+    let lines: Vec<&str> = heldout.lines().collect();
+    assert_eq!(lines[0], "epoch,step,fp_image,fp_object,median_px,pck3,pck5,pck10");
+    assert_eq!(lines.len(), 5, "{heldout}");
+    let column = |line: &str, k: usize| -> f64 { line.split(',').nth(k).unwrap().parse().unwrap() };
+    let figures = &after["figures"];
+    assert!((column(lines[4], 3) - figures["fp_object"].as_f64().unwrap()).abs() < 0.01, "{heldout}\n{figures}");
+    assert!((column(lines[4], 4) - figures["median_px"].as_f64().unwrap()).abs() < 0.01, "{heldout}\n{figures}");
+    assert!(column(lines[1], 3) > column(lines[4], 3), "{heldout}");
+    assert!(run.join("nodes/train/heldout.png").is_file());
 }
 
 /// `--backend` sets the backend of every training and inference node; a backend this build

@@ -1,5 +1,6 @@
 # A tiny training run with a before/after evaluation on a held-out rendered video (test of
-# tests/train_graph.rs: training must lower the loss and the false-positive percentile).
+# tests/train_graph.rs: training must lower the loss and the false-positive percentile;
+# the training scores the same held-out matches after every epoch).
 version: 1
 name: tiny-train-eval
 seed: 3
@@ -20,7 +21,8 @@ nodes:
     op: loss.contrastive
   train:
     op: train.fit
-    in: {model: fcn.model, samples: sample.samples, loss: loss.loss}
+    in: {model: fcn.model, samples: sample.samples, loss: loss.loss,
+         heldout_frames: test.frames, heldout_matches: truth.matches, heldout_masks: test.masks}
     params: {epochs: 4, batch: 2, lr: 1.0e-3}
   test:
     op: source.render

@@ -96,47 +96,9 @@ impl TypedOperator for EvalCorrespondence {
             }
             (desc, inputs.optional::<MaskSeq>("masks")?)
         };
-        let index = |seq: &DescriptorSeq| -> HashMap<usize, usize> {
-            seq.indices.iter().enumerate().map(|(k, &i)| (i, k)).collect()
-        };
-        let (by_index, by_index_b) = (index(desc), index(desc_b));
-        let mask_by_index: Option<HashMap<usize, usize>> =
-            masks.as_ref().map(|m| m.indices.iter().enumerate().map(|(k, &i)| (i, k)).collect());
-        let find = |map: &HashMap<usize, usize>, i: usize, what: &str| {
-            map.get(&i).copied().ok_or_else(|| {
-                OpError::with_help(
-                    format!("frame {i} of the matches has no descriptor image"),
-                    format!("describe the same frames the matches were made from ({what})"),
-                )
-            })
-        };
-        let device = Device::flex();
         let bar = ctx.progress(matches.pairs.len(), "evaluating");
-        let mut pairs = Vec::with_capacity(matches.pairs.len());
-        let mut near_px = 0;
-        for pm in &matches.pairs {
-            ctx.check_cancelled()?;
-            let (fa, fb) =
-                (&desc.maps[find(&by_index, pm.a, "frame A")?], &desc_b.maps[find(&by_index_b, pm.b, "frame B")?]);
-            let mask = match (&masks, &mask_by_index) {
-                (Some(m), Some(ix)) => {
-                    let k = ix.get(&pm.b).ok_or_else(|| {
-                        OpError::failed(format!(
-                            "frame {} of the matches has no mask; give masks of the same frames",
-                            pm.b
-                        ))
-                    })?;
-                    Some(m.masks[*k].as_ref())
-                }
-                _ => None,
-            };
-            let queries: Vec<([u32; 2], [u32; 2])> = pm.matches.iter().filter_map(|m| m.b.map(|b| (m.a, b))).collect();
-            near_px = (p.near * fb.width as f32).round() as u32;
-            let queries = evaluate_pair(fa, fb, &queries, mask, near_px, &device)
-                .map_err(|e| OpError::failed(format!("pair {}→{}: {e}", pm.a, pm.b)))?;
-            pairs.push(PairEval { a: pm.a, b: pm.b, queries });
-            bar.inc(1);
-        }
+        let (pairs, near_px) =
+            score_pairs(matches, (desc, desc_b), masks, p.near, &|| ctx.check_cancelled(), &|| bar.inc(1))?;
         bar.finish_and_clear();
         let eval = CorrespondenceEval {
             method: p.label.clone().unwrap_or_else(|| ctx.node_id.to_string()),
@@ -149,6 +111,58 @@ impl TypedOperator for EvalCorrespondence {
         tracing::info!(summary = %descry_graph::PortValue::summary(&eval), "evaluated");
         Ok(Outputs::new().with("eval", Value::new(eval)))
     }
+}
+
+/// Scores `matches` between descriptor images `desc` (A's video) and `desc_b` (B's; the
+/// same for matches within one video), with B's `masks` for the on-object figures: one
+/// [`PairEval`] per pair, and the `near` band in pixels. `check` is asked before each pair
+/// (cancellation), `tick` after it (progress).
+pub fn score_pairs(
+    matches: &MatchSet,
+    (desc, desc_b): (&DescriptorSeq, &DescriptorSeq),
+    masks: Option<&MaskSeq>,
+    near: f32,
+    check: &dyn Fn() -> Result<(), OpError>,
+    tick: &dyn Fn(),
+) -> Result<(Vec<PairEval>, u32), OpError> {
+    let index = |seq: &DescriptorSeq| -> HashMap<usize, usize> {
+        seq.indices.iter().enumerate().map(|(k, &i)| (i, k)).collect()
+    };
+    let (by_index, by_index_b) = (index(desc), index(desc_b));
+    let mask_by_index: Option<HashMap<usize, usize>> =
+        masks.as_ref().map(|m| m.indices.iter().enumerate().map(|(k, &i)| (i, k)).collect());
+    let find = |map: &HashMap<usize, usize>, i: usize, what: &str| {
+        map.get(&i).copied().ok_or_else(|| {
+            OpError::with_help(
+                format!("frame {i} of the matches has no descriptor image"),
+                format!("describe the same frames the matches were made from ({what})"),
+            )
+        })
+    };
+    let device = Device::flex();
+    let mut pairs = Vec::with_capacity(matches.pairs.len());
+    let mut near_px = 0;
+    for pm in &matches.pairs {
+        check()?;
+        let (fa, fb) =
+            (&desc.maps[find(&by_index, pm.a, "frame A")?], &desc_b.maps[find(&by_index_b, pm.b, "frame B")?]);
+        let mask = match (&masks, &mask_by_index) {
+            (Some(m), Some(ix)) => {
+                let k = ix.get(&pm.b).ok_or_else(|| {
+                    OpError::failed(format!("frame {} of the matches has no mask; give masks of the same frames", pm.b))
+                })?;
+                Some(m.masks[*k].as_ref())
+            }
+            _ => None,
+        };
+        let queries: Vec<([u32; 2], [u32; 2])> = pm.matches.iter().filter_map(|m| m.b.map(|b| (m.a, b))).collect();
+        near_px = (near * fb.width as f32).round() as u32;
+        let queries = evaluate_pair(fa, fb, &queries, mask, near_px, &device)
+            .map_err(|e| OpError::failed(format!("pair {}→{}: {e}", pm.a, pm.b)))?;
+        pairs.push(PairEval { a: pm.a, b: pm.b, queries });
+        tick();
+    }
+    Ok((pairs, near_px))
 }
 
 /// Writes `metrics.json` (pooled, per pair, mean ± std over pairs) and `queries.csv` (one

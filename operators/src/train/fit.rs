@@ -13,6 +13,7 @@ use descry_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::heldout::Heldout;
 use super::indices::sample_indices;
 use super::state::{self, Progress};
 use crate::learn::adam::{Decay, FusedAdam};
@@ -23,7 +24,7 @@ use crate::learn::model::{Architecture, DescriptorModel};
 use crate::loss::contrastive::LossValue;
 use crate::model::value::ModelValue;
 use crate::rng::Rng;
-use crate::types::{PairSamples, SampleSet};
+use crate::types::{FrameSeq, MaskSeq, MatchSet, PairSamples, SampleSet};
 
 /// Optimiser.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -239,13 +240,22 @@ impl TypedOperator for Train {
         the epoch, step and pairs named (and the last good checkpoint). Writes a SafeTensors checkpoint per epoch \
         (checkpoints/epoch-NNN.safetensors, atomically; `model.fcn`'s `weights` loads one), loss.csv (per step) and \
         loss.png. Interrupted (Ctrl-C), it saves network, optimiser and position in resume/ (also at every epoch end); \
-        `descry run --resume RUN_DIR` continues from there with the same result as an uninterrupted run.";
+        `descry run --resume RUN_DIR` continues from there with the same result as an uninterrupted run. With \
+        `heldout_frames` and `heldout_matches` wired, every epoch ends by scoring those matches with the network so \
+        far (eval.correspondence's figures, on the object with `heldout_masks`): heldout.csv and heldout.png.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
             PortSpec::new("model", ModelValue::TYPE, "the network to train (from model.fcn)"),
             PortSpec::new("samples", SampleSet::TYPE, "matches and non-matches per frame pair (from sample.pairs)"),
             PortSpec::new("loss", LossValue::TYPE, "the loss (from loss.contrastive)"),
+            PortSpec::optional("heldout_frames", FrameSeq::TYPE, "frames never trained on, scored after every epoch"),
+            PortSpec::optional(
+                "heldout_matches",
+                MatchSet::TYPE,
+                "their ground-truth matches (truth.matches or truth.flow, within one video)",
+            ),
+            PortSpec::optional("heldout_masks", MaskSeq::TYPE, "their object masks (adds the on-object figures)"),
         ]
     }
 
@@ -298,6 +308,10 @@ impl TypedOperator for Train {
             );
         }
         let (mut trainer, mut net) = Trainer::resume_or_start(p, model, samples.draws, &usable_of, size, &loss, ctx)?;
+        trainer.heldout = Heldout::from_inputs(inputs)?;
+        if let Some(h) = trainer.heldout.as_mut() {
+            h.restore(&trainer.artifacts, trainer.progress.epoch).map_err(OpError::failed)?;
+        }
         let bar = ctx.progress(trainer.total, "training");
         bar.set_position(trainer.progress.step as u64);
         // The shuffle of every epoch comes from one stream; a resumed run replays the
@@ -382,6 +396,8 @@ struct Trainer<'a> {
     /// The network's architecture and the steps it had before (for the checkpoints' record).
     arch: Architecture,
     steps_before: usize,
+    /// Held-out matches to score after every epoch.
+    heldout: Option<Heldout<'a>>,
 }
 
 impl<'a> Trainer<'a> {
@@ -446,6 +462,7 @@ impl<'a> Trainer<'a> {
             total,
             arch: model.arch,
             steps_before: model.steps,
+            heldout: None,
         };
         Ok((trainer, net))
     }
@@ -520,6 +537,18 @@ impl<'a> Trainer<'a> {
                     std::fs::remove_file(&stale).map_err(|e| OpError::io("delete", &stale, e))?;
                 }
             }
+        }
+        if let Some(h) = self.heldout.as_mut() {
+            let f = h.score(&valid, self.arch, epoch, self.progress.step)?;
+            tracing::info!(
+                epoch,
+                fp_image = f.fp_image,
+                fp_object = f.fp_object.unwrap_or(f64::NAN),
+                median_px = f.median_px,
+                pck10 = f.pck10,
+                "held-out matches"
+            );
+            h.write(&self.artifacts)?;
         }
         let progress = &mut self.progress;
         progress.epoch = epoch + 1;

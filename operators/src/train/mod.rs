@@ -5,6 +5,7 @@
 pub mod deeplab;
 pub mod fit;
 pub mod flownet;
+pub mod heldout;
 pub mod indices;
 pub mod state;
 

@@ -123,6 +123,17 @@ pub enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Put two run directories side by side on one HTML page: the figures of the
+    /// evaluations both hold (with the difference), their tables, images and videos.
+    Compare {
+        /// The first run directory (A).
+        run_a: PathBuf,
+        /// The second run directory (B).
+        run_b: PathBuf,
+        /// Where to write the page (neither run's folder is written to).
+        #[arg(long, default_value = "compare.html")]
+        out: PathBuf,
+    },
     /// Benchmarks that print figures.
     Bench {
         /// Which benchmark.

@@ -2,6 +2,7 @@
 
 mod bench;
 mod cache;
+mod compare;
 mod extend;
 mod graph;
 mod ops;
@@ -55,6 +56,11 @@ pub fn dispatch(cli: Cli, out: Output) -> anyhow::Result<ExitCode> {
         Command::Bench { command } => bench::bench(&registry, command),
         Command::Sweep(args) => sweep::sweep(&registry, args, out),
         Command::Cache { command, cache_dir } => cache::cache(&registry, command, cache_dir),
+        Command::Compare { run_a, run_b, out } => {
+            let path = compare::compare(&run_a, &run_b, &out)?;
+            println!("comparison: {}", path.display());
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Report { run_dir, out } => {
             let path = report::report(&run_dir, out.as_deref())?;
             println!("report: {}", path.display());

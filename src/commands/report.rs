@@ -2,7 +2,7 @@
 //! results tables, figures, loss curves, descriptor and tracking images and videos, all
 //! embedded (data URIs), so the file can be mailed or opened anywhere.
 
-mod markdown;
+pub(super) mod markdown;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -16,7 +16,8 @@ use markdown::{escape, to_html};
 /// Media larger than this are linked by relative path instead of embedded.
 const EMBED_LIMIT: u64 = 24 << 20;
 
-const STYLE: &str = "body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}\
+pub(super) const STYLE: &str =
+    "body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}\
 table{border-collapse:collapse;margin:1em 0;font-size:14px}th,td{border:1px solid #ccc;padding:4px 8px}\
 th{background:#f3f3f3}td.num,th.num{text-align:right}code{background:#f3f3f3;padding:0 3px}\
 figure{display:inline-block;margin:8px;vertical-align:top}figcaption{font-size:13px;color:#555}\
@@ -28,7 +29,7 @@ fn data_uri(path: &Path, mime: &str) -> anyhow::Result<String> {
 }
 
 /// Files with extension `ext` directly inside `dir`, sorted.
-fn files_in(dir: &Path, ext: &str) -> Vec<PathBuf> {
+pub(super) fn files_in(dir: &Path, ext: &str) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
         .into_iter()
         .flatten()
@@ -40,7 +41,8 @@ fn files_in(dir: &Path, ext: &str) -> Vec<PathBuf> {
     v
 }
 
-fn media(out: &mut String, run: &Path, path: &Path) -> anyhow::Result<()> {
+/// Appends `path` (a PNG or MP4 inside `run`) as a figure, embedded unless it is large.
+pub(super) fn media(out: &mut String, run: &Path, path: &Path) -> anyhow::Result<()> {
     let rel = path.strip_prefix(run).unwrap_or(path).display().to_string();
     let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
     let is_video = path.extension().is_some_and(|e| e == "mp4");
@@ -118,7 +120,7 @@ pub fn sweep_page(dir: &Path) -> anyhow::Result<String> {
 
 /// The `descry run`/`descry sweep` command line a record (`run.json`, `sweep.json`) was
 /// made with: its graph file, presets, `--set` overrides and `--sweep` axes.
-fn command_line(record: &serde_json::Value, sub: &str) -> String {
+pub(super) fn command_line(record: &serde_json::Value, sub: &str) -> String {
     let strings = |key: &str| -> Vec<String> {
         record[key].as_array().into_iter().flatten().filter_map(|v| v.as_str().map(str::to_string)).collect()
     };

@@ -30,7 +30,10 @@ packages=(pkg-config clang libclang-dev libopencv-dev libopencv-contrib-dev libf
 # is installed.
 if [ "$models" = 1 ]; then
   command -v npm >/dev/null 2>&1 || packages+=(npm)
-  python3 -c 'import ensurepip' >/dev/null 2>&1 || packages+=(python3-venv)
+  # Debian's python3 ships a disabled ensurepip without python3-venv: try a real venv.
+  venv_probe=$(mktemp -d)
+  python3 -m venv "$venv_probe/v" >/dev/null 2>&1 || packages+=(python3-venv)
+  rm -rf "$venv_probe"
 fi
 missing=()
 for p in "${packages[@]}"; do

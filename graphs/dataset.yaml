@@ -28,6 +28,12 @@ vars:
   lr: 1.0e-4
   encoder: resnet34
   decoder: resize
+  # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
+  # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes.
+  flow_gaps: [1]
+  # Scale augmentation of each pair's B: zoomed about its object by a factor in
+  # [1 / (1 + s), 1 + s]; 0 is off.
+  scale: 0.0
   # Evaluation: random frame pairs per table cell and query pixels (on the object) per pair.
   pairs: 10
   queries: 400
@@ -55,10 +61,14 @@ nodes:
     op: flow.farneback
     in: {frames: train_frames.frames, masks: segment.masks}
     params: {masked: true, fb_check: true}
+  chain:
+    op: flow.compose
+    in: {flow: flow.flow, valid: flow.valid, masks: segment.masks}
+    params: {gaps: "${vars.flow_gaps}"}
   sample:
     op: sample.pairs
-    in: {frames: train_frames.frames, masks: segment.masks, flow: flow.flow, valid: flow.valid}
-    params: {matches: 2500, non_matches: 120}
+    in: {frames: train_frames.frames, masks: segment.masks, flow: chain.flow, valid: chain.valid}
+    params: {matches: 2500, non_matches: 120, scale: "${vars.scale}"}
   fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", decoder: "${vars.decoder}", dim: 16}

@@ -3,7 +3,8 @@
 # train half of the office video, tested against dense SIFT on the test half and on the
 # clutter video (a background never trained on), three training draws each; then the same
 # with background randomisation (noise behind half the pairs, background non-matches
-# weighted 10x) and with scale augmentation on top. Sweep folders under runs/targets/.
+# weighted 10x) and with scale augmentation on top; and the drill with pairs up to 8 frames
+# apart. Sweep folders under runs/targets/.
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 D=runs/targets
@@ -21,4 +22,6 @@ for obj in drill figure; do
 done
 descry sweep graphs/dataset.yaml --set vars.train="$PWD/$D/data/drill-office" --set vars.other="$PWD/$D/data/drill-clutter" \
   --set vars.object=drill "${BG[@]}" --set sample.params.scale=0.5 --metric fp_object --out "$D/drill-bg-scale"
-python3 docs/experiments/2026-12-24-targets/table.py drill=$D/drill figure=$D/figure drill-bg=$D/drill-bg figure-bg=$D/figure-bg drill-bg-scale=$D/drill-bg-scale
+descry sweep graphs/dataset.yaml --set vars.train="$PWD/$D/data/drill-office" --set vars.other="$PWD/$D/data/drill-clutter" \
+  --set vars.object=drill --set "vars.flow_gaps=[1, 2, 4, 8]" --metric fp_object --out "$D/drill-gaps"
+python3 docs/experiments/2026-12-24-targets/table.py drill=$D/drill figure=$D/figure drill-bg=$D/drill-bg figure-bg=$D/figure-bg drill-bg-scale=$D/drill-bg-scale drill-gaps=$D/drill-gaps

@@ -19,6 +19,18 @@ fn write_clip(dir: &Path, path: &Path, object: &str, background: &str) {
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
 }
 
+/// `graphs/video.yaml` on `clip` into `run` at 96×72, one epoch of a ResNet-18, the first 14
+/// frames training; `extra` are further `--set`s.
+fn tiny_run(run: &Path, clip: &Path, extra: &[&str]) -> std::process::Output {
+    let video = format!("vars.video={}", clip.display());
+    let mut args = vec!["run", "graphs/video.yaml", "--no-progress", "--out", run.to_str().unwrap()];
+    let tiny = ["vars.size=[96,72]", "vars.epochs=1", "vars.train_end=14", "fcn.params.encoder=resnet18"];
+    for s in std::iter::once(video.as_str()).chain(tiny).chain(extra.iter().copied()) {
+        args.extend(["--set", s]);
+    }
+    common::run(&args)
+}
+
 #[test]
 fn the_video_graph_trains_descriptors_from_a_clip() {
     let tmp = tempfile::tempdir().unwrap();
@@ -26,21 +38,8 @@ fn the_video_graph_trains_descriptors_from_a_clip() {
     write_clip(tmp.path(), &clip, "drill", "office");
     let run = tmp.path().join("run");
     let video = format!("vars.video={}", clip.display());
-    let sets = [
-        video.as_str(),
-        "vars.size=[96,72]",
-        "vars.epochs=1",
-        "vars.train_end=14",
-        "fcn.params.encoder=resnet18",
-        "segment.op=segment.motion",
-        "segment.in={frames: video.frames}",
-        "segment.params={}",
-    ];
-    let mut args = vec!["run", "graphs/video.yaml", "--no-progress", "--out", run.to_str().unwrap()];
-    for s in sets {
-        args.extend(["--set", s]);
-    }
-    let out = common::run(&args);
+    let motion = ["segment.op=segment.motion", "segment.in={frames: video.frames}", "segment.params={}"];
+    let out = tiny_run(&run, &clip, &motion);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(0), "{text}");
     let record = common::read_json(&run.join("run.json"));
@@ -104,20 +103,8 @@ fn the_video_graph_with_the_pretrained_segmenter() {
     let clip = tmp.path().join("clip.mp4");
     write_clip(tmp.path(), &clip, "figure", "plain");
     let run = tmp.path().join("run");
-    let (video, segmenter) = (format!("vars.video={}", clip.display()), format!("vars.segmenter={}", model.display()));
-    let sets = [
-        video.as_str(),
-        segmenter.as_str(),
-        "vars.size=[96,72]",
-        "vars.epochs=1",
-        "vars.train_end=14",
-        "fcn.params.encoder=resnet18",
-    ];
-    let mut args = vec!["run", "graphs/video.yaml", "--no-progress", "--out", run.to_str().unwrap()];
-    for s in sets {
-        args.extend(["--set", s]);
-    }
-    let out = common::run(&args);
+    let segmenter = format!("vars.segmenter={}", model.display());
+    let out = tiny_run(&run, &clip, &[segmenter.as_str()]);
     let text = common::text(&out);
     assert_eq!(out.status.code(), Some(0), "{text}");
     let record = common::read_json(&run.join("run.json"));

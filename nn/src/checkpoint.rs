@@ -174,6 +174,17 @@ pub struct Asked {
     pub dim: Option<usize>,
 }
 
+impl Asked {
+    /// The architecture asked for, `base`'s parts where nothing is.
+    pub fn or(self, base: Architecture) -> Architecture {
+        Architecture {
+            encoder: self.encoder.unwrap_or(base.encoder),
+            decoder: self.decoder.unwrap_or(base.decoder),
+            dim: self.dim.unwrap_or(base.dim),
+        }
+    }
+}
+
 /// The network in checkpoint `path` and its record. With a record, the architecture is the
 /// file's and a part of `asked` that differs is refused in one sentence naming both; without
 /// one (older files), `asked` with `fallback` for what it leaves open must fit the tensors.
@@ -189,15 +200,8 @@ pub fn load_described(
     let info = match read_info(path)? {
         Some(info) => {
             let held = info.architecture;
-            let differs = asked.encoder.is_some_and(|e| e != held.encoder)
-                || asked.decoder.is_some_and(|d| d != held.decoder)
-                || asked.dim.is_some_and(|d| d != held.dim);
-            if differs {
-                let wanted = Architecture {
-                    encoder: asked.encoder.unwrap_or(held.encoder),
-                    decoder: asked.decoder.unwrap_or(held.decoder),
-                    dim: asked.dim.unwrap_or(held.dim),
-                };
+            let wanted = asked.or(held);
+            if wanted != held {
                 return Err(format!(
                     "checkpoint `{}` holds {}, and {} was asked for",
                     path.display(),
@@ -207,14 +211,7 @@ pub fn load_described(
             }
             info
         }
-        None => CheckpointInfo {
-            architecture: Architecture {
-                encoder: asked.encoder.unwrap_or(fallback.encoder),
-                decoder: asked.decoder.unwrap_or(fallback.decoder),
-                dim: asked.dim.unwrap_or(fallback.dim),
-            },
-            steps: 0,
-        },
+        None => CheckpointInfo { architecture: asked.or(fallback), steps: 0 },
     };
     Ok((load(info.architecture, path, device)?, info))
 }

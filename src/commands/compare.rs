@@ -10,7 +10,7 @@ use anyhow::{bail, Context};
 use descry_graph::rundir::write_atomic;
 
 use super::report::markdown::{escape, to_html};
-use super::report::{command_line, files_in, media, STYLE};
+use super::report::{command_line, files_in, media, node_media, run_record, STYLE};
 
 /// The figures compared, with their names in the table.
 const FIGURES: [(&str, &str); 6] = [
@@ -26,11 +26,7 @@ fn record(run: &Path) -> anyhow::Result<serde_json::Value> {
     if !run.is_dir() {
         bail!("`{}` is not a folder; give two run directories written by `descry run`", run.display());
     }
-    let path = run.join("run.json");
-    let text = std::fs::read_to_string(&path).with_context(|| {
-        format!("`{}` is not a run directory (no readable run.json); give a folder `descry run` wrote", run.display())
-    })?;
-    serde_json::from_str(&text).with_context(|| format!("`{}` is not valid JSON", path.display()))
+    run_record(run)
 }
 
 /// Per node id, the `figures` of its metrics.json (evaluation nodes), in node order.
@@ -57,15 +53,8 @@ fn named_media(run: &Path, rec: &serde_json::Value) -> BTreeSet<PathBuf> {
         .collect();
     for n in rec["nodes"].as_array().into_iter().flatten() {
         let Some(id) = n["id"].as_str() else { continue };
-        let dir = run.join("nodes").join(id);
-        for p in files_in(&dir, "png").into_iter().chain(files_in(&dir, "mp4")) {
-            let per_frame = p.file_stem().is_some_and(|s| s.to_string_lossy().chars().all(|c| c.is_ascii_digit()));
-            if !per_frame {
-                if let Ok(rel) = p.strip_prefix(run) {
-                    out.insert(rel.to_path_buf());
-                }
-            }
-        }
+        let (named, _) = node_media(&run.join("nodes").join(id));
+        out.extend(named.iter().filter_map(|p| p.strip_prefix(run).ok().map(Path::to_path_buf)));
     }
     out
 }

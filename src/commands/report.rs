@@ -64,14 +64,18 @@ pub(super) fn media(out: &mut String, run: &Path, path: &Path) -> anyhow::Result
     Ok(())
 }
 
-/// Builds the page of a sweep directory: its results tables and chart, and per variant its
-/// overrides and status.
-pub fn sweep_page(dir: &Path) -> anyhow::Result<String> {
+/// The sweep directory `dir`'s listing (`sweep.json`).
+fn sweep_listing(dir: &Path) -> anyhow::Result<serde_json::Value> {
     let listing_path = dir.join("sweep.json");
-    let listing: serde_json::Value = serde_json::from_str(
+    serde_json::from_str(
         &std::fs::read_to_string(&listing_path).with_context(|| format!("cannot read `{}`", listing_path.display()))?,
     )
-    .with_context(|| format!("`{}` is not valid JSON", listing_path.display()))?;
+    .with_context(|| format!("`{}` is not valid JSON", listing_path.display()))
+}
+
+/// Builds the page of a sweep directory from its `listing`: its results tables and chart,
+/// and per variant its overrides, status and page.
+pub fn sweep_page(dir: &Path, listing: &serde_json::Value) -> anyhow::Result<String> {
     let graph = listing["graph_file"].as_str().unwrap_or("?");
     let mut out = String::new();
     let _ = write!(
@@ -80,7 +84,7 @@ pub fn sweep_page(dir: &Path) -> anyhow::Result<String> {
          <h1>descry sweep: <code>{0}</code></h1>\n",
         escape(graph)
     );
-    let _ = writeln!(out, "<p>Command: <code>{}</code></p>", escape(&command_line(&listing, "sweep")));
+    let _ = writeln!(out, "<p>Command: <code>{}</code></p>", escape(&command_line(listing, "sweep")));
     match std::fs::read_to_string(dir.join("results.md")) {
         Ok(md) => out.push_str(&to_html(&md)),
         Err(_) => out.push_str("<p>No results.md yet: run <code>descry sweep</code> on the graph.</p>\n"),
@@ -136,14 +140,28 @@ pub(super) fn command_line(record: &serde_json::Value, sub: &str) -> String {
     line
 }
 
-/// Builds the page of run directory `run`.
-pub fn page(run: &Path) -> anyhow::Result<String> {
+/// The run record (`run.json`) of run directory `run`.
+pub(super) fn run_record(run: &Path) -> anyhow::Result<serde_json::Value> {
     let record_path = run.join("run.json");
     let text = std::fs::read_to_string(&record_path).with_context(|| {
         format!("`{}` is not a run directory (no readable run.json); give a folder `descry run` wrote", run.display())
     })?;
-    let record: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("`{}` is not valid JSON", record_path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("`{}` is not valid JSON", record_path.display()))
+}
+
+/// A node folder's images and videos: the named ones (figure.png, loss.png, tracking.mp4)
+/// and the per-frame ones (000012.png …), each sorted.
+pub(super) fn node_media(dir: &Path) -> (Vec<PathBuf>, Vec<PathBuf>) {
+    let all = files_in(dir, "png").into_iter().chain(files_in(dir, "mp4"));
+    let per_frame =
+        |p: &PathBuf| p.file_stem().is_some_and(|s| s.to_string_lossy().chars().all(|c| c.is_ascii_digit()));
+    let (frames, named): (Vec<PathBuf>, Vec<PathBuf>) = all.partition(per_frame);
+    (named, frames)
+}
+
+/// Builds the page of run directory `run`.
+pub fn page(run: &Path) -> anyhow::Result<String> {
+    let record = run_record(run)?;
     let name = record["graph"].as_str().unwrap_or("run");
     let mut out = String::new();
     let _ = write!(
@@ -177,32 +195,28 @@ pub fn page(run: &Path) -> anyhow::Result<String> {
 
     // Per-node images and videos (files directly in each node's folder).
     let nodes = record["nodes"].as_array().cloned().unwrap_or_default();
-    let mut node_media = String::new();
+    let mut node_html = String::new();
     for n in &nodes {
         let id = n["id"].as_str().unwrap_or("");
         let dir = run.join("nodes").join(id);
-        // Named files (figure.png, loss.png, tracking.mp4) are shown; per-frame files
-        // (000012.png …) are counted, not embedded.
-        let all: Vec<PathBuf> = files_in(&dir, "png").into_iter().chain(files_in(&dir, "mp4")).collect();
-        let per_frame =
-            |p: &PathBuf| p.file_stem().is_some_and(|s| s.to_string_lossy().chars().all(|c| c.is_ascii_digit()));
-        let (frames, named): (Vec<PathBuf>, Vec<PathBuf>) = all.into_iter().partition(per_frame);
+        // Named files are shown; per-frame files are counted, not embedded.
+        let (named, frames) = node_media(&dir);
         if named.is_empty() {
             continue;
         }
         let _ =
-            writeln!(node_media, "<h3>{} <small>({})</small></h3>", escape(id), escape(n["op"].as_str().unwrap_or("")));
+            writeln!(node_html, "<h3>{} <small>({})</small></h3>", escape(id), escape(n["op"].as_str().unwrap_or("")));
         for f in &named {
-            media(&mut node_media, run, f)?;
+            media(&mut node_html, run, f)?;
         }
         if !frames.is_empty() {
             let _ =
-                writeln!(node_media, "<p>{} per-frame images in <code>nodes/{}/</code>.</p>", frames.len(), escape(id));
+                writeln!(node_html, "<p>{} per-frame images in <code>nodes/{}/</code>.</p>", frames.len(), escape(id));
         }
     }
-    if !node_media.is_empty() {
+    if !node_html.is_empty() {
         out.push_str("<h2>Images from the nodes</h2>\n");
-        out.push_str(&node_media);
+        out.push_str(&node_html);
     }
 
     out.push_str("<h2>Nodes</h2>\n<table><thead><tr><th>Node</th><th>Operator</th><th>Status</th><th class=\"num\">ms</th><th>Outputs / error</th></tr></thead><tbody>\n");
@@ -240,12 +254,7 @@ pub fn page(run: &Path) -> anyhow::Result<String> {
 
 /// Writes `report.html` into every variant of sweep directory `dir` that has a run record,
 /// so that the sweep's page can link to them.
-fn variant_pages(dir: &Path) -> anyhow::Result<()> {
-    let listing_path = dir.join("sweep.json");
-    let listing: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(&listing_path).with_context(|| format!("cannot read `{}`", listing_path.display()))?,
-    )
-    .with_context(|| format!("`{}` is not valid JSON", listing_path.display()))?;
+fn variant_pages(dir: &Path, listing: &serde_json::Value) -> anyhow::Result<()> {
     for v in listing["variants"].as_array().into_iter().flatten() {
         let Some(name) = v["dir"].as_str() else { continue };
         let variant = dir.join(name);
@@ -264,8 +273,9 @@ pub fn report(run: &Path, out: Option<&Path>) -> anyhow::Result<PathBuf> {
         bail!("`{}` is not a folder; give a run directory written by `descry run`", run.display());
     }
     let html = if run.join("sweep.json").is_file() {
-        variant_pages(run)?;
-        sweep_page(run)?
+        let listing = sweep_listing(run)?;
+        variant_pages(run, &listing)?;
+        sweep_page(run, &listing)?
     } else {
         page(run)?
     };

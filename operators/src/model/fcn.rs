@@ -83,16 +83,12 @@ impl TypedOperator for ModelFcn {
 
     fn run(p: &FcnParams, _inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let device = Device::flex();
-        let mut arch = Architecture {
-            encoder: p.encoder.unwrap_or(Encoder::Resnet34),
-            decoder: p.decoder.unwrap_or(Decoder::Batchnorm),
-            dim: p.dim.unwrap_or(16),
-        };
+        let asked = Asked { encoder: p.encoder, decoder: p.decoder, dim: p.dim };
+        let mut arch = asked.or(Architecture { encoder: Encoder::Resnet34, decoder: Decoder::Batchnorm, dim: 16 });
         let mut steps = 0;
         let net = match &p.weights {
             Some(w) => {
                 let path = ctx.resolve_path(w);
-                let asked = Asked { encoder: p.encoder, decoder: p.decoder, dim: p.dim };
                 let (net, info) = load_described(&path, asked, arch, &device).map_err(|e| {
                     OpError::with_help(e, "leave out `encoder`, `decoder` and `dim` to take the checkpoint's, or give another checkpoint (train.fit writes checkpoints/epoch-NNN.safetensors)")
                 })?;

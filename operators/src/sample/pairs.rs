@@ -652,18 +652,11 @@ mod tests {
             };
             sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(seed)).unwrap()
         };
+        // Without a scale (the default) B is left as it is: zero flow keeps every match in place.
+        assert_eq!(SampleParams::default().scale, 0.0);
         let plain = run(0.0, 4);
-        let default = {
-            let p = SampleParams {
-                matches: 200,
-                non_matches: 4,
-                flip_horizontal: 0.0,
-                flip_vertical: 0.0,
-                ..Default::default()
-            };
-            sample_pair(&p, 0, 1, &img, &img, &mask, &mask, &flow, None, &mut Rng::new(4)).unwrap()
-        };
-        assert_eq!((&plain.match_b, &plain.non_match_b), (&default.match_b, &default.non_match_b));
+        assert_eq!(plain.image_b.as_ref(), img.as_ref());
+        assert_eq!(plain.match_a, plain.match_b);
         let mut moved = 0;
         for seed in 0..6 {
             let z = run(0.5, seed);

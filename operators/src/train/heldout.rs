@@ -76,7 +76,7 @@ impl<'a> Heldout<'a> {
 
     /// Describes the matched frames with `net` (inference mode) and scores the matches;
     /// records the figures as epoch `epoch`'s, after `step` steps.
-    pub fn score(&mut self, net: &Fcn, arch: Architecture, epoch: usize, step: usize) -> Result<&Figures, OpError> {
+    pub fn score(&mut self, net: &Fcn, arch: Architecture, epoch: usize, step: usize) -> Result<Figures, OpError> {
         let used: std::collections::BTreeSet<usize> = self.matches.pairs.iter().flat_map(|p| [p.a, p.b]).collect();
         let frames: Vec<_> = self.frames.frames.iter().filter(|f| used.contains(&f.index)).collect();
         let model = ModelValue(DescriptorModel { arch, net: Mutex::new(net.clone()), steps: step });
@@ -91,8 +91,9 @@ impl<'a> Heldout<'a> {
         let (pairs, near_px) = score_pairs(self.matches, (&desc, &desc), self.masks, 0.1, &|| Ok(()), &|| {})?;
         let eval =
             CorrespondenceEval { method: "held-out".into(), pck_max: 100, near_px, tags: Default::default(), pairs };
-        self.rows.push((epoch, step, eval.summary().figures));
-        Ok(&self.rows.last().expect("just pushed").2)
+        let figures = eval.summary().figures;
+        self.rows.push((epoch, step, figures));
+        Ok(figures)
     }
 
     /// Writes `heldout.csv` (a row per scored epoch) and `heldout.png` into `dir`.

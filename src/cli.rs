@@ -134,6 +134,22 @@ pub enum Command {
         #[arg(long, default_value = "compare.html")]
         out: PathBuf,
     },
+    /// Write a trained descriptor network out of descry: an ONNX model (OpenCV dnn, ONNX
+    /// Runtime) for one input size.
+    Export {
+        /// A run directory (its train.fit node's last checkpoint) or a checkpoint file
+        /// (`.safetensors`, as train.fit writes them).
+        source: PathBuf,
+        /// Write the network as an ONNX model (opset 13) to this file.
+        #[arg(long)]
+        onnx: PathBuf,
+        /// Input size WxH the model is written for (default: the run's frame size).
+        #[arg(long, value_parser = parse_size)]
+        size: Option<[u32; 2]>,
+        /// In a run with several train.fit nodes, the one to export.
+        #[arg(long)]
+        node: Option<String>,
+    },
     /// Benchmarks that print figures.
     Bench {
         /// Which benchmark.

@@ -43,6 +43,15 @@ impl Encoder {
         }
     }
 
+    /// Basic blocks per stage of a ResNet encoder (`None` for MobileNetV2).
+    pub fn blocks(self) -> Option<[usize; 4]> {
+        match self {
+            Encoder::Resnet18 => Some([2, 2, 2, 2]),
+            Encoder::Resnet34 => Some([3, 4, 6, 3]),
+            Encoder::Mobilenetv2 => None,
+        }
+    }
+
     /// The name used in graphs (`resnet18`, `resnet34`, `mobilenetv2`).
     pub fn name(self) -> &'static str {
         match self {
@@ -126,10 +135,9 @@ pub struct Fcn {
 /// fields the descriptor network and the segmenter hold (their names are what
 /// [`super::pretrained::load_encoder`] maps PyTorch names onto).
 pub(crate) fn build_encoder(encoder: Encoder, device: &Device) -> (Option<ResNet>, Option<MobileNetV2>) {
-    match encoder {
-        Encoder::Resnet18 => (Some(ResNet::new([2, 2, 2, 2], device)), None),
-        Encoder::Resnet34 => (Some(ResNet::new([3, 4, 6, 3], device)), None),
-        Encoder::Mobilenetv2 => (None, Some(MobileNetV2::new(device))),
+    match encoder.blocks() {
+        Some(blocks) => (Some(ResNet::new(blocks, device)), None),
+        None => (None, Some(MobileNetV2::new(device))),
     }
 }
 

@@ -4,7 +4,8 @@
 //! multi-scale endpoint-error loss ([`flownet`]), the pixelwise contrastive loss ([`loss`]),
 //! Adam/AdamW with a fused CPU update ([`adam`]), convolutions and batch norms that are fast
 //! on `flex` ([`conv`] over [`im2col`], [`norm`]), pretrained ImageNet encoders
-//! ([`pretrained`]), SafeTensors checkpoints ([`checkpoint`]) and, with the `tch` feature,
+//! ([`pretrained`]), SafeTensors checkpoints ([`checkpoint`]), ONNX export of the
+//! descriptor network ([`export`]) and, with the `tch` feature,
 //! libtorch's native kernels ([`libtorch`]).
 //!
 //! This crate knows nothing of graphs or operators: it takes images and pixel indices and
@@ -17,6 +18,7 @@ pub mod checkpoint;
 #[cfg_attr(feature = "tch", allow(deprecated))]
 pub mod conv;
 pub mod deeplab;
+pub mod export;
 pub mod fcn;
 pub mod flownet;
 pub mod im2col;

@@ -8,14 +8,14 @@ use burn::prelude::*;
 use super::layers::{relu6, ConvBn};
 
 /// (expansion t, channels c, repeats n, first stride s), as in the MobileNetV2 paper.
-const SETTINGS: [(usize, usize, usize, usize); 7] =
+pub(crate) const SETTINGS: [(usize, usize, usize, usize); 7] =
     [(1, 16, 1, 1), (6, 24, 2, 2), (6, 32, 3, 2), (6, 64, 4, 2), (6, 96, 3, 1), (6, 160, 3, 2), (6, 320, 1, 1)];
 
 /// Channels of the features at strides 2, 4, 8, 16, 32.
 pub const FEATURES: [usize; 5] = [16, 24, 32, 96, 1280];
 
 /// Blocks after which the stride-2, 4, 8 and 16 features are taken (0-based).
-const TAPS: [usize; 4] = [0, 2, 5, 12];
+pub(crate) const TAPS: [usize; 4] = [0, 2, 5, 12];
 
 /// Inverted residual: optional 1×1 expansion (ReLU6), 3×3 depthwise (ReLU6), 1×1 linear
 /// projection; a residual connection when input and output shapes agree.

@@ -41,7 +41,7 @@ pub fn name_table(encoder: Encoder, layout: Layout) -> Vec<(String, String)> {
     let mut push = |a: String, b: String| t.push((a, b));
     match encoder {
         Encoder::Resnet18 | Encoder::Resnet34 => {
-            let blocks = if encoder == Encoder::Resnet18 { [2, 2, 2, 2] } else { [3, 4, 6, 3] };
+            let blocks = encoder.blocks().unwrap_or_default();
             push("conv1".into(), "resnet.stem.conv".into());
             push("bn1".into(), "resnet.stem.bn".into());
             for (s, &n) in blocks.iter().enumerate() {

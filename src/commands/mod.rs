@@ -3,6 +3,7 @@
 mod bench;
 mod cache;
 mod compare;
+mod export;
 mod extend;
 mod graph;
 mod ops;
@@ -59,6 +60,11 @@ pub fn dispatch(cli: Cli, out: Output) -> anyhow::Result<ExitCode> {
         Command::Compare { run_a, run_b, out } => {
             let path = compare::compare(&run_a, &run_b, &out)?;
             println!("comparison: {}", path.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Export { source, onnx, size, node } => {
+            let done = export::export(&source, &onnx, size, node.as_deref())?;
+            println!("{done}");
             Ok(ExitCode::SUCCESS)
         }
         Command::Report { run_dir, out } => {

@@ -134,6 +134,15 @@ pub enum Command {
         #[arg(long, default_value = "compare.html")]
         out: PathBuf,
     },
+    /// Serve a correspondence viewer of a run on 127.0.0.1: two frames with their descriptor
+    /// images; click a pixel of A to see B's distance heatmap, best and true match.
+    View {
+        /// The run directory (its io.write_descriptors nodes' `.npy` descriptors).
+        run_dir: PathBuf,
+        /// Port on 127.0.0.1 (0: any free one, printed).
+        #[arg(long, default_value_t = 8707)]
+        port: u16,
+    },
     /// Write a trained descriptor network out of descry: an ONNX model (OpenCV dnn, ONNX
     /// Runtime) for one input size.
     Export {

@@ -12,6 +12,7 @@ mod report;
 mod run;
 mod summary;
 mod sweep;
+mod view;
 
 use std::process::ExitCode;
 
@@ -60,6 +61,10 @@ pub fn dispatch(cli: Cli, out: Output) -> anyhow::Result<ExitCode> {
         Command::Compare { run_a, run_b, out } => {
             let path = compare::compare(&run_a, &run_b, &out)?;
             println!("comparison: {}", path.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::View { run_dir, port } => {
+            view::view(&run_dir, port)?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Export { source, onnx, size, node } => {

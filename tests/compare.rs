@@ -42,6 +42,7 @@ fn two_runs_side_by_side() {
         html.contains("nodes/write/figure.png") && html.matches("data:image/png;base64,").count() >= 2,
         "both runs' figure.png"
     );
+    look_in_a_browser(&page, &a.join("nodes/write/figure.png"), tmp.path());
 
     let out =
         common::run(&["compare", a.to_str().unwrap(), tmp.path().to_str().unwrap(), "--out", page.to_str().unwrap()]);
@@ -53,6 +54,21 @@ fn two_runs_side_by_side() {
         "{}",
         common::text(&out)
     );
+}
+
+/// In headless Chromium: the page's tables are in its DOM and a screenshot of it shows the
+/// embedded image `expected` pixel for pixel.
+fn look_in_a_browser(page: &std::path::Path, expected: &std::path::Path, tmp: &std::path::Path) {
+    let Some(chromium) = common::browser::chromium() else { return };
+    let url = format!("file://{}", page.display());
+    let profile = tmp.join("profile");
+    let dom = common::browser::dom(&chromium, &profile, &url);
+    assert!(dom.matches("<table").count() >= 3, "the figures table and both results tables:\n{dom}");
+    let shot = tmp.join("compare.png");
+    common::browser::screenshot(&chromium, &profile, &url, &shot, (1400, 6000));
+    let shot = image::open(&shot).unwrap().to_rgb8();
+    let want = image::open(expected).unwrap().to_rgb8();
+    assert!(common::browser::shows(&shot, &want), "the screenshot shows {}", expected.display());
 }
 
 fn walk(dir: &std::path::Path) -> Vec<(std::path::PathBuf, u64)> {

@@ -79,6 +79,10 @@ fn the_paper_graph_writes_tables_figures_tracking_and_a_report() {
     assert!(html.matches("data:image/png;base64,").count() >= 5, "figures and node images embedded");
     assert!(html.contains("data:video/mp4;base64,"), "the tracking video embedded");
     assert!(!html.contains("src=\"nodes/"), "self-contained: nothing linked");
+    assert!(
+        html.contains("<h2>Evaluations</h2>") && html.contains("<th class=\"num\">PCK@10 %</th>"),
+        "every evaluation node's figures, on the object and in pixels"
+    );
 }
 
 #[test]

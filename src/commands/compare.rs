@@ -10,38 +10,13 @@ use anyhow::{bail, Context};
 use descry_graph::rundir::write_atomic;
 
 use super::report::markdown::{escape, to_html};
-use super::report::{command_line, files_in, media, node_media, run_record, STYLE};
-
-/// The figures compared, with their names in the table.
-const FIGURES: [(&str, &str); 6] = [
-    ("fp_image", "fp image %"),
-    ("fp_object", "fp object %"),
-    ("median_px", "median px"),
-    ("pck3", "PCK@3 %"),
-    ("pck5", "PCK@5 %"),
-    ("pck10", "PCK@10 %"),
-];
+use super::report::{command_line, figures, files_in, media, node_media, run_record, FIGURES, STYLE};
 
 fn record(run: &Path) -> anyhow::Result<serde_json::Value> {
     if !run.is_dir() {
         bail!("`{}` is not a folder; give two run directories written by `descry run`", run.display());
     }
     run_record(run)
-}
-
-/// Per node id, the `figures` of its metrics.json (evaluation nodes), in node order.
-fn figures(run: &Path, rec: &serde_json::Value) -> Vec<(String, serde_json::Value)> {
-    rec["nodes"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(|n| {
-            let id = n["id"].as_str()?;
-            let text = std::fs::read_to_string(run.join("nodes").join(id).join("metrics.json")).ok()?;
-            let m: serde_json::Value = serde_json::from_str(&text).ok()?;
-            m.get("figures").map(|f| (id.to_string(), f.clone()))
-        })
-        .collect()
 }
 
 /// The named images and videos of a run (figures/*.png, and files of the nodes' folders

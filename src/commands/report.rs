@@ -140,6 +140,31 @@ pub(super) fn command_line(record: &serde_json::Value, sub: &str) -> String {
     line
 }
 
+/// The evaluation figures reports and comparisons show, with their names in tables.
+pub(super) const FIGURES: [(&str, &str); 6] = [
+    ("fp_image", "fp image %"),
+    ("fp_object", "fp object %"),
+    ("median_px", "median px"),
+    ("pck3", "PCK@3 %"),
+    ("pck5", "PCK@5 %"),
+    ("pck10", "PCK@10 %"),
+];
+
+/// Per node id, the `figures` of its metrics.json (evaluation nodes), in node order.
+pub(super) fn figures(run: &Path, rec: &serde_json::Value) -> Vec<(String, serde_json::Value)> {
+    rec["nodes"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|n| {
+            let id = n["id"].as_str()?;
+            let text = std::fs::read_to_string(run.join("nodes").join(id).join("metrics.json")).ok()?;
+            let m: serde_json::Value = serde_json::from_str(&text).ok()?;
+            m.get("figures").map(|f| (id.to_string(), f.clone()))
+        })
+        .collect()
+}
+
 /// The run record (`run.json`) of run directory `run`.
 pub(super) fn run_record(run: &Path) -> anyhow::Result<serde_json::Value> {
     let record_path = run.join("run.json");
@@ -185,10 +210,11 @@ pub fn page(run: &Path) -> anyhow::Result<String> {
         let md = std::fs::read_to_string(&results).with_context(|| format!("cannot read `{}`", results.display()))?;
         out.push_str(&to_html(&md));
     }
-    let figures = files_in(&run.join("figures"), "png");
-    if !figures.is_empty() {
+    evaluations_table(&figures(run, &record), &mut out);
+    let images = files_in(&run.join("figures"), "png");
+    if !images.is_empty() {
         out.push_str("<h2>Figures</h2>\n");
-        for f in &figures {
+        for f in &images {
             media(&mut out, run, f)?;
         }
     }
@@ -250,6 +276,28 @@ pub fn page(run: &Path) -> anyhow::Result<String> {
     }
     out.push_str("</body></html>\n");
     Ok(out)
+}
+
+/// The table of every evaluation node's figures (image-wide and on-object false-positive
+/// percentiles, median pixel error, PCK), one row per node.
+fn evaluations_table(evals: &[(String, serde_json::Value)], out: &mut String) {
+    if evals.is_empty() {
+        return;
+    }
+    out.push_str("<h2>Evaluations</h2>\n<table><thead><tr><th>Node</th>");
+    for (_, name) in FIGURES {
+        let _ = write!(out, "<th class=\"num\">{}</th>", escape(name));
+    }
+    out.push_str("</tr></thead><tbody>\n");
+    for (id, f) in evals {
+        let _ = write!(out, "<tr><td>{}</td>", escape(id));
+        for (key, _) in FIGURES {
+            let cell = f[key].as_f64().map_or("–".to_string(), |v| format!("{v:.2}"));
+            let _ = write!(out, "<td class=\"num\">{cell}</td>");
+        }
+        out.push_str("</tr>\n");
+    }
+    out.push_str("</tbody></table>\n");
 }
 
 /// Writes `report.html` into every variant of sweep directory `dir` that has a run record,

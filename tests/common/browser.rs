@@ -61,3 +61,19 @@ pub fn element_text<'a>(dom: &'a str, tag: &str, id: &str) -> Option<&'a str> {
     let end = dom[start..].find(&format!("</{tag}>"))? + start;
     Some(&dom[start..end])
 }
+
+/// Whether `image` appears in `shot` at its natural size (every pixel of a 12×12 patch at
+/// its centre and its four corners within 4 levels per channel).
+pub fn shows(shot: &image::RgbImage, image: &image::RgbImage) -> bool {
+    let (w, h) = image.dimensions();
+    let (cx, cy) = (w / 2, h / 2);
+    let mut probe: Vec<(u32, u32)> =
+        (0..12).flat_map(|j| (0..12).map(move |i| (cx.saturating_sub(6) + i, cy.saturating_sub(6) + j))).collect();
+    probe.extend([(0, 0), (w - 1, 0), (0, h - 1), (w - 1, h - 1)]);
+    probe.retain(|&(x, y)| x < w && y < h);
+    let close = |a: &image::Rgb<u8>, b: &image::Rgb<u8>| a.0.iter().zip(b.0).all(|(&p, q)| p.abs_diff(q) <= 4);
+    let (sw, sh) = shot.dimensions();
+    (0..sh.saturating_sub(h)).any(|oy| {
+        (0..sw.saturating_sub(w)).any(|ox| probe.iter().all(|&(x, y)| close(shot.get_pixel(ox + x, oy + y), image.get_pixel(x, y))))
+    })
+}

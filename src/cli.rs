@@ -144,14 +144,18 @@ pub enum Command {
         port: u16,
     },
     /// Write a trained descriptor network out of descry: an ONNX model (OpenCV dnn, ONNX
-    /// Runtime) for one input size.
+    /// Runtime) for one input size, or SafeTensors in PyTorch layout.
     Export {
         /// A run directory (its train.fit node's last checkpoint) or a checkpoint file
         /// (`.safetensors`, as train.fit writes them).
         source: PathBuf,
         /// Write the network as an ONNX model (opset 13) to this file.
+        #[arg(long, required_unless_present = "torch")]
+        onnx: Option<PathBuf>,
+        /// Write the network as SafeTensors in PyTorch layout (torchvision names for the
+        /// encoder) to this file; docs/cli.md has the name table and a PyTorch loader.
         #[arg(long)]
-        onnx: PathBuf,
+        torch: Option<PathBuf>,
         /// Input size WxH the model is written for (default: the run's frame size).
         #[arg(long, value_parser = parse_size)]
         size: Option<[u32; 2]>,

@@ -174,3 +174,65 @@ fn what_cannot_be_exported_is_refused_in_one_sentence() {
     assert!(text.contains("Checked: on a test image OpenCV"), "{text}");
     assert!(out.is_file());
 }
+
+/// The name table of docs/cli.md (Export), written out independently: descry's name of a
+/// ResNet FCN tensor → its name in the `--torch` file.
+fn torch_name(name: &str) -> String {
+    let bn = |s: &str| s.replace(".gamma", ".weight").replace(".beta", ".bias");
+    let name = bn(name);
+    if let Some(rest) = name.strip_prefix("resnet.stem.") {
+        return rest.replace("conv.", "conv1.").replace("bn.", "bn1.");
+    }
+    if let Some(rest) = name.strip_prefix("resnet.stages.") {
+        let mut parts = rest.splitn(3, '.');
+        let (s, j, tail) = (parts.next().unwrap(), parts.next().unwrap(), parts.next().unwrap());
+        let layer: usize = s.parse::<usize>().unwrap() + 1;
+        let tail = tail
+            .replace("a.conv.", "conv1.")
+            .replace("a.bn.", "bn1.")
+            .replace("b.conv.", "conv2.")
+            .replace("b.bn.", "bn2.")
+            .replace("shortcut.conv.", "downsample.0.")
+            .replace("shortcut.bn.", "downsample.1.");
+        return format!("layer{layer}.{j}.{tail}");
+    }
+    name
+}
+
+#[test]
+fn torch_export_writes_pytorch_names_and_the_same_values() {
+    let tmp = tempfile::tempdir().unwrap();
+    let arch = Architecture { encoder: Encoder::Resnet34, decoder: Decoder::Batchnorm, dim: 4 };
+    let ck = tmp.path().join("net.safetensors");
+    let bytes = trained_like(arch, 4);
+    std::fs::write(&ck, &bytes).unwrap();
+    let out = tmp.path().join("torch/net.safetensors");
+    let r = common::run(&["export", ck.to_str().unwrap(), "--torch", out.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(0), "{}", common::text(&r));
+    let written = std::fs::read(&out).unwrap();
+    let (ours, theirs) = (
+        safetensors::SafeTensors::deserialize(&bytes).unwrap(),
+        safetensors::SafeTensors::deserialize(&written).unwrap(),
+    );
+    assert_eq!(ours.len(), theirs.len(), "every tensor, nothing more");
+    for (name, view) in ours.tensors() {
+        let t = theirs.tensor(&torch_name(&name)).unwrap_or_else(|_| panic!("`{name}` as `{}`", torch_name(&name)));
+        assert_eq!((t.shape(), t.data()), (view.shape(), view.data()), "{name}");
+    }
+    for want in [
+        "conv1.weight",
+        "bn1.running_var",
+        "layer3.5.conv2.weight",
+        "layer2.0.downsample.1.weight",
+        "decoder.5.up.weight",
+        "head.bias",
+    ] {
+        assert!(theirs.tensor(want).is_ok(), "{want}");
+    }
+    let (_, meta) = safetensors::SafeTensors::read_metadata(&written).unwrap();
+    let meta = meta.metadata().clone().unwrap();
+    assert_eq!(
+        (meta["encoder"].as_str(), meta["decoder"].as_str(), meta["dim"].as_str()),
+        ("resnet34", "batchnorm", "4")
+    );
+}

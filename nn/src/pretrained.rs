@@ -212,6 +212,31 @@ pub fn save_encoder<M: Module>(net: &M, encoder: Encoder, layout: Layout, path: 
     net.save_into(&mut store).map_err(|e| format!("cannot write `{}`: {e}", path.display()))
 }
 
+/// Writes all of `net` atomically (a descriptor network with `encoder`) as SafeTensors in PyTorch
+/// layout: the encoder under torchvision's names, the decoder and head under descry's
+/// (`decoder.N.up` a `ConvTranspose2d`, `decoder.N.conv` a `Conv2d`, `decoder.N.bn` a
+/// `BatchNorm2d`, `head` a `Conv2d`), batch norms' `gamma`/`beta` as `weight`/`bias`, with
+/// `metadata` entries. Tensor layouts are PyTorch's already (OIHW; transposed convolutions
+/// IOHW).
+pub fn save_torch<M: Module>(
+    net: &M,
+    encoder: Encoder,
+    metadata: &[(&str, String)],
+    path: &Path,
+) -> Result<(), String> {
+    let mut store = SafetensorsStore::from_bytes(None)
+        .with_to_adapter(BurnToPyTorchAdapter)
+        .remap(remapper(&name_table(encoder, Layout::Torchvision), true)?)
+        .clear_metadata();
+    for (k, v) in metadata {
+        store = store.metadata(*k, v.clone());
+    }
+    let fail = |e: String| format!("cannot write `{}`: {e}", path.display());
+    net.save_into(&mut store).map_err(|e| fail(e.to_string()))?;
+    let bytes = store.get_bytes().map_err(|e| fail(e.to_string()))?;
+    crate::checkpoint::write_bytes(&bytes, path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,19 +15,55 @@ use opencv::prelude::NetTrait;
 
 use super::report::run_record;
 
-/// Writes the ONNX model of `source`'s network to `onnx`; returns the line to print.
-pub fn export(source: &Path, onnx: &Path, size: Option<[u32; 2]>, node: Option<&str>) -> anyhow::Result<String> {
+/// What to write: an ONNX model (for one input size: `size`, or the run's frame size) and
+/// SafeTensors in PyTorch layout.
+pub struct Targets<'a> {
+    /// The ONNX file.
+    pub onnx: Option<&'a Path>,
+    /// The PyTorch-layout SafeTensors file.
+    pub torch: Option<&'a Path>,
+    /// The ONNX model's input size.
+    pub size: Option<[u32; 2]>,
+}
+
+/// Writes `source`'s network as `to` asks; returns the lines to print.
+pub fn export(source: &Path, to: Targets, node: Option<&str>) -> anyhow::Result<Vec<String>> {
     let (checkpoint, record) = find_checkpoint(source, node)?;
-    let [w, h] = match size.or_else(|| record.as_ref().and_then(frame_size)) {
-        Some(s) => s,
-        None => bail!("give the input size the model is for with --size WxH (e.g. --size 640x480)"),
-    };
-    let (bytes, info) = export::onnx(&checkpoint, w as usize, h as usize).map_err(anyhow::Error::msg)?;
-    if let Some(dir) = onnx.parent().filter(|d| !d.as_os_str().is_empty()) {
+    let mut lines = Vec::new();
+    if let Some(onnx) = to.onnx {
+        let size = to.size.or_else(|| record.as_ref().and_then(frame_size));
+        lines.push(write_onnx(&checkpoint, onnx, size)?);
+    }
+    if let Some(out) = to.torch {
+        make_parent(out)?;
+        let info = export::torch(&checkpoint, out).map_err(anyhow::Error::msg)?;
+        lines.push(format!(
+            "wrote {}: {}, {} training steps, in PyTorch layout (torchvision encoder names); from {}",
+            out.display(),
+            info.architecture.describe(),
+            info.steps,
+            checkpoint.display()
+        ));
+    }
+    Ok(lines)
+}
+
+fn make_parent(path: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create `{}`", dir.display()))?;
     }
+    Ok(())
+}
+
+/// Writes the ONNX model of `checkpoint` to `onnx` and checks it; returns the line to print.
+fn write_onnx(checkpoint: &Path, onnx: &Path, size: Option<[u32; 2]>) -> anyhow::Result<String> {
+    let Some([w, h]) = size else {
+        bail!("give the input size the ONNX model is for with --size WxH (e.g. --size 640x480)");
+    };
+    let (bytes, info) = export::onnx(checkpoint, w as usize, h as usize).map_err(anyhow::Error::msg)?;
+    make_parent(onnx)?;
     write_atomic(onnx, &bytes).with_context(|| format!("cannot write `{}`", onnx.display()))?;
-    let worst = check(onnx, &checkpoint, info.architecture, [w, h])?;
+    let worst = check(onnx, checkpoint, info.architecture, [w, h])?;
     Ok(format!(
         "wrote {} ({:.1} MB): {}, {} training steps, input image N×3×{h}×{w} ({}), output descriptors N×{}×{h}×{w}; \
          from {}. Checked: on a test image OpenCV's dnn module computes descry's descriptors to {worst:.1e} \

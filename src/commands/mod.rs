@@ -67,9 +67,11 @@ pub fn dispatch(cli: Cli, out: Output) -> anyhow::Result<ExitCode> {
             view::view(&run_dir, port)?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Export { source, onnx, size, node } => {
-            let done = export::export(&source, &onnx, size, node.as_deref())?;
-            println!("{done}");
+        Command::Export { source, onnx, torch, size, node } => {
+            let to = export::Targets { onnx: onnx.as_deref(), torch: torch.as_deref(), size };
+            for line in export::export(&source, to, node.as_deref())? {
+                println!("{line}");
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Report { run_dir, out } => {

@@ -74,6 +74,7 @@ pub fn shows(shot: &image::RgbImage, image: &image::RgbImage) -> bool {
     let close = |a: &image::Rgb<u8>, b: &image::Rgb<u8>| a.0.iter().zip(b.0).all(|(&p, q)| p.abs_diff(q) <= 4);
     let (sw, sh) = shot.dimensions();
     (0..sh.saturating_sub(h)).any(|oy| {
-        (0..sw.saturating_sub(w)).any(|ox| probe.iter().all(|&(x, y)| close(shot.get_pixel(ox + x, oy + y), image.get_pixel(x, y))))
+        (0..sw.saturating_sub(w))
+            .any(|ox| probe.iter().all(|&(x, y)| close(shot.get_pixel(ox + x, oy + y), image.get_pixel(x, y))))
     })
 }

@@ -1,5 +1,6 @@
 //! Taking a trained descriptor network out of descry: its checkpoint as an ONNX model
-//! ([`onnx`]), for OpenCV's dnn module, ONNX Runtime and the like.
+//! ([`onnx`]), for OpenCV's dnn module, ONNX Runtime and the like, and as SafeTensors in
+//! PyTorch layout ([`torch`]).
 
 mod fcn;
 mod onnx;
@@ -71,4 +72,24 @@ pub fn onnx(path: &Path, width: usize, height: usize) -> Result<(Vec<u8>, Checkp
     let bytes = fcn::onnx(a, &t, width, height, &metadata)
         .map_err(|e| format!("cannot export `{}` ({}): {e}", path.display(), a.describe()))?;
     Ok((bytes, info))
+}
+
+/// Writes the network of checkpoint `path` to `out` as SafeTensors in PyTorch layout
+/// ([`crate::pretrained::save_torch`]: torchvision names for the encoder), with the
+/// architecture, training steps and input normalisation in the file's metadata.
+pub fn torch(path: &Path, out: &Path) -> Result<CheckpointInfo, String> {
+    let (_, info) = read_checkpoint(path)?;
+    let a = info.architecture;
+    let net = crate::checkpoint::load(a, path, &burn::prelude::Device::flex())?;
+    let metadata = [
+        ("format", "descry FCN in PyTorch layout (docs/cli.md, Export)".to_string()),
+        ("architecture", a.describe()),
+        ("encoder", a.encoder.name().to_string()),
+        ("decoder", a.decoder.name().to_string()),
+        ("dim", a.dim.to_string()),
+        ("steps", info.steps.to_string()),
+        ("normalisation", NORMALISATION.to_string()),
+    ];
+    crate::pretrained::save_torch(&net, a.encoder, &metadata, out)?;
+    Ok(info)
 }

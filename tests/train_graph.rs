@@ -303,6 +303,11 @@ fn tiny_training_lowers_loss_and_evaluation_error() {
     assert!((column(lines[4], 4) - figures["median_px"].as_f64().unwrap()).abs() < 0.01, "{heldout}\n{figures}");
     assert!(column(lines[1], 3) > column(lines[4], 3), "{heldout}");
     assert!(run.join("nodes/train/heldout.png").is_file());
+    // The loss plot carries the held-out points too (in the right axis' colours: the
+    // fourth and fifth of the palette, after the three loss curves).
+    let loss = image::open(run.join("nodes/train/loss.png")).unwrap().to_rgb8();
+    let held = loss.pixels().filter(|p| p.0 == [214, 39, 40] || p.0 == [148, 103, 189]).count();
+    assert!(held > 40, "held-out markers in loss.png ({held} pixels)");
 }
 
 /// `--backend` sets the backend of every training and inference node; a backend this build

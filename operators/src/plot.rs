@@ -16,8 +16,17 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+/// Curves drawn against a second y axis on the right, as lines with a marker at each point.
+#[derive(Clone, Debug, Default)]
+pub struct RightAxis {
+    /// Label of the axis.
+    pub y_label: String,
+    /// The curves.
+    pub series: Vec<Series>,
+}
+
 /// A chart of one or more curves over a shared x axis.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct LineChart {
     /// Caption above the chart.
     pub title: String,
@@ -27,6 +36,8 @@ pub struct LineChart {
     pub y_label: String,
     /// The curves.
     pub series: Vec<Series>,
+    /// More curves on a second y axis (none when empty).
+    pub right: Option<RightAxis>,
 }
 
 const PALETTE: [RGBColor; 6] = [
@@ -51,28 +62,19 @@ impl LineChart {
         {
             let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
             root.fill(&WHITE)?;
-            let finite =
-                || self.series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
-            let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-            for &(x, y) in finite() {
-                x0 = x0.min(x);
-                x1 = x1.max(x);
-                y0 = y0.min(y);
-                y1 = y1.max(y);
-            }
-            if x0 > x1 {
-                (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
-            }
-            if x1 - x0 < 1e-12 {
-                x1 = x0 + 1.0;
-            }
-            let pad = ((y1 - y0) * 0.05).max(1e-9);
+            let right = self.right.as_ref().filter(|r| !r.series.is_empty());
+            let (x0, x1, y0, y1) = bounds(&self.series);
+            // One x range for both axes: the union of the two sets of curves'.
+            let (rx0, rx1, ry0, ry1) = right.map_or((x0, x1, 0.0, 1.0), |r| bounds(&r.series));
+            let (x0, x1) = if right.is_some() { (x0.min(rx0), x1.max(rx1)) } else { (x0, x1) };
             let mut chart = ChartBuilder::on(&root)
                 .caption(&self.title, ("sans-serif", 22))
                 .margin(12)
                 .x_label_area_size(40)
                 .y_label_area_size(64)
-                .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))?;
+                .right_y_label_area_size(if right.is_some() { 64 } else { 0 })
+                .build_cartesian_2d(x0..x1, y0..y1)?
+                .set_secondary_coord(x0..x1, ry0..ry1);
             chart.configure_mesh().x_desc(&self.x_label).y_desc(&self.y_label).draw()?;
             for (k, s) in self.series.iter().enumerate() {
                 let color = PALETTE[k % PALETTE.len()];
@@ -82,7 +84,20 @@ impl LineChart {
                     .label(&s.name)
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
             }
-            if self.series.len() > 1 {
+            if let Some(r) = right {
+                chart.configure_secondary_axes().y_desc(&r.y_label).draw()?;
+                for (k, s) in r.series.iter().enumerate() {
+                    let color = PALETTE[(self.series.len() + k) % PALETTE.len()];
+                    let pts: Vec<(f64, f64)> =
+                        s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+                    chart.draw_secondary_series(LineSeries::new(pts.clone(), color.stroke_width(1)))?;
+                    chart
+                        .draw_secondary_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))?
+                        .label(&s.name)
+                        .legend(move |(x, y)| Circle::new((x + 9, y), 4, color.filled()));
+                }
+            }
+            if self.series.len() + right.map_or(0, |r| r.series.len()) > 1 {
                 chart
                     .configure_series_labels()
                     .position(SeriesLabelPosition::UpperRight)
@@ -94,6 +109,26 @@ impl LineChart {
         }
         Ok(buf)
     }
+}
+
+/// The x and y ranges of `series`' finite points, y padded by 5 % (a unit range when there
+/// are none).
+fn bounds(series: &[Series]) -> (f64, f64, f64, f64) {
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite()) {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if x0 > x1 {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    if x1 - x0 < 1e-12 {
+        x1 = x0 + 1.0;
+    }
+    let pad = ((y1 - y0) * 0.05).max(1e-9);
+    (x0, x1, y0 - pad, y1 + pad)
 }
 
 /// One bar: a label, a value and an optional ± spread (drawn as a whisker).
@@ -211,6 +246,10 @@ mod tests {
                 Series { name: "a".into(), points: (0..50).map(|i| (i as f64, 1.0 / (1.0 + i as f64))).collect() },
                 Series { name: "b".into(), points: vec![(0.0, 0.2), (49.0, f64::NAN), (49.0, 0.1)] },
             ],
+            right: Some(RightAxis {
+                y_label: "percent".into(),
+                series: vec![Series { name: "c".into(), points: vec![(10.0, 40.0), (30.0, 20.0)] }],
+            }),
         };
         let path = dir.path().join("c.png");
         chart.write_png(&path, 320, 200).unwrap();
@@ -218,6 +257,8 @@ mod tests {
         assert_eq!(img.dimensions(), (320, 200));
         let blue = img.pixels().filter(|p| p.0 == [31, 119, 180]).count();
         assert!(blue > 50, "the first curve is drawn in its colour ({blue} pixels)");
+        let third = img.pixels().filter(|p| p.0 == [44, 160, 44]).count();
+        assert!(third > 40, "the right axis' curve is drawn with its markers ({third} pixels)");
     }
 
     #[test]

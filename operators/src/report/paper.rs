@@ -117,6 +117,7 @@ impl TypedOperator for ReportPaper {
                     x_label: "false-positive percentile (%)".into(),
                     y_label: "fraction of queries".into(),
                     series: video,
+                    right: None,
                 },
             ));
         }
@@ -130,6 +131,7 @@ impl TypedOperator for ReportPaper {
                     x_label: "false-positive percentile (%)".into(),
                     y_label: "fraction of pixels".into(),
                     series: pixelwise,
+                    right: None,
                 },
             ));
         }
@@ -144,6 +146,7 @@ impl TypedOperator for ReportPaper {
                     x_label: "pixel error of the best match".into(),
                     y_label: "fraction of keypoints".into(),
                     series: errors,
+                    right: None,
                 },
             ));
         }

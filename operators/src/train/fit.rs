@@ -183,8 +183,9 @@ fn saved_draws(fingerprint: &str) -> Option<usize> {
     }
 }
 
-/// Writes loss.csv and its plot, loss.png.
-fn write_loss_log(dir: &std::path::Path, csv: &str) -> Result<(), OpError> {
+/// Writes loss.csv and its plot, loss.png (with the held-out figures after each epoch as
+/// points on a second axis, when there are any).
+fn write_loss_log(dir: &std::path::Path, csv: &str, heldout: Option<&Heldout>) -> Result<(), OpError> {
     let path = dir.join("loss.csv");
     write_atomic(&path, csv.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
     let mut total = Vec::new();
@@ -215,6 +216,14 @@ fn write_loss_log(dir: &std::path::Path, csv: &str) -> Result<(), OpError> {
         x_label: "step".into(),
         y_label: "loss".into(),
         series,
+        right: heldout.map(|h| crate::plot::RightAxis {
+            y_label: "held-out: percentile (%) / median error (px)".into(),
+            series: h
+                .series()
+                .into_iter()
+                .map(|s| crate::plot::Series { name: format!("held-out {}", s.name), ..s })
+                .collect(),
+        }),
     };
     chart.write_png(&dir.join("loss.png"), 800, 480).map_err(OpError::failed)
 }
@@ -242,7 +251,8 @@ impl TypedOperator for Train {
         loss.png. Interrupted (Ctrl-C), it saves network, optimiser and position in resume/ (also at every epoch end); \
         `descry run --resume RUN_DIR` continues from there with the same result as an uninterrupted run. With \
         `heldout_frames` and `heldout_matches` wired, every epoch ends by scoring those matches with the network so \
-        far (eval.correspondence's figures, on the object with `heldout_masks`): heldout.csv and heldout.png.";
+        far (eval.correspondence's figures, on the object with `heldout_masks`): heldout.csv, heldout.png and the same points on \
+        loss.png's right axis.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -344,7 +354,7 @@ impl TypedOperator for Train {
             trainer.end_epoch(epoch, &net)?;
         }
         bar.finish_and_clear();
-        write_loss_log(&trainer.artifacts, &trainer.progress.csv)?;
+        write_loss_log(&trainer.artifacts, &trainer.progress.csv, trainer.heldout.as_ref())?;
         let steps = model.steps + trainer.progress.step;
         let trained = DescriptorModel { arch: model.arch, net: Mutex::new(net.valid()), steps };
         Ok(Outputs::new().with("model", Value::new(ModelValue(trained))))
@@ -556,7 +566,7 @@ impl<'a> Trainer<'a> {
         progress.last_checkpoint = Some(path);
         progress.done = epoch + 1 == self.p.epochs;
         state::save(&self.state_dir, &self.fingerprint, progress, &valid, &self.optimizer).map_err(OpError::failed)?;
-        write_loss_log(&self.artifacts, &progress.csv)?;
+        write_loss_log(&self.artifacts, &progress.csv, self.heldout.as_ref())?;
         tracing::info!(epoch, step = progress.step, "epoch done, checkpoint written");
         Ok(())
     }

@@ -96,10 +96,9 @@ impl<'a> Heldout<'a> {
         Ok(figures)
     }
 
-    /// Writes `heldout.csv` (a row per scored epoch) and `heldout.png` into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, OpError> {
-        let path = dir.join("heldout.csv");
-        write_atomic(&path, rows_csv(&self.rows).as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+    /// The scored figures as curves over the step: percentiles over the image (and the
+    /// object, with masks) and the median error.
+    pub fn series(&self) -> Vec<crate::plot::Series> {
         let series = |name: &str, pick: fn(&Figures) -> Option<f64>| crate::plot::Series {
             name: name.into(),
             points: self.rows.iter().filter_map(|(_, step, f)| pick(f).map(|v| (*step as f64, v))).collect(),
@@ -109,11 +108,20 @@ impl<'a> Heldout<'a> {
             lines.push(series("over the object (%)", |f| f.fp_object));
         }
         lines.push(series("median error (px)", |f| Some(f.median_px)));
+        lines
+    }
+
+    /// Writes `heldout.csv` (a row per scored epoch) and `heldout.png` into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, OpError> {
+        let path = dir.join("heldout.csv");
+        write_atomic(&path, rows_csv(&self.rows).as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+        let lines = self.series();
         let chart = crate::plot::LineChart {
             title: "held-out matches after each epoch".into(),
             x_label: "step".into(),
             y_label: "false-positive percentile (%) / median error (px)".into(),
             series: lines,
+            right: None,
         };
         let png = dir.join("heldout.png");
         chart.write_png(&png, 720, 450).map_err(OpError::failed)?;

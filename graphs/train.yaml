@@ -46,8 +46,19 @@ nodes:
     params: {margin: 0.5, hard_negatives: true}
   train:
     op: train.fit
-    in: {model: fcn.model, samples: sample.samples, loss: loss.loss}
+    # The held-out inputs are scored after every epoch (heldout.csv, and points on loss.png);
+    # they do not change the training.
+    in: {model: fcn.model, samples: sample.samples, loss: loss.loss,
+         heldout_frames: val.frames, heldout_matches: truth_val.matches, heldout_masks: val.masks}
     params: {epochs: 10, batch: 2, lr: 1.0e-4}
+  # A validation video for watching training (neither trained on nor in the final tests).
+  val:
+    op: source.render
+    params: {object: "${vars.object}", background: office, size: "${vars.size}", frames: 6, light_variation: 1.0, antialias: 2, seed: 103}
+  truth_val:
+    op: truth.matches
+    in: {coords: val.coords}
+    params: {pairs: random, count: 5, queries: 300}
   describe:
     op: model.describe
     in: {model: train.model, frames: video.frames}

@@ -69,6 +69,13 @@ vars:
   sample_draws: 1
 # Named override sets, chosen with `--preset NAME` (docs/graph-format.md, Presets).
 presets:
+  pretrained-masks:
+    doc: "the paper's pipeline as published: both objects' training masks from IS-Net (generic salient-object segmenter, scripts/fetch-isnet.sh), not the renderer's"
+    set:
+      drill_segment.op: segment.onnx
+      drill_segment.params: {model: ../data/models/isnet-512.onnx, input_size: [512, 512], mean: [128, 128, 128], std: [256, 256, 256]}
+      figure_segment.op: segment.onnx
+      figure_segment.params: {model: ../data/models/isnet-512.onnx, input_size: [512, 512], mean: [128, 128, 128], std: [256, 256, 256]}
   paper-size:
     doc: "the paper's size and recipe: 640x480, 120-frame videos (60 train, 60 test), ten epochs (14-16 GB, 1 h 20 min - 2 h on 2 cores)"
     set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true, vars.decoder: batchnorm}

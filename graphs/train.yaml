@@ -15,6 +15,12 @@ seed: 1
 vars:
   size: [160, 120]
   object: drill
+presets:
+  pretrained-masks:
+    doc: "the paper's pipeline as published: masks from IS-Net (generic salient-object segmenter, scripts/fetch-isnet.sh), not the renderer's"
+    set:
+      segment.op: segment.onnx
+      segment.params: {model: ../data/models/isnet-512.onnx, input_size: [512, 512], mean: [128, 128, 128], std: [256, 256, 256]}
 sweep:
   # Each setting trained three times: new samples, initial weights and batch order; the
   # videos and the evaluation's pairs stay the same, so settings are compared paired.
@@ -24,6 +30,9 @@ nodes:
     op: source.render
     params: {object: "${vars.object}", background: office, size: "${vars.size}", frames: 24, light_variation: 1.0, antialias: 2}
   segment:
+    # The renderer's exact masks (the default needs no download); `--preset pretrained-masks`
+    # takes them from the generic pretrained segmenter instead, as the paper did. With
+    # `truth` wired either reports its IoU against the exact masks.
     op: segment.truth
     in: {frames: video.frames, truth: video.masks}
   flow:

@@ -150,7 +150,12 @@ fn an_interrupted_training_resumes_to_the_same_result() {
     assert_eq!((record["status"].as_str(), record["resumed"].as_u64()), (Some("succeeded"), Some(1)));
 
     let read = |root: &std::path::Path, f: &str| std::fs::read(root.join(f)).unwrap();
-    for f in ["nodes/train/loss.csv", "nodes/train/checkpoints/epoch-002.safetensors", "nodes/write/000004.npy"] {
+    for f in [
+        "nodes/train/loss.csv",
+        "nodes/train/heldout.csv",
+        "nodes/train/checkpoints/epoch-002.safetensors",
+        "nodes/write/000004.npy",
+    ] {
         assert!(read(&straight, f) == read(&cut, f), "{f} differs between the straight and the resumed run");
     }
     let png = image::open(cut.join("nodes/train/loss.png")).unwrap();
@@ -207,7 +212,12 @@ fn a_run_extended_with_more_epochs_matches_the_longer_run() {
     let record = common::read_json(&long.join("run.json"));
     assert_eq!(record["extended_from"].as_str(), Some(short.display().to_string().as_str()));
     let read = |root: &std::path::Path, f: &str| std::fs::read(root.join(f)).unwrap();
-    for f in ["nodes/train/loss.csv", "nodes/train/checkpoints/epoch-002.safetensors", "nodes/write/000004.npy"] {
+    for f in [
+        "nodes/train/loss.csv",
+        "nodes/train/heldout.csv",
+        "nodes/train/checkpoints/epoch-002.safetensors",
+        "nodes/write/000004.npy",
+    ] {
         assert!(read(&straight, f) == read(&long, f), "{f} differs between the straight and the extended run");
     }
     assert!(read(&short, "nodes/train/loss.csv") != read(&long, "nodes/train/loss.csv"), "the earlier run is kept");

@@ -320,7 +320,7 @@ impl TypedOperator for Train {
         let (mut trainer, mut net) = Trainer::resume_or_start(p, model, samples.draws, &usable_of, size, &loss, ctx)?;
         trainer.heldout = Heldout::from_inputs(inputs)?;
         if let Some(h) = trainer.heldout.as_mut() {
-            h.restore(&trainer.artifacts, trainer.progress.epoch).map_err(OpError::failed)?;
+            h.restore(&trainer.state_dir, &trainer.artifacts, trainer.progress.epoch).map_err(OpError::failed)?;
         }
         let bar = ctx.progress(trainer.total, "training");
         bar.set_position(trainer.progress.step as u64);
@@ -558,7 +558,7 @@ impl<'a> Trainer<'a> {
                 pck10 = f.pck10,
                 "held-out matches"
             );
-            h.write(&self.artifacts)?;
+            h.write(&self.artifacts, &self.state_dir)?;
         }
         let progress = &mut self.progress;
         progress.epoch = epoch + 1;

@@ -62,11 +62,13 @@ impl<'a> Heldout<'a> {
         Ok(Some(Heldout { frames, matches, masks, rows: Vec::new() }))
     }
 
-    /// On resuming at `epoch`: the rows of the epochs before it from `dir`'s heldout.csv (a
-    /// resumed run's file then equals an uninterrupted run's).
-    pub fn restore(&mut self, dir: &Path, epoch: usize) -> Result<(), String> {
+    /// On resuming at `epoch`: the rows of the epochs before it, from the training state's
+    /// copy of heldout.csv in `state_dir` (carried by `--extend` too), else from `dir`'s (a
+    /// resumed or extended run's file then equals an uninterrupted run's).
+    pub fn restore(&mut self, state_dir: &Path, dir: &Path, epoch: usize) -> Result<(), String> {
         if epoch > 0 {
-            let path = dir.join("heldout.csv");
+            let saved = state_dir.join("heldout.csv");
+            let path = if saved.is_file() { saved } else { dir.join("heldout.csv") };
             let text = std::fs::read_to_string(&path)
                 .map_err(|e| format!("resuming held-out scoring: cannot read `{}`: {e}", path.display()))?;
             self.rows = read_rows(&text, epoch).map_err(|e| format!("`{}`: {e}", path.display()))?;
@@ -111,10 +113,15 @@ impl<'a> Heldout<'a> {
         lines
     }
 
-    /// Writes `heldout.csv` (a row per scored epoch) and `heldout.png` into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, OpError> {
+    /// Writes `heldout.csv` (a row per scored epoch) and `heldout.png` into `dir`, and the
+    /// csv into the training state's folder `state_dir` for resuming.
+    pub fn write(&self, dir: &Path, state_dir: &Path) -> Result<Vec<PathBuf>, OpError> {
+        let csv = rows_csv(&self.rows);
+        std::fs::create_dir_all(state_dir).map_err(|e| OpError::io("create", state_dir, e))?;
+        let saved = state_dir.join("heldout.csv");
+        write_atomic(&saved, csv.as_bytes()).map_err(|e| OpError::io("write", &saved, e))?;
         let path = dir.join("heldout.csv");
-        write_atomic(&path, rows_csv(&self.rows).as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
+        write_atomic(&path, csv.as_bytes()).map_err(|e| OpError::io("write", &path, e))?;
         let lines = self.series();
         let chart = crate::plot::LineChart {
             title: "held-out matches after each epoch".into(),

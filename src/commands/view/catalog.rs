@@ -67,6 +67,35 @@ fn npy_indices(dir: &Path) -> Vec<usize> {
     v
 }
 
+/// The dataset folder the frames of writer `node` came from (through its `frames` wire), and
+/// why there is no ground truth (`None` when its coordinate maps are there).
+fn truth_source(
+    graph: &serde_json::Value,
+    nodes: &[&serde_json::Value],
+    node: &str,
+) -> (Option<Dataset>, Option<String>) {
+    let source = source_of(graph, node, "frames");
+    match source.and_then(|s| nodes.iter().find(|n| n["id"] == s)) {
+        Some(n) if n["op"] == "source.dataset" => {
+            let dir = PathBuf::from(n["params"]["dir"].as_str().unwrap_or_default());
+            match Dataset::open(&dir) {
+                Ok(ds) if ds.meta.has(Layer::Coords) => (Some(ds), None),
+                Ok(ds) => (Some(ds), Some(format!("dataset `{}` has no coordinate maps", dir.display()))),
+                Err(e) => (None, Some(format!("cannot open dataset `{}`: {e}", dir.display()))),
+            }
+        }
+        Some(n) => (
+            None,
+            Some(format!(
+                "the frames come from `{}` ({}), not a dataset folder",
+                n["id"].as_str().unwrap_or("?"),
+                n["op"].as_str().unwrap_or("?")
+            )),
+        ),
+        None => (None, Some("the run's graph does not say where the frames came from".into())),
+    }
+}
+
 impl Catalog {
     /// The catalog of run directory `run`, or an error saying why it has nothing to view.
     pub fn open(run: &Path) -> anyhow::Result<Catalog> {
@@ -103,27 +132,7 @@ impl Catalog {
                     npy.shape
                 );
             };
-            let source = source_of(&graph, node, "frames");
-            let source_node = source.and_then(|s| nodes.iter().find(|n| n["id"] == s));
-            let (dataset, no_truth) = match source_node {
-                Some(n) if n["op"] == "source.dataset" => {
-                    let dir = PathBuf::from(n["params"]["dir"].as_str().unwrap_or_default());
-                    match Dataset::open(&dir) {
-                        Ok(ds) if ds.meta.has(Layer::Coords) => (Some(ds), None),
-                        Ok(ds) => (Some(ds), Some(format!("dataset `{}` has no coordinate maps", dir.display()))),
-                        Err(e) => (None, Some(format!("cannot open dataset `{}`: {e}", dir.display()))),
-                    }
-                }
-                Some(n) => (
-                    None,
-                    Some(format!(
-                        "the frames come from `{}` ({}), not a dataset folder",
-                        n["id"].as_str().unwrap_or("?"),
-                        n["op"].as_str().unwrap_or("?")
-                    )),
-                ),
-                None => (None, Some("the run's graph does not say where the frames came from".into())),
-            };
+            let (dataset, no_truth) = truth_source(&graph, &nodes, node);
             videos.push(Video {
                 node: node.to_string(),
                 dir,

@@ -75,7 +75,8 @@ nodes:
     op: io.write_descriptors
     # With `frames` wired it also writes figure.png: frames beside their descriptor images;
     # with `masks`, their colours come from a PCA of the object's descriptors.
-    in: {descriptors: describe.descriptors, frames: video.frames, masks: video.masks}
+    # `coords` adds the coordinate maps beside, for `descry view`'s ground-truth matches.
+    in: {descriptors: describe.descriptors, frames: video.frames, masks: video.masks, coords: video.coords}
 
   # Held-out evaluation: same object, new trajectories and lighting.
   test_same:

@@ -126,6 +126,32 @@ fn what_cannot_be_viewed_is_refused_clearly() {
     assert!(body.contains("frame 7 is out of range: node `write` has descriptors of frames 0–3 (4 frames)"), "{body}");
 }
 
+/// A rendered video (no dataset folder) whose writer has the coordinate maps wired: the
+/// viewer's ground truth comes from the node's own `coords/` copies.
+#[test]
+fn the_writers_own_coordinate_maps_give_the_ground_truth() {
+    let tmp = tempfile::tempdir().unwrap();
+    let graph = tmp.path().join("g.yaml");
+    std::fs::write(&graph, "version: 1\nnodes:\n  video: {op: source.render, params: {size: [64, 48], frames: 3, seed: 5}}\n  sift: {op: baseline.dense_sift, in: {frames: video.frames}}\n  write: {op: io.write_descriptors, in: {descriptors: sift.descriptors, frames: video.frames, masks: video.masks, coords: video.coords}}\n").unwrap();
+    let run = tmp.path().join("run");
+    let out = common::run(&["run", graph.to_str().unwrap(), "--no-progress", "--out", run.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let read = |i: usize| {
+        let a = descry_operators::dataset::npy::read(&run.join(format!("nodes/write/coords/{i:06}.npy"))).unwrap();
+        assert_eq!(a.shape, [48, 64, 3]);
+        descry_operators::types::CoordMap { width: 64, height: 48, data: a.data }
+    };
+    let (ca, cb) = (read(0), read(1));
+    let on: Vec<[u32; 2]> =
+        (0..48u32).flat_map(|y| (0..64u32).map(move |x| [x, y])).filter(|&[x, y]| ca.get(x, y).is_some()).collect();
+    let p = on[on.len() / 2];
+    let truth = descry_operators::truth::correspondences(&ca, &cb, &[p], 1.5)[0].expect("a visible point");
+    let server = serve(&run);
+    let body = http_get(&format!("{}api/match?v=0&a=0&b=1&x={}&y={}", server.1, p[0], p[1]));
+    let json: serde_json::Value = serde_json::from_str(body.split("\r\n\r\n").nth(1).unwrap()).unwrap();
+    assert_eq!(json["truth"], serde_json::json!(truth), "{body}");
+}
+
 /// The body of a GET of `url` (http://127.0.0.1:PORT/…).
 fn http_get(url: &str) -> String {
     use std::io::{Read, Write};

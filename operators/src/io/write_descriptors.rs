@@ -11,7 +11,7 @@ use descry_graph::{
 
 use image::GrayImage;
 
-use crate::types::{DescriptorMap, DescriptorSeq, FrameSeq, MaskSeq};
+use crate::types::{CoordSeq, DescriptorMap, DescriptorSeq, FrameSeq, MaskSeq};
 
 op_params! {
     /// Params of `io.write_descriptors`.
@@ -40,14 +40,16 @@ pub struct WriteDescriptors;
 impl TypedOperator for WriteDescriptors {
     type Params = WriteDescriptorsParams;
     const NAME: &'static str = "io.write_descriptors";
-    const VERSION: u32 = 2;
+    const VERSION: u32 = 3;
     const DOC: &'static str = "Writes each descriptor image as `<index>.npy` (float32, H×W×D) and `<index>.png` (RGB: \
         a PCA of all images' descriptors to three components, or the first three channels, each normalised to 0–255 \
         over the whole sequence so colours are comparable between frames). With `masks` wired, the PCA is fitted on \
         the object's pixels and the colours span the object's range, so the colours tell the object's parts apart; \
         background pixels are drawn dimmed. With `frames` wired, also `figure.png`: frames (top row) above their \
         descriptor images (bottom row), like the paper's Fig. 2, and (`beside`) every frame beside its descriptor \
-        image as `beside/<index>.png` and `descriptors.mp4`.";
+        image as `beside/<index>.png` and `descriptors.mp4`. With `coords` wired, also each described frame's \
+        object-coordinate map as `coords/<index>.npy` (float32, H×W×3, NaN off the object), from which `descry view` \
+        draws ground-truth matches.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -57,6 +59,11 @@ impl TypedOperator for WriteDescriptors {
                 "masks",
                 MaskSeq::TYPE,
                 "object masks of the frames (PCA and colours fitted on the object)",
+            ),
+            PortSpec::optional(
+                "coords",
+                CoordSeq::TYPE,
+                "object-coordinate maps of the frames (written beside, for the viewer's ground truth)",
             ),
         ]
     }
@@ -117,8 +124,39 @@ impl TypedOperator for WriteDescriptors {
         if let Some(frames) = inputs.optional::<FrameSeq>("frames")? {
             files.extend(frame_outputs(p, frames, seq, &colour, &dir, ctx)?);
         }
+        if let Some(coords) = inputs.optional::<CoordSeq>("coords")? {
+            files.extend(write_coords(coords, seq, &dir)?);
+        }
         Ok(Outputs::new().with("files", Value::new(FileList { paths: files })))
     }
+}
+
+/// `coords/<index>.npy` for each described frame: its coordinate map (an error naming a
+/// frame without one, or one of another size).
+fn write_coords(coords: &CoordSeq, seq: &DescriptorSeq, dir: &std::path::Path) -> Result<Vec<PathBuf>, OpError> {
+    let sub = dir.join("coords");
+    std::fs::create_dir_all(&sub).map_err(|e| OpError::io("create", &sub, e))?;
+    let mut files = Vec::with_capacity(seq.maps.len());
+    for (m, &index) in seq.maps.iter().zip(&seq.indices) {
+        let k = coords.indices.iter().position(|&i| i == index).ok_or_else(|| {
+            OpError::with_help(
+                format!("frame {index} has a descriptor image but no coordinate map"),
+                "wire the coordinate maps of the frames described",
+            )
+        })?;
+        let c = &coords.maps[k];
+        if (c.width, c.height) != (m.width, m.height) {
+            return Err(OpError::failed(format!(
+                "frame {index}: the coordinate map is {}×{}, its descriptor image {}×{}",
+                c.width, c.height, m.width, m.height
+            )));
+        }
+        let path = sub.join(format!("{index:06}.npy"));
+        let bytes = crate::dataset::npy::encode(&[c.height as usize, c.width as usize, 3], &c.data);
+        write_atomic(&path, &bytes).map_err(|e| OpError::io("write", &path, e))?;
+        files.push(path);
+    }
+    Ok(files)
 }
 
 /// With the frames: figure.png and (`beside`) each frame beside its descriptor image as a

@@ -1,7 +1,8 @@
 //! What a run directory holds for the viewer: each io.write_descriptors node whose folder
 //! has raw descriptors (`<index>.npy`), its frames (from the dataset folder the frames came
 //! from, else the left half of `beside/<index>.png`), its colour images, and ground-truth
-//! coordinate maps where the frames came from a dataset folder that has them. Also the
+//! coordinate maps: the node's own `coords/<index>.npy` (written with `coords` wired), else
+//! those of the dataset folder the frames came from. Also the
 //! queries the page asks: descry's nearest neighbour, and the ground-truth match.
 
 use std::collections::HashMap;
@@ -12,7 +13,7 @@ use anyhow::{bail, Context};
 use burn::prelude::Device;
 use descry_operators::dataset::{Dataset, Layer};
 use descry_operators::eval::metric::evaluate_pair;
-use descry_operators::types::DescriptorMap;
+use descry_operators::types::{CoordMap, DescriptorMap};
 
 use super::super::report::run_record;
 
@@ -132,7 +133,10 @@ impl Catalog {
                     npy.shape
                 );
             };
-            let (dataset, no_truth) = truth_source(&graph, &nodes, node);
+            let (dataset, mut no_truth) = truth_source(&graph, &nodes, node);
+            if dir.join("coords").join(format!("{first:06}.npy")).is_file() {
+                no_truth = None;
+            }
             videos.push(Video {
                 node: node.to_string(),
                 dir,
@@ -249,12 +253,28 @@ impl Catalog {
     pub fn truth(&self, v: usize, a: usize, b: usize, p: [u32; 2]) -> anyhow::Result<Option<[u32; 2]>> {
         let (video, _) = self.frame(v, a)?;
         self.frame(v, b)?;
-        let Some(ds) = video.dataset.as_ref().filter(|_| video.no_truth.is_none()) else {
-            bail!("no ground truth: {}", video.no_truth.as_deref().unwrap_or("no coordinate maps"));
-        };
-        let (ca, cb) =
-            (ds.coords(a).map_err(|e| anyhow::anyhow!("{e}"))?, ds.coords(b).map_err(|e| anyhow::anyhow!("{e}"))?);
+        if let Some(why) = &video.no_truth {
+            bail!("no ground truth: {why}");
+        }
+        let (ca, cb) = (coords(video, a)?, coords(video, b)?);
         Ok(descry_operators::truth::correspondences(&ca, &cb, &[p], TOLERANCE)[0])
+    }
+}
+
+/// Coordinate map of frame `index`: the node's own `coords/` copy, else the dataset's.
+fn coords(video: &Video, index: usize) -> anyhow::Result<CoordMap> {
+    let own = video.dir.join("coords").join(format!("{index:06}.npy"));
+    if own.is_file() {
+        let npy =
+            descry_operators::dataset::npy::read(&own).map_err(|e| anyhow::anyhow!("`{}`: {e}", own.display()))?;
+        if npy.shape != [video.height as usize, video.width as usize, 3] {
+            bail!("`{}` has shape {:?}, not {}×{}×3", own.display(), npy.shape, video.height, video.width);
+        }
+        return Ok(CoordMap { width: video.width, height: video.height, data: npy.data });
+    }
+    match &video.dataset {
+        Some(ds) => ds.coords(index).map_err(|e| anyhow::anyhow!("{e}")),
+        None => bail!("no coordinate map of frame {index}"),
     }
 }
 

@@ -87,16 +87,28 @@ pub fn finish(
 ) -> Result<Outputs, OpError> {
     check_found(&masks, frames)?;
     if let Some(t) = truth {
-        if t.masks.len() == masks.len() {
-            let ious: Vec<f64> = masks.iter().zip(&t.masks).map(|(m, t)| iou(m, t)).collect();
-            let mean = ious.iter().sum::<f64>() / ious.len().max(1) as f64;
-            tracing::info!(mean_iou = format_args!("{mean:.4}"), "segmentation vs truth");
-            let json = serde_json::json!({"mean_iou": mean, "per_frame": ious});
-            let path = ctx.artifact_dir()?.join("iou.json");
-            descry_graph::rundir::write_atomic(&path, json.to_string().as_bytes())
-                .map_err(|e| OpError::io("write", &path, e))?;
-        } else {
-            tracing::warn!(masks = masks.len(), truth = t.masks.len(), "truth has a different number of masks; no IoU");
+        // Each frame's truth by frame index (the truth may cover more frames, e.g. a whole
+        // video whose train half is segmented).
+        let paired: Option<Vec<(&GrayImage, &GrayImage)>> = masks
+            .iter()
+            .zip(&frames.frames)
+            .map(|(m, f)| t.indices.iter().position(|&i| i == f.index).map(|k| (m, t.masks[k].as_ref())))
+            .collect();
+        match paired {
+            Some(pairs) if pairs.iter().all(|(m, t)| m.dimensions() == t.dimensions()) => {
+                let ious: Vec<f64> = pairs.iter().map(|(m, t)| iou(m, t)).collect();
+                let mean = ious.iter().sum::<f64>() / ious.len().max(1) as f64;
+                tracing::info!(mean_iou = format_args!("{mean:.4}"), "segmentation vs truth");
+                let json = serde_json::json!({"mean_iou": mean, "per_frame": ious});
+                let path = ctx.artifact_dir()?.join("iou.json");
+                descry_graph::rundir::write_atomic(&path, json.to_string().as_bytes())
+                    .map_err(|e| OpError::io("write", &path, e))?;
+            }
+            _ => tracing::warn!(
+                masks = masks.len(),
+                truth = t.masks.len(),
+                "the truth lacks some frames' masks, or has another size; no IoU"
+            ),
         }
     }
     let indices = frames.frames.iter().map(|f| f.index).collect();

@@ -13,3 +13,5 @@ descry sweep graphs/paper.yaml --preset pretrained-masks --out runs/published/pa
 python3 docs/experiments/2026-12-24-published-pipeline/table.py --segments drill_segment,figure_segment \
   --evals "e1_drill_ours=drill Test 1,e1_figure_ours=figure Test 1,e2_ours_same_xx=drill same bg Te-Te,e2_ours_diff_xx=drill diff. bg Te-Te" \
   truth=runs/published/paper-truth isnet=runs/published/paper-isnet
+# The paper graph's mask IoU (its segment nodes alone, uncached).
+descry run graphs/paper.yaml --preset pretrained-masks --only drill_segment --only figure_segment --no-cache --out runs/published/paper-iou

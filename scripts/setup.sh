@@ -11,18 +11,23 @@
 #                                 passes both flags)
 #   scripts/setup.sh --browser    also install Chromium, which the viewer's tests drive
 #                                 headless (`descry view`; CI passes it)
+#   scripts/setup.sh --slurm      also install Slurm's daemons and munge, which the tests of
+#                                 `descry sweep --executor slurm` start as a single-node
+#                                 cluster on 127.0.0.1 (CI passes it; the test needs root)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 deps_only=0
 models=0
 browser=0
+slurm=0
 for arg in "$@"; do
   case "$arg" in
     --deps-only) deps_only=1 ;;
     --models) models=1 ;;
     --browser) browser=1 ;;
-    *) echo "setup: error: unknown option $arg (known: --deps-only, --models, --browser)" >&2; exit 2 ;;
+    --slurm) slurm=1 ;;
+    *) echo "setup: error: unknown option $arg (known: --deps-only, --models, --browser, --slurm)" >&2; exit 2 ;;
   esac
 done
 
@@ -41,6 +46,9 @@ if [ "$models" = 1 ]; then
 fi
 if [ "$browser" = 1 ]; then
   command -v chromium >/dev/null 2>&1 || packages+=(chromium)
+fi
+if [ "$slurm" = 1 ]; then
+  packages+=(slurmctld slurmd slurm-client munge)
 fi
 missing=()
 for p in "${packages[@]}"; do

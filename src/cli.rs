@@ -319,9 +319,19 @@ pub struct SweepArgs {
     /// Run only these nodes of every variant and the nodes they read from (as in `descry run`).
     #[arg(long, value_name = "NODE", value_delimiter = ',')]
     pub only: Vec<String>,
-    /// Variants run at the same time (each with `--threads` workers, default cores / jobs).
-    #[arg(long, default_value_t = 1)]
-    pub jobs: usize,
+    /// Variants run at the same time: locally each with `--threads` workers (default cores /
+    /// jobs; default 1 job); on Slurm the job array's cap (`%N`; default none).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Where the variants run: `local` (child processes here) or `slurm` (one job array
+    /// submitted with `sbatch`, each task running its variant into the sweep directory, which
+    /// must be on a filesystem the compute nodes share).
+    #[arg(long, value_enum, default_value_t = Executor::Local)]
+    pub executor: Executor,
+    /// An option passed on to `sbatch` (repeatable), e.g. `--sbatch-arg=--partition=gpu`
+    /// or `--sbatch-arg=--cpus-per-task=8` (each task then runs with that many threads).
+    #[arg(long = "sbatch-arg", value_name = "ARG", allow_hyphen_values = true)]
+    pub sbatch_args: Vec<String>,
     /// The figure the results tables lead with and sort by: fp_image, fp_object, median_px,
     /// pck3, pck5 or pck10 (default: fp_object when every evaluation has object masks, else
     /// fp_image). Every figure is in the last table and in results.csv either way.
@@ -330,6 +340,23 @@ pub struct SweepArgs {
     /// Node cache use (shared by all variants: unchanged upstream nodes are computed once).
     #[command(flatten)]
     pub cache: CacheArgs,
+}
+
+impl SweepArgs {
+    /// Variants run side by side here (`--jobs`, default 1).
+    pub fn local_jobs(&self) -> usize {
+        self.jobs.unwrap_or(1)
+    }
+}
+
+/// Where a sweep's variants run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Executor {
+    /// `descry run` child processes on this machine.
+    #[default]
+    Local,
+    /// A Slurm job array, one task per variant.
+    Slurm,
 }
 
 /// Arguments of `descry run`.

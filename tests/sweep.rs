@@ -425,3 +425,20 @@ fn a_variant_whose_graph_changed_after_validation_is_not_run() {
     assert!(text.contains("resolves to another graph than when the sweep validated it"), "{text}");
     assert!(!out.join("v000").exists(), "nothing was written");
 }
+
+#[test]
+fn a_slurm_sweep_without_sbatch_is_refused_before_anything_is_submitted() {
+    let (tmp, graph, out) = tiny_sweep();
+    let empty = tmp.path().join("bin");
+    std::fs::create_dir_all(&empty).unwrap();
+    let run = common::descry()
+        .args(["sweep", graph.to_str().unwrap(), "--out", out.to_str().unwrap(), "--executor", "slurm"])
+        .env("PATH", &empty)
+        .output()
+        .unwrap();
+    let text = common::text(&run);
+    assert_eq!(run.status.code(), Some(1), "{text}");
+    assert!(text.contains("and `sbatch`, `squeue` and `scancel` are not on PATH; nothing was submitted"), "{text}");
+    assert!(text.contains("drop --executor slurm"), "{text}");
+    assert!(!out.exists(), "nothing written");
+}

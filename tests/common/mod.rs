@@ -5,6 +5,7 @@
 pub mod browser;
 pub mod onnx;
 pub mod plugins;
+pub mod slurm;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -7,6 +7,7 @@
 mod children;
 mod existing;
 mod results;
+mod slurm;
 
 use std::path::Path;
 use std::process::{Command, ExitCode};
@@ -20,7 +21,7 @@ use descry_graph::rundir::write_atomic;
 use descry_graph::sweep::{expand_with, Variant};
 use descry_graph::{Diagnostics, Plan, Registry, Sources};
 
-use crate::cli::{GraphArgs, SweepArgs};
+use crate::cli::{Executor, GraphArgs, SweepArgs};
 use crate::{EXIT_FAILED, EXIT_INVALID};
 use children::Children;
 use existing::Existing;
@@ -112,7 +113,7 @@ fn child(
         cmd.arg("--threads").arg(t.to_string());
     }
     // Several children drawing bars at once would garble the terminal.
-    if args.no_progress || args.jobs > 1 {
+    if args.no_progress || args.local_jobs() > 1 || args.executor == Executor::Slurm {
         cmd.arg("--no-progress");
     }
     if args.cache.no_cache {
@@ -184,8 +185,11 @@ fn continue_command(args: &SweepArgs, out: &Path) -> String {
     if !args.only.is_empty() {
         flag("--only", args.only.join(","));
     }
-    if args.jobs != 1 {
-        flag("--jobs", args.jobs.to_string());
+    if let Some(jobs) = args.jobs {
+        flag("--jobs", jobs.to_string());
+    }
+    if args.executor == Executor::Slurm {
+        flag("--executor", "slurm".into());
     }
     if let Some(t) = args.threads {
         flag("--threads", t.to_string());
@@ -203,6 +207,7 @@ fn continue_command(args: &SweepArgs, out: &Path) -> String {
     if let Some(m) = &args.metric {
         words.extend(["--metric".to_string(), m.clone()]);
     }
+    words.extend(args.sbatch_args.iter().map(|a| format!("--sbatch-arg={a}")));
     words.iter().map(|w| super::shell_quote(w)).collect::<Vec<_>>().join(" ")
 }
 
@@ -250,8 +255,11 @@ fn check_existing(
 
 /// Runs `descry sweep`.
 pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) -> anyhow::Result<ExitCode> {
-    if args.jobs == 0 {
+    if args.jobs == Some(0) {
         anyhow::bail!("--jobs must be at least 1");
+    }
+    if args.executor == Executor::Slurm && !args.dry_run {
+        slurm::check_tools()?;
     }
     // An unknown --metric is refused before anything runs.
     results::headline(args.metric.as_deref(), &[])?;
@@ -316,7 +324,10 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
     });
     write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&listing)?.as_bytes())
         .context("cannot write sweep.json")?;
-    let outcome = run_variants(&args, &out, (&variants, &digests), &states, style)?;
+    let outcome = match args.executor {
+        Executor::Local => run_variants(&args, &out, (&variants, &digests), &states, style)?,
+        Executor::Slurm => slurm::run_variants(&args, &out, (&variants, &digests), &states, style)?,
+    };
     let md = results::write(&out, &variants, args.metric.as_deref())?;
     if outcome.stopped {
         eprintln!("interrupted; continue with: {}", continue_command(&args, &out));
@@ -385,14 +396,15 @@ fn run_variants(
     let children = Children::install();
     let exe = std::env::current_exe().context("cannot find the descry executable")?;
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    let threads = args.threads.or_else(|| (args.jobs > 1).then(|| (cores / args.jobs).max(1)));
+    let jobs = args.local_jobs();
+    let threads = args.threads.or_else(|| (jobs > 1).then(|| (cores / jobs).max(1)));
     let next = Mutex::new(0usize);
     let failed = Mutex::new(Vec::<String>::new());
     let stopped = AtomicBool::new(false);
     let spawn_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let tally = Tally::default();
     std::thread::scope(|s| {
-        for _ in 0..args.jobs.min(variants.len().max(1)) {
+        for _ in 0..jobs.min(variants.len().max(1)) {
             s.spawn(|| loop {
                 if stopped.load(Ordering::SeqCst) || children.interrupted() {
                     return;
@@ -413,7 +425,7 @@ fn run_variants(
                 }
                 let started = std::time::Instant::now();
                 let result = children.run(&mut cmd);
-                tally.finished(started.elapsed(), args.jobs);
+                tally.finished(started.elapsed(), jobs);
                 match result {
                     Ok(status) if status.code() == Some(130) => stopped.store(true, Ordering::SeqCst),
                     Ok(_) if children.interrupted() => {}

@@ -177,6 +177,10 @@ pub enum Command {
         /// Cache folder (default: `$DESCRY_CACHE_DIR`, else the user's cache folder).
         #[arg(long, value_name = "DIR", global = true)]
         cache_dir: Option<PathBuf>,
+        /// The remote tier for `push` and `pull`: `s3://BUCKET/PREFIX` (default:
+        /// `$DESCRY_CACHE_REMOTE`).
+        #[arg(long, value_name = "URL", global = true)]
+        cache_remote: Option<String>,
     },
     /// List and describe operators.
     Ops {
@@ -219,6 +223,18 @@ pub struct CacheArgs {
     /// Cache folder (default: `$DESCRY_CACHE_DIR`, else the user's cache folder).
     #[arg(long, value_name = "DIR")]
     pub cache_dir: Option<PathBuf>,
+    /// A second cache tier behind the folder, shared by machines: `s3://BUCKET/PREFIX`
+    /// (default: `$DESCRY_CACHE_REMOTE`; endpoint and credentials from the standard AWS
+    /// variables and files). Lookups try the folder, then the remote; stores go to both.
+    #[arg(long, value_name = "URL")]
+    pub cache_remote: Option<String>,
+}
+
+impl CacheArgs {
+    /// The remote tier asked for: `--cache-remote`, else `$DESCRY_CACHE_REMOTE`.
+    pub fn remote(&self) -> Option<String> {
+        self.cache_remote.clone().or_else(|| std::env::var("DESCRY_CACHE_REMOTE").ok().filter(|v| !v.is_empty()))
+    }
 }
 
 /// `descry cache` subcommands.
@@ -239,6 +255,10 @@ pub enum CacheCommand {
         #[arg(long)]
         all: bool,
     },
+    /// Upload every local entry the remote tier (`--cache-remote`) lacks.
+    Push,
+    /// Download every entry of the remote tier (`--cache-remote`) the local folder lacks.
+    Pull,
 }
 
 /// A limit, or `none`.

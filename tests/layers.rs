@@ -8,6 +8,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("descry-plugin", 0),
     ("descry-nn", 0),
     ("descry-graph", 1),
+    ("descry-s3", 2),
     ("descry-vision", 2),
     ("descry-render", 3),
     ("descry-dataset", 3),

@@ -12,11 +12,92 @@ use descry_graph::Registry;
 use crate::cli::{CacheArgs, CacheCommand};
 
 /// The cache a run uses, or `None` with `--no-cache` (or `DESCRY_NO_CACHE=1` in the
-/// environment, which the end-to-end tests set so they never share a cache).
-pub fn open(registry: &Registry, args: &CacheArgs) -> Option<Arc<Cache>> {
+/// environment, which the end-to-end tests set so they never share a cache). With a remote
+/// tier (`--cache-remote`, `DESCRY_CACHE_REMOTE`) it is opened and checked here, before
+/// anything runs: an unreachable endpoint, refused credentials, a missing bucket or a
+/// prefix of an incompatible descry are errors.
+pub fn open(registry: &Registry, args: &CacheArgs) -> anyhow::Result<Option<Arc<Cache>>> {
     let off_by_env = std::env::var("DESCRY_NO_CACHE").is_ok_and(|v| !v.is_empty() && v != "0");
-    (!args.no_cache && !off_by_env)
-        .then(|| Arc::new(Cache::new(root(args.cache_dir.clone()), registry.codecs().clone())))
+    if args.no_cache || off_by_env {
+        return Ok(None);
+    }
+    let tiers = Tiers { dir: args.cache_dir.clone(), remote: args.remote() };
+    Ok(Some(Arc::new(tiers.open(registry)?)))
+}
+
+/// Where the cache lives: its folder and, optionally, its remote tier's URL.
+pub struct Tiers {
+    /// The local folder (default [`Cache::default_root`]).
+    pub dir: Option<PathBuf>,
+    /// `s3://bucket/prefix`, if any.
+    pub remote: Option<String>,
+}
+
+impl Tiers {
+    /// The cache, with its remote tier opened and checked.
+    fn open(&self, registry: &Registry) -> anyhow::Result<Cache> {
+        let cache = Cache::new(root(self.dir.clone()), registry.codecs().clone());
+        match &self.remote {
+            Some(url) => {
+                let tier = descry_s3::S3Tier::open(url, registry.codecs()).map_err(anyhow::Error::msg)?;
+                Ok(cache.with_remote(Arc::new(tier)))
+            }
+            None => Ok(cache),
+        }
+    }
+}
+
+/// Uploads the local entries the remote lacks (`descry cache push`).
+fn push(cache: &Cache) -> anyhow::Result<()> {
+    let Some(remote) = cache.remote() else {
+        anyhow::bail!("`descry cache push` needs --cache-remote s3://BUCKET/PREFIX (or DESCRY_CACHE_REMOTE)")
+    };
+    let entries: Vec<_> = cache.list()?.into_iter().filter(|e| e.meta.format != 0).collect();
+    let (mut pushed, mut objects) = (0, 0);
+    for e in &entries {
+        let new = cache.push(e)?;
+        if new > 0 {
+            pushed += 1;
+            objects += new;
+        }
+    }
+    println!(
+        "cache {} → {}: {pushed} of {} entries uploaded ({objects} objects), the rest were there",
+        cache.root().display(),
+        remote.location(),
+        entries.len()
+    );
+    Ok(())
+}
+
+/// Downloads the remote's entries the local folder lacks (`descry cache pull`).
+fn pull(cache: &Cache) -> anyhow::Result<()> {
+    let Some(remote) = cache.remote() else {
+        anyhow::bail!("`descry cache pull` needs --cache-remote s3://BUCKET/PREFIX (or DESCRY_CACHE_REMOTE)")
+    };
+    let keys = remote.keys().map_err(|e| anyhow::anyhow!("cannot list the remote cache {}: {e}", remote.location()))?;
+    let (mut pulled, mut corrupt) = (0, 0);
+    for hex in &keys {
+        let Some(key) = descry_graph::cache::CacheKey::parse(hex) else { continue };
+        if cache.lookup_local(&key).is_some() {
+            continue;
+        }
+        match cache.pull(&key)? {
+            descry_graph::cache::Pulled::Entry(_) => pulled += 1,
+            descry_graph::cache::Pulled::Corrupt(why) => {
+                eprintln!("warning: remote entry {hex} is corrupt ({why}); deleted there");
+                corrupt += 1;
+            }
+            descry_graph::cache::Pulled::Absent => {}
+        }
+    }
+    println!(
+        "cache {} ← {}: {pulled} of {} entries downloaded, {corrupt} corrupt (deleted there), the rest were here",
+        cache.root().display(),
+        remote.location(),
+        keys.len()
+    );
+    Ok(())
 }
 
 /// Operators of `registry` whose entries no run reads: recomputed ones (an older descry may
@@ -88,8 +169,14 @@ fn age(t: SystemTime) -> String {
 }
 
 /// Runs `descry cache …`.
-pub fn cache(registry: &Registry, command: CacheCommand, dir: Option<PathBuf>) -> anyhow::Result<ExitCode> {
-    let cache = Cache::new(root(dir), registry.codecs().clone());
+pub fn cache(registry: &Registry, command: CacheCommand, tiers: Tiers) -> anyhow::Result<ExitCode> {
+    let tiers = Tiers { remote: tiers.remote.or_else(|| CacheArgs::default().remote()), ..tiers };
+    let needs_remote = matches!(command, CacheCommand::Push | CacheCommand::Pull);
+    let cache = if needs_remote {
+        tiers.open(registry)?
+    } else {
+        Cache::new(root(tiers.dir.clone()), registry.codecs().clone())
+    };
     let unread = unread_ops(registry);
     match command {
         CacheCommand::Ls => {
@@ -142,6 +229,8 @@ pub fn cache(registry: &Registry, command: CacheCommand, dir: Option<PathBuf>) -
                 size(report.kept_bytes)
             );
         }
+        CacheCommand::Push => push(&cache)?,
+        CacheCommand::Pull => pull(&cache)?,
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -57,7 +57,9 @@ pub fn dispatch(cli: Cli, out: Output) -> anyhow::Result<ExitCode> {
         Command::Render(args) => render::render(&registry, args, out),
         Command::Bench { command } => bench::bench(&registry, command),
         Command::Sweep(args) => sweep::sweep(&registry, args, out),
-        Command::Cache { command, cache_dir } => cache::cache(&registry, command, cache_dir),
+        Command::Cache { command, cache_dir, cache_remote } => {
+            cache::cache(&registry, command, cache::Tiers { dir: cache_dir, remote: cache_remote })
+        }
         Command::Compare { run_a, run_b, out } => {
             let path = compare::compare(&run_a, &run_b, &out)?;
             println!("comparison: {}", path.display());

@@ -105,7 +105,7 @@ pub fn render(registry: &Registry, args: RenderArgs, style: crate::cli::Output) 
             keep_going: false,
             no_progress: args.no_progress,
             // The dataset folder is the product; a second copy in the cache would only cost disk.
-            cache: crate::cli::CacheArgs { no_cache: true, cache_dir: None },
+            cache: crate::cli::CacheArgs { no_cache: true, cache_dir: None, cache_remote: None },
         },
         style,
     )

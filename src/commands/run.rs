@@ -56,6 +56,9 @@ pub fn run(registry: &Registry, mut args: RunArgs, out: Output) -> anyhow::Resul
         Some(old) => Some(super::extend::plan(registry, &args, &plan, old, out.color)?),
         None => None,
     };
+    // The cache (its remote tier checked) before the run directory: a remote that cannot
+    // be used leaves nothing behind.
+    let cache = super::cache::open(registry, &args.cache)?;
     // The record the resumed run left (`null` for a new run).
     let previous = args.resume.as_deref().map_or(serde_json::Value::Null, previous_record);
     let (run_dir, resumed) = prepare_dir(&args, &plan, &resolved, &previous)?;
@@ -67,7 +70,6 @@ pub fn run(registry: &Registry, mut args: RunArgs, out: Output) -> anyhow::Resul
         super::extend::carry(ext, old, run_dir.root())?;
     }
     run_dir.write("graph.yaml", resolved.as_bytes())?;
-    let cache = super::cache::open(registry, &args.cache);
     let mut header = header(&args, &plan, threads, resumed, &previous);
     header["cache"] = json!(cache.as_ref().map(|c| c.root().to_path_buf()));
     write_record(&run_dir, &header, "running", None)?;

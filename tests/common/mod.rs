@@ -5,6 +5,7 @@
 pub mod browser;
 pub mod onnx;
 pub mod plugins;
+pub mod s3;
 pub mod slurm;
 
 use std::path::{Path, PathBuf};

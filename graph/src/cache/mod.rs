@@ -18,6 +18,7 @@
 
 pub mod key;
 pub mod plan;
+pub mod remote;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -29,6 +30,7 @@ use serde::{Deserialize, Serialize};
 pub use crate::codec::{ByteReader, ByteWriter, CodecError, Codecs, ValueCodec};
 pub use key::CacheKey;
 pub use plan::{CachePlan, NodeAction};
+pub use remote::{Pulled, RemoteTier};
 
 use crate::value::Value;
 
@@ -64,6 +66,16 @@ pub enum CacheError {
     /// A value has no codec (the node is not cacheable).
     #[error("no cache codec for port type `{0}`")]
     NoCodec(String),
+    /// The remote tier failed.
+    #[error("cache: cannot {action} the remote cache {location}: {reason}")]
+    Remote {
+        /// What was attempted.
+        action: &'static str,
+        /// The remote's location.
+        location: String,
+        /// Why it failed.
+        reason: String,
+    },
 }
 
 fn io<'a>(action: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> CacheError + 'a {
@@ -196,16 +208,18 @@ pub struct GcReport {
     pub kept_bytes: u64,
 }
 
-/// The cache at one root folder, with the codecs of the registered value types.
+/// The cache at one root folder, with the codecs of the registered value types, and
+/// optionally a remote tier behind it ([`remote`]).
 pub struct Cache {
     root: PathBuf,
     codecs: Codecs,
+    remote: Option<Arc<dyn RemoteTier>>,
 }
 
 impl Cache {
     /// A cache rooted at `root` (created on first store).
     pub fn new(root: impl Into<PathBuf>, codecs: Codecs) -> Self {
-        Cache { root: root.into(), codecs }
+        Cache { root: root.into(), codecs, remote: None }
     }
 
     /// The default root: `$DESCRY_CACHE_DIR`, else `$XDG_CACHE_HOME/descry/nodes`, else
@@ -243,8 +257,14 @@ impl Cache {
         self.root.join("tmp")
     }
 
-    /// The entry for `key`, if one is stored (not verified; see [`Cache::verify`]).
+    /// The entry for `key`, if one is stored (not verified; see [`Cache::verify`]): in the
+    /// local folder, else downloaded from the remote tier into it.
     pub fn lookup(&self, key: &CacheKey) -> Option<Entry> {
+        self.lookup_local(key).or_else(|| self.lookup_remote(key))
+    }
+
+    /// The entry for `key` in the local folder only.
+    pub fn lookup_local(&self, key: &CacheKey) -> Option<Entry> {
         let dir = self.entry_dir(key);
         let text = std::fs::read_to_string(dir.join("entry.json")).ok()?;
         let meta: EntryMeta = serde_json::from_str(&text).ok()?;
@@ -363,11 +383,12 @@ impl Cache {
         if let Err(e) = std::fs::rename(&tmp, &dir) {
             let _ = std::fs::remove_dir_all(&tmp);
             // Another process stored the same key at the same moment: theirs is as good.
-            if self.lookup(key).is_some() {
+            if self.lookup_local(key).is_some() {
                 return Ok(0);
             }
             return Err(CacheError::Io { action: "rename into", path: dir, source: e });
         }
+        self.push_stored(key);
         Ok(written)
     }
 
@@ -434,7 +455,7 @@ impl Cache {
             let Ok(entries) = std::fs::read_dir(shard.path()) else { continue };
             for e in entries.flatten() {
                 let Some(key) = e.file_name().to_str().and_then(CacheKey::parse) else { continue };
-                match self.lookup(&key) {
+                match self.lookup_local(&key) {
                     Some(entry) => out.push(entry),
                     // Unreadable entry.json: listed so gc can remove it.
                     None => out.push(Entry { dir: e.path(), meta: broken_meta(&key) }),

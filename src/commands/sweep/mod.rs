@@ -122,6 +122,9 @@ fn child(
     if let Some(dir) = &args.cache.cache_dir {
         cmd.arg("--cache-dir").arg(dir);
     }
+    if let Some(url) = &args.cache.cache_remote {
+        cmd.arg("--cache-remote").arg(url);
+    }
     Some(cmd)
 }
 
@@ -197,6 +200,9 @@ fn continue_command(args: &SweepArgs, out: &Path) -> String {
     if let Some(dir) = &args.cache.cache_dir {
         flag("--cache-dir", dir.display().to_string());
     }
+    if let Some(url) = &args.cache.cache_remote {
+        flag("--cache-remote", url.clone());
+    }
     flag("--out", out.display().to_string());
     if args.cache.no_cache {
         words.push("--no-cache".into());
@@ -261,6 +267,10 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
     if args.executor == Executor::Slurm && !args.dry_run {
         slurm::check_tools()?;
     }
+    // A remote cache tier that cannot be used is an error before any variant runs.
+    if args.cache.remote().is_some() && !args.dry_run {
+        super::cache::open(registry, &args.cache)?;
+    }
     // An unknown --metric is refused before anything runs.
     results::headline(args.metric.as_deref(), &[])?;
     let text = std::fs::read_to_string(&args.file)
@@ -299,7 +309,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
     };
     if args.dry_run {
         println!("{} variants of {} (runs would go to {}):", variants.len(), args.file.display(), out.display());
-        match super::cache::open(registry, &args.cache) {
+        match super::cache::open(registry, &args.cache)? {
             Some(cache) => print_reuse(&cache, &variants, &plans, &states),
             None => {
                 for (v, state) in variants.iter().zip(&states) {

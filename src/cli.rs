@@ -402,8 +402,8 @@ pub struct RunArgs {
     /// this graph gives.
     #[arg(long, value_name = "RUN_DIR", conflicts_with = "resume")]
     pub extend: Option<PathBuf>,
-    /// Backend of every node that has a `backend` param (training, inference): flex, or tch
-    /// in a build with the `tch` feature. The same as `--set <node>.params.backend=…` for each.
+    /// Backend of every node that has a `backend` param (training, inference): flex, tch in a
+    /// build with the `tch` feature, or cuda with the `cuda` feature. The same as `--set <node>.params.backend=…` for each.
     #[arg(long)]
     pub backend: Option<String>,
     /// Worker threads (default: number of cores).

@@ -1,7 +1,9 @@
-//! Which burn backend the differentiable part runs on: `flex` (pure Rust, always built) or
+//! Which burn backend the differentiable part runs on: `flex` (pure Rust, always built),
 //! `tch` (libtorch, behind the `tch` cargo feature: build with
 //! `LIBTORCH_USE_PYTORCH=1 cargo build --release --features tch` next to a `torch` 2.9 wheel,
-//! and run with its `torch/lib` on `LD_LIBRARY_PATH`).
+//! and run with its `torch/lib` on `LD_LIBRARY_PATH`), or `cuda` (burn's cubecl CUDA backend,
+//! behind the `cuda` feature: `cargo build --release --features cuda` needs no CUDA toolkit;
+//! the driver and NVRTC are loaded when a CUDA device is first used).
 
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -15,6 +17,12 @@ pub enum Backend {
     Flex,
     /// libtorch on the CPU (cargo feature `tch`).
     Tch,
+    /// libtorch on the first CUDA GPU (cargo feature `tch`, built against the CUDA build of
+    /// PyTorch's libtorch).
+    #[serde(rename = "tch-cuda")]
+    TchCuda,
+    /// burn's CUDA backend (cubecl) on the first GPU (cargo feature `cuda`).
+    Cuda,
 }
 
 impl Backend {
@@ -23,14 +31,20 @@ impl Backend {
         match self {
             Backend::Flex => "flex",
             Backend::Tch => "tch",
+            Backend::TchCuda => "tch-cuda",
+            Backend::Cuda => "cuda",
         }
     }
 
-    /// The backends this build has.
+    /// The backends this build has (`tch-cuda` is left out: whether libtorch has CUDA shows
+    /// only when it is asked for a GPU).
     pub fn available() -> Vec<Backend> {
         let mut v = vec![Backend::Flex];
         if cfg!(feature = "tch") {
             v.push(Backend::Tch);
+        }
+        if cfg!(feature = "cuda") {
+            v.push(Backend::Cuda);
         }
         v
     }
@@ -49,15 +63,32 @@ impl Backend {
                  `LIBTORCH_USE_PYTORCH=1 cargo build --release --features tch` (needs the torch 2.9 wheel), \
                  or use backend `flex`"
                 .into()),
+            #[cfg(feature = "tch")]
+            #[allow(deprecated)]
+            Backend::TchCuda => Ok(Device::libtorch_cuda(0)),
+            #[cfg(not(feature = "tch"))]
+            Backend::TchCuda => Err("this descry was built without the `tch` feature; rebuild with \
+                 `LIBTORCH_USE_PYTORCH=1 cargo build --release --features tch` next to the CUDA build of torch, \
+                 or use backend `flex`"
+                .into()),
+            #[cfg(feature = "cuda")]
+            Backend::Cuda => Ok(Device::cuda(0)),
+            #[cfg(not(feature = "cuda"))]
+            Backend::Cuda => Err("this descry was built without the `cuda` feature; rebuild with \
+                 `cargo build --release --features cuda` (no CUDA toolkit needed; the NVIDIA driver and the \
+                 `nvidia-*-cu12` wheels' libraries at run time), or use backend `flex`"
+                .into()),
         }
     }
 
-    /// Parses a name (`flex`, `tch`).
+    /// Parses a name (`flex`, `tch`, `tch-cuda`, `cuda`).
     pub fn parse(s: &str) -> Result<Backend, String> {
         match s {
             "flex" => Ok(Backend::Flex),
             "tch" => Ok(Backend::Tch),
-            _ => Err(format!("unknown backend `{s}` (flex, tch)")),
+            "tch-cuda" => Ok(Backend::TchCuda),
+            "cuda" => Ok(Backend::Cuda),
+            _ => Err(format!("unknown backend `{s}` (flex, tch, tch-cuda, cuda)")),
         }
     }
 }
@@ -71,9 +102,15 @@ mod tests {
         assert!(Backend::available().contains(&Backend::Flex));
         assert_eq!(Backend::Flex.device().unwrap(), Device::flex());
         assert_eq!(Backend::parse("tch"), Ok(Backend::Tch));
-        assert!(Backend::parse("cuda").unwrap_err().contains("unknown backend"));
+        assert_eq!(Backend::parse("cuda"), Ok(Backend::Cuda));
+        assert_eq!(Backend::parse("tch-cuda"), Ok(Backend::TchCuda));
+        assert_eq!(serde_json::to_string(&Backend::TchCuda).unwrap(), "\"tch-cuda\"");
+        assert!(Backend::parse("metal").unwrap_err().contains("unknown backend"));
         if !cfg!(feature = "tch") {
             assert!(Backend::Tch.device().unwrap_err().contains("without the `tch` feature"));
+        }
+        if !cfg!(feature = "cuda") {
+            assert!(Backend::Cuda.device().unwrap_err().contains("without the `cuda` feature"));
         }
     }
 }

@@ -35,7 +35,7 @@ use burn::tensor::DType;
 use super::im2col::{self, Geometry};
 
 /// Convolutions without bias whose autodiff rules use the backend's own methods below.
-#[backend_extension(Flex, LibTorch: cfg(feature = "tch"), Autodiff)]
+#[backend_extension(Flex, LibTorch: cfg(feature = "tch"), Cube: cfg(feature = "cuda"), Autodiff)]
 pub trait FastConv: Backend {
     /// `conv2d` without bias.
     fn conv2d_unbiased(x: FloatTensor<Self>, weight: FloatTensor<Self>, options: ConvOptions<2>) -> FloatTensor<Self> {
@@ -222,6 +222,11 @@ impl FastConv for Flex {
         flex_tensor(dw, dims(&weight))
     }
 }
+
+/// On CUDA (cubecl) the trait's default methods apply: burn's own convolutions and their
+/// gradients, which cubecl runs as GPU kernels.
+#[cfg(feature = "cuda")]
+impl FastConv for burn::backend::Cube {}
 
 /// libtorch keeps its forward kernels and takes both gradients from its own
 /// `convolution_backward` (oneDNN), as PyTorch's autograd does ([`super::libtorch`]);

@@ -29,7 +29,7 @@ use burn::tensor::DType;
 use rayon::prelude::*;
 
 /// Training-mode batch norm whose autodiff rule uses the backend's own methods below.
-#[backend_extension(Flex, LibTorch: cfg(feature = "tch"), Autodiff)]
+#[backend_extension(Flex, LibTorch: cfg(feature = "tch"), Cube: cfg(feature = "cuda"), Autodiff)]
 pub trait FastBatchNorm: Backend {
     /// Batch norm of `x` (`[batch, channels, ...]`) with the batch's own statistics:
     /// the output, and the per-channel mean and biased variance.
@@ -250,6 +250,11 @@ impl FastBatchNorm for Flex {
         (flex_tensor(dx, shape), flex_tensor(column(1), vec![c]), flex_tensor(column(0), vec![c]))
     }
 }
+
+/// On CUDA (cubecl) the trait's default methods apply: batch norm composed of burn's
+/// operations, fused into GPU kernels by cubecl.
+#[cfg(feature = "cuda")]
+impl FastBatchNorm for burn::backend::Cube {}
 
 /// libtorch uses its own fused kernel for the forward and its native backward kernel for
 /// the gradients ([`super::libtorch`]), falling back to burn's operations where they refuse.

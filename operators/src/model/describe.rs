@@ -20,7 +20,7 @@ op_params! {
         /// Frames per forward pass: memory against speed; on `flex` the descriptors are the same to the
         /// bit for any batch.
         batch: usize = 4,
-        /// Backend: flex (built in) or tch (libtorch, cargo feature `tch`); `descry run --backend` sets it.
+        /// Backend: flex (built in), tch (libtorch, cargo feature `tch`) or cuda (burn's CUDA backend, cargo feature `cuda`); `descry run --backend` sets it.
         backend: crate::learn::backend::Backend = crate::learn::backend::Backend::Flex,
         /// How the descriptor images are stored: f32, or f16 (half the memory; distances change
         /// in about the fourth significant digit). 640×480×16 takes 19.7 MB a frame as f32.

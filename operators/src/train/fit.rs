@@ -75,7 +75,7 @@ op_params! {
         schedule: Schedule = Schedule::Constant,
         /// Clip the gradient norm to this value.
         grad_clip: Option<f32> = None,
-        /// Backend: flex (built in) or tch (libtorch, cargo feature `tch`); `descry run --backend` sets it.
+        /// Backend: flex (built in), tch (libtorch, cargo feature `tch`) or cuda (burn's CUDA backend, cargo feature `cuda`); `descry run --backend` sets it.
         backend: Backend = Backend::Flex,
         /// Keep only the newest this many epoch checkpoints (older ones are deleted after the
         /// newer is written); `null` keeps every one. A ResNet-34 checkpoint is about 88 MB.

@@ -108,7 +108,8 @@ impl<'a> Inputs<'a> {
         let idx = self.ports.iter().position(|p| p.name == name).ok_or_else(|| {
             OpError::failed(format!("operator bug: it reads input `{name}`, which it does not declare"))
         })?;
-        Ok(&self.values[idx])
+        // A port past the values given (a caller that built fewer slots) is unwired.
+        Ok(self.values.get(idx).map_or(&[], Vec::as_slice))
     }
 
     fn slot(&self, name: &str) -> Result<Option<&Value>, OpError> {

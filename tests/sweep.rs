@@ -441,4 +441,18 @@ fn a_slurm_sweep_without_sbatch_is_refused_before_anything_is_submitted() {
     assert!(text.contains("and `sbatch`, `squeue` and `scancel` are not on PATH; nothing was submitted"), "{text}");
     assert!(text.contains("drop --executor slurm"), "{text}");
     assert!(!out.exists(), "nothing written");
+
+    // A dry run needs no Slurm: it says what would be submitted.
+    let dry = common::descry()
+        .args(["sweep", graph.to_str().unwrap(), "--out", out.to_str().unwrap(), "--executor", "slurm"])
+        .args(["--dry-run", "--jobs", "2", "--sbatch-arg=--partition=cpu"])
+        .env("PATH", &empty)
+        .output()
+        .unwrap();
+    let text = common::text(&dry);
+    assert_eq!(dry.status.code(), Some(0), "{text}");
+    assert!(
+        text.contains("would submit one job array of 4 task(s): sbatch --array=0,1,2,3%2 --partition=cpu"),
+        "{text}"
+    );
 }

@@ -317,6 +317,9 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
                 }
             }
         }
+        if args.executor == Executor::Slurm {
+            println!("{}", slurm::dry_run_line(&args, &states));
+        }
         return Ok(ExitCode::SUCCESS);
     }
     // Each variant runs exactly the graph validated here, or not at all (the file could be

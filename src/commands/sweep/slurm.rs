@@ -264,6 +264,26 @@ fn gather(job: &str, tasks: &[Task], slurm_dir: &Path, stopped: bool) -> Vec<Str
     failed
 }
 
+/// What `--dry-run` says a Slurm sweep would submit.
+pub(super) fn dry_run_line(args: &SweepArgs, states: &[Existing]) -> String {
+    let todo: Vec<String> = states
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| !matches!(s, Existing::Same(status) if status == "succeeded"))
+        .map(|(i, _)| i.to_string())
+        .collect();
+    if todo.is_empty() {
+        return "--executor slurm: every variant is done; nothing would be submitted".into();
+    }
+    let cap = args.jobs.map(|n| format!("%{n}")).unwrap_or_default();
+    let extra: String = args.sbatch_args.iter().map(|a| format!(" {a}")).collect();
+    format!(
+        "--executor slurm: would submit one job array of {} task(s): sbatch --array={}{cap}{extra} …/slurm/sweep.sh",
+        todo.len(),
+        todo.join(",")
+    )
+}
+
 /// Submits the variants not yet done as one job array and waits for it.
 pub(super) fn run_variants(
     args: &SweepArgs,

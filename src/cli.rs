@@ -233,8 +233,13 @@ pub struct CacheArgs {
 impl CacheArgs {
     /// The remote tier asked for: `--cache-remote`, else `$DESCRY_CACHE_REMOTE`.
     pub fn remote(&self) -> Option<String> {
-        self.cache_remote.clone().or_else(|| std::env::var("DESCRY_CACHE_REMOTE").ok().filter(|v| !v.is_empty()))
+        remote_or_env(self.cache_remote.clone())
     }
+}
+
+/// `given` (a `--cache-remote` URL), else `$DESCRY_CACHE_REMOTE` when set.
+pub fn remote_or_env(given: Option<String>) -> Option<String> {
+    given.or_else(|| std::env::var("DESCRY_CACHE_REMOTE").ok().filter(|v| !v.is_empty()))
 }
 
 /// `descry cache` subcommands.

@@ -131,11 +131,10 @@ fn what_cannot_be_viewed_is_refused_clearly() {
 #[test]
 fn the_writers_own_coordinate_maps_give_the_ground_truth() {
     let tmp = tempfile::tempdir().unwrap();
-    let graph = tmp.path().join("g.yaml");
-    std::fs::write(&graph, "version: 1\nnodes:\n  video: {op: source.render, params: {size: [64, 48], frames: 3, seed: 5}}\n  sift: {op: baseline.dense_sift, in: {frames: video.frames}}\n  write: {op: io.write_descriptors, in: {descriptors: sift.descriptors, frames: video.frames, masks: video.masks, coords: video.coords}}\n").unwrap();
-    let run = tmp.path().join("run");
-    let out = common::run(&["run", graph.to_str().unwrap(), "--no-progress", "--out", run.to_str().unwrap()]);
+    let yaml = "version: 1\nnodes:\n  video: {op: source.render, params: {size: [64, 48], frames: 3, seed: 5}}\n  sift: {op: baseline.dense_sift, in: {frames: video.frames}}\n  write: {op: io.write_descriptors, in: {descriptors: sift.descriptors, frames: video.frames, masks: video.masks, coords: video.coords}}\n";
+    let out = common::run_graph(tmp.path(), "g.yaml", yaml, &[]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
+    let run = tmp.path().join("g.yaml.run");
     let read = |i: usize| {
         let a = descry_operators::dataset::npy::read(&run.join(format!("nodes/write/coords/{i:06}.npy"))).unwrap();
         assert_eq!(a.shape, [48, 64, 3]);

@@ -198,18 +198,12 @@ fn bad_video_inputs_give_clear_errors() {
 #[test]
 fn segmentation_iou_pairs_frames_by_index() {
     let tmp = tempfile::tempdir().unwrap();
-    let graph = tmp.path().join("g.yaml");
-    std::fs::write(
-        &graph,
-        "version: 1\nnodes:\n  video: {op: source.render, params: {size: [64, 48], frames: 16, seed: 4}}\n  \
+    let yaml = "version: 1\nnodes:\n  video: {op: source.render, params: {size: [64, 48], frames: 16, seed: 4}}\n  \
          half: {op: frames.select, in: {frames: video.frames}, params: {start: 2, end: 10}}\n  \
-         segment: {op: segment.motion, in: {frames: half.frames, truth: video.masks}}\n",
-    )
-    .unwrap();
-    let run = tmp.path().join("run");
-    let out = common::run(&["run", graph.to_str().unwrap(), "--no-progress", "--out", run.to_str().unwrap()]);
+         segment: {op: segment.motion, in: {frames: half.frames, truth: video.masks}}\n";
+    let out = common::run_graph(tmp.path(), "g.yaml", yaml, &[]);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
-    let iou = common::read_json(&run.join("nodes/segment/iou.json"));
+    let iou = common::read_json(&tmp.path().join("g.yaml.run/nodes/segment/iou.json"));
     assert_eq!(iou["per_frame"].as_array().map(Vec::len), Some(8), "{iou}");
     let mean = iou["mean_iou"].as_f64().unwrap();
     assert!(mean > 0.0 && mean <= 1.0, "{iou}");

@@ -44,7 +44,8 @@ pub struct S3Tier {
     store: AmazonS3,
     bucket: String,
     prefix: String,
-    endpoint: String,
+    /// The endpoint given (`AWS_ENDPOINT_URL` or the profile's), `None` for AWS itself.
+    endpoint: Option<String>,
     rt: tokio::runtime::Runtime,
 }
 
@@ -61,7 +62,7 @@ fn parse_url(url: &str) -> Result<(String, String), String> {
 }
 
 /// The client for `bucket`, with settings from the environment and the shared files.
-fn build(bucket: &str) -> Result<(AmazonS3, String), String> {
+fn build(bucket: &str) -> Result<(AmazonS3, Option<String>), String> {
     let files = credentials::from_files();
     let mut builder = AmazonS3Builder::from_env().with_bucket_name(bucket);
     if !credentials::in_environment() {
@@ -93,7 +94,7 @@ fn build(bucket: &str) -> Result<(AmazonS3, String), String> {
     }
     let retry = RetryConfig { max_retries: 3, retry_timeout: Duration::from_secs(30), ..Default::default() };
     let store = builder.with_retry(retry).build().map_err(|e| e.to_string())?;
-    Ok((store, endpoint.unwrap_or_else(|| "AWS S3".into())))
+    Ok((store, endpoint))
 }
 
 /// The marker's text for this build: entry format and codec versions.
@@ -154,7 +155,7 @@ impl S3Tier {
     }
 
     fn describe(&self, e: object_store::Error) -> String {
-        describe(e, &self.endpoint, &self.bucket)
+        describe(e, self.endpoint.as_deref().unwrap_or("AWS S3"), &self.bucket)
     }
 
     /// Reads the marker (writing it on first use) and refuses an incompatible one.
@@ -215,7 +216,7 @@ impl S3Tier {
 
 impl RemoteTier for S3Tier {
     fn location(&self) -> String {
-        let at = if self.endpoint == "AWS S3" { String::new() } else { format!(" at {}", self.endpoint) };
+        let at = self.endpoint.as_ref().map(|e| format!(" at {e}")).unwrap_or_default();
         format!("s3://{}/{}{at}", self.bucket, self.prefix)
     }
 

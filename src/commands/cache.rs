@@ -17,12 +17,24 @@ use crate::cli::{CacheArgs, CacheCommand};
 /// anything runs: an unreachable endpoint, refused credentials, a missing bucket or a
 /// prefix of an incompatible descry are errors.
 pub fn open(registry: &Registry, args: &CacheArgs) -> anyhow::Result<Option<Arc<Cache>>> {
-    let off_by_env = std::env::var("DESCRY_NO_CACHE").is_ok_and(|v| !v.is_empty() && v != "0");
-    if args.no_cache || off_by_env {
+    if !enabled(args) {
         return Ok(None);
     }
     let tiers = Tiers { dir: args.cache_dir.clone(), remote: args.remote() };
     Ok(Some(Arc::new(tiers.open(registry)?)))
+}
+
+/// The local folder of the cache [`open`] gives, without its remote tier: for a dry run,
+/// which reports what the folder holds and must not download entries into it.
+pub fn open_local(registry: &Registry, args: &CacheArgs) -> Option<Arc<Cache>> {
+    let tiers = Tiers { dir: args.cache_dir.clone(), remote: None };
+    enabled(args).then(|| Arc::new(tiers.local(registry)))
+}
+
+/// Whether the cache is on: not `--no-cache`, nor `DESCRY_NO_CACHE=1`.
+fn enabled(args: &CacheArgs) -> bool {
+    let off_by_env = std::env::var("DESCRY_NO_CACHE").is_ok_and(|v| !v.is_empty() && v != "0");
+    !args.no_cache && !off_by_env
 }
 
 /// Where the cache lives: its folder and, optionally, its remote tier's URL.
@@ -34,9 +46,14 @@ pub struct Tiers {
 }
 
 impl Tiers {
+    /// The local folder alone.
+    fn local(&self, registry: &Registry) -> Cache {
+        Cache::new(root(self.dir.clone()), registry.codecs().clone())
+    }
+
     /// The cache, with its remote tier opened and checked.
     fn open(&self, registry: &Registry) -> anyhow::Result<Cache> {
-        let cache = Cache::new(root(self.dir.clone()), registry.codecs().clone());
+        let cache = self.local(registry);
         match &self.remote {
             Some(url) => {
                 let tier = descry_s3::S3Tier::open(url, registry.codecs()).map_err(anyhow::Error::msg)?;
@@ -170,13 +187,12 @@ fn age(t: SystemTime) -> String {
 
 /// Runs `descry cache …`.
 pub fn cache(registry: &Registry, command: CacheCommand, tiers: Tiers) -> anyhow::Result<ExitCode> {
-    let tiers = Tiers { remote: tiers.remote.or_else(|| CacheArgs::default().remote()), ..tiers };
-    let needs_remote = matches!(command, CacheCommand::Push | CacheCommand::Pull);
-    let cache = if needs_remote {
-        tiers.open(registry)?
-    } else {
-        Cache::new(root(tiers.dir.clone()), registry.codecs().clone())
+    // Only push and pull reach the remote tier; the other commands work on the folder alone.
+    let remote = match command {
+        CacheCommand::Push | CacheCommand::Pull => crate::cli::remote_or_env(tiers.remote),
+        _ => None,
     };
+    let cache = Tiers { remote, ..tiers }.open(registry)?;
     let unread = unread_ops(registry);
     match command {
         CacheCommand::Ls => {

@@ -171,6 +171,11 @@ pub struct CoordSeq {
 }
 
 impl CoordSeq {
+    /// The map of source frame `index`, if the sequence has one.
+    pub fn of_frame(&self, index: usize) -> Option<&CoordMap> {
+        self.indices.iter().position(|&i| i == index).map(|k| self.maps[k].as_ref())
+    }
+
     /// Split of the map at position `k`, if known.
     pub fn split(&self, k: usize) -> Option<Split> {
         self.splits.get(k).copied().flatten()

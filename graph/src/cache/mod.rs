@@ -363,8 +363,8 @@ impl Cache {
         std::fs::create_dir_all(&tmp_root).map_err(io("create", &tmp_root))?;
         let tmp = tmp_root.join(format!("{}-{}", &key.hex()[..16], unique_suffix()));
         let result = self.write_entry(&tmp, key, node);
-        let written = match result {
-            Ok(n) => n,
+        let (written, meta) = match result {
+            Ok(done) => done,
             Err(e) => {
                 let _ = std::fs::remove_dir_all(&tmp);
                 return Err(e);
@@ -388,11 +388,13 @@ impl Cache {
             }
             return Err(CacheError::Io { action: "rename into", path: dir, source: e });
         }
-        self.push_stored(key);
+        self.push_stored(&Entry { dir, meta });
         Ok(written)
     }
 
-    fn write_entry(&self, tmp: &Path, key: &CacheKey, node: &NodeOutputs<'_>) -> Result<u64, CacheError> {
+    /// Writes the entry's files and `entry.json` into `tmp`; returns the bytes written and
+    /// what `entry.json` says.
+    fn write_entry(&self, tmp: &Path, key: &CacheKey, node: &NodeOutputs<'_>) -> Result<(u64, EntryMeta), CacheError> {
         std::fs::create_dir_all(tmp).map_err(io("create", tmp))?;
         let mut outputs = BTreeMap::new();
         let mut total = 0u64;
@@ -439,7 +441,7 @@ impl Cache {
         let text = serde_json::to_string_pretty(&meta).unwrap_or_default();
         let path = tmp.join("entry.json");
         std::fs::write(&path, text).map_err(io("write", &path))?;
-        Ok(total)
+        Ok((total, meta))
     }
 
     /// Every readable entry, newest use first.

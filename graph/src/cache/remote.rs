@@ -187,13 +187,12 @@ impl Cache {
 
     /// After a local store: the entry uploaded too (a failure is logged; the local entry
     /// stays).
-    pub(super) fn push_stored(&self, key: &CacheKey) {
+    pub(super) fn push_stored(&self, entry: &Entry) {
         if self.remote.is_none() {
             return;
         }
-        let Some(entry) = self.lookup_local(key) else { return };
-        match self.push(&entry) {
-            Ok(new) => tracing::debug!(key = %key.hex(), objects = new, "stored in the remote cache"),
+        match self.push(entry) {
+            Ok(new) => tracing::debug!(key = %entry.meta.key, objects = new, "stored in the remote cache"),
             Err(e) => tracing::warn!("{e}; the entry stays in the local cache only"),
         }
     }

@@ -138,13 +138,12 @@ fn write_coords(coords: &CoordSeq, seq: &DescriptorSeq, dir: &std::path::Path) -
     std::fs::create_dir_all(&sub).map_err(|e| OpError::io("create", &sub, e))?;
     let mut files = Vec::with_capacity(seq.maps.len());
     for (m, &index) in seq.maps.iter().zip(&seq.indices) {
-        let k = coords.indices.iter().position(|&i| i == index).ok_or_else(|| {
+        let c = coords.of_frame(index).ok_or_else(|| {
             OpError::with_help(
                 format!("frame {index} has a descriptor image but no coordinate map"),
                 "wire the coordinate maps of the frames described",
             )
         })?;
-        let c = &coords.maps[k];
         if (c.width, c.height) != (m.width, m.height) {
             return Err(OpError::failed(format!(
                 "frame {index}: the coordinate map is {}×{}, its descriptor image {}×{}",

@@ -309,7 +309,7 @@ pub fn sweep(registry: &Registry, args: SweepArgs, style: crate::cli::Output) ->
     };
     if args.dry_run {
         println!("{} variants of {} (runs would go to {}):", variants.len(), args.file.display(), out.display());
-        match super::cache::open(registry, &args.cache)? {
+        match super::cache::open_local(registry, &args.cache) {
             Some(cache) => print_reuse(&cache, &variants, &plans, &states),
             None => {
                 for (v, state) in variants.iter().zip(&states) {

@@ -62,16 +62,16 @@ struct Task {
     line: String,
 }
 
-/// The command line, quoted for bash, that runs variant `v` in its array task.
+/// The command line, quoted for bash, that runs variant `v` in its array task with the
+/// descry executable `exe` (None when the variant finished before).
 fn task_line(
-    args: &SweepArgs,
+    (exe, args): (&Path, &SweepArgs),
     (v, state): (&Variant, &Existing),
     dir: &Path,
     digest: &str,
     style: crate::cli::Output,
 ) -> Option<String> {
-    let exe = std::env::current_exe().ok()?;
-    let mut cmd = child(&exe, args, (v, ""), state, dir, args.threads)?;
+    let mut cmd = child(exe, args, (v, ""), state, dir, args.threads)?;
     // A task's output goes to its log file: no colour codes there.
     cmd.args(crate::cli::Output { color: false, ..style }.child_args());
     cmd.arg("--expect-resolved").arg(digest);
@@ -293,10 +293,11 @@ pub(super) fn run_variants(
     style: crate::cli::Output,
 ) -> anyhow::Result<Outcome> {
     let abs = absolute(out)?;
+    let exe = std::env::current_exe().context("cannot find the descry executable")?;
     let mut tasks = Vec::new();
     for (i, (v, state)) in variants.iter().zip(states).enumerate() {
         let digest = digests.get(i).map(String::as_str).unwrap_or("");
-        if let Some(line) = task_line(args, (v, state), &abs.join(v.dir_name()), digest, style) {
+        if let Some(line) = task_line((&exe, args), (v, state), &abs.join(v.dir_name()), digest, style) {
             tasks.push(Task { index: i, dir: v.dir_name(), line });
         }
     }

@@ -242,7 +242,7 @@ fn lookup_desc(seq: &DescriptorSeq, i: usize) -> Result<usize, OpError> {
 
 /// The coordinate map of frame `i`, if the sequence has one.
 fn coord_of(seq: Option<&CoordSeq>, i: usize) -> Option<&crate::types::CoordMap> {
-    seq.and_then(|c| c.indices.iter().position(|&j| j == i).map(|k| c.maps[k].as_ref()))
+    seq.and_then(|c| c.of_frame(i))
 }
 
 /// Every frame of one video to track into (all but `skip`, the reference).

@@ -77,8 +77,8 @@ presets:
       figure_segment.op: segment.onnx
       figure_segment.params: {model: ../data/models/isnet-512.onnx, input_size: [512, 512], mean: [128, 128, 128], std: [256, 256, 256]}
   paper-size:
-    doc: "the paper's size and recipe: 640x480, 120-frame videos (60 train, 60 test), ten epochs (14-16 GB, 1 h 20 min - 2 h on 2 cores)"
-    set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true, vars.decoder: batchnorm}
+    doc: "the paper's size and recipe (its decoder and loss): 640x480, 120-frame videos (60 train, 60 test), ten epochs (14-16 GB, 1 h 20 min - 2 h on 2 cores)"
+    set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true, vars.decoder: batchnorm, loss.params.hard_negatives: false}
   beyond-paper:
     doc: "the one-network recipe beyond the paper's: background non-matches weighted 10x, noise backgrounds in half the pairs, pairs up to 8 frames apart, Adam 3e-4, resize-convolutions, four epochs on a fresh sample draw each"
     set:
@@ -89,6 +89,7 @@ presets:
       vars.lr: 3.0e-4
       loss.params.background_weight: 10
       loss.params.non_match_weight: 0.5
+      loss.params.hard_negatives: false
       vars.decoder: resize
       vars.epochs: 4
       vars.sample_draws: 4
@@ -188,14 +189,17 @@ nodes:
     op: train.fit
     in: {model: drill_fcn.model, samples: drill_sample.samples, loss: loss.loss}
     params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
-  # Loss knobs left at the paper's recipe here (beyond-paper sets the first):
-  # `background_weight` / `non_match_weight` average the background non-matches apart from
-  # the object's and weigh them; `background_margin` gives the background non-matches a
-  # hinge of their own; `softmax_weight` adds a term ranking each query's true match against
-  # all of B's pixels by a softmax (docs/operators.md, loss.contrastive).
+  # `hard_negatives` averages the non-match term over the non-matches still inside the
+  # margin (Dense Object Nets) instead of over all of them (the paper's; the paper-size and
+  # beyond-paper presets turn it off). Loss knobs left at the paper's recipe here
+  # (beyond-paper sets the first): `background_weight` / `non_match_weight` average the
+  # background non-matches apart from the object's and weigh them; `background_margin` gives
+  # the background non-matches a hinge of their own; `softmax_weight` adds a term ranking
+  # each query's true match against all of B's pixels by a softmax (docs/operators.md,
+  # loss.contrastive).
   loss:
     op: loss.contrastive
-    params: {margin: 0.5}
+    params: {margin: 0.5, hard_negatives: true}
   drill_ours_office:
     op: model.describe
     in: {model: drill_train.model, frames: drill_office.frames}

@@ -53,6 +53,7 @@ fn the_best_paper_size_preset_is_the_documented_command() {
         "vars.lr=3.0e-4",
         "loss.params.background_weight=10",
         "loss.params.non_match_weight=0.5",
+        "loss.params.hard_negatives=false",
         "vars.decoder=resize",
         "vars.sample_draws=4",
     ];

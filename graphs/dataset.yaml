@@ -37,6 +37,24 @@ vars:
   # Evaluation: random frame pairs per table cell and query pixels (on the object) per pair.
   pairs: 10
   queries: 400
+# Named override sets, chosen with `--preset NAME` (docs/graph-format.md, Presets).
+presets:
+  object-only:
+    doc: "the network sees the object alone: every frame's background blacked out by its mask (frames.mask) in training and at test time, and 120 non-matches a pair on the blank background"
+    set:
+      nodes.train_masked: {op: frames.mask, in: {frames: train_frames.frames, masks: segment.masks}}
+      nodes.data_masked: {op: frames.mask, in: {frames: data.frames, masks: data.masks}}
+      nodes.other_masked: {op: frames.mask, in: {frames: other.frames, masks: other.masks}}
+      sample.in.frames: train_masked.frames
+      sample.params.background_non_matches: 120
+      ours.in.frames: data_masked.frames
+      ours_other.in.frames: other_masked.frames
+  object-only-sift:
+    extends: object-only
+    doc: "object-only with dense SIFT also computed on the blacked-out frames"
+    set:
+      sift.in.frames: data_masked.frames
+      sift_other.in.frames: other_masked.frames
 sweep:
   # Each run draws the training again (samples, initial weights, batch order); the data and
   # the evaluation pairs stay the same, so the tables give mean ± std over the draws.

@@ -50,6 +50,7 @@ pub fn register_builtins(registry: &mut Registry) -> Result<(), RegistryError> {
     registry.register_typed::<source::dataset::SourceDataset>()?;
     registry.register_typed::<source::video::SourceVideo>()?;
     registry.register_typed::<frames::degrade::FramesDegrade>()?;
+    registry.register_typed::<frames::mask::FramesMask>()?;
     registry.register_typed::<frames::resize::FramesResize>()?;
     registry.register_typed::<frames::select::FramesSelect>()?;
     registry.register_typed::<io::write_images::WriteImages>()?;

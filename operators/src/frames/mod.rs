@@ -1,6 +1,7 @@
 //! Frame-sequence transforms: operators from frames to frames.
 
 pub mod degrade;
+pub mod mask;
 pub mod resize;
 pub mod select;
 

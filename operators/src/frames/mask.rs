@@ -89,7 +89,10 @@ mod tests {
     fn half_masks(seq: &FrameSeq) -> MaskSeq {
         let (w, h) = seq.frames[0].image.dimensions();
         let mask = GrayImage::from_fn(w, h, |x, _| image::Luma([if x < w / 2 { 255 } else { 0 }]));
-        MaskSeq { indices: seq.frames.iter().map(|f| f.index).collect(), masks: vec![Arc::new(mask); seq.frames.len()] }
+        MaskSeq {
+            indices: seq.frames.iter().map(|f| f.index).collect(),
+            masks: seq.frames.iter().map(|_| Arc::new(mask.clone())).collect(),
+        }
     }
 
     #[test]
@@ -122,7 +125,7 @@ mod tests {
         assert!(err.to_string().contains(&format!("frame {} has no mask", input.frames[1].index)), "{err}");
         let small = MaskSeq {
             indices: input.frames.iter().map(|f| f.index).collect(),
-            masks: vec![Arc::new(GrayImage::new(8, 6)); 2],
+            masks: (0..2).map(|_| Arc::new(GrayImage::new(8, 6))).collect(),
         };
         let err = run_op::<FramesMask>(&MaskParams::default(), vec![Some(Value::new(input)), Some(Value::new(small))])
             .unwrap_err();

@@ -28,6 +28,11 @@ vars:
   lr: 1.0e-4
   encoder: resnet34
   decoder: resize
+  # false: the network sees the object alone, every frame's background blacked out by its
+  # mask (frames.mask: the segmenter's in training, the folders' masks at test time), with
+  # background non-matches on the blank background; true: whole frames, as in the paper
+  # (then also --set sample.params.background_non_matches=0 for the paper's sampling).
+  keep_background: false
   # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
   # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes.
   flow_gaps: [1]
@@ -39,19 +44,8 @@ vars:
   queries: 400
 # Named override sets, chosen with `--preset NAME` (docs/graph-format.md, Presets).
 presets:
-  object-only:
-    doc: "the network sees the object alone: every frame's background blacked out by its mask (frames.mask) in training and at test time, and 120 non-matches a pair on the blank background"
-    set:
-      nodes.train_masked: {op: frames.mask, in: {frames: train_frames.frames, masks: segment.masks}}
-      nodes.data_masked: {op: frames.mask, in: {frames: data.frames, masks: data.masks}}
-      nodes.other_masked: {op: frames.mask, in: {frames: other.frames, masks: other.masks}}
-      sample.in.frames: train_masked.frames
-      sample.params.background_non_matches: 120
-      ours.in.frames: data_masked.frames
-      ours_other.in.frames: other_masked.frames
-  object-only-sift:
-    extends: object-only
-    doc: "object-only with dense SIFT also computed on the blacked-out frames"
+  sift-on-masked:
+    doc: "dense SIFT also computed on the blacked-out frames the network sees (the same input for both)"
     set:
       sift.in.frames: data_masked.frames
       sift_other.in.frames: other_masked.frames
@@ -83,10 +77,16 @@ nodes:
     op: flow.compose
     in: {flow: flow.flow, valid: flow.valid, masks: segment.masks}
     params: {gaps: "${vars.flow_gaps}"}
+  train_masked:
+    op: frames.mask
+    in: {frames: train_frames.frames, masks: segment.masks}
+    params: {keep_background: "${vars.keep_background}"}
   sample:
     op: sample.pairs
-    in: {frames: train_frames.frames, masks: segment.masks, flow: chain.flow, valid: chain.valid}
-    params: {matches: 2500, non_matches: 120, scale: "${vars.scale}"}
+    # background_non_matches: per match, non-matches on B's background (here the blank one),
+    # so that the background's descriptors keep away from the object's.
+    in: {frames: train_masked.frames, masks: segment.masks, flow: chain.flow, valid: chain.valid}
+    params: {matches: 2500, non_matches: 120, background_non_matches: 120, scale: "${vars.scale}"}
   fcn:
     op: model.fcn
     params: {encoder: "${vars.encoder}", decoder: "${vars.decoder}", dim: 16}
@@ -99,12 +99,20 @@ nodes:
     op: train.fit
     in: {model: fcn.model, samples: sample.samples, loss: loss.loss}
     params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}"}
+  data_masked:
+    op: frames.mask
+    in: {frames: data.frames, masks: data.masks}
+    params: {keep_background: "${vars.keep_background}"}
+  other_masked:
+    op: frames.mask
+    in: {frames: other.frames, masks: other.masks}
+    params: {keep_background: "${vars.keep_background}"}
   ours:
     op: model.describe
-    in: {model: train.model, frames: data.frames}
+    in: {model: train.model, frames: data_masked.frames}
   ours_other:
     op: model.describe
-    in: {model: train.model, frames: other.frames}
+    in: {model: train.model, frames: other_masked.frames}
   figure:
     op: io.write_descriptors
     # Frames of the other surroundings beside their descriptor images (PCA on the object).

@@ -41,9 +41,14 @@ vars:
   queries: 400        # query pixels per pair
   precision: f32      # storage of our descriptor images (f16 halves it; the paper size needs that)
   sift_pyramid: false # dense SIFT on the keypoint's pyramid octave (16x less work at 640x480)
-  # Beyond the paper's recipe: non-matches on the background too, per match, and the
-  # training frames' backgrounds replaced (in that share of the pairs).
-  background_non_matches: 0
+  # false: the networks see the object alone, every frame's background blacked out by its
+  # mask (frames.mask: the segmenter's in training, the renderer's at test time); true: whole
+  # frames, as in the paper (the paper-size and beyond-paper presets set it).
+  keep_background: false
+  # Non-matches on the background too, per match (here on the blank background), and,
+  # beyond the paper's recipe, the training frames' backgrounds replaced (in that share of
+  # the pairs).
+  background_non_matches: 120
   randomize_background: false
   randomize_probability: 1.0
   # What that probability decides on: pair (both backgrounds replaced or neither) or image
@@ -78,7 +83,7 @@ presets:
       figure_segment.params: {model: ../data/models/isnet-512.onnx, input_size: [512, 512], mean: [128, 128, 128], std: [256, 256, 256]}
   paper-size:
     doc: "the paper's size and recipe (its decoder and loss): 640x480, 120-frame videos (60 train, 60 test), ten epochs (14-16 GB, 1 h 20 min - 2 h on 2 cores)"
-    set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true, vars.decoder: batchnorm, loss.params.hard_negatives: false}
+    set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true, vars.decoder: batchnorm, loss.params.hard_negatives: false, vars.keep_background: true, vars.background_non_matches: 0}
   beyond-paper:
     doc: "the one-network recipe beyond the paper's: background non-matches weighted 10x, noise backgrounds in half the pairs, pairs up to 8 frames apart, Adam 3e-4, resize-convolutions, four epochs on a fresh sample draw each"
     set:
@@ -90,6 +95,7 @@ presets:
       loss.params.background_weight: 10
       loss.params.non_match_weight: 0.5
       loss.params.hard_negatives: false
+      vars.keep_background: true
       vars.decoder: resize
       vars.epochs: 4
       vars.sample_draws: 4
@@ -109,10 +115,10 @@ presets:
         seed: 1
         in: {model: drill_fcn_b.model, samples: drill_sample.samples, loss: loss.loss}
         params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
-      nodes.drill_a_office: {op: model.describe, in: {model: drill_train.model, frames: drill_office.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
-      nodes.drill_a_clutter: {op: model.describe, in: {model: drill_train.model, frames: drill_clutter.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
-      nodes.drill_b_office: {op: model.describe, in: {model: drill_train_b.model, frames: drill_office.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
-      nodes.drill_b_clutter: {op: model.describe, in: {model: drill_train_b.model, frames: drill_clutter.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
+      nodes.drill_a_office: {op: model.describe, in: {model: drill_train.model, frames: drill_office_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
+      nodes.drill_a_clutter: {op: model.describe, in: {model: drill_train.model, frames: drill_clutter_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
+      nodes.drill_b_office: {op: model.describe, in: {model: drill_train_b.model, frames: drill_office_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
+      nodes.drill_b_clutter: {op: model.describe, in: {model: drill_train_b.model, frames: drill_clutter_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
       nodes.drill_ours_office: {op: model.ensemble, in: {descriptors: [drill_a_office.descriptors, drill_b_office.descriptors]}, params: {precision: "${vars.precision}"}}
       nodes.drill_ours_clutter: {op: model.ensemble, in: {descriptors: [drill_a_clutter.descriptors, drill_b_clutter.descriptors]}, params: {precision: "${vars.precision}"}}
   drill-imagenet:
@@ -130,10 +136,10 @@ presets:
     extends: drill-ensemble-imagenet
     doc: "drill-ensemble-imagenet with both networks also describing every frame at twice its size, the four descriptor images joined"
     set:
-      nodes.drill_a_office_x2: {op: model.describe, in: {model: drill_train.model, frames: drill_office.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
-      nodes.drill_b_office_x2: {op: model.describe, in: {model: drill_train_b.model, frames: drill_office.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
-      nodes.drill_a_clutter_x2: {op: model.describe, in: {model: drill_train.model, frames: drill_clutter.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
-      nodes.drill_b_clutter_x2: {op: model.describe, in: {model: drill_train_b.model, frames: drill_clutter.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
+      nodes.drill_a_office_x2: {op: model.describe, in: {model: drill_train.model, frames: drill_office_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
+      nodes.drill_b_office_x2: {op: model.describe, in: {model: drill_train_b.model, frames: drill_office_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
+      nodes.drill_a_clutter_x2: {op: model.describe, in: {model: drill_train.model, frames: drill_clutter_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
+      nodes.drill_b_clutter_x2: {op: model.describe, in: {model: drill_train_b.model, frames: drill_clutter_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
       drill_ours_office.in.descriptors: [drill_a_office.descriptors, drill_b_office.descriptors, drill_a_office_x2.descriptors, drill_b_office_x2.descriptors]
       drill_ours_clutter.in.descriptors: [drill_a_clutter.descriptors, drill_b_clutter.descriptors, drill_a_clutter_x2.descriptors, drill_b_clutter_x2.descriptors]
   drill-ensemble-multiscale-three:
@@ -146,10 +152,10 @@ presets:
         seed: 4
         in: {model: drill_fcn_c.model, samples: drill_sample.samples, loss: loss.loss}
         params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
-      nodes.drill_c_office: {op: model.describe, in: {model: drill_train_c.model, frames: drill_office.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
-      nodes.drill_c_clutter: {op: model.describe, in: {model: drill_train_c.model, frames: drill_clutter.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
-      nodes.drill_c_office_x2: {op: model.describe, in: {model: drill_train_c.model, frames: drill_office.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
-      nodes.drill_c_clutter_x2: {op: model.describe, in: {model: drill_train_c.model, frames: drill_clutter.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
+      nodes.drill_c_office: {op: model.describe, in: {model: drill_train_c.model, frames: drill_office_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
+      nodes.drill_c_clutter: {op: model.describe, in: {model: drill_train_c.model, frames: drill_clutter_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}"}}
+      nodes.drill_c_office_x2: {op: model.describe, in: {model: drill_train_c.model, frames: drill_office_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
+      nodes.drill_c_clutter_x2: {op: model.describe, in: {model: drill_train_c.model, frames: drill_clutter_masked.frames}, params: {precision: "${vars.precision}", flips: "${vars.flips}", scale: 2, batch: 1}}
       drill_ours_office.in.descriptors: [drill_a_office.descriptors, drill_b_office.descriptors, drill_c_office.descriptors, drill_a_office_x2.descriptors, drill_b_office_x2.descriptors, drill_c_office_x2.descriptors]
       drill_ours_clutter.in.descriptors: [drill_a_clutter.descriptors, drill_b_clutter.descriptors, drill_c_clutter.descriptors, drill_a_clutter_x2.descriptors, drill_b_clutter_x2.descriptors, drill_c_clutter_x2.descriptors]
 # For `descry sweep` only (`descry run` ignores it): draws of the nodes that train.
@@ -178,9 +184,17 @@ nodes:
     op: flow.compose
     in: {flow: drill_flow.flow, valid: drill_flow.valid, masks: drill_segment.masks}
     params: {gaps: "${vars.flow_gaps}"}
+  drill_masked:
+    op: frames.mask
+    in: {frames: drill_train_frames.frames, masks: drill_segment.masks}
+    params: {keep_background: "${vars.keep_background}"}
+  drill_office_masked:
+    op: frames.mask
+    in: {frames: drill_office.frames, masks: drill_office.masks}
+    params: {keep_background: "${vars.keep_background}"}
   drill_sample:
     op: sample.pairs
-    in: {frames: drill_train_frames.frames, masks: drill_segment.masks, flow: drill_chain.flow, valid: drill_chain.valid}
+    in: {frames: drill_masked.frames, masks: drill_segment.masks, flow: drill_chain.flow, valid: drill_chain.valid}
     params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", randomize_scope: "${vars.randomize_scope}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", photometric: "${vars.photometric}", draws: "${vars.sample_draws}"}
   drill_fcn:
     op: model.fcn
@@ -200,13 +214,17 @@ nodes:
   loss:
     op: loss.contrastive
     params: {margin: 0.5, hard_negatives: true}
+  drill_clutter_masked:
+    op: frames.mask
+    in: {frames: drill_clutter.frames, masks: drill_clutter.masks}
+    params: {keep_background: "${vars.keep_background}"}
   drill_ours_office:
     op: model.describe
-    in: {model: drill_train.model, frames: drill_office.frames}
+    in: {model: drill_train.model, frames: drill_office_masked.frames}
     params: {precision: "${vars.precision}", flips: "${vars.flips}"}
   drill_ours_clutter:
     op: model.describe
-    in: {model: drill_train.model, frames: drill_clutter.frames}
+    in: {model: drill_train.model, frames: drill_clutter_masked.frames}
     params: {precision: "${vars.precision}", flips: "${vars.flips}"}
   drill_figure:
     op: io.write_descriptors
@@ -362,9 +380,17 @@ nodes:
     op: flow.compose
     in: {flow: figure_flow.flow, valid: figure_flow.valid, masks: figure_segment.masks}
     params: {gaps: "${vars.flow_gaps}"}
+  figure_masked:
+    op: frames.mask
+    in: {frames: figure_train_frames.frames, masks: figure_segment.masks}
+    params: {keep_background: "${vars.keep_background}"}
+  figure_office_masked:
+    op: frames.mask
+    in: {frames: figure_office.frames, masks: figure_office.masks}
+    params: {keep_background: "${vars.keep_background}"}
   figure_sample:
     op: sample.pairs
-    in: {frames: figure_train_frames.frames, masks: figure_segment.masks, flow: figure_chain.flow, valid: figure_chain.valid}
+    in: {frames: figure_masked.frames, masks: figure_segment.masks, flow: figure_chain.flow, valid: figure_chain.valid}
     params: {matches: 2500, non_matches: 120, background_non_matches: "${vars.background_non_matches}", randomize_background: "${vars.randomize_background}", randomize_probability: "${vars.randomize_probability}", randomize_scope: "${vars.randomize_scope}", background_style: "${vars.background_style}", noise_scale: "${vars.noise_scale}", photometric: "${vars.photometric}", draws: "${vars.sample_draws}"}
   figure_fcn:
     op: model.fcn
@@ -375,7 +401,7 @@ nodes:
     params: {epochs: "${vars.epochs}", batch: 2, lr: "${vars.lr}", keep_checkpoints: 1}
   figure_ours:
     op: model.describe
-    in: {model: figure_train.model, frames: figure_office.frames}
+    in: {model: figure_train.model, frames: figure_office_masked.frames}
     params: {precision: "${vars.precision}", flips: "${vars.flips}"}
   t1_figure:
     op: truth.matches

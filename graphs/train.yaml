@@ -15,12 +15,21 @@ seed: 1
 vars:
   size: [160, 120]
   object: drill
+  # false: the network sees the object alone, every frame's background blacked out by its
+  # mask (frames.mask: the segmenter's in training, the test videos' at test time), with
+  # background non-matches on the blank background; true: whole frames, as in the paper.
+  keep_background: false
 presets:
   pretrained-masks:
     doc: "the paper's pipeline as published: masks from IS-Net (generic salient-object segmenter, scripts/fetch-isnet.sh), not the renderer's"
     set:
       segment.op: segment.onnx
       segment.params: {model: ../data/models/isnet-512.onnx, input_size: [512, 512], mean: [128, 128, 128], std: [256, 256, 256]}
+      # The test videos' backgrounds are blacked out by the same segmenter's masks.
+      nodes.segment_same: {op: segment.onnx, in: {frames: test_same.frames, truth: test_same.masks}, params: {model: ../data/models/isnet-512.onnx, input_size: [512, 512], mean: [128, 128, 128], std: [256, 256, 256]}}
+      nodes.segment_other: {op: segment.onnx, in: {frames: test_other.frames, truth: test_other.masks}, params: {model: ../data/models/isnet-512.onnx, input_size: [512, 512], mean: [128, 128, 128], std: [256, 256, 256]}}
+      same_masked.in.masks: segment_same.masks
+      other_masked.in.masks: segment_other.masks
 sweep:
   # Each setting trained three times: new samples, initial weights and batch order; the
   # videos and the evaluation's pairs stay the same, so settings are compared paired.
@@ -39,10 +48,16 @@ nodes:
     op: flow.farneback
     in: {frames: video.frames, masks: segment.masks}
     params: {masked: true, fb_check: true}
+  masked:
+    op: frames.mask
+    in: {frames: video.frames, masks: segment.masks}
+    params: {keep_background: "${vars.keep_background}"}
   sample:
     op: sample.pairs
-    in: {frames: video.frames, masks: segment.masks, flow: flow.flow, valid: flow.valid}
-    params: {matches: 2500, non_matches: 120}
+    # background_non_matches: per match, non-matches drawn on B's background (here the blank
+    # one), so that the background's descriptors keep away from the object's.
+    in: {frames: masked.frames, masks: segment.masks, flow: flow.flow, valid: flow.valid}
+    params: {matches: 2500, non_matches: 120, background_non_matches: 120}
   fcn:
     op: model.fcn
     # decoder: resize up-samples by nearest neighbour ×2 and a 3×3 convolution (no period-2
@@ -58,19 +73,23 @@ nodes:
     # The held-out inputs are scored after every epoch (heldout.csv, and points on loss.png);
     # they do not change the training.
     in: {model: fcn.model, samples: sample.samples, loss: loss.loss,
-         heldout_frames: val.frames, heldout_matches: truth_val.matches, heldout_masks: val.masks}
+         heldout_frames: val_masked.frames, heldout_matches: truth_val.matches, heldout_masks: val.masks}
     params: {epochs: 10, batch: 2, lr: 1.0e-4}
   # A validation video for watching training (neither trained on nor in the final tests).
   val:
     op: source.render
     params: {object: "${vars.object}", background: office, size: "${vars.size}", frames: 6, light_variation: 1.0, antialias: 2, seed: 103}
+  val_masked:
+    op: frames.mask
+    in: {frames: val.frames, masks: val.masks}
+    params: {keep_background: "${vars.keep_background}"}
   truth_val:
     op: truth.matches
     in: {coords: val.coords}
     params: {pairs: random, count: 5, queries: 300}
   describe:
     op: model.describe
-    in: {model: train.model, frames: video.frames}
+    in: {model: train.model, frames: masked.frames}
   write:
     op: io.write_descriptors
     # With `frames` wired it also writes figure.png: frames beside their descriptor images;
@@ -93,12 +112,20 @@ nodes:
     op: truth.matches
     in: {coords: test_other.coords}
     params: {pairs: random, count: 10, queries: 500}
+  same_masked:
+    op: frames.mask
+    in: {frames: test_same.frames, masks: test_same.masks}
+    params: {keep_background: "${vars.keep_background}"}
+  other_masked:
+    op: frames.mask
+    in: {frames: test_other.frames, masks: test_other.masks}
+    params: {keep_background: "${vars.keep_background}"}
   describe_same:
     op: model.describe
-    in: {model: train.model, frames: test_same.frames}
+    in: {model: train.model, frames: same_masked.frames}
   describe_other:
     op: model.describe
-    in: {model: train.model, frames: test_other.frames}
+    in: {model: train.model, frames: other_masked.frames}
   eval_same:
     op: eval.correspondence
     in: {descriptors: describe_same.descriptors, matches: truth_same.matches, masks: test_same.masks}

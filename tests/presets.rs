@@ -54,6 +54,7 @@ fn the_best_paper_size_preset_is_the_documented_command() {
         "loss.params.background_weight=10",
         "loss.params.non_match_weight=0.5",
         "loss.params.hard_negatives=false",
+        "vars.keep_background=true",
         "vars.decoder=resize",
         "vars.sample_draws=4",
     ];
@@ -198,7 +199,7 @@ fn the_multiscale_preset_is_the_imagenet_join_with_both_networks_also_at_twice_t
     for video in ["office", "clutter"] {
         for (member, train) in [("a", "drill_train"), ("b", "drill_train_b")] {
             sets.push(format!(
-                "nodes.drill_{member}_{video}_x2={{op: model.describe, in: {{model: {train}.model, frames: drill_{video}.frames}}, \
+                "nodes.drill_{member}_{video}_x2={{op: model.describe, in: {{model: {train}.model, frames: drill_{video}_masked.frames}}, \
                  params: {{precision: \"${{vars.precision}}\", flips: \"${{vars.flips}}\", scale: 2, batch: 1}}}}"
             ));
         }
@@ -253,10 +254,10 @@ fn the_three_network_preset_is_the_multiscale_join_with_a_third_network_set_by_h
     ];
     for v in ["office", "clutter"] {
         sets.push(format!(
-            "nodes.drill_c_{v}={{op: model.describe, in: {{model: drill_train_c.model, frames: drill_{v}.frames}}, params: {{{p}}}}}"
+            "nodes.drill_c_{v}={{op: model.describe, in: {{model: drill_train_c.model, frames: drill_{v}_masked.frames}}, params: {{{p}}}}}"
         ));
         sets.push(format!(
-            "nodes.drill_c_{v}_x2={{op: model.describe, in: {{model: drill_train_c.model, frames: drill_{v}.frames}}, \
+            "nodes.drill_c_{v}_x2={{op: model.describe, in: {{model: drill_train_c.model, frames: drill_{v}_masked.frames}}, \
              params: {{{p}, scale: 2, batch: 1}}}}"
         ));
         sets.push(format!(

@@ -14,6 +14,9 @@ op_params! {
         /// The colour (RGB, 0–255) the background is set to; black is what the flow
         /// operators' `masked` option uses.
         fill: [u8; 3] = [0, 0, 0],
+        /// Passes the frames through unchanged (masks still wired, not read): the switch a
+        /// graph's variable turns to give its network the whole frame again.
+        keep_background: bool = false,
     }
 }
 
@@ -27,7 +30,7 @@ impl TypedOperator for FramesMask {
     const DOC: &'static str = "Sets the background of every frame (its mask's pixels of 127 or less) to \
         `fill`, keeping the object's pixels, indices and splits: a descriptor network or dense SIFT fed these \
         frames cannot see the surroundings, in training or at test time. Each frame needs the mask of its \
-        index (e.g. a segmenter's, or a dataset's ground truth), of the same size. Frames in parallel.";
+        index (e.g. a segmenter's, or a dataset's ground truth), of the same size. `keep_background: true` passes the frames through unchanged. Frames in parallel.";
 
     fn inputs() -> Vec<PortSpec> {
         vec![
@@ -46,6 +49,9 @@ impl TypedOperator for FramesMask {
 
     fn run(p: &MaskParams, inputs: &Inputs, ctx: &NodeContext) -> Result<Outputs, OpError> {
         let seq = inputs.get::<FrameSeq>("frames")?;
+        if p.keep_background {
+            return Ok(Outputs::new().with("frames", Value::new(seq.clone())));
+        }
         let masks = inputs.get::<MaskSeq>("masks")?;
         let frames = ctx.map_items(&seq.frames, "masking", |_, f| {
             let mask = masks.mask_of(f.index).ok_or_else(|| {
@@ -99,7 +105,7 @@ mod tests {
     fn the_background_takes_the_fill_and_the_object_keeps_its_pixels() {
         let input = synthetic_frames(3, 16, 12, Some(5.0));
         let masks = half_masks(&input);
-        let p = MaskParams { fill: [10, 20, 30] };
+        let p = MaskParams { fill: [10, 20, 30], ..Default::default() };
         let out = run_op::<FramesMask>(&p, vec![Some(Value::new(input.clone())), Some(Value::new(masks))]).unwrap();
         let seq = out.get::<FrameSeq>().unwrap();
         assert_eq!(seq.fps, Some(5.0));
@@ -109,6 +115,17 @@ mod tests {
                 let want = if x < 8 { *a.image.get_pixel(x, y) } else { Rgb([10, 20, 30]) };
                 assert_eq!(*px, want, "frame {} pixel ({x}, {y})", a.index);
             }
+        }
+    }
+
+    #[test]
+    fn keep_background_passes_the_frames_through() {
+        let input = synthetic_frames(2, 16, 12, None);
+        let masks = half_masks(&input);
+        let p = MaskParams { keep_background: true, ..Default::default() };
+        let out = run_op::<FramesMask>(&p, vec![Some(Value::new(input.clone())), Some(Value::new(masks))]).unwrap();
+        for (a, b) in input.frames.iter().zip(&out.get::<FrameSeq>().unwrap().frames) {
+            assert_eq!(a.image.as_raw(), b.image.as_raw());
         }
     }
 

@@ -1,0 +1,65 @@
+//! The `cuda` cargo feature builds (scripts/build-cuda.sh, against the LLVM that
+//! scripts/setup.sh --cuda lays out), lists its backend, and on a machine without an NVIDIA
+//! driver refuses `--backend cuda` with an error that says what to do while the graph is
+//! checked, before any node runs.
+//! Without the LLVM laid out the test skips, unless `DESCRY_REQUIRE_CUDA_BUILD=1` (CI) makes
+//! it fail. On a machine with a GPU, scripts/gpu-check.sh runs the backend instead.
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// Whether scripts/cuda/llvm-bundle.sh has laid out an LLVM for the build.
+fn llvm_laid_out() -> bool {
+    let tools = std::env::var_os("DESCRY_TOOLS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache/descry/tools"));
+    let Ok(entries) = std::fs::read_dir(tools.join("llvm/tracel")) else { return false };
+    entries.flatten().any(|e| e.path().join(".tracel-llvm-installed").is_file())
+}
+
+#[test]
+fn the_cuda_feature_builds_and_refuses_cleanly_without_a_gpu() {
+    if !llvm_laid_out() {
+        assert!(
+            std::env::var("DESCRY_REQUIRE_CUDA_BUILD").as_deref() != Ok("1"),
+            "DESCRY_REQUIRE_CUDA_BUILD=1 but no LLVM is laid out for the `cuda` build: run scripts/setup.sh --cuda"
+        );
+        eprintln!("skipped: no LLVM laid out for the `cuda` build (scripts/setup.sh --cuda)");
+        return;
+    }
+    // A build folder of its own: the feature changes burn's, so little would be shared.
+    let target = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cuda-build");
+    let build = Command::new(common::repo().join("scripts/build-cuda.sh"))
+        .args(["--bin", "descry", "--target-dir"])
+        .arg(&target)
+        .current_dir(common::repo())
+        .output()
+        .expect("scripts/build-cuda.sh starts");
+    assert!(build.status.success(), "the `cuda` build failed:\n{}", common::text(&build));
+    let bin = target.join("release/descry");
+
+    let bench = Command::new(&bin).args(["bench", "train", "--help"]).output().expect("descry starts");
+    assert!(common::text(&bench).contains("cuda"), "{}", common::text(&bench));
+
+    let has_gpu = Command::new("nvidia-smi").arg("-L").output().is_ok_and(|o| o.status.success());
+    if has_gpu {
+        eprintln!("a GPU is present: scripts/gpu-check.sh runs the backend; only the build is checked here");
+        return;
+    }
+    let run_dir = tempfile::tempdir().unwrap();
+    let run = Command::new(&bin)
+        .args(["run", "graphs/train.yaml", "--backend", "cuda", "--no-progress", "--out"])
+        .arg(run_dir.path().join("run"))
+        .env("DESCRY_NO_CACHE", "1")
+        .current_dir(common::repo())
+        .output()
+        .expect("descry starts");
+    let text = common::text(&run);
+    // Refused while the graph is checked: nothing ran, no run folder.
+    assert_eq!(run.status.code(), Some(2), "{text}");
+    assert!(!run_dir.path().join("run").exists(), "{text}");
+    assert!(text.contains("backend `cuda`") && text.contains("or use backend `flex`"), "{text}");
+    assert!(!text.contains("panicked"), "{text}");
+}

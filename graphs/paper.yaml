@@ -41,14 +41,14 @@ vars:
   queries: 400        # query pixels per pair
   precision: f32      # storage of our descriptor images (f16 halves it; the paper size needs that)
   sift_pyramid: false # dense SIFT on the keypoint's pyramid octave (16x less work at 640x480)
-  # false: the networks see the object alone, every frame's background blacked out by its
-  # mask (frames.mask: the segmenter's in training, the renderer's at test time); true: whole
-  # frames, as in the paper (the paper-size and beyond-paper presets set it).
-  keep_background: false
-  # Non-matches on the background too, per match (here on the blank background), and,
-  # beyond the paper's recipe, the training frames' backgrounds replaced (in that share of
-  # the pairs).
-  background_non_matches: 120
+  # true: whole frames, as in the paper; false: the networks see the object alone, every
+  # frame's background blacked out by its mask (frames.mask: the segmenter's in training,
+  # the renderer's at test time), best with background_non_matches: 120 (on the blank
+  # background).
+  keep_background: true
+  # Beyond the paper's recipe: non-matches on the background too, per match, and the
+  # training frames' backgrounds replaced (in that share of the pairs).
+  background_non_matches: 0
   randomize_background: false
   randomize_probability: 1.0
   # What that probability decides on: pair (both backgrounds replaced or neither) or image

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The GPU checks of descry's CUDA backends, on a machine with an NVIDIA GPU and its driver:
-#   1. builds descry with the `cuda` feature (burn's cubecl CUDA backend; no CUDA toolkit:
-#      NVRTC comes from the nvidia wheels PyTorch pulls in) and with `tch` against the CUDA
+#   1. builds descry with the `cuda` feature (burn's cubecl CUDA backend, scripts/build-cuda.sh
+#      after scripts/setup.sh --cuda; no CUDA toolkit: NVRTC comes from the nvidia wheels
+#      PyTorch pulls in) and with `tch` against the CUDA
 #      build of PyTorch's libtorch (a build folder of its own);
 #   2. times a training step with `descry bench train` on CUDA beside PyTorch CUDA, in the
 #      same run (scripts/gpu/torch_fcn_step_cuda.py, the CPU reference's workload on cuda:0);
@@ -37,11 +38,15 @@ site=$("$PYTHON" -c 'import site; print(site.getsitepackages()[0])')
 nvlibs=$(find "$site/nvidia" -maxdepth 2 -name lib -type d 2>/dev/null | tr '\n' ':')
 export LD_LIBRARY_PATH="${nvlibs}$site/torch/lib:${LD_LIBRARY_PATH:-}"
 
-# 1. Both backends.
-t0=$(date +%s)
-cargo build --release --features cuda
-say "build --features cuda: $(( $(date +%s) - t0 )) s"
-CUDA_BIN="${CARGO_TARGET_DIR:-target}/release/descry"
+# 1. Both backends. CUDA_BIN=path skips the `cuda` build and uses a descry built elsewhere
+# with scripts/build-cuda.sh (a GPU machine without the package registries cannot install
+# the LLVM that build links).
+if [ -z "${CUDA_BIN:-}" ]; then
+  t0=$(date +%s)
+  scripts/build-cuda.sh
+  say "build --features cuda: $(( $(date +%s) - t0 )) s"
+  CUDA_BIN="${CARGO_TARGET_DIR:-target}/release/descry"
+fi
 t0=$(date +%s)
 # torch-sys asks `python` (with VIRTUAL_ENV set) on PATH where PyTorch's libtorch is.
 pybin=$(dirname "$PYTHON")

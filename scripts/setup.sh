@@ -17,6 +17,10 @@
 #   scripts/setup.sh --s3         also install moto's S3 server (Python package registry, in a
 #                                 virtual environment under ${DESCRY_TOOLS:-~/.cache/descry/tools})
 #                                 for the tests of the remote node cache (CI passes it)
+#   scripts/setup.sh --cuda       also install Debian's LLVM 22 (llvm-22-dev, libpolly-22-dev) for the `cuda`
+#                                 feature's build, in place of the LLVM bundle burn's CUDA
+#                                 runtime would download from outside the package registries;
+#                                 then build it with scripts/build-cuda.sh (CI passes it)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -25,6 +29,7 @@ models=0
 browser=0
 slurm=0
 s3=0
+cuda=0
 for arg in "$@"; do
   case "$arg" in
     --deps-only) deps_only=1 ;;
@@ -32,7 +37,8 @@ for arg in "$@"; do
     --browser) browser=1 ;;
     --slurm) slurm=1 ;;
     --s3) s3=1 ;;
-    *) echo "setup: error: unknown option $arg (known: --deps-only, --models, --browser, --slurm, --s3)" >&2; exit 2 ;;
+    --cuda) cuda=1 ;;
+    *) echo "setup: error: unknown option $arg (known: --deps-only, --models, --browser, --slurm, --s3, --cuda)" >&2; exit 2 ;;
   esac
 done
 
@@ -56,6 +62,9 @@ if [ "$browser" = 1 ]; then
 fi
 if [ "$slurm" = 1 ]; then
   packages+=(slurmctld slurmd slurm-client munge)
+fi
+if [ "$cuda" = 1 ]; then
+  packages+=(llvm-22-dev libpolly-22-dev)
 fi
 missing=()
 for p in "${packages[@]}"; do
@@ -97,6 +106,12 @@ if [ "$s3" = 1 ]; then
     python3 -m venv "$moto_env"
     "$moto_env/bin/pip" install --quiet "moto[server]==5.1.22"
   fi
+fi
+
+# The `cuda` feature's LLVM: Debian's LLVM 22 (with Polly, which its llvm-config lists) laid
+# out as the bundle cubecl expects.
+if [ "$cuda" = 1 ]; then
+  scripts/cuda/llvm-bundle.sh
 fi
 
 if [ "$deps_only" = 0 ]; then

@@ -72,7 +72,7 @@ impl Backend {
                  or use backend `flex`"
                 .into()),
             #[cfg(feature = "cuda")]
-            Backend::Cuda => Ok(Device::cuda(0)),
+            Backend::Cuda => cuda_device(),
             #[cfg(not(feature = "cuda"))]
             Backend::Cuda => Err("this descry was built without the `cuda` feature; rebuild with \
                  `cargo build --release --features cuda` (no CUDA toolkit needed; the NVIDIA driver and the \
@@ -90,6 +90,24 @@ impl Backend {
             "cuda" => Ok(Backend::Cuda),
             _ => Err(format!("unknown backend `{s}` (flex, tch, tch-cuda, cuda)")),
         }
+    }
+}
+
+/// The first CUDA GPU, once the driver library is found, starts and sees a device: cubecl
+/// would otherwise panic on the first tensor of a machine without one.
+#[cfg(feature = "cuda")]
+fn cuda_device() -> Result<Device, String> {
+    use cudarc::driver::{result, sys};
+    const OR_FLEX: &str = "run on a machine with an NVIDIA GPU and its driver, or use backend `flex`";
+    // SAFETY: only tries to open the driver library by its usual names.
+    if !unsafe { sys::is_culib_present() } {
+        return Err(format!("backend `cuda`: no NVIDIA driver library (libcuda.so) could be loaded; {OR_FLEX}"));
+    }
+    result::init().map_err(|e| format!("backend `cuda`: the NVIDIA driver did not start ({e}); {OR_FLEX}"))?;
+    match result::device::get_count() {
+        Ok(n) if n > 0 => Ok(Device::cuda(0)),
+        Ok(_) => Err(format!("backend `cuda`: the NVIDIA driver sees no GPU; {OR_FLEX}")),
+        Err(e) => Err(format!("backend `cuda`: the NVIDIA driver cannot count its GPUs ({e}); {OR_FLEX}")),
     }
 }
 

@@ -43,8 +43,8 @@ vars:
   sift_pyramid: false # dense SIFT on the keypoint's pyramid octave (16x less work at 640x480)
   # true: whole frames, as in the paper; false: the networks see the object alone, every
   # frame's background blacked out by its mask (frames.mask: the segmenter's in training,
-  # the renderer's at test time), best with background_non_matches: 120 (on the blank
-  # background).
+  # the renderer's at test time); pair it with background_non_matches: 120 to draw
+  # non-matches on the blank background.
   keep_background: true
   # Beyond the paper's recipe: non-matches on the background too, per match, and the
   # training frames' backgrounds replaced (in that share of the pairs).

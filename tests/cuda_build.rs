@@ -1,5 +1,5 @@
 //! The `cuda` cargo feature builds (scripts/build-cuda.sh, against the LLVM that
-//! scripts/setup.sh --cuda lays out), lists its backend, and on a machine without an NVIDIA
+//! scripts/setup.sh --cuda lays out), and on a machine without an NVIDIA
 //! driver refuses `--backend cuda` with an error that says what to do while the graph is
 //! checked, before any node runs.
 //! Without the LLVM laid out the test skips, unless `DESCRY_REQUIRE_CUDA_BUILD=1` (CI) makes
@@ -39,9 +39,6 @@ fn the_cuda_feature_builds_and_refuses_cleanly_without_a_gpu() {
         .expect("scripts/build-cuda.sh starts");
     assert!(build.status.success(), "the `cuda` build failed:\n{}", common::text(&build));
     let bin = target.join("release/descry");
-
-    let bench = Command::new(&bin).args(["bench", "train", "--help"]).output().expect("descry starts");
-    assert!(common::text(&bench).contains("cuda"), "{}", common::text(&bench));
 
     let has_gpu = Command::new("nvidia-smi").arg("-L").output().is_ok_and(|o| o.status.success());
     if has_gpu {

@@ -12,10 +12,7 @@ use std::process::Command;
 
 /// Whether scripts/cuda/llvm-bundle.sh has laid out an LLVM for the build.
 fn llvm_laid_out() -> bool {
-    let tools = std::env::var_os("DESCRY_TOOLS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache/descry/tools"));
-    let Ok(entries) = std::fs::read_dir(tools.join("llvm/tracel")) else { return false };
+    let Ok(entries) = std::fs::read_dir(common::tools_dir().join("llvm/tracel")) else { return false };
     entries.flatten().any(|e| e.path().join(".tracel-llvm-installed").is_file())
 }
 

@@ -31,6 +31,14 @@ pub fn run(args: &[&str]) -> Output {
     descry().args(args).current_dir(repo()).output().expect("descry starts")
 }
 
+/// Where setup.sh installs test tools (moto's venv, the `cuda` build's LLVM):
+/// `DESCRY_TOOLS`, or `~/.cache/descry/tools`.
+pub fn tools_dir() -> PathBuf {
+    std::env::var_os("DESCRY_TOOLS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache/descry/tools"))
+}
+
 /// The repository root.
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -26,10 +26,7 @@ pub struct S3Server {
 
 /// Where `scripts/setup.sh --s3` puts moto's virtual environment.
 fn venv() -> PathBuf {
-    let tools = std::env::var_os("DESCRY_TOOLS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache/descry/tools"));
-    tools.join("moto")
+    super::tools_dir().join("moto")
 }
 
 /// Creates a user with full S3 rights, its access key and `bucket`; prints the key.

@@ -136,37 +136,7 @@ pub fn run(
             "wire `masks` (e.g. from a segment.* node) or set `masked: false`",
         ));
     }
-    // Each frame's mask, found by frame index: the masks may cover more frames (a segmenter
-    // run on the whole video, the flow on part of it).
-    let frame_masks: Option<Vec<&image::GrayImage>> = match masks {
-        Some(m) => Some(
-            frames
-                .frames
-                .iter()
-                .map(|f| {
-                    let mask = m.mask_of(f.index).ok_or_else(|| {
-                        OpError::with_help(
-                            format!(
-                                "frame {} has no mask ({} masks for {} frames)",
-                                f.index,
-                                m.masks.len(),
-                                frames.len()
-                            ),
-                            "wire masks of the same frames (from a segment.* node on them or on the whole video)",
-                        )
-                    })?;
-                    if mask.dimensions() != f.image.dimensions() {
-                        return Err(OpError::failed(format!(
-                            "the mask of frame {} and the frame differ in size",
-                            f.index
-                        )));
-                    }
-                    Ok(mask)
-                })
-                .collect::<Result<_, OpError>>()?,
-        ),
-        None => None,
-    };
+    let frame_masks = masks.map(|m| crate::frames::masks_of_frames(frames, m)).transpose()?;
     // Masked frames only with `masked` (checked above to come with masks).
     let applied = frame_masks.as_ref().filter(|_| common.masked);
     // Our pairs are the parallel items; OpenCV's own pool would only oversubscribe the cores.

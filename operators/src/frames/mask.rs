@@ -52,39 +52,25 @@ impl TypedOperator for FramesMask {
         if p.keep_background {
             return Ok(Outputs::new().with("frames", Value::new(seq.clone())));
         }
-        let masks = inputs.get::<MaskSeq>("masks")?;
-        let frames = ctx.map_items(&seq.frames, "masking", |_, f| {
-            let mask = masks.mask_of(f.index).ok_or_else(|| {
-                OpError::with_help(
-                    format!("frame {} has no mask", f.index),
-                    "wire the masks of these frames (a segment.* node run on the same frames)",
-                )
-            })?;
-            let image = fill_background(&f.image, mask, p.fill).map_err(OpError::failed)?;
+        let masks = crate::frames::masks_of_frames(seq, inputs.get::<MaskSeq>("masks")?)?;
+        let frames = ctx.map_items(&seq.frames, "masking", |i, f| {
+            let image = fill_background(&f.image, masks[i], p.fill);
             Ok(Frame { index: f.index, image: Arc::new(image), split: f.split })
         })?;
         Ok(Outputs::new().with("frames", Value::new(FrameSeq { frames, fps: seq.fps, info: seq.info.clone() })))
     }
 }
 
-/// A copy of `image` with the pixels where `mask` is 127 or less set to `fill`.
-fn fill_background(image: &RgbImage, mask: &GrayImage, fill: [u8; 3]) -> Result<RgbImage, String> {
-    if mask.dimensions() != image.dimensions() {
-        return Err(format!(
-            "the mask is {}×{}, the frame {}×{}",
-            mask.width(),
-            mask.height(),
-            image.width(),
-            image.height()
-        ));
-    }
+/// A copy of `image` with the pixels where `mask` (of the same size) is 127 or less set to
+/// `fill`.
+fn fill_background(image: &RgbImage, mask: &GrayImage, fill: [u8; 3]) -> RgbImage {
     let mut out = image.clone();
     for (px, m) in out.pixels_mut().zip(mask.pixels()) {
         if m.0[0] <= 127 {
             *px = Rgb(fill);
         }
     }
-    Ok(out)
+    out
 }
 
 #[cfg(test)]
@@ -144,8 +130,12 @@ mod tests {
             indices: input.frames.iter().map(|f| f.index).collect(),
             masks: (0..2).map(|_| Arc::new(GrayImage::new(8, 6))).collect(),
         };
+        let first = input.frames[0].index;
         let err = run_op::<FramesMask>(&MaskParams::default(), vec![Some(Value::new(input)), Some(Value::new(small))])
             .unwrap_err();
-        assert!(err.to_string().contains("the mask is 8×6, the frame 16×12"), "{err}");
+        assert!(
+            err.to_string().contains(&format!("the mask of frame {first} and the frame differ in size: 8×6 and 16×12")),
+            "{err}"
+        );
     }
 }

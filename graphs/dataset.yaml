@@ -33,6 +33,9 @@ vars:
   # background non-matches on the blank background; true: whole frames, as in the paper
   # (then also --set sample.params.background_non_matches=0 for the paper's sampling).
   keep_background: false
+  # The colour (RGB) frames.mask gives the blanked background when keep_background is
+  # false; [124, 116, 104] is the networks' input normalisation mean, which they read as 0.
+  background_fill: [0, 0, 0]
   # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
   # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes.
   flow_gaps: [1]
@@ -80,7 +83,7 @@ nodes:
   train_masked:
     op: frames.mask
     in: {frames: train_frames.frames, masks: segment.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   sample:
     op: sample.pairs
     # background_non_matches: per match, non-matches on B's background (here the blank one),
@@ -102,11 +105,11 @@ nodes:
   data_masked:
     op: frames.mask
     in: {frames: data.frames, masks: data.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   other_masked:
     op: frames.mask
     in: {frames: other.frames, masks: other.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   ours:
     op: model.describe
     in: {model: train.model, frames: data_masked.frames}

@@ -46,6 +46,9 @@ vars:
   # the renderer's at test time); pair it with background_non_matches: 120 to draw
   # non-matches on the blank background.
   keep_background: true
+  # The colour (RGB) frames.mask gives the blanked background when keep_background is
+  # false; [124, 116, 104] is the networks' input normalisation mean, which they read as 0.
+  background_fill: [0, 0, 0]
   # Beyond the paper's recipe: non-matches on the background too, per match, and the
   # training frames' backgrounds replaced (in that share of the pairs).
   background_non_matches: 0
@@ -187,11 +190,11 @@ nodes:
   drill_masked:
     op: frames.mask
     in: {frames: drill_train_frames.frames, masks: drill_segment.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   drill_office_masked:
     op: frames.mask
     in: {frames: drill_office.frames, masks: drill_office.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   drill_sample:
     op: sample.pairs
     in: {frames: drill_masked.frames, masks: drill_segment.masks, flow: drill_chain.flow, valid: drill_chain.valid}
@@ -217,7 +220,7 @@ nodes:
   drill_clutter_masked:
     op: frames.mask
     in: {frames: drill_clutter.frames, masks: drill_clutter.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   drill_ours_office:
     op: model.describe
     in: {model: drill_train.model, frames: drill_office_masked.frames}
@@ -383,11 +386,11 @@ nodes:
   figure_masked:
     op: frames.mask
     in: {frames: figure_train_frames.frames, masks: figure_segment.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   figure_office_masked:
     op: frames.mask
     in: {frames: figure_office.frames, masks: figure_office.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   figure_sample:
     op: sample.pairs
     in: {frames: figure_masked.frames, masks: figure_segment.masks, flow: figure_chain.flow, valid: figure_chain.valid}

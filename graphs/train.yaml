@@ -19,6 +19,9 @@ vars:
   # mask (frames.mask: the segmenter's in training, the test videos' at test time), with
   # background non-matches on the blank background; true: whole frames, as in the paper.
   keep_background: false
+  # The colour (RGB) frames.mask gives the blanked background when keep_background is
+  # false; [124, 116, 104] is the networks' input normalisation mean, which they read as 0.
+  background_fill: [0, 0, 0]
 presets:
   pretrained-masks:
     doc: "the paper's pipeline as published: masks from IS-Net (generic salient-object segmenter, scripts/fetch-isnet.sh), not the renderer's"
@@ -51,7 +54,7 @@ nodes:
   masked:
     op: frames.mask
     in: {frames: video.frames, masks: segment.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   sample:
     op: sample.pairs
     # background_non_matches: per match, non-matches drawn on B's background (here the blank
@@ -82,7 +85,7 @@ nodes:
   val_masked:
     op: frames.mask
     in: {frames: val.frames, masks: val.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   truth_val:
     op: truth.matches
     in: {coords: val.coords}
@@ -115,11 +118,11 @@ nodes:
   same_masked:
     op: frames.mask
     in: {frames: test_same.frames, masks: test_same.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   other_masked:
     op: frames.mask
     in: {frames: test_other.frames, masks: test_other.masks}
-    params: {keep_background: "${vars.keep_background}"}
+    params: {keep_background: "${vars.keep_background}", fill: "${vars.background_fill}"}
   describe_same:
     op: model.describe
     in: {model: train.model, frames: same_masked.frames}

@@ -34,7 +34,8 @@ vars:
   # (then also --set sample.params.background_non_matches=0 for the paper's sampling).
   keep_background: false
   # The colour (RGB) frames.mask gives the blanked background when keep_background is
-  # false; [124, 116, 104] is the networks' input normalisation mean, which they read as 0.
+  # false: [0, 0, 0] is black; [124, 116, 104] is the networks' input normalisation mean,
+  # which they read as 0.
   background_fill: [0, 0, 0]
   # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
   # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes.

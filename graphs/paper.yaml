@@ -41,17 +41,18 @@ vars:
   queries: 400        # query pixels per pair
   precision: f32      # storage of our descriptor images (f16 halves it; the paper size needs that)
   sift_pyramid: false # dense SIFT on the keypoint's pyramid octave (16x less work at 640x480)
-  # true: whole frames, as in the paper; false: the networks see the object alone, every
-  # frame's background blacked out by its mask (frames.mask: the segmenter's in training,
-  # the renderer's at test time); pair it with background_non_matches: 120 to draw
-  # non-matches on the blank background.
-  keep_background: true
+  # false: the networks see the object alone, every frame's background set to
+  # background_fill by its mask (frames.mask: the segmenter's in training, the renderer's
+  # at test time), with background_non_matches on the blank background; true: whole
+  # frames, as in the paper (then also background_non_matches: 0 for the paper's sampling).
+  keep_background: false
   # The colour (RGB) frames.mask gives the blanked background when keep_background is
-  # false; [124, 116, 104] is the networks' input normalisation mean, which they read as 0.
-  background_fill: [0, 0, 0]
+  # false: [124, 116, 104] is the networks' input normalisation mean, which they read as 0;
+  # [0, 0, 0] is black.
+  background_fill: [124, 116, 104]
   # Beyond the paper's recipe: non-matches on the background too, per match, and the
   # training frames' backgrounds replaced (in that share of the pairs).
-  background_non_matches: 0
+  background_non_matches: 120
   randomize_background: false
   randomize_probability: 1.0
   # What that probability decides on: pair (both backgrounds replaced or neither) or image
@@ -84,6 +85,9 @@ presets:
       drill_segment.params: {model: ../data/models/isnet-512.onnx, input_size: [512, 512], mean: [128, 128, 128], std: [256, 256, 256]}
       figure_segment.op: segment.onnx
       figure_segment.params: {model: ../data/models/isnet-512.onnx, input_size: [512, 512], mean: [128, 128, 128], std: [256, 256, 256]}
+  whole-frames:
+    doc: "the networks see whole frames, as in the paper, with non-matches on the object only (the paper's sampling)"
+    set: {vars.keep_background: true, vars.background_non_matches: 0}
   paper-size:
     doc: "the paper's size and recipe (its decoder and loss): 640x480, 120-frame videos (60 train, 60 test), ten epochs (14-16 GB, 1 h 20 min - 2 h on 2 cores)"
     set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true, vars.decoder: batchnorm, loss.params.hard_negatives: false, vars.keep_background: true, vars.background_non_matches: 0}

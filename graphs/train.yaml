@@ -15,13 +15,15 @@ seed: 1
 vars:
   size: [160, 120]
   object: drill
-  # false: the network sees the object alone, every frame's background blacked out by its
-  # mask (frames.mask: the segmenter's in training, the test videos' at test time), with
-  # background non-matches on the blank background; true: whole frames, as in the paper.
+  # false: the network sees the object alone, every frame's background set to
+  # background_fill by its mask (frames.mask: the segmenter's in training, the test videos'
+  # at test time), with background non-matches on the blank background; true: whole
+  # frames, as in the paper.
   keep_background: false
   # The colour (RGB) frames.mask gives the blanked background when keep_background is
-  # false; [124, 116, 104] is the networks' input normalisation mean, which they read as 0.
-  background_fill: [0, 0, 0]
+  # false: [124, 116, 104] is the networks' input normalisation mean, which they read as 0;
+  # [0, 0, 0] is black.
+  background_fill: [124, 116, 104]
 presets:
   pretrained-masks:
     doc: "the paper's pipeline as published: masks from IS-Net (generic salient-object segmenter, scripts/fetch-isnet.sh), not the renderer's"

@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 D=runs/object-only
-descry sweep graphs/train.yaml --metric fp_object --out "$D/main-job"
+descry sweep graphs/train.yaml --set 'vars.background_fill=[0, 0, 0]' --metric fp_object --out "$D/main-job"
 descry sweep graphs/train.yaml --set vars.keep_background=true --set sample.params.background_non_matches=0 \
   --metric fp_object --out "$D/main-job-whole"
-descry run graphs/train.yaml --out "$D/main-job-run"
+descry run graphs/train.yaml --set 'vars.background_fill=[0, 0, 0]' --out "$D/main-job-run"

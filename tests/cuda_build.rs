@@ -16,15 +16,6 @@ fn llvm_laid_out() -> bool {
     entries.flatten().any(|e| e.path().join(".tracel-llvm-installed").is_file())
 }
 
-/// Whether cargo sets `name` in a test's environment (as opposed to a user's setting, such
-/// as CARGO_HOME or CARGO_TERM_COLOR).
-fn set_by_cargo_for_tests(name: &str) -> bool {
-    const PREFIXES: [&str; 4] = ["CARGO_PKG_", "CARGO_BIN_", "CARGO_MANIFEST_", "CARGO_CRATE_"];
-    const NAMES: [&str; 5] =
-        ["CARGO", "CARGO_PRIMARY_PACKAGE", "CARGO_TARGET_TMPDIR", "CARGO_RUSTC_CURRENT_DIR", "CARGO_MAKEFLAGS"];
-    PREFIXES.iter().any(|p| name.starts_with(p)) || NAMES.contains(&name)
-}
-
 #[test]
 fn the_cuda_feature_builds_and_refuses_cleanly_without_a_gpu() {
     if !llvm_laid_out() {
@@ -39,14 +30,8 @@ fn the_cuda_feature_builds_and_refuses_cleanly_without_a_gpu() {
     let target = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cuda-build");
     let mut build = Command::new(common::repo().join("scripts/build-cuda.sh"));
     build.args(["--bin", "descry", "--target-dir"]).arg(&target).current_dir(common::repo());
-    // Without the variables cargo sets for this test (a build script that watches one, as
-    // ring's watches CARGO_PKG_NAME, would otherwise rebuild what a plain
-    // scripts/build-cuda.sh, e.g. CI's setup, has built).
-    for (name, _) in std::env::vars_os() {
-        if name.to_str().is_some_and(set_by_cargo_for_tests) {
-            build.env_remove(&name);
-        }
-    }
+    // So that it finds what a plain scripts/build-cuda.sh (CI's setup) has built.
+    common::without_cargo_test_env(&mut build);
     let build = build.output().expect("scripts/build-cuda.sh starts");
     assert!(build.status.success(), "the `cuda` build failed:\n{}", common::text(&build));
     let bin = target.join("release/descry");

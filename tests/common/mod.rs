@@ -39,6 +39,23 @@ pub fn tools_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache/descry/tools"))
 }
 
+/// Removes from `cmd`'s environment the variables cargo sets for a test (`CARGO_PKG_NAME`,
+/// `CARGO_MANIFEST_DIR` and the like), keeping a user's own (`CARGO_HOME`,
+/// `CARGO_TERM_COLOR`), so that a cargo build the test starts sees what a plain one does:
+/// build scripts that watch those variables (ring's watches `CARGO_PKG_NAME`) would
+/// otherwise rebuild what a plain build has built.
+pub fn without_cargo_test_env(cmd: &mut std::process::Command) {
+    const PREFIXES: [&str; 4] = ["CARGO_PKG_", "CARGO_BIN_", "CARGO_MANIFEST_", "CARGO_CRATE_"];
+    const NAMES: [&str; 5] =
+        ["CARGO", "CARGO_PRIMARY_PACKAGE", "CARGO_TARGET_TMPDIR", "CARGO_RUSTC_CURRENT_DIR", "CARGO_MAKEFLAGS"];
+    let set_by_cargo = |name: &str| PREFIXES.iter().any(|p| name.starts_with(p)) || NAMES.contains(&name);
+    for (name, _) in std::env::vars_os() {
+        if name.to_str().is_some_and(set_by_cargo) {
+            cmd.env_remove(&name);
+        }
+    }
+}
+
 /// The repository root.
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

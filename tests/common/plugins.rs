@@ -21,6 +21,7 @@ pub fn build(package: &str, features: &str, name: &str) -> PathBuf {
     let target = Path::new(env!("CARGO_BIN_EXE_descry")).parent().unwrap().to_path_buf();
     let mut cmd = Command::new(cargo);
     cmd.args(["build", "-p", package]).current_dir(super::repo());
+    super::without_cargo_test_env(&mut cmd);
     // The profile's folder is its name, but for the dev and test profiles' `debug`.
     if let Some(profile) = target.file_name().and_then(|n| n.to_str()).filter(|&p| p != "debug") {
         cmd.args(["--profile", profile]);

@@ -26,15 +26,17 @@ fn the_cuda_feature_builds_and_refuses_cleanly_without_a_gpu() {
         eprintln!("skipped: no LLVM laid out for the `cuda` build (scripts/setup.sh --cuda)");
         return;
     }
-    // A build folder of its own: the feature changes burn's, so little would be shared.
-    let target = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cuda-build");
+    // The build CI's prebuild makes too (its one definition is in the script): the `descry`
+    // binary in a folder of its own; the script prints the binary's path last.
     let mut build = Command::new(common::repo().join("scripts/build-cuda.sh"));
-    build.args(["--bin", "descry", "--target-dir"]).arg(&target).current_dir(common::repo());
-    // So that it finds what a plain scripts/build-cuda.sh (CI's setup) has built.
+    build.arg("--for-tests").current_dir(common::repo());
+    // So that it finds what CI's prebuild has built.
     common::without_cargo_test_env(&mut build);
     let build = build.output().expect("scripts/build-cuda.sh starts");
     assert!(build.status.success(), "the `cuda` build failed:\n{}", common::text(&build));
-    let bin = target.join("release/descry");
+    let stdout = String::from_utf8_lossy(&build.stdout);
+    let bin = PathBuf::from(stdout.lines().last().unwrap_or_default().trim());
+    assert!(bin.is_file(), "scripts/build-cuda.sh --for-tests named no binary:\n{}", common::text(&build));
 
     let has_gpu = Command::new("nvidia-smi").arg("-L").output().is_ok_and(|o| o.status.success());
     if has_gpu {

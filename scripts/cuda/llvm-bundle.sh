@@ -34,6 +34,17 @@ cat > "$tmp" <<WRAP
 $llvm/bin/llvm-config "\$@" | sed 's#[^ ]*/lib\\([A-Za-z0-9_+-]*\\)\\.so#-l\\1#g'
 WRAP
 chmod +x "$tmp"
+# The bundler's build script reruns whenever the sentinel changes, and with it every crate
+# above it (most of burn's CUDA tree, half an hour on 2 cores). So a layout that is already
+# there, for the same LLVM and the same wrapper, is left untouched; the sentinel records both.
+sentinel="$bundle/.tracel-llvm-installed"
+stamp="llvm $("$llvm/bin/llvm-config" --version), wrapper $(sha256sum < "$tmp" | cut -d' ' -f1)"
+if cmp -s "$tmp" "$bundle/bin/llvm-config" && [ "$(cat "$sentinel" 2>/dev/null)" = "$stamp" ]; then
+  rm -f "$tmp"
+  echo "llvm-bundle: $bundle is laid out already (Debian's LLVM $("$llvm/bin/llvm-config" --version))"
+  exit 0
+fi
 mv -f "$tmp" "$bundle/bin/llvm-config"
-touch "$bundle/.tracel-llvm-installed"
+printf '%s\n' "$stamp" > "$sentinel.$$"
+mv -f "$sentinel.$$" "$sentinel"
 echo "llvm-bundle: $bundle (Debian's LLVM $("$llvm/bin/llvm-config" --version))"

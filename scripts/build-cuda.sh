@@ -20,7 +20,7 @@ export XDG_DATA_HOME="$root"
 if [ "${1:-}" = --for-tests ]; then
   shift
   # Cargo's own answer, so CARGO_TARGET_DIR and config files are honoured as in any build.
-  meta="$(cargo metadata --format-version 1 --no-deps --offline)"
+  meta="$(cargo metadata --format-version 1 --no-deps)"
   target="$(printf '%s' "$meta" | sed -n 's/.*"target_directory":"\([^"]*\)".*/\1/p')"
   if [ -z "$target" ]; then
     echo "build-cuda: error: cargo metadata gave no target_directory" >&2

@@ -37,9 +37,11 @@ vars:
   # false: [0, 0, 0] is black; [124, 116, 104] is the networks' input normalisation mean,
   # which they read as 0.
   background_fill: [0, 0, 0]
-  # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
-  # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes.
-  flow_gaps: [1]
+  # Pairs for training: flow chained over these frame gaps (flow.compose), each gap giving
+  # its own pairs, so an epoch has about as many steps per gap; [1] is the paper's
+  # consecutive frames, and [1, 2, 4, 8] adds pairs up to eight frames (wider viewpoint
+  # changes) apart.
+  flow_gaps: [1, 2, 4, 8]
   # Scale augmentation of each pair's B: zoomed about its object by a factor in
   # [1 / (1 + s), 1 + s]; 0 is off.
   scale: 0.0

@@ -4,7 +4,9 @@
 
 Reads each sweep's results.csv; prints, per Table 1 cell (and Test 1), ours as mean ± std
 over the seeds and dense SIFT (the same in every seed): fp_image, fp_object, median_px,
-PCK@10.
+PCK@10. After the table, per run: on how many of the 21 on-object (cell, figure) pairs
+(fp_object, median_px, PCK@10 in Test 1 and the six Table 1 cells) ours beats dense SIFT on
+the seeds' mean.
 """
 import csv
 import statistics
@@ -20,6 +22,24 @@ def node(cell, method):
     return f"e1_{method}" if cell == "e1" else cell.format(m=method)
 
 
+def mean(rows, key):
+    v = [float(r[key]) for r in rows if r.get(key) not in (None, "")]
+    return statistics.mean(v) if v else None
+
+
+def sift_beaten(rows):
+    """(beaten, compared) over the on-object figures; lower is better but for PCK@10."""
+    beaten = compared = 0
+    for cell, _ in CELLS:
+        for fig in ["fp_object", "median_px", "pck10"]:
+            ours, sift = mean(rows, f"{node(cell, 'ours')} {fig}"), mean(rows, f"{node(cell, 'sift')} {fig}")
+            if ours is None or sift is None:
+                continue
+            compared += 1
+            beaten += ours > sift if fig == "pck10" else ours < sift
+    return beaten, compared
+
+
 def cell_text(rows, key):
     v = [float(r[key]) for r in rows if r.get(key) not in (None, "")]
     if not v:
@@ -29,6 +49,7 @@ def cell_text(rows, key):
 
 print("| run | cell | method | " + " | ".join(FIGS) + " |")
 print("|---|---|---|" + "---:|" * len(FIGS))
+tallies = []
 for arg in sys.argv[1:]:
     name, path = arg.split("=", 1)
     rows = [r for r in csv.DictReader(open(f"{path}/results.csv")) if r["status"] == "succeeded"]
@@ -37,3 +58,7 @@ for arg in sys.argv[1:]:
             n = node(cell, method)
             figs = [cell_text(rows, f"{n} {f}") for f in FIGS]
             print(f"| {name} ({len(rows)} seeds) | {label} | {method} | " + " | ".join(figs) + " |")
+    tallies.append((name, *sift_beaten(rows)))
+print()
+for name, beaten, compared in tallies:
+    print(f"{name}: dense SIFT beaten on {beaten} of {compared} on-object figures")

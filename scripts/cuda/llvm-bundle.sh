@@ -38,13 +38,14 @@ chmod +x "$tmp"
 # above it (most of burn's CUDA tree, half an hour on 2 cores). So a layout that is already
 # there, for the same LLVM and the same wrapper, is left untouched; the sentinel records both.
 sentinel="$bundle/.tracel-llvm-installed"
-stamp="llvm $("$llvm/bin/llvm-config" --version), wrapper $(sha256sum < "$tmp" | cut -d' ' -f1)"
+llvm_version="$("$llvm/bin/llvm-config" --version)"
+stamp="llvm $llvm_version, wrapper $(sha256sum < "$tmp" | cut -d' ' -f1)"
 if cmp -s "$tmp" "$bundle/bin/llvm-config" && [ "$(cat "$sentinel" 2>/dev/null)" = "$stamp" ]; then
   rm -f "$tmp"
-  echo "llvm-bundle: $bundle is laid out already (Debian's LLVM $("$llvm/bin/llvm-config" --version))"
+  echo "llvm-bundle: $bundle is laid out already (Debian's LLVM $llvm_version)"
   exit 0
 fi
 mv -f "$tmp" "$bundle/bin/llvm-config"
 printf '%s\n' "$stamp" > "$sentinel.$$"
 mv -f "$sentinel.$$" "$sentinel"
-echo "llvm-bundle: $bundle (Debian's LLVM $("$llvm/bin/llvm-config" --version))"
+echo "llvm-bundle: $bundle (Debian's LLVM $llvm_version)"

@@ -22,8 +22,12 @@ def node(cell, method):
     return f"e1_{method}" if cell == "e1" else cell.format(m=method)
 
 
+def values(rows, key):
+    return [float(r[key]) for r in rows if r.get(key) not in (None, "")]
+
+
 def mean(rows, key):
-    v = [float(r[key]) for r in rows if r.get(key) not in (None, "")]
+    v = values(rows, key)
     return statistics.mean(v) if v else None
 
 
@@ -41,7 +45,7 @@ def sift_beaten(rows):
 
 
 def cell_text(rows, key):
-    v = [float(r[key]) for r in rows if r.get(key) not in (None, "")]
+    v = values(rows, key)
     if not v:
         return "—"
     return f"{statistics.mean(v):.2f}" if len(v) == 1 or statistics.pstdev(v) == 0 else f"{statistics.mean(v):.2f} ± {statistics.stdev(v):.2f}"

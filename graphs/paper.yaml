@@ -2,7 +2,7 @@
 # descriptor network from Farnebäck flow (train halves of the videos only), describe, and
 # compare with dense SIFT against exact ground truth. Writes results.md, results.json and
 # figures/ into the run directory (`descry report RUN_DIR` makes one HTML page of it).
-#   descry run graphs/paper.yaml                              (≈ 2½ min on 2 CPU cores)
+#   descry run graphs/paper.yaml                              (≈ 5½ min on 2 CPU cores)
 #   descry run graphs/paper.yaml --preset paper-size          (the paper's recipe at 640x480)
 #   descry run graphs/paper.yaml --preset paper-size-best     (the reported one-network recipe)
 #   descry validate graphs/paper.yaml                         (lists the presets, below)
@@ -69,10 +69,11 @@ vars:
   # Test-time flip averaging in model.describe: none (the paper's: one pass a frame),
   # horizontal, vertical, or both (four passes, their unit descriptors averaged).
   flips: none
-  # Pairs for training: flow chained over these frame gaps (flow.compose); [1] is the
-  # paper's consecutive frames, e.g. [1, 2, 4, 8] adds wider viewpoint changes; 0 pairs each
-  # frame with itself (only flips and backgrounds differ).
-  flow_gaps: [1]
+  # Pairs for training: flow chained over these frame gaps (flow.compose), each gap giving
+  # its own pairs, so an epoch has about as many steps per gap; [1] is the paper's
+  # consecutive frames, and [1, 2, 4, 8] adds pairs up to eight frames (wider viewpoint
+  # changes) apart; 0 pairs each frame with itself (only flips and backgrounds differ).
+  flow_gaps: [1, 2, 4, 8]
   # Independent draws of the samples and their augmentation; epoch e trains on draw e mod
   # this (1: every epoch the same; memory grows with it).
   sample_draws: 1
@@ -90,7 +91,7 @@ presets:
     set: {vars.keep_background: true, vars.background_non_matches: 0}
   paper-size:
     doc: "the paper's size and recipe (its decoder and loss): 640x480, 120-frame videos (60 train, 60 test), ten epochs (14-16 GB, 1 h 20 min - 2 h on 2 cores)"
-    set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true, vars.decoder: batchnorm, loss.params.hard_negatives: false, vars.keep_background: true, vars.background_non_matches: 0}
+    set: {vars.size: [640, 480], vars.frames: 120, vars.train_end: 60, vars.precision: f16, vars.sift_pyramid: true, vars.decoder: batchnorm, loss.params.hard_negatives: false, vars.keep_background: true, vars.background_non_matches: 0, vars.flow_gaps: [1]}
   beyond-paper:
     doc: "the one-network recipe beyond the paper's: background non-matches weighted 10x, noise backgrounds in half the pairs, pairs up to 8 frames apart, Adam 3e-4, resize-convolutions, four epochs on a fresh sample draw each"
     set:

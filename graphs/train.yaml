@@ -1,6 +1,7 @@
-# The paper's pipeline, small enough for a 2-core CPU (about 2 minutes there): render a video
-# of the drill, segment it, compute Farnebäck flow on the masked frames, sample matches and
-# non-matches from the flow, and train a ResNet-34 FCN with the pixelwise contrastive loss.
+# The paper's pipeline, small enough for a 2-core CPU (about 7 minutes there): render a video
+# of the drill, segment it, compute Farnebäck flow on the masked frames, chain it into pairs
+# up to eight frames apart, sample matches and non-matches from the flow, and train a
+# ResNet-34 FCN with the pixelwise contrastive loss.
 # Then describe two held-out videos (new trajectories; the office background seen in training
 # and the unseen clutter background) and evaluate the descriptors against exact ground truth:
 # the paper's false-positive percentile, over the image and over the object.
@@ -24,6 +25,11 @@ vars:
   # false: [124, 116, 104] is the networks' input normalisation mean, which they read as 0;
   # [0, 0, 0] is black.
   background_fill: [124, 116, 104]
+  # Pairs for training: flow chained over these frame gaps (flow.compose), each gap giving
+  # its own pairs, so an epoch has about as many steps per gap; [1] is the paper's
+  # consecutive frames, and [1, 2, 4, 8] adds pairs up to eight frames (wider viewpoint
+  # changes) apart.
+  flow_gaps: [1, 2, 4, 8]
 presets:
   pretrained-masks:
     doc: "the paper's pipeline as published: masks from IS-Net (generic salient-object segmenter, scripts/fetch-isnet.sh), not the renderer's"
@@ -53,6 +59,10 @@ nodes:
     op: flow.farneback
     in: {frames: video.frames, masks: segment.masks}
     params: {masked: true, fb_check: true}
+  chain:
+    op: flow.compose
+    in: {flow: flow.flow, valid: flow.valid, masks: segment.masks}
+    params: {gaps: "${vars.flow_gaps}"}
   masked:
     op: frames.mask
     in: {frames: video.frames, masks: segment.masks}
@@ -61,7 +71,7 @@ nodes:
     op: sample.pairs
     # background_non_matches: per match, non-matches drawn on B's background (here the blank
     # one), so that the background's descriptors keep away from the object's.
-    in: {frames: masked.frames, masks: segment.masks, flow: flow.flow, valid: flow.valid}
+    in: {frames: masked.frames, masks: segment.masks, flow: chain.flow, valid: chain.valid}
     params: {matches: 2500, non_matches: 120, background_non_matches: 120}
   fcn:
     op: model.fcn

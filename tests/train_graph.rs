@@ -4,7 +4,9 @@
 mod common;
 
 /// `graphs/train.yaml` at 64×48 on four frames (ResNet-18, two epochs, 10 non-matches per
-/// match) into `run`, with further `--set` overrides.
+/// match) into `run`, with further `--set` overrides. Its default gaps 1, 2, 4 and 8 give
+/// five pairs of the four frames (3 + 2; gaps 4 and 8 leave the video): three steps of two
+/// pairs an epoch.
 fn tiny_training(run: &std::path::Path, sets: &[&str]) -> std::process::Output {
     let mut args = vec!["run", "graphs/train.yaml", "--no-progress", "--out", run.to_str().unwrap()];
     for set in [
@@ -31,10 +33,10 @@ fn the_training_graph_runs_end_to_end() {
     assert_eq!(out.status.code(), Some(0), "{text}");
     let record = common::read_json(&run.join("run.json"));
     let node = |id: &str| common::node(&record, id);
-    assert_eq!(node("train")["outputs"]["model"], "resnet18 FCN, 16 channels, 4 training steps");
+    assert_eq!(node("train")["outputs"]["model"], "resnet18 FCN, 16 channels, 6 training steps");
     assert_eq!(node("describe")["outputs"]["descriptors"], "4 descriptor images 64×48×16 (0.8 MiB)");
     let csv = std::fs::read_to_string(run.join("nodes/train/loss.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 5, "a header and one row per step:\n{csv}");
+    assert_eq!(csv.lines().count(), 7, "a header and one row per step:\n{csv}");
     for line in csv.lines().skip(1) {
         let loss: f64 = line.split(',').nth(3).unwrap().parse().unwrap();
         assert!(loss.is_finite() && loss >= 0.0, "{line}");
@@ -57,7 +59,7 @@ fn the_training_graph_runs_end_to_end() {
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
     let reused = common::read_json(&tmp.path().join("reuse.yaml.run/run.json"));
     let model = &common::node(&reused, "fcn")["outputs"]["model"];
-    assert_eq!(model, "resnet18 FCN, 16 channels, 4 training steps", "the file's network and steps");
+    assert_eq!(model, "resnet18 FCN, 16 channels, 6 training steps", "the file's network and steps");
     let matching = ["fcn.params.encoder=resnet18", "fcn.params.decoder=resize", "fcn.params.dim=16"];
     let out = common::run_graph(tmp.path(), "reuse.yaml", &describe, &matching);
     assert_eq!(out.status.code(), Some(0), "{}", common::text(&out));
@@ -260,7 +262,7 @@ fn the_softmax_term_is_trained_and_logged() {
     assert!(summary.contains("softmax over B × 0.1 (32 queries a pair, τ 0.1)"), "{summary}");
     let csv = std::fs::read_to_string(run.join("nodes/train/loss.csv")).unwrap();
     assert!(csv.starts_with("epoch,step,lr,loss,match_loss,non_match_loss,softmax_loss\n"), "{csv}");
-    assert_eq!(csv.lines().count(), 5, "a header and one row per step:\n{csv}");
+    assert_eq!(csv.lines().count(), 7, "a header and one row per step:\n{csv}");
     for line in csv.lines().skip(1) {
         let f: Vec<f64> = line.split(',').skip(3).map(|v| v.parse().unwrap()).collect();
         let [total, matches, non_matches, softmax] = f[..] else { panic!("four loss columns: {line}") };
